@@ -1,0 +1,241 @@
+//! The per-set summary a sweep needs (MODEL §8), built by one [`Accumulator`] from samples
+//! with trapezoid weights; `shaders/summary.wgsl` computes the same fields with a workgroup
+//! reduction.
+
+use super::Sample;
+use crate::arm::Arm;
+use crate::error::GnomonError;
+use crate::plan::{Plan, FLAG_CLOSED};
+use std::f64::consts::FRAC_PI_2;
+
+/// Slack (m) on the reach bounds `[l3, l2 + l3]`: the paper example touches both ends exactly,
+/// and the f32 path must reach the same verdict.
+pub const REACH_TOL: f64 = 1e-6;
+
+/// Whether a set was evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    Ok,
+    /// The input was rejected: the error's class ([`GnomonError::kind`]) and its message.
+    Invalid {
+        kind: &'static str,
+        message: String,
+    },
+}
+
+impl Status {
+    pub fn label(&self) -> &str {
+        match self {
+            Status::Ok => "ok",
+            Status::Invalid { kind, .. } => kind,
+        }
+    }
+}
+
+/// One set's figures of merit. Peaks are over the samples; integrals use the trapezoid rule on
+/// them. All zero for an invalid set.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Summary {
+    pub status: Status,
+    pub via_points: usize,
+    pub closed: bool,
+    /// Segments where l fell back to a function of theta (MODEL §4).
+    pub degenerate_segments: u32,
+    /// T (s).
+    pub duration: f64,
+    /// Integral of |v| dt (m).
+    pub path_length: f64,
+    /// Lowest and highest l over the samples and the via-points (m).
+    pub l_min: f64,
+    pub l_max: f64,
+    /// l within `[l3, l2 + l3]` (with [`REACH_TOL`]).
+    pub l_in_reach: bool,
+    /// phi within `[0, pi/2)` at every sample.
+    pub phi_in_range: bool,
+    pub peak_speed: f64,
+    pub peak_accel: f64,
+    pub peak_jerk: f64,
+    /// max |Q1|, |Q2|, |Q3| (N m, N m, N).
+    pub peak_force: [f64; 3],
+    /// sqrt(integral Q^2 dt / T).
+    pub rms_force: [f64; 3],
+    /// max |Q . q_d| (W).
+    pub peak_power: f64,
+    /// integral |Q . q_d| dt (J).
+    pub energy: f64,
+}
+
+impl Summary {
+    pub fn invalid(e: &GnomonError) -> Self {
+        Summary {
+            status: Status::Invalid {
+                kind: e.kind(),
+                message: e.to_string(),
+            },
+            via_points: 0,
+            closed: false,
+            degenerate_segments: 0,
+            duration: 0.0,
+            path_length: 0.0,
+            l_min: 0.0,
+            l_max: 0.0,
+            l_in_reach: false,
+            phi_in_range: false,
+            peak_speed: 0.0,
+            peak_accel: 0.0,
+            peak_jerk: 0.0,
+            peak_force: [0.0; 3],
+            rms_force: [0.0; 3],
+            peak_power: 0.0,
+            energy: 0.0,
+        }
+    }
+
+    /// The summary of already evaluated dense samples of `set` (uniform in time, both ends).
+    pub fn from_samples(plan: &Plan, set: usize, arm: &Arm, samples: &[Sample]) -> Self {
+        if let Some(e) = plan.status(set) {
+            return Summary::invalid(e);
+        }
+        let n = samples.len();
+        let dt = plan.headers[set].duration / (n - 1) as f64;
+        let mut acc = Accumulator::new();
+        for (k, s) in samples.iter().enumerate() {
+            acc.push(s, if k == 0 || k + 1 == n { 0.5 * dt } else { dt });
+        }
+        acc.finish(plan, set, arm)
+    }
+
+    /// The numeric fields by name, in the order of the summary CSV (after `set, status`).
+    pub fn fields(&self) -> [(&'static str, f64); 20] {
+        let b = |x: bool| if x { 1.0 } else { 0.0 };
+        [
+            ("via_points", self.via_points as f64),
+            ("closed", b(self.closed)),
+            ("degenerate_segments", self.degenerate_segments as f64),
+            ("duration", self.duration),
+            ("path_length", self.path_length),
+            ("l_min", self.l_min),
+            ("l_max", self.l_max),
+            ("l_in_reach", b(self.l_in_reach)),
+            ("phi_in_range", b(self.phi_in_range)),
+            ("peak_speed", self.peak_speed),
+            ("peak_accel", self.peak_accel),
+            ("peak_jerk", self.peak_jerk),
+            ("peak_q1", self.peak_force[0]),
+            ("peak_q2", self.peak_force[1]),
+            ("peak_q3", self.peak_force[2]),
+            ("rms_q1", self.rms_force[0]),
+            ("rms_q2", self.rms_force[1]),
+            ("rms_q3", self.rms_force[2]),
+            ("peak_power", self.peak_power),
+            ("energy", self.energy),
+        ]
+    }
+}
+
+/// Running peaks, extremes and weighted sums over a set's samples.
+#[derive(Clone, Debug)]
+pub struct Accumulator {
+    path: f64,
+    force_sq: [f64; 3],
+    energy: f64,
+    peak_speed: f64,
+    peak_accel: f64,
+    peak_jerk: f64,
+    peak_force: [f64; 3],
+    peak_power: f64,
+    l_min: f64,
+    l_max: f64,
+    phi_min: f64,
+    phi_max: f64,
+    finite: bool,
+    last_t: f64,
+}
+
+impl Default for Accumulator {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+impl Accumulator {
+    pub fn new() -> Self {
+        Accumulator {
+            path: 0.0,
+            force_sq: [0.0; 3],
+            energy: 0.0,
+            peak_speed: 0.0,
+            peak_accel: 0.0,
+            peak_jerk: 0.0,
+            peak_force: [0.0; 3],
+            peak_power: 0.0,
+            l_min: f64::INFINITY,
+            l_max: f64::NEG_INFINITY,
+            phi_min: f64::INFINITY,
+            phi_max: f64::NEG_INFINITY,
+            finite: true,
+            last_t: 0.0,
+        }
+    }
+
+    /// Adds one sample with trapezoid weight `w` (s).
+    pub fn push(&mut self, s: &Sample, w: f64) {
+        self.finite &= s.is_finite();
+        let speed = norm(s.v);
+        let power = s.power().abs();
+        self.path += w * speed;
+        self.energy += w * power;
+        for i in 0..3 {
+            self.force_sq[i] += w * s.force[i] * s.force[i];
+            self.peak_force[i] = self.peak_force[i].max(s.force[i].abs());
+        }
+        self.peak_speed = self.peak_speed.max(speed);
+        self.peak_accel = self.peak_accel.max(norm(s.a));
+        self.peak_jerk = self.peak_jerk.max(norm(s.j));
+        self.peak_power = self.peak_power.max(power);
+        self.l_min = self.l_min.min(s.q[2]);
+        self.l_max = self.l_max.max(s.q[2]);
+        self.phi_min = self.phi_min.min(s.q[1]);
+        self.phi_max = self.phi_max.max(s.q[1]);
+        self.last_t = s.t;
+    }
+
+    /// The summary of set `set` of `plan` from what was pushed.
+    pub fn finish(self, plan: &Plan, set: usize, arm: &Arm) -> Summary {
+        let h = &plan.headers[set];
+        if !self.finite {
+            return Summary::invalid(&GnomonError::NonFiniteResult {
+                set,
+                what: "summary",
+                t: self.last_t,
+            });
+        }
+        let l_min = self.l_min.min(h.l_via_min);
+        let l_max = self.l_max.max(h.l_via_max);
+        let (lo, hi) = arm.reach();
+        let rms = |sq: f64| (sq / h.duration).sqrt();
+        Summary {
+            status: Status::Ok,
+            via_points: plan.via_count(set),
+            closed: h.flags & FLAG_CLOSED != 0,
+            degenerate_segments: h.degenerate,
+            duration: h.duration,
+            path_length: self.path,
+            l_min,
+            l_max,
+            l_in_reach: l_min >= lo - REACH_TOL && l_max <= hi + REACH_TOL,
+            phi_in_range: self.phi_min >= 0.0 && self.phi_max < FRAC_PI_2,
+            peak_speed: self.peak_speed,
+            peak_accel: self.peak_accel,
+            peak_jerk: self.peak_jerk,
+            peak_force: self.peak_force,
+            rms_force: self.force_sq.map(rms),
+            peak_power: self.peak_power,
+            energy: self.energy,
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! Cubic Hermite segments in the local coordinate `u = (x - x_i) / h` (MODEL §3, §10).
+//!
+//! MODEL §3 writes a segment as `y_i + m_i s + c2 s^2 + c3 s^3` in `s = x - x_i`. Substituting
+//! `s = h u` gives coefficients that need no division and are what both evaluators (f64 here,
+//! f32 in `shaders/common.wgsl`) use, so no sample is ever computed in absolute x:
+//!
+//! ```text
+//! a0 = y_i
+//! a1 = m_i h                           (= m_i s / u)
+//! a2 = 3 (y_{i+1} - y_i) - (2 m_i + m_{i+1}) h      (= c2 h^2)
+//! a3 = (m_i + m_{i+1}) h - 2 (y_{i+1} - y_i)        (= c3 h^3)
+//! ```
+
+use crate::jet::Jet;
+
+/// `a0 + a1 u + a2 u^2 + a3 u^3` on `u in [0, 1]`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Cubic(pub [f64; 4]);
+
+impl Cubic {
+    /// The Hermite cubic with values `y0, y1` and slopes `m0, m1` (dy/dx) over a step `h` (may be negative).
+    pub fn hermite(h: f64, y0: f64, y1: f64, m0: f64, m1: f64) -> Self {
+        let dy = y1 - y0;
+        Cubic([
+            y0,
+            m0 * h,
+            3.0 * dy - (2.0 * m0 + m1) * h,
+            (m0 + m1) * h - 2.0 * dy,
+        ])
+    }
+
+    /// Value at `u` (Horner).
+    pub fn value(&self, u: f64) -> f64 {
+        let [a0, a1, a2, a3] = self.0;
+        a0 + u * (a1 + u * (a2 + u * a3))
+    }
+
+    /// `y(u) - y(0)`, computed without the cancellation of subtracting `a0` (MODEL §4).
+    pub fn rise(&self, u: f64) -> f64 {
+        let [_, a1, a2, a3] = self.0;
+        u * (a1 + u * (a2 + u * a3))
+    }
+
+    /// First, second and third derivatives with respect to `u`.
+    pub fn derivatives(&self, u: f64) -> [f64; 3] {
+        let [_, a1, a2, a3] = self.0;
+        [
+            a1 + u * (2.0 * a2 + 3.0 * a3 * u),
+            2.0 * a2 + 6.0 * a3 * u,
+            6.0 * a3,
+        ]
+    }
+
+    /// Derivative of the cubic with respect to x at `u` (`dy/du / h`).
+    pub fn slope(&self, u: f64, h: f64) -> f64 {
+        self.derivatives(u)[0] / h
+    }
+
+    /// The cubic composed with a jet of its argument `u(t)`: `y(u(t))` and its time derivatives.
+    pub fn compose(&self, u: Jet) -> Jet {
+        let [d1, d2, d3] = self.derivatives(u.v);
+        u.compose(self.value(u.v), d1, d2, d3)
+    }
+}

@@ -1,0 +1,206 @@
+//! The job file (JSON): arm, method and via-point sets. Unknown fields are rejected, so a typo
+//! is an error rather than a silently ignored option; every field but `sets` has a default.
+
+use crate::arm::Arm;
+use crate::error::{GnomonError, Interpolant, Result};
+use crate::plan::{Plan, RadialLaw, Rules};
+use crate::tangent::TangentRule;
+use crate::time::TimeLaw;
+use crate::via::ViaPoints;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Unit of the via-points' theta and phi (rates, durations and tangents are always SI).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Angles {
+    #[default]
+    Deg,
+    Rad,
+}
+
+/// `"pchip"` for both interpolants, or `{"polar": "...", "radial": "..."}`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum TangentsSpec {
+    Both(String),
+    Each { polar: String, radial: String },
+}
+
+impl Default for TangentsSpec {
+    fn default() -> Self {
+        TangentsSpec::Both("pchip".into())
+    }
+}
+
+impl TangentsSpec {
+    /// (polar, radial) rule names.
+    pub fn names(&self) -> (&str, &str) {
+        match self {
+            TangentsSpec::Both(n) => (n, n),
+            TangentsSpec::Each { polar, radial } => (polar, radial),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RadialName {
+    #[default]
+    Phi,
+    Theta,
+}
+
+impl From<RadialName> for RadialLaw {
+    fn from(r: RadialName) -> Self {
+        match r {
+            RadialName::Phi => RadialLaw::Phi,
+            RadialName::Theta => RadialLaw::Theta,
+        }
+    }
+}
+
+/// `{"law": "constant-rate", "omega": W}` or `{"law": "rest-to-rest", "duration": T}`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "law", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TimeSpec {
+    ConstantRate {
+        #[serde(default = "one")]
+        omega: f64,
+    },
+    RestToRest {
+        duration: f64,
+    },
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+impl Default for TimeSpec {
+    fn default() -> Self {
+        TimeSpec::ConstantRate { omega: 1.0 }
+    }
+}
+
+impl From<TimeSpec> for TimeLaw {
+    fn from(t: TimeSpec) -> Self {
+        match t {
+            TimeSpec::ConstantRate { omega } => TimeLaw::ConstantRate { omega },
+            TimeSpec::RestToRest { duration } => TimeLaw::RestToRest { duration },
+        }
+    }
+}
+
+/// One via-point set; `polar_tangents` / `radial_tangents` are the end slopes of a `clamped`
+/// rule (2 values) or the tangents of a `given` rule (one per via-point), SI units.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetSpec {
+    pub theta: Vec<f64>,
+    pub phi: Vec<f64>,
+    pub l: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polar_tangents: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radial_tangents: Option<Vec<f64>>,
+}
+
+fn default_samples() -> usize {
+    1000
+}
+
+/// A whole job file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Job {
+    #[serde(default)]
+    pub arm: Arm,
+    #[serde(default)]
+    pub angles: Angles,
+    #[serde(default)]
+    pub tangents: TangentsSpec,
+    #[serde(default)]
+    pub radial: RadialName,
+    #[serde(default)]
+    pub time: TimeSpec,
+    #[serde(default = "default_samples")]
+    pub samples: usize,
+    pub sets: Vec<SetSpec>,
+}
+
+impl Job {
+    /// Reads and checks a job file: malformed JSON, unknown fields, unknown rule names and a bad
+    /// arm or time law are errors naming the file (and line/column where serde knows it).
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| GnomonError::io(path, e))?;
+        Self::parse(&text).map_err(|message| GnomonError::Job {
+            path: path.to_path_buf(),
+            message,
+        })
+    }
+
+    /// Parses a job from JSON text (errors as one line).
+    pub fn parse(text: &str) -> std::result::Result<Self, String> {
+        let job: Job = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let (p, r) = job.tangents.names();
+        for name in [p, r] {
+            TangentRule::from_name(name, Some(&[0.0, 0.0]), Interpolant::Polar)
+                .map_err(|e| e.to_string())?;
+        }
+        job.arm.validate().map_err(|e| e.to_string())?;
+        TimeLaw::from(job.time)
+            .validate()
+            .map_err(|e| e.to_string())?;
+        if job.samples < 2 {
+            return Err(GnomonError::TooFewSamples { value: job.samples }.to_string());
+        }
+        Ok(job)
+    }
+
+    pub fn radial_law(&self) -> RadialLaw {
+        self.radial.into()
+    }
+
+    pub fn time_law(&self) -> TimeLaw {
+        self.time.into()
+    }
+
+    /// The via-points of set `i` in radians, validated.
+    pub fn via_points(&self, i: usize) -> Result<ViaPoints> {
+        let s = &self.sets[i];
+        let via = match self.angles {
+            Angles::Deg => ViaPoints::from_degrees(&s.theta, &s.phi, &s.l),
+            Angles::Rad => ViaPoints::new(s.theta.clone(), s.phi.clone(), s.l.clone()),
+        };
+        via.map_err(|e| e.in_set(i))
+    }
+
+    /// The tangent rules of set `i` (with its clamped / given data).
+    pub fn rules(&self, i: usize) -> Result<Rules> {
+        let (p, r) = self.tangents.names();
+        let s = &self.sets[i];
+        let rules = TangentRule::from_name(p, s.polar_tangents.as_deref(), Interpolant::Polar)
+            .and_then(|polar| {
+                let radial =
+                    TangentRule::from_name(r, s.radial_tangents.as_deref(), Interpolant::Radial)?;
+                Ok(Rules { polar, radial })
+            });
+        rules.map_err(|e| e.in_set(i))
+    }
+
+    /// Plans every set; invalid sets keep their place with their error.
+    pub fn plan(&self) -> Plan {
+        let mut plan = Plan::new();
+        for i in 0..self.sets.len() {
+            match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {
+                Ok((via, rules)) => {
+                    // On error the set is kept, invalid, with its error as its status.
+                    let _ = plan.push(&via, &rules, self.radial_law(), self.time_law());
+                }
+                Err(e) => plan.push_invalid(e),
+            }
+        }
+        plan
+    }
+}

@@ -1,0 +1,7 @@
+//! The `gnomon` command line.
+
+mod cli;
+
+fn main() {
+    std::process::exit(cli::run());
+}

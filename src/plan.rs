@@ -1,0 +1,289 @@
+//! The CPU stage (MODEL §2–5): via-points in, one packed table of per-segment Hermite
+//! coefficients out, for many sets at once.
+//!
+//! Layout (`#[repr(C)]`, `Pod`): one [`SetHeader`] per set, whose `first_segment ..
+//! first_segment + segment_count` index a flat [`Segment`] table. Every coefficient is in the
+//! segment's local coordinate (MODEL §10); angles are stored relative to the segment's knot or
+//! reduced on the CPU side (sin/cos of `theta_i`), so an f32 evaluator never subtracts large angles.
+//! The GPU path uploads the same table converted field by field to f32 (`gpu::layout`).
+
+use crate::error::{GnomonError, Interpolant, Result};
+use crate::hermite::Cubic;
+use crate::tangent::{tangents, Secants, TangentRule};
+use crate::time::TimeLaw;
+use crate::via::ViaPoints;
+use bytemuck::{Pod, Zeroable};
+
+/// `|phi_{i+1} - phi_i|` at or below this makes a segment degenerate (MODEL §4).
+pub const DEGENERATE_PHI: f64 = 1e-9;
+
+/// How the radial length l is interpolated (MODEL §4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RadialLaw {
+    /// l as a Hermite function of phi on each segment (the paper's law, the default).
+    #[default]
+    Phi,
+    /// l as a Hermite function of theta on the same knots as R; never degenerates.
+    Theta,
+}
+
+/// The tangent rules of the two interpolants of one set.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Rules {
+    pub polar: TangentRule,
+    pub radial: TangentRule,
+}
+
+impl Rules {
+    /// One rule for both interpolants.
+    pub fn both(rule: TangentRule) -> Self {
+        Rules {
+            polar: rule.clone(),
+            radial: rule,
+        }
+    }
+}
+
+/// Per-set header of the packed layout.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct SetHeader {
+    pub first_segment: u32,
+    /// 0 for a set whose input was invalid (see [`Plan::status`]).
+    pub segment_count: u32,
+    /// [`crate::time::CONSTANT_RATE`] or [`crate::time::REST_TO_REST`].
+    pub time_law: u32,
+    /// Bit 0: closed set.
+    pub flags: u32,
+    /// Number of degenerate segments (l fell back to a function of theta).
+    pub degenerate: u32,
+    pub _pad: u32,
+    /// Projection plane distance L = max l_i (m).
+    pub plane: f64,
+    /// theta_0 (rad).
+    pub theta0: f64,
+    /// theta_{n-1} - theta_0 (rad).
+    pub span: f64,
+    /// T (s).
+    pub duration: f64,
+    /// Lowest and highest via-point l (m), for the reach flags.
+    pub l_via_min: f64,
+    pub l_via_max: f64,
+}
+
+pub const FLAG_CLOSED: u32 = 1;
+
+/// One segment `[theta_i, theta_{i+1}]` of both interpolants.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
+pub struct Segment {
+    /// theta_i - theta_0 (rad).
+    pub theta_start: f64,
+    /// h = theta_{i+1} - theta_i (rad, > 0).
+    pub h_theta: f64,
+    /// sin and cos of theta_i, reduced in f64 here.
+    pub sin_theta: f64,
+    pub cos_theta: f64,
+    /// R(u) = r0 + r1 u + r2 u^2 + r3 u^3, u = (theta - theta_i) / h_theta (m).
+    pub r: [f64; 4],
+    /// phi_i (rad).
+    pub phi_start: f64,
+    /// phi_{i+1} - phi_i (rad, signed).
+    pub h_phi: f64,
+    /// l(w) = l0 + l1 w + l2 w^2 + l3 w^3 with w = (phi - phi_i) / h_phi, or
+    /// w = (theta - theta_i) / h_theta when `l_in_theta` is 1 (m).
+    pub l: [f64; 4],
+    /// 1: l is a function of theta on this segment (radial law theta, or degenerate in phi).
+    pub l_in_theta: u32,
+    pub _pad: u32,
+}
+
+/// What the CPU stage decides for one set, shared by [`Plan::push`] and the tests.
+#[derive(Clone, Debug)]
+pub struct Interpolants {
+    pub plane: f64,
+    pub radii: Vec<f64>,
+    pub polar_tangents: Vec<f64>,
+    /// dl/dphi under radial law phi, dl/dtheta under radial law theta.
+    pub radial_tangents: Vec<f64>,
+    pub closed: bool,
+}
+
+impl Interpolants {
+    /// Gnomonic radii and tangents of both interpolants (MODEL §2, §5).
+    pub fn new(via: &ViaPoints, rules: &Rules, law: RadialLaw) -> Result<Self> {
+        let closed = via.is_closed();
+        let plane = via.plane_distance();
+        let radii = via.gnomonic_radii(plane);
+        let polar = Secants::new(via.theta(), &radii, 0.0);
+        let polar_tangents = tangents(&rules.polar, &polar, closed, Interpolant::Polar)?;
+        let radial = match law {
+            RadialLaw::Phi => {
+                if rules.radial.is_c2() {
+                    return Err(GnomonError::C2RuleUnderRadialPhi {
+                        set: 0,
+                        rule: rules.radial.name(),
+                    });
+                }
+                Secants::new(via.phi(), via.l(), DEGENERATE_PHI)
+            }
+            RadialLaw::Theta => Secants::new(via.theta(), via.l(), 0.0),
+        };
+        let radial_tangents = tangents(&rules.radial, &radial, closed, Interpolant::Radial)?;
+        Ok(Interpolants {
+            plane,
+            radii,
+            polar_tangents,
+            radial_tangents,
+            closed,
+        })
+    }
+}
+
+/// The packed coefficients of many sets, and the status of each.
+#[derive(Debug, Default)]
+pub struct Plan {
+    pub headers: Vec<SetHeader>,
+    pub segments: Vec<Segment>,
+    status: Vec<Option<GnomonError>>,
+    /// Via-point count of each set (0 where its input was rejected before planning).
+    via_counts: Vec<u32>,
+}
+
+impl Plan {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Plans one set with one time law and radial law.
+    pub fn single(via: &ViaPoints, rules: &Rules, law: RadialLaw, time: TimeLaw) -> Result<Self> {
+        let mut plan = Plan::new();
+        plan.push(via, rules, law, time)?;
+        Ok(plan)
+    }
+
+    pub fn len(&self) -> usize {
+        self.headers.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.headers.is_empty()
+    }
+
+    /// `None` for a valid set, else the error that stopped it.
+    pub fn status(&self, set: usize) -> Option<&GnomonError> {
+        self.status[set].as_ref()
+    }
+
+    pub fn via_count(&self, set: usize) -> usize {
+        self.via_counts[set] as usize
+    }
+
+    /// The segments of one set.
+    pub fn segments_of(&self, set: usize) -> &[Segment] {
+        let h = &self.headers[set];
+        let first = h.first_segment as usize;
+        &self.segments[first..first + h.segment_count as usize]
+    }
+
+    /// Records a set rejected before planning; it keeps its place and its error.
+    pub fn push_invalid(&mut self, error: GnomonError) {
+        let set = self.len();
+        self.headers.push(SetHeader {
+            first_segment: self.segments.len() as u32,
+            ..SetHeader::default()
+        });
+        self.status.push(Some(error.in_set(set)));
+        self.via_counts.push(0);
+    }
+
+    /// Plans a set and appends it. On error the set is kept as invalid (so batch indices stay
+    /// aligned) and the error, labelled with its index, is also returned.
+    pub fn push(
+        &mut self,
+        via: &ViaPoints,
+        rules: &Rules,
+        law: RadialLaw,
+        time: TimeLaw,
+    ) -> Result<()> {
+        let set = self.len();
+        let built = time
+            .validate()
+            .and_then(|_| Interpolants::new(via, rules, law));
+        let interp = match built {
+            Ok(i) => i,
+            Err(e) => {
+                let e = e.in_set(set);
+                self.push_invalid(e.clone());
+                return Err(e);
+            }
+        };
+        let first = self.segments.len();
+        let degenerate = append_segments(&mut self.segments, via, &interp, law);
+        let theta = via.theta();
+        let span = theta[theta.len() - 1] - theta[0];
+        let (lo, hi) = via
+            .l()
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &l| (a.min(l), b.max(l)));
+        self.headers.push(SetHeader {
+            first_segment: first as u32,
+            segment_count: (via.len() - 1) as u32,
+            time_law: time.code(),
+            flags: if interp.closed { FLAG_CLOSED } else { 0 },
+            degenerate,
+            _pad: 0,
+            plane: interp.plane,
+            theta0: theta[0],
+            span,
+            duration: time.duration(span),
+            l_via_min: lo,
+            l_via_max: hi,
+        });
+        self.status.push(None);
+        self.via_counts.push(via.len() as u32);
+        Ok(())
+    }
+}
+
+/// Builds the Hermite segments of one set (MODEL §3, §4); returns the degenerate count.
+fn append_segments(
+    out: &mut Vec<Segment>,
+    via: &ViaPoints,
+    it: &Interpolants,
+    law: RadialLaw,
+) -> u32 {
+    let (theta, phi, l) = (via.theta(), via.phi(), via.l());
+    let (r, mr, ml) = (&it.radii, &it.polar_tangents, &it.radial_tangents);
+    let plane = it.plane;
+    // phi'(theta_k) = L R'_k / (L^2 + R_k^2), for the degenerate fallback's end slopes.
+    let phi_rate = |k: usize| plane * mr[k] / (plane * plane + r[k] * r[k]);
+    let mut degenerate = 0;
+    for i in 0..via.len() - 1 {
+        let h = theta[i + 1] - theta[i];
+        let h_phi = phi[i + 1] - phi[i];
+        let (l_cubic, l_in_theta) = match law {
+            RadialLaw::Theta => (Cubic::hermite(h, l[i], l[i + 1], ml[i], ml[i + 1]), 1),
+            RadialLaw::Phi if h_phi.abs() <= DEGENERATE_PHI => {
+                degenerate += 1;
+                let (m0, m1) = (ml[i] * phi_rate(i), ml[i + 1] * phi_rate(i + 1));
+                (Cubic::hermite(h, l[i], l[i + 1], m0, m1), 1)
+            }
+            RadialLaw::Phi => (Cubic::hermite(h_phi, l[i], l[i + 1], ml[i], ml[i + 1]), 0),
+        };
+        let (sin_theta, cos_theta) = theta[i].sin_cos();
+        out.push(Segment {
+            theta_start: theta[i] - theta[0],
+            h_theta: h,
+            sin_theta,
+            cos_theta,
+            r: Cubic::hermite(h, r[i], r[i + 1], mr[i], mr[i + 1]).0,
+            phi_start: phi[i],
+            h_phi,
+            l: l_cubic.0,
+            l_in_theta,
+            _pad: 0,
+        });
+    }
+    degenerate
+}

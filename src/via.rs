@@ -1,0 +1,131 @@
+//! Via-points and the gnomonic projection (MODEL §2).
+
+use crate::error::{GnomonError, Result};
+use std::f64::consts::{FRAC_PI_2, TAU};
+
+/// Tolerance on `theta_{n-1} - theta_0 = 2 pi k` for a closed set (MODEL §2).
+pub const CLOSED_THETA_TOL: f64 = 1e-9;
+/// Tolerance on `phi_{n-1} = phi_0` and `l_{n-1} = l_0` for a closed set (round-off of unit conversion).
+pub const CLOSED_VALUE_TOL: f64 = 1e-12;
+
+/// A validated via-point set in frame (02): azimuth theta (rad, strictly increasing, unwrapped),
+/// polar angle phi from the vertical (rad, in [0, pi/2)), and radius l (m, > 0).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViaPoints {
+    theta: Vec<f64>,
+    phi: Vec<f64>,
+    l: Vec<f64>,
+}
+
+impl ViaPoints {
+    /// Validates and takes the three coordinate lists (radians and metres).
+    pub fn new(theta: Vec<f64>, phi: Vec<f64>, l: Vec<f64>) -> Result<Self> {
+        if theta.len() != phi.len() || theta.len() != l.len() {
+            return Err(GnomonError::LengthMismatch {
+                set: 0,
+                theta: theta.len(),
+                phi: phi.len(),
+                l: l.len(),
+            });
+        }
+        if theta.len() < 2 {
+            return Err(GnomonError::TooFewViaPoints {
+                set: 0,
+                count: theta.len(),
+            });
+        }
+        for (index, ((&t, &p), &r)) in theta.iter().zip(&phi).zip(&l).enumerate() {
+            for (field, value) in [("theta", t), ("phi", p), ("l", r)] {
+                if !value.is_finite() {
+                    return Err(GnomonError::NonFinite {
+                        set: 0,
+                        index,
+                        field,
+                        value,
+                    });
+                }
+            }
+            if index > 0 && t <= theta[index - 1] {
+                return Err(GnomonError::ThetaNotIncreasing {
+                    set: 0,
+                    index,
+                    previous: theta[index - 1],
+                    value: t,
+                });
+            }
+            if !(0.0..FRAC_PI_2).contains(&p) {
+                return Err(GnomonError::PhiOutOfRange {
+                    set: 0,
+                    index,
+                    value: p,
+                });
+            }
+            if r <= 0.0 {
+                return Err(GnomonError::LengthNotPositive {
+                    set: 0,
+                    index,
+                    value: r,
+                });
+            }
+        }
+        Ok(ViaPoints { theta, phi, l })
+    }
+
+    /// As [`ViaPoints::new`], with theta and phi in degrees.
+    pub fn from_degrees(theta_deg: &[f64], phi_deg: &[f64], l: &[f64]) -> Result<Self> {
+        let rad = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect();
+        Self::new(rad(theta_deg), rad(phi_deg), l.to_vec())
+    }
+
+    /// The paper example (MODEL §9.2).
+    pub fn paper() -> Self {
+        Self::from_degrees(
+            &[20.0, 60.0, 130.0, 170.0, 225.0, 280.0, 335.0, 380.0],
+            &[39.0, 51.0, 37.0, 38.0, 28.0, 45.0, 36.0, 39.0],
+            &[1.0, 0.65, 0.9, 1.1, 1.3, 1.1, 0.8, 1.0],
+        )
+        .expect("the paper example is valid")
+    }
+
+    pub fn len(&self) -> usize {
+        self.theta.len()
+    }
+
+    /// Never true: a valid set has at least two via-points.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    pub fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    pub fn phi(&self) -> &[f64] {
+        &self.phi
+    }
+
+    pub fn l(&self) -> &[f64] {
+        &self.l
+    }
+
+    /// Distance `L = max l_i` of the projection plane above the pivot.
+    pub fn plane_distance(&self) -> f64 {
+        self.l.iter().copied().fold(f64::MIN, f64::max)
+    }
+
+    /// Gnomonic radii `R_i = L tan(phi_i)` on the plane at distance `plane` (MODEL §2).
+    pub fn gnomonic_radii(&self, plane: f64) -> Vec<f64> {
+        self.phi.iter().map(|p| plane * p.tan()).collect()
+    }
+
+    /// Closed loop: theta spans a whole number (>= 1) of turns and phi, l meet at the ends.
+    pub fn is_closed(&self) -> bool {
+        let n = self.len();
+        let span = self.theta[n - 1] - self.theta[0];
+        let turns = (span / TAU).round();
+        turns >= 1.0
+            && (span - turns * TAU).abs() <= CLOSED_THETA_TOL
+            && (self.phi[n - 1] - self.phi[0]).abs() <= CLOSED_VALUE_TOL
+            && (self.l[n - 1] - self.l[0]).abs() <= CLOSED_VALUE_TOL
+    }
+}
