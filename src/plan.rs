@@ -110,10 +110,16 @@ pub struct Interpolants {
 }
 
 impl Interpolants {
-    /// Gnomonic radii and tangents of both interpolants (MODEL §2, §5).
+    /// Gnomonic radii and tangents of both interpolants (MODEL §2, §5), on the plane
+    /// `L = max l_i`.
     pub fn new(via: &ViaPoints, rules: &Rules, law: RadialLaw) -> Result<Self> {
+        Self::with_plane(via, rules, law, via.plane_distance())
+    }
+
+    /// As [`Interpolants::new`] on the plane at distance `plane` (> 0); the trajectory does not
+    /// depend on it (MODEL §2), which the tests check.
+    pub fn with_plane(via: &ViaPoints, rules: &Rules, law: RadialLaw, plane: f64) -> Result<Self> {
         let closed = via.is_closed();
-        let plane = via.plane_distance();
         let radii = via.gnomonic_radii(plane);
         let polar = Secants::new(via.theta(), &radii, 0.0);
         let polar_tangents = tangents(&rules.polar, &polar, closed, Interpolant::Polar)?;
@@ -206,10 +212,22 @@ impl Plan {
         law: RadialLaw,
         time: TimeLaw,
     ) -> Result<()> {
+        self.push_with_plane(via, rules, law, time, via.plane_distance())
+    }
+
+    /// As [`Plan::push`] with the projection plane at distance `plane` instead of `max l_i`.
+    pub fn push_with_plane(
+        &mut self,
+        via: &ViaPoints,
+        rules: &Rules,
+        law: RadialLaw,
+        time: TimeLaw,
+        plane: f64,
+    ) -> Result<()> {
         let set = self.len();
         let built = time
             .validate()
-            .and_then(|_| Interpolants::new(via, rules, law));
+            .and_then(|_| Interpolants::with_plane(via, rules, law, plane));
         let interp = match built {
             Ok(i) => i,
             Err(e) => {

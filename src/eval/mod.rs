@@ -5,7 +5,7 @@
 
 mod summary;
 
-pub use summary::{Accumulator, Status, Summary, REACH_TOL};
+pub use summary::{Accumulator, Status, Summary, Value, REACH_TOL};
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, Result};
@@ -133,6 +133,14 @@ pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample 
         j: [px.d3, py.d3, pz.d3],
         force: arm.forces(q, qd, qdd),
     }
+}
+
+/// Set `set` at any time `t` in `[0, T]` (a valid set; see [`Plan::status`]).
+pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Sample {
+    let header = &plan.headers[set];
+    let segments = plan.segments_of(set);
+    let x = theta_offset(header.time_law, header.span, header.duration, t).v;
+    evaluate(header, &segments[locate(segments, x, 0)], arm, t)
 }
 
 /// Calls `f(k, sample)` for the `samples` uniform samples of set `set`.

@@ -105,31 +105,52 @@ impl Summary {
         acc.finish(plan, set, arm)
     }
 
-    /// The numeric fields by name, in the order of the summary CSV (after `set, status`).
-    pub fn fields(&self) -> [(&'static str, f64); 20] {
-        let b = |x: bool| if x { 1.0 } else { 0.0 };
+    /// The fields by name, in the order of the summary outputs (after `set, status`).
+    pub fn fields(&self) -> [(&'static str, Value); 20] {
+        use Value::{Count, Flag, Real};
         [
-            ("via_points", self.via_points as f64),
-            ("closed", b(self.closed)),
-            ("degenerate_segments", self.degenerate_segments as f64),
-            ("duration", self.duration),
-            ("path_length", self.path_length),
-            ("l_min", self.l_min),
-            ("l_max", self.l_max),
-            ("l_in_reach", b(self.l_in_reach)),
-            ("phi_in_range", b(self.phi_in_range)),
-            ("peak_speed", self.peak_speed),
-            ("peak_accel", self.peak_accel),
-            ("peak_jerk", self.peak_jerk),
-            ("peak_q1", self.peak_force[0]),
-            ("peak_q2", self.peak_force[1]),
-            ("peak_q3", self.peak_force[2]),
-            ("rms_q1", self.rms_force[0]),
-            ("rms_q2", self.rms_force[1]),
-            ("rms_q3", self.rms_force[2]),
-            ("peak_power", self.peak_power),
-            ("energy", self.energy),
+            ("via_points", Count(self.via_points as u64)),
+            ("closed", Flag(self.closed)),
+            (
+                "degenerate_segments",
+                Count(self.degenerate_segments as u64),
+            ),
+            ("duration", Real(self.duration)),
+            ("path_length", Real(self.path_length)),
+            ("l_min", Real(self.l_min)),
+            ("l_max", Real(self.l_max)),
+            ("l_in_reach", Flag(self.l_in_reach)),
+            ("phi_in_range", Flag(self.phi_in_range)),
+            ("peak_speed", Real(self.peak_speed)),
+            ("peak_accel", Real(self.peak_accel)),
+            ("peak_jerk", Real(self.peak_jerk)),
+            ("peak_q1", Real(self.peak_force[0])),
+            ("peak_q2", Real(self.peak_force[1])),
+            ("peak_q3", Real(self.peak_force[2])),
+            ("rms_q1", Real(self.rms_force[0])),
+            ("rms_q2", Real(self.rms_force[1])),
+            ("rms_q3", Real(self.rms_force[2])),
+            ("peak_power", Real(self.peak_power)),
+            ("energy", Real(self.energy)),
         ]
+    }
+}
+
+/// A typed summary field, so writers keep counts as integers and flags as booleans.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Count(u64),
+    Flag(bool),
+    Real(f64),
+}
+
+impl Value {
+    pub fn as_f64(self) -> f64 {
+        match self {
+            Value::Count(c) => c as f64,
+            Value::Flag(b) => b as u8 as f64,
+            Value::Real(x) => x,
+        }
     }
 }
 

@@ -2,7 +2,7 @@
 //! round-trips f64 (ryu).
 
 use crate::error::{GnomonError, Result};
-use crate::eval::{Sample, Status, Summary};
+use crate::eval::{Sample, Status, Summary, Value};
 use std::io::Write;
 
 /// Sample columns, in order (SI units, radians; x, y, z in frame 0; q1..q3 the generalized forces).
@@ -107,7 +107,12 @@ impl<W: Write> SummaryWriter<W> {
         self.csv.write_field(set.to_string()).map_err(&err)?;
         self.csv.write_field(s.status.label()).map_err(&err)?;
         for (_, v) in s.fields() {
-            self.csv.write_field(buf.format(v)).map_err(&err)?;
+            match v {
+                Value::Count(c) => self.csv.write_field(c.to_string()),
+                Value::Flag(b) => self.csv.write_field(if b { "true" } else { "false" }),
+                Value::Real(x) => self.csv.write_field(buf.format(x)),
+            }
+            .map_err(&err)?;
         }
         let message = match &s.status {
             Status::Ok => "",

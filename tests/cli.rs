@@ -1,0 +1,190 @@
+//! The command line as a user runs it: `paper`, `eval`, bad input (exit 2, one line, no file).
+
+use std::process::Command;
+
+fn gnomon(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn paper_prints_the_summary_and_writes_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("paper.csv");
+    let o = gnomon(&["paper", "--out", out.to_str().unwrap(), "--samples", "101"]);
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    for needle in [
+        "via-points",
+        "380.000",
+        "l within reach",
+        "yes",
+        "peak |Q3|",
+        "6.2832 s",
+    ] {
+        assert!(text.contains(needle), "missing {needle:?} in\n{text}");
+    }
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "set,t,theta,phi,l,theta_d,phi_d,l_d,theta_dd,phi_dd,l_dd,x,y,z,vx,vy,vz,ax,ay,az,jx,jy,jz,q1,q2,q3"
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 101);
+    // First row: the first via-point (20 deg, 39 deg, 1.0 m) at t = 0; last row at T = 2 pi.
+    assert_eq!(rows[0][2], 20f64.to_radians());
+    assert!((rows[0][3] - 39f64.to_radians()).abs() < 1e-15);
+    assert_eq!(rows[0][4], 1.0);
+    assert!((rows[100][1] - 2.0 * std::f64::consts::PI).abs() < 1e-12);
+}
+
+const JOB: &str = r#"{
+  "angles": "deg",
+  "tangents": {"polar": "pchip", "radial": "makima"},
+  "time": {"law": "rest-to-rest", "duration": 4.0},
+  "samples": 50,
+  "sets": [
+    {"theta": [20, 60, 130], "phi": [39, 51, 37], "l": [1.0, 0.65, 0.9]},
+    {"theta": [0, 90, 180, 270], "phi": [20, 30, 25, 35], "l": [0.8, 0.9, 1.0, 1.1]}
+  ]
+}"#;
+
+#[test]
+fn eval_writes_samples_and_summaries() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "job.json", JOB);
+    let (out, sum) = (dir.path().join("s.csv"), dir.path().join("sum.csv"));
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        job.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--summary",
+        sum.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().lines().count(),
+        1 + 2 * 50
+    );
+    let s = std::fs::read_to_string(&sum).unwrap();
+    let lines: Vec<&str> = s.lines().collect();
+    assert_eq!(lines.len(), 3);
+    assert!(lines[0].starts_with(
+        "set,status,via_points,closed,degenerate_segments,duration,path_length,l_min,l_max"
+    ));
+    assert!(lines[1].starts_with("0,ok,3,false,0,4.0,"), "{}", lines[1]);
+    assert!(lines[2].starts_with("1,ok,4,false,0,4.0,"), "{}", lines[2]);
+}
+
+#[test]
+fn eval_summary_alone_writes_no_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "job.json", JOB);
+    let sum = dir.path().join("sum.csv");
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        job.to_str().unwrap(),
+        "--summary",
+        sum.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+}
+
+fn assert_bad(job_text: &str, needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "job.json", job_text);
+    let out = dir.path().join("s.csv");
+    let sum = dir.path().join("sum.csv");
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        job.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--summary",
+        sum.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "missing {n:?} in {err}");
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left.len(), 1, "no output left behind: {left:?}");
+}
+
+#[test]
+fn bad_via_point_names_set_point_and_value() {
+    let job = r#"{"sets": [
+        {"theta": [0, 10], "phi": [10, 20], "l": [1, 1]},
+        {"theta": [0, 10, 20], "phi": [10, 95, 20], "l": [1, 1, 1]}]}"#;
+    assert_bad(job, &["set 1", "via-point 1", "95"]);
+}
+
+#[test]
+fn theta_not_increasing_and_c2_under_phi_are_reported() {
+    assert_bad(
+        r#"{"sets": [{"theta": [0, 10, 10], "phi": [10, 20, 30], "l": [1, 1, 1]}]}"#,
+        &["set 0", "via-point 2", "increase"],
+    );
+    assert_bad(
+        r#"{"tangents": "natural", "sets": [{"theta": [0, 10, 20], "phi": [10, 20, 30], "l": [1, 1, 1]}]}"#,
+        &["natural", "radial law `theta`"],
+    );
+}
+
+#[test]
+fn malformed_job_files_are_one_line_errors() {
+    assert_bad(
+        r#"{"sets": [], "tangent": "pchip"}"#,
+        &["unknown field `tangent`"],
+    );
+    assert_bad(
+        r#"{"sets": [{"theta": [0, 1], "phi": [1, 2], "l": [1, 1], "extra": 1}]}"#,
+        &["unknown field `extra`"],
+    );
+    assert_bad(
+        r#"{"tangents": "cubic", "sets": []}"#,
+        &["unknown tangent rule `cubic`"],
+    );
+    assert_bad(r#"{"sets": [ {"theta": [0, 1] "#, &["line 1"]);
+    assert_bad(
+        r#"{"time": {"law": "constant-rate", "omega": -1}, "sets": []}"#,
+        &["omega"],
+    );
+    assert_bad(
+        r#"{"tangents": "clamped", "sets": [{"theta": [0, 10], "phi": [10, 20], "l": [1, 1], "polar_tangents": [1]}]}"#,
+        &["clamped", "2 tangent"],
+    );
+}
+
+#[test]
+fn eval_needs_an_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "job.json", JOB);
+    let o = gnomon(&["eval", "--job", job.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+}

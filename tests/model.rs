@@ -1,0 +1,703 @@
+//! The model from first principles: via-points hit, continuity, L invariance, finite differences
+//! of P, the Euler–Lagrange equations of an independent Lagrangian, power balance, hand-worked
+//! cases, the paper example, and property tests.
+
+mod common;
+
+use common::*;
+use gnomon::eval::{self, Sample};
+use gnomon::plan::{Plan, RadialLaw, Rules};
+use gnomon::{Arm, GnomonError, TangentRule, TimeLaw, ViaPoints};
+use proptest::prelude::*;
+
+const RATE: TimeLaw = TimeLaw::ConstantRate { omega: 1.0 };
+
+/// Evaluates set 0 on segment `seg` at time t (so a knot can be read from either side).
+fn on_segment(plan: &Plan, seg: usize, arm: &Arm, t: f64) -> Sample {
+    eval::evaluate(&plan.headers[0], &plan.segments_of(0)[seg], arm, t)
+}
+
+/// Every (rules, law) pair the model allows on an open set, and on a closed one.
+fn combos(closed: bool) -> Vec<(Rules, RadialLaw)> {
+    let mut out = vec![];
+    for r in local_rules() {
+        out.push((Rules::both(r.clone()), RadialLaw::Phi));
+        out.push((Rules::both(r), RadialLaw::Theta));
+    }
+    let mut c2 = c2_rules();
+    if closed {
+        c2.push(TangentRule::Periodic);
+    }
+    for r in c2 {
+        out.push((Rules::both(r.clone()), RadialLaw::Theta));
+        out.push((
+            Rules {
+                polar: r,
+                radial: TangentRule::Pchip,
+            },
+            RadialLaw::Phi,
+        ));
+    }
+    out
+}
+
+fn check_via_points_hit(via: &ViaPoints, rules: &Rules, law: RadialLaw) {
+    let arm = Arm::default();
+    let plan = plan(via, rules.clone(), law, RATE);
+    for (i, t) in knot_times(via, 1.0).into_iter().enumerate() {
+        let s = eval::at(&plan, 0, &arm, t);
+        let want = [via.theta()[i], via.phi()[i], via.l()[i]];
+        for k in 0..3 {
+            assert_close(
+                s.q[k],
+                want[k],
+                1e-12,
+                &format!("{rules:?} {law:?} knot {i} q{k}"),
+            );
+        }
+    }
+}
+
+fn paper_like_open() -> ViaPoints {
+    ViaPoints::from_degrees(
+        &[0.0, 40.0, 95.0, 150.0, 200.0],
+        &[30.0, 50.0, 35.0, 42.0, 20.0],
+        &[0.9, 0.7, 1.2, 1.0, 0.8],
+    )
+    .unwrap()
+}
+
+#[test]
+fn via_points_are_hit_exactly_for_every_rule_and_law() {
+    for (rules, law) in combos(false) {
+        check_via_points_hit(&paper_like_open(), &rules, law);
+    }
+    for (rules, law) in combos(true) {
+        check_via_points_hit(&ViaPoints::paper(), &rules, law);
+    }
+}
+
+/// Left and right limits of q_d (and q_dd where `c2`) at each interior knot.
+fn check_continuity(via: &ViaPoints, rules: &Rules, law: RadialLaw, c2: bool) {
+    let arm = Arm::default();
+    let plan = plan(via, rules.clone(), law, RATE);
+    let times = knot_times(via, 1.0);
+    for i in 1..via.len() - 1 {
+        let left = on_segment(&plan, i - 1, &arm, times[i]);
+        let right = on_segment(&plan, i, &arm, times[i]);
+        for k in 0..3 {
+            assert_close(
+                left.q[k],
+                right.q[k],
+                1e-12,
+                &format!("{rules:?} C0 knot {i} q{k}"),
+            );
+            assert_close(
+                left.qd[k],
+                right.qd[k],
+                1e-10,
+                &format!("{rules:?} {law:?} C1 knot {i} qd{k}"),
+            );
+            if c2 {
+                assert_close(
+                    left.qdd[k],
+                    right.qdd[k],
+                    1e-9,
+                    &format!("{rules:?} C2 knot {i} qdd{k}"),
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn c1_at_every_knot_for_every_rule() {
+    for (rules, law) in combos(false) {
+        check_continuity(&paper_like_open(), &rules, law, false);
+    }
+}
+
+#[test]
+fn c2_at_every_knot_for_spline_rules_under_radial_theta() {
+    for r in c2_rules() {
+        check_continuity(&paper_like_open(), &Rules::both(r), RadialLaw::Theta, true);
+    }
+    check_continuity(
+        &ViaPoints::paper(),
+        &Rules::both(TangentRule::Periodic),
+        RadialLaw::Theta,
+        true,
+    );
+}
+
+#[test]
+fn closed_sets_are_c1_across_the_seam_and_periodic_c2() {
+    let arm = Arm::default();
+    let via = ViaPoints::paper();
+    let period = via.theta()[7] - via.theta()[0];
+    for (rules, law) in combos(true) {
+        let c2 = rules.polar == TangentRule::Periodic && law == RadialLaw::Theta;
+        if rules.polar.is_c2() && !c2 {
+            continue; // natural / not-a-knot / clamped do not know the seam
+        }
+        let plan = plan(&via, rules.clone(), law, RATE);
+        let start = eval::at(&plan, 0, &arm, 0.0);
+        let end = eval::at(&plan, 0, &arm, period);
+        for k in 0..3 {
+            assert_close(
+                start.qd[k],
+                end.qd[k],
+                1e-10,
+                &format!("{rules:?} {law:?} seam qd{k}"),
+            );
+            if c2 {
+                assert_close(
+                    start.qdd[k],
+                    end.qdd[k],
+                    1e-9,
+                    &format!("{rules:?} seam qdd{k}"),
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn trajectory_does_not_depend_on_the_projection_plane() {
+    let arm = Arm::default();
+    let via = paper_like_open();
+    for (rules, law) in combos(false) {
+        if matches!(rules.polar, TangentRule::Clamped { .. }) {
+            continue; // given end slopes dR/dtheta are tied to the plane they were given for
+        }
+        let mut a = Plan::new();
+        a.push(&via, &rules, law, RATE).unwrap();
+        let mut b = Plan::new();
+        b.push_with_plane(&via, &rules, law, RATE, 3.7).unwrap();
+        for k in 0..=40 {
+            let t = k as f64 * a.headers[0].duration / 40.0;
+            let (sa, sb) = (eval::at(&a, 0, &arm, t), eval::at(&b, 0, &arm, t));
+            for i in 0..3 {
+                assert_close(sa.p[i], sb.p[i], 1e-12, &format!("{rules:?} P{i} t={t}"));
+                assert_close(sa.a[i], sb.a[i], 1e-9, &format!("{rules:?} a{i} t={t}"));
+            }
+        }
+    }
+}
+
+/// Times strictly inside segments (away from the knots where a and j jump).
+fn interior_times(via: &ViaPoints, omega: f64) -> Vec<f64> {
+    let kt = knot_times(via, omega);
+    kt.windows(2)
+        .flat_map(|w| [0.3, 0.55, 0.8].map(|f| w[0] + f * (w[1] - w[0])))
+        .collect()
+}
+
+#[test]
+fn velocity_acceleration_and_jerk_match_finite_differences_of_p() {
+    let arm = Arm::default();
+    let via = paper_like_open();
+    for time in [RATE, TimeLaw::RestToRest { duration: 4.0 }] {
+        for (rules, law) in combos(false) {
+            let plan = plan(&via, rules.clone(), law, time);
+            let h = 1e-4;
+            let dur = plan.headers[0].duration;
+            // Interior times of the theta segments, mapped through the time law by bisection.
+            let offset =
+                |t: f64| gnomon::time::theta_offset(time.code(), plan.headers[0].span, dur, t).v;
+            for target in interior_times(&via, 1.0) {
+                let (mut lo, mut hi) = (0.0, dur);
+                for _ in 0..80 {
+                    let mid = 0.5 * (lo + hi);
+                    if offset(mid) < target {
+                        lo = mid
+                    } else {
+                        hi = mid
+                    }
+                }
+                let t = 0.5 * (lo + hi);
+                if t < 2.0 * h || t > dur - 2.0 * h {
+                    continue;
+                }
+                let s = |dt: f64| eval::at(&plan, 0, &arm, t + dt);
+                let (m2, m1, c, p1, p2) = (s(-2.0 * h), s(-h), s(0.0), s(h), s(2.0 * h));
+                let scale_v = 1.0 + max_abs(c.v);
+                let scale_a = 1.0 + max_abs(c.a);
+                let scale_j = 1.0 + max_abs(c.j);
+                for i in 0..3 {
+                    let v = (p1.p[i] - m1.p[i]) / (2.0 * h);
+                    let a = (p1.p[i] - 2.0 * c.p[i] + m1.p[i]) / (h * h);
+                    let j = (p2.p[i] - 2.0 * p1.p[i] + 2.0 * m1.p[i] - m2.p[i]) / (2.0 * h * h * h);
+                    let ja = (p1.a[i] - m1.a[i]) / (2.0 * h);
+                    let ctx = format!("{rules:?} {law:?} {time:?} t={t} axis {i}");
+                    assert_close(c.v[i], v, 1e-6 * scale_v, &format!("v {ctx}"));
+                    assert_close(c.a[i], a, 1e-4 * scale_a, &format!("a {ctx}"));
+                    assert_close(c.j[i], ja, 1e-5 * scale_j, &format!("j (from a) {ctx}"));
+                    assert_close(c.j[i], j, 2e-2 * scale_j, &format!("j (from P) {ctx}"));
+                    // q derivatives too
+                    let qd = (p1.q[i] - m1.q[i]) / (2.0 * h);
+                    assert_close(
+                        c.qd[i],
+                        qd,
+                        1e-6 * (1.0 + c.qd[i].abs()),
+                        &format!("qd {ctx}"),
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn forces_match_euler_lagrange_of_an_independent_lagrangian() {
+    let mut arm = Arm::default();
+    let via = paper_like_open();
+    for payload in [0.0, 0.7] {
+        arm.payload = payload;
+        for (rules, law) in combos(false) {
+            let plan = plan(
+                &via,
+                rules.clone(),
+                law,
+                TimeLaw::RestToRest { duration: 3.0 },
+            );
+            for k in 1..30 {
+                let t = k as f64 * 0.1;
+                let s = eval::at(&plan, 0, &arm, t);
+                let want = lagrange_forces(&arm, s.q, s.qd, s.qdd);
+                let scale = 1.0 + max_abs(want);
+                for i in 0..3 {
+                    assert_close(
+                        s.force[i],
+                        want[i],
+                        1e-6 * scale,
+                        &format!("Q{} {rules:?} t={t} mp={payload}", i + 1),
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn power_balance_q_dot_qd_equals_de_dt() {
+    let mut arm = Arm::default();
+    arm.payload = 0.3;
+    let via = paper_like_open();
+    for (rules, law) in combos(false) {
+        let plan = plan(&via, rules.clone(), law, RATE);
+        let energy = |t: f64| {
+            let s = eval::at(&plan, 0, &arm, t);
+            kinetic(&arm, s.q, s.qd) + potential(&arm, s.q)
+        };
+        for t in interior_times(&via, 1.0) {
+            let h = 1e-5;
+            let de_dt = (energy(t + h) - energy(t - h)) / (2.0 * h);
+            let s = eval::at(&plan, 0, &arm, t);
+            let p = s.power();
+            assert_close(
+                p,
+                de_dt,
+                1e-6 * (1.0 + p.abs()),
+                &format!("{rules:?} {law:?} t={t}"),
+            );
+        }
+    }
+}
+
+#[test]
+fn two_point_set_worked_by_hand() {
+    // theta 0 -> 1 rad, phi 0 -> 45 deg, l = 1, 1: L = 1, R = tan(phi) = 0 -> 1. With two knots every
+    // local rule gives the line R(theta) = theta, so phi = atan(theta) and l = 1 (flat).
+    let via = ViaPoints::new(
+        vec![0.0, 1.0],
+        vec![0.0, std::f64::consts::FRAC_PI_4],
+        vec![1.0, 1.0],
+    )
+    .unwrap();
+    let arm = Arm::default();
+    for r in [
+        TangentRule::Pchip,
+        TangentRule::CatmullRom,
+        TangentRule::Akima,
+    ] {
+        let plan = plan(&via, Rules::both(r), RadialLaw::Phi, RATE);
+        let s = eval::at(&plan, 0, &arm, 0.5);
+        let phi = 0.5f64.atan();
+        assert_close(s.q[1], phi, 1e-15, "phi");
+        assert_close(s.qd[1], 1.0 / 1.25, 1e-15, "phi_d = 1/(1+theta^2)");
+        assert_close(s.qdd[1], -2.0 * 0.5 / (1.25 * 1.25), 1e-15, "phi_dd");
+        assert_close(s.q[2], 1.0, 1e-15, "l");
+        let want = [
+            phi.sin() * 0.5f64.cos(),
+            phi.sin() * 0.5f64.sin(),
+            0.05 + phi.cos(),
+        ];
+        for i in 0..3 {
+            assert_close(s.p[i], want[i], 1e-15, "P");
+        }
+    }
+}
+
+#[test]
+fn static_forces_are_gravity_alone_at_rest() {
+    // Rest-to-rest at t = 0: every velocity and acceleration is 0, so Q1 = 0,
+    // Q2 = -g (m2 l2/2 + m3 (l - l3/2)) sin(phi), Q3 = g m3 cos(phi).
+    let via = paper_like_open();
+    let arm = Arm::default();
+    let plan = plan(
+        &via,
+        Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::RestToRest { duration: 5.0 },
+    );
+    let s = eval::at(&plan, 0, &arm, 0.0);
+    let (phi, l) = (30f64.to_radians(), 0.9);
+    assert_close(s.force[0], 0.0, 1e-15, "Q1");
+    assert_close(
+        s.force[1],
+        -9.81 * (1.2 * 0.325 + 0.9 * (l - 0.325)) * phi.sin(),
+        1e-12,
+        "Q2",
+    );
+    assert_close(s.force[2], 9.81 * 0.9 * phi.cos(), 1e-12, "Q3");
+    let end = eval::at(&plan, 0, &arm, 5.0);
+    assert!(
+        max_abs(end.qd) < 1e-12 && max_abs(end.v) < 1e-12,
+        "ends at rest"
+    );
+}
+
+#[test]
+fn paper_example_pchip_stays_in_reach_and_stops_polar_motion() {
+    let arm = Arm::default();
+    let via = ViaPoints::paper();
+    let plan = plan(&via, Rules::default(), RadialLaw::Phi, RATE);
+    let sum = eval::summary(&plan, 0, &arm, 4001);
+    assert!(sum.closed && sum.l_in_reach && sum.phi_in_range, "{sum:?}");
+    assert_close(sum.l_min, 0.65, 1e-12, "l_min touches l3");
+    assert_close(sum.l_max, 1.30, 1e-12, "l_max touches l2 + l3");
+    assert_close(
+        sum.duration,
+        2.0 * std::f64::consts::PI,
+        1e-12,
+        "T = 2 pi / omega",
+    );
+    // R zig-zags, so every interior pchip tangent is 0: phi_d = 0 at interior via-points.
+    for (i, t) in knot_times(&via, 1.0)
+        .into_iter()
+        .enumerate()
+        .skip(1)
+        .take(6)
+    {
+        let s = eval::at(&plan, 0, &arm, t);
+        assert!(
+            s.qd[1].abs() < 1e-14,
+            "phi_d at via-point {i} = {}",
+            s.qd[1]
+        );
+    }
+}
+
+#[test]
+fn paper_example_periodic_in_theta_leaves_the_reach() {
+    // MODEL §5: periodic R with periodic l(theta) is C2 and closed but reaches l = 0.60 m.
+    let arm = Arm::default();
+    let plan = plan(
+        &ViaPoints::paper(),
+        Rules::both(TangentRule::Periodic),
+        RadialLaw::Theta,
+        RATE,
+    );
+    let sum = eval::summary(&plan, 0, &arm, 4001);
+    assert!(!sum.l_in_reach, "{sum:?}");
+    assert!((sum.l_min - 0.60).abs() < 0.005, "l_min = {}", sum.l_min);
+}
+
+#[test]
+fn degenerate_segment_falls_back_to_theta_and_stays_c1() {
+    let arm = Arm::default();
+    let via = ViaPoints::from_degrees(
+        &[0.0, 50.0, 100.0, 160.0],
+        &[30.0, 40.0, 40.0, 25.0],
+        &[0.8, 1.0, 1.2, 0.9],
+    )
+    .unwrap();
+    for r in local_rules() {
+        let plan = plan(&via, Rules::both(r.clone()), RadialLaw::Phi, RATE);
+        assert_eq!(plan.headers[0].degenerate, 1);
+        check_via_points_hit(&via, &Rules::both(r.clone()), RadialLaw::Phi);
+        check_continuity(&via, &Rules::both(r.clone()), RadialLaw::Phi, false);
+        let sum = eval::summary(&plan, 0, &arm, 500);
+        assert_eq!(sum.degenerate_segments, 1);
+        assert!(sum.status == eval::Status::Ok);
+    }
+}
+
+#[test]
+fn summary_integrals_match_hand_quadrature() {
+    // Constant rate, phi constant (R constant), l constant: the tip runs on a circle of radius
+    // l sin(phi) at speed l sin(phi) omega. Path length = l sin(phi) * span.
+    let via = ViaPoints::from_degrees(&[0.0, 120.0, 240.0], &[30.0, 30.0, 30.0], &[1.0, 1.0, 1.0])
+        .unwrap();
+    let arm = Arm::default();
+    let plan = plan(
+        &via,
+        Rules::default(),
+        RadialLaw::Theta,
+        TimeLaw::ConstantRate { omega: 2.0 },
+    );
+    let sum = eval::summary(&plan, 0, &arm, 101);
+    let span = 240f64.to_radians();
+    assert_close(sum.duration, span / 2.0, 1e-15, "T");
+    assert_close(sum.path_length, 0.5 * span, 1e-12, "path");
+    assert_close(sum.peak_speed, 0.5 * 2.0, 1e-12, "speed");
+    assert_close(
+        sum.peak_accel,
+        0.5 * 4.0,
+        1e-12,
+        "centripetal a = r omega^2",
+    );
+    assert_close(sum.peak_jerk, 0.5 * 8.0, 1e-12, "jerk = r omega^3");
+    // theta_dd = 0 and phi, l fixed: Q1 = 0; Q3 = -(Jl/2) s^2 omega^2 + g m3 c, constant.
+    let d3 = 1.0 - 0.325;
+    let (s, c) = (0.5f64, 30f64.to_radians().cos());
+    let q3 = -(0.9 * d3) * s * s * 4.0 + 9.81 * 0.9 * c;
+    assert_close(sum.peak_force[2], q3.abs(), 1e-12, "Q3");
+    assert_close(sum.rms_force[2], q3.abs(), 1e-12, "rms Q3 of a constant");
+    assert!(
+        sum.energy.abs() < 1e-12 && sum.peak_power < 1e-12,
+        "no work: {sum:?}"
+    );
+}
+
+#[test]
+fn every_bad_input_class_has_its_own_error() {
+    let ok_phi = vec![0.5, 0.6];
+    let ok_l = vec![1.0, 1.1];
+    let e = |r: gnomon::Result<ViaPoints>| r.unwrap_err();
+    assert!(matches!(
+        e(ViaPoints::new(vec![0.0], vec![0.5], vec![1.0])),
+        GnomonError::TooFewViaPoints { count: 1, .. }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(vec![0.0, 1.0], vec![0.5], ok_l.clone())),
+        GnomonError::LengthMismatch { .. }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(
+            vec![0.0, f64::NAN],
+            ok_phi.clone(),
+            ok_l.clone()
+        )),
+        GnomonError::NonFinite {
+            index: 1,
+            field: "theta",
+            ..
+        }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(
+            vec![0.0, 1.0],
+            vec![0.5, f64::INFINITY],
+            ok_l.clone()
+        )),
+        GnomonError::NonFinite {
+            index: 1,
+            field: "phi",
+            ..
+        }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(vec![1.0, 1.0], ok_phi.clone(), ok_l.clone())),
+        GnomonError::ThetaNotIncreasing {
+            index: 1,
+            previous: 1.0,
+            value: 1.0,
+            ..
+        }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(vec![0.0, 1.0], vec![0.5, 1.6], ok_l.clone())),
+        GnomonError::PhiOutOfRange {
+            index: 1,
+            value: 1.6,
+            ..
+        }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(
+            vec![0.0, 1.0],
+            vec![-0.1, 0.5],
+            ok_l.clone()
+        )),
+        GnomonError::PhiOutOfRange { index: 0, .. }
+    ));
+    assert!(matches!(
+        e(ViaPoints::new(
+            vec![0.0, 1.0],
+            ok_phi.clone(),
+            vec![1.0, 0.0]
+        )),
+        GnomonError::LengthNotPositive { index: 1, .. }
+    ));
+    let via = ViaPoints::new(
+        vec![0.0, 1.0, 2.0],
+        vec![0.5, 0.6, 0.4],
+        vec![1.0, 1.1, 0.9],
+    )
+    .unwrap();
+    let push = |rules: Rules, law, time| Plan::single(&via, &rules, law, time).unwrap_err();
+    assert!(matches!(
+        push(Rules::both(TangentRule::Periodic), RadialLaw::Theta, RATE),
+        GnomonError::PeriodicOnOpenSet { .. }
+    ));
+    assert!(matches!(
+        push(
+            Rules {
+                polar: TangentRule::Pchip,
+                radial: TangentRule::Natural
+            },
+            RadialLaw::Phi,
+            RATE
+        ),
+        GnomonError::C2RuleUnderRadialPhi {
+            rule: "natural",
+            ..
+        }
+    ));
+    assert!(matches!(
+        push(
+            Rules::default(),
+            RadialLaw::Phi,
+            TimeLaw::ConstantRate { omega: 0.0 }
+        ),
+        GnomonError::BadOmega { .. }
+    ));
+    assert!(matches!(
+        push(
+            Rules::default(),
+            RadialLaw::Phi,
+            TimeLaw::RestToRest { duration: -1.0 }
+        ),
+        GnomonError::BadDuration { .. }
+    ));
+    let plan = Plan::single(&via, &Rules::default(), RadialLaw::Phi, RATE).unwrap();
+    assert!(matches!(
+        eval::samples(&plan, 0, &Arm::default(), 1),
+        Err(GnomonError::TooFewSamples { value: 1 })
+    ));
+    let mut arm = Arm::default();
+    arm.guide.izz = 1.0;
+    assert!(matches!(
+        arm.validate(),
+        Err(GnomonError::InertiaTriangle { body: "guide", .. })
+    ));
+    let mut arm = Arm::default();
+    arm.slider.mass = -1.0;
+    assert!(matches!(
+        arm.validate(),
+        Err(GnomonError::NegativeMass { body: "slider", .. })
+    ));
+    let mut arm = Arm::default();
+    arm.l2 = 0.0;
+    assert!(matches!(
+        arm.validate(),
+        Err(GnomonError::BadArmParameter { name: "l2", .. })
+    ));
+    assert!(Arm::default().validate().is_ok());
+    // The message names the set, the via-point and the value.
+    let msg = GnomonError::PhiOutOfRange {
+        set: 0,
+        index: 3,
+        value: 1.7,
+    }
+    .in_set(12)
+    .to_string();
+    assert!(
+        msg.contains("set 12") && msg.contains("via-point 3") && msg.contains("1.7"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn invalid_sets_keep_their_place_in_a_batch() {
+    let arm = Arm::default();
+    let mut plan = Plan::new();
+    plan.push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE)
+        .unwrap();
+    plan.push_invalid(ViaPoints::new(vec![0.0], vec![0.1], vec![1.0]).unwrap_err());
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::both(TangentRule::Periodic),
+        RadialLaw::Phi,
+        RATE,
+    )
+    .unwrap_err();
+    plan.push(&paper_like_open(), &Rules::default(), RadialLaw::Phi, RATE)
+        .unwrap();
+    let sums = eval::summaries(&plan, &arm, 200).unwrap();
+    let labels: Vec<&str> = sums.iter().map(|s| s.status.label()).collect();
+    assert_eq!(
+        labels,
+        ["ok", "too-few-via-points", "c2-rule-under-radial-phi", "ok"]
+    );
+    assert!(plan.status(2).unwrap().to_string().contains("set 2"));
+    let mut rows = vec![Sample::default(); 4 * 50];
+    let res = eval::batch_samples_into(&plan, &arm, 50, &mut rows).unwrap();
+    assert!(res[0].is_ok() && res[1].is_err() && res[2].is_err() && res[3].is_ok());
+    // Set 3 starts at its first via-point (theta 0, phi 30 deg, l 0.9); set 1's rows stay zero.
+    assert_close(
+        rows[3 * 50].q[1],
+        30f64.to_radians(),
+        1e-15,
+        "set 3 row 0 phi",
+    );
+    assert_close(rows[3 * 50].q[2], 0.9, 1e-15, "set 3 row 0 l");
+    assert!(rows[50..100].iter().all(|r| *r == Sample::default()));
+}
+
+#[test]
+fn summary_from_dense_samples_equals_summary_only_path() {
+    let arm = Arm::default();
+    let plan = plan(&ViaPoints::paper(), Rules::default(), RadialLaw::Phi, RATE);
+    let dense = eval::samples(&plan, 0, &arm, 777).unwrap();
+    assert_eq!(
+        eval::Summary::from_samples(&plan, 0, &arm, &dense),
+        eval::summary(&plan, 0, &arm, 777)
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_open_sets_hit_via_points_and_stay_finite(via in open_set(12), rule in 0usize..4, theta_law in any::<bool>()) {
+        let r = local_rules()[rule].clone();
+        let law = if theta_law { RadialLaw::Theta } else { RadialLaw::Phi };
+        check_via_points_hit(&via, &Rules::both(r.clone()), law);
+        let plan = plan(&via, Rules::both(r), law, RATE);
+        let rows = eval::samples(&plan, 0, &Arm::default(), 300).unwrap();
+        prop_assert!(rows.iter().all(Sample::is_finite));
+        let s = eval::summary(&plan, 0, &Arm::default(), 300);
+        prop_assert_eq!(s.status, eval::Status::Ok);
+    }
+
+    #[test]
+    fn random_closed_sets_are_c1_at_the_seam(via in closed_set(10), rule in 0usize..4) {
+        prop_assert!(via.is_closed());
+        let arm = Arm::default();
+        let plan = plan(&via, Rules::both(local_rules()[rule].clone()), RadialLaw::Phi, RATE);
+        let (a, b) = (eval::at(&plan, 0, &arm, 0.0), eval::at(&plan, 0, &arm, plan.headers[0].duration));
+        for k in 0..3 {
+            prop_assert!((a.qd[k] - b.qd[k]).abs() < 1e-9, "qd{} {} vs {}", k, a.qd[k], b.qd[k]);
+        }
+    }
+
+    #[test]
+    fn random_spline_sets_never_produce_nan(via in open_set(10), rule in 0usize..3) {
+        let plan = plan(&via, Rules::both(c2_rules()[rule].clone()), RadialLaw::Theta, TimeLaw::RestToRest { duration: 2.0 });
+        let rows = eval::samples(&plan, 0, &Arm::default(), 200).unwrap();
+        prop_assert!(rows.iter().all(Sample::is_finite));
+    }
+}
