@@ -138,7 +138,13 @@ impl Arm {
 
     /// The closed-form generalized forces of MODEL §7 at (q, q_d, q_dd), q = (theta, phi, l).
     pub fn forces(&self, q: [f64; 3], qd: [f64; 3], qdd: [f64; 3]) -> Forces {
-        let m = self.mass_terms(q[1], q[2]);
+        let (s, c) = q[1].sin_cos();
+        self.forces_sc(s, c, q[2], qd, qdd)
+    }
+
+    /// [`Arm::forces`] given `sin(phi)`, `cos(phi)` and l (the evaluator has them already).
+    pub fn forces_sc(&self, s: f64, c: f64, l: f64, qd: [f64; 3], qdd: [f64; 3]) -> Forces {
+        let m = self.mass_terms(s, c, l);
         let [td, pd, ld] = qd;
         let [tdd, pdd, ldd] = qdd;
         let (s, c) = (m.s, m.c);
@@ -151,18 +157,19 @@ impl Arm {
 
     /// Kinetic energy `1/2 q_d^T M(q) q_d` (J).
     pub fn kinetic_energy(&self, q: [f64; 3], qd: [f64; 3]) -> f64 {
-        let m = self.mass_terms(q[1], q[2]);
+        let (s, c) = q[1].sin_cos();
+        let m = self.mass_terms(s, c, q[2]);
         0.5 * (m.a * qd[0] * qd[0] + (m.j + m.iy) * qd[1] * qd[1] + m.m_axial * qd[2] * qd[2])
     }
 
     /// Potential energy of guide, slider and payload relative to the pivot height (J).
     pub fn potential_energy(&self, q: [f64; 3]) -> f64 {
-        let m = self.mass_terms(q[1], q[2]);
+        let (s, c) = q[1].sin_cos();
+        let m = self.mass_terms(s, c, q[2]);
         m.g * m.c
     }
 
-    fn mass_terms(&self, phi: f64, l: f64) -> MassTerms {
-        let (s, c) = phi.sin_cos();
+    fn mass_terms(&self, s: f64, c: f64, l: f64) -> MassTerms {
         let (g2, g3, mp) = (self.guide, self.slider, self.payload);
         let d3 = l - self.l3 / 2.0;
         let half2 = self.l2 / 2.0;

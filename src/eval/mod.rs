@@ -18,7 +18,7 @@ use rayon::prelude::*;
 /// One evaluated sample: time, joint coordinates and their derivatives, the end-effector in
 /// frame (0), and the generalized forces. SI units, radians.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Sample {
     /// s
     pub t: f64,
@@ -45,14 +45,10 @@ impl Sample {
             .sum::<f64>()
     }
 
-    /// Every field finite.
+    /// Every field finite (an OR over the fields, which the compiler vectorizes).
     pub fn is_finite(&self) -> bool {
-        self.t.is_finite()
-            && [
-                self.q, self.qd, self.qdd, self.p, self.v, self.a, self.j, self.force,
-            ]
-            .iter()
-            .all(|v| v.iter().all(|x| x.is_finite()))
+        let fields: &[f64; 25] = bytemuck::cast_ref(self);
+        !fields.iter().fold(false, |bad, x| bad | !x.is_finite())
     }
 }
 
@@ -70,10 +66,15 @@ pub fn locate(segments: &[Segment], x: f64, from: usize) -> usize {
     i
 }
 
-/// Evaluates one set at time `t` on segment `i` (see [`locate`]).
+/// Evaluates one set at time `t` on segment `seg` (see [`locate`]).
 pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample {
-    // §6 time law: theta(t) - theta_0 and, relative to the segment's knot, s = theta - theta_i.
     let offset = theta_offset(header.time_law, header.span, header.duration, t);
+    evaluate_offset(header, seg, arm, t, offset)
+}
+
+/// [`evaluate`] given the time law's `theta(t) - theta_0` jet (MODEL §6).
+fn evaluate_offset(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64, offset: Jet) -> Sample {
+    // Relative to the segment's knot: s = theta - theta_i.
     let s = Jet {
         v: offset.v - seg.theta_start,
         ..offset
@@ -87,12 +88,20 @@ pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample 
 
     // §4 direction: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i), no cancellation.
     let plane = header.plane;
-    let dphi = (rise * plane).atan2(plane * plane + r.v * seg.r[0]);
+    let den = plane * plane + r.v * seg.r[0];
+    // The denominator is positive unless R overshoots far below 0; atan of the ratio is then
+    // the same angle as atan2 and cheaper.
+    let dphi = if den > 0.0 {
+        (rise * plane / den).atan()
+    } else {
+        (rise * plane).atan2(den)
+    };
     let x = r.scale(1.0 / plane);
     let phi = x.atan_with(seg.phi_start + dphi);
     // sin and cos of phi = atan(x) are algebraic in x.
     let inv = 1.0 / (1.0 + x.v * x.v).sqrt();
-    let (sin_phi, cos_phi) = phi.sin_cos_with(x.v * inv, inv);
+    let (sp, cp) = (x.v * inv, inv);
+    let (sin_phi, cos_phi) = phi.sin_cos_with(sp, cp);
 
     // theta and its sine and cosine from the reduced knot angle (§10).
     let (ss, cs) = s.v.sin_cos();
@@ -131,7 +140,7 @@ pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample 
         v: [px.d1, py.d1, pz.d1],
         a: [px.d2, py.d2, pz.d2],
         j: [px.d3, py.d3, pz.d3],
-        force: arm.forces(q, qd, qdd),
+        force: arm.forces_sc(sp, cp, l.v, qd, qdd),
     }
 }
 
@@ -156,9 +165,12 @@ fn for_each_sample(
     let mut cursor = 0;
     for k in 0..samples {
         let t = sample_time(k, samples, header.duration);
-        let x = theta_offset(header.time_law, header.span, header.duration, t).v;
-        cursor = locate(segments, x, cursor);
-        f(k, &evaluate(header, &segments[cursor], arm, t));
+        let offset = theta_offset(header.time_law, header.span, header.duration, t);
+        cursor = locate(segments, offset.v, cursor);
+        f(
+            k,
+            &evaluate_offset(header, &segments[cursor], arm, t, offset),
+        );
     }
 }
 

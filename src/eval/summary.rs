@@ -169,7 +169,7 @@ pub struct Accumulator {
     l_max: f64,
     phi_min: f64,
     phi_max: f64,
-    finite: bool,
+    probe: f64,
     last_t: f64,
 }
 
@@ -179,8 +179,12 @@ impl Default for Accumulator {
     }
 }
 
+fn norm_sq(v: [f64; 3]) -> f64 {
+    v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
+}
+
 fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    norm_sq(v).sqrt()
 }
 
 impl Accumulator {
@@ -198,14 +202,13 @@ impl Accumulator {
             l_max: f64::NEG_INFINITY,
             phi_min: f64::INFINITY,
             phi_max: f64::NEG_INFINITY,
-            finite: true,
+            probe: 0.0,
             last_t: 0.0,
         }
     }
 
     /// Adds one sample with trapezoid weight `w` (s).
     pub fn push(&mut self, s: &Sample, w: f64) {
-        self.finite &= s.is_finite();
         let speed = norm(s.v);
         let power = s.power().abs();
         self.path += w * speed;
@@ -214,10 +217,14 @@ impl Accumulator {
             self.force_sq[i] += w * s.force[i] * s.force[i];
             self.peak_force[i] = self.peak_force[i].max(s.force[i].abs());
         }
+        // Peaks of squared norms; the roots are taken once in `finish`.
         self.peak_speed = self.peak_speed.max(speed);
-        self.peak_accel = self.peak_accel.max(norm(s.a));
-        self.peak_jerk = self.peak_jerk.max(norm(s.j));
+        self.peak_accel = self.peak_accel.max(norm_sq(s.a));
+        self.peak_jerk = self.peak_jerk.max(norm_sq(s.j));
         self.peak_power = self.peak_power.max(power);
+        // `max` drops NaN, sums keep it: this sum sees every input of a peak that is not
+        // already in a sum (q, a, jerk), so a non-finite sample cannot go unnoticed.
+        self.probe += s.q[1] + s.q[2] + norm_sq(s.a) + norm_sq(s.j);
         self.l_min = self.l_min.min(s.q[2]);
         self.l_max = self.l_max.max(s.q[2]);
         self.phi_min = self.phi_min.min(s.q[1]);
@@ -228,7 +235,8 @@ impl Accumulator {
     /// The summary of set `set` of `plan` from what was pushed.
     pub fn finish(self, plan: &Plan, set: usize, arm: &Arm) -> Summary {
         let h = &plan.headers[set];
-        if !self.finite {
+        let sums = self.path + self.energy + self.force_sq.iter().sum::<f64>() + self.probe;
+        if !sums.is_finite() {
             return Summary::invalid(&GnomonError::NonFiniteResult {
                 set,
                 what: "summary",
@@ -251,8 +259,8 @@ impl Accumulator {
             l_in_reach: l_min >= lo - REACH_TOL && l_max <= hi + REACH_TOL,
             phi_in_range: self.phi_min >= 0.0 && self.phi_max < FRAC_PI_2,
             peak_speed: self.peak_speed,
-            peak_accel: self.peak_accel,
-            peak_jerk: self.peak_jerk,
+            peak_accel: self.peak_accel.sqrt(),
+            peak_jerk: self.peak_jerk.sqrt(),
             peak_force: self.peak_force,
             rms_force: self.force_sq.map(rms),
             peak_power: self.peak_power,
