@@ -4,6 +4,7 @@ pub mod arm;
 pub mod error;
 pub mod eval;
 pub mod generate;
+pub mod gpu;
 pub mod hermite;
 pub mod io;
 pub mod jet;

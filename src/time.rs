@@ -72,11 +72,55 @@ pub fn theta_offset(code: u32, span: f64, duration: f64, t: f64) -> Jet {
     }
 }
 
+/// Taylor coefficients of `theta(t) - theta(t_0)` in `d = (t - t_0) / T` around `u_0 = t_0 / T`:
+/// `[c1, c2, c3, c4, c5]` with `theta - theta(t_0) = c1 d + c2 d^2 + ... + c5 d^5` exactly (the
+/// quintic has no higher terms). The GPU evaluates the time law in this local coordinate so
+/// that the short offset of a sample from its segment's first sample keeps its relative
+/// precision in f32 (MODEL §10 applied to time).
+pub fn local_polynomial(code: u32, span: f64, u0: f64) -> [f64; 5] {
+    if code == REST_TO_REST {
+        let u = u0;
+        [
+            span * 30.0 * u * u * (1.0 - u) * (1.0 - u),
+            span * 30.0 * u * (1.0 + u * (-3.0 + 2.0 * u)),
+            span * 10.0 * (1.0 + u * (-6.0 + 6.0 * u)),
+            span * 15.0 * (-1.0 + 2.0 * u),
+            span * 6.0,
+        ]
+    } else {
+        [span, 0.0, 0.0, 0.0, 0.0]
+    }
+}
+
 /// Time of sample `k` of `samples` (both ends included), from the integer index (MODEL §10).
 pub fn sample_time(k: usize, samples: usize, duration: f64) -> f64 {
     if k + 1 == samples {
         duration
     } else {
         k as f64 * duration / (samples - 1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_polynomial_reproduces_the_law_at_other_times() {
+        for code in [CONSTANT_RATE, REST_TO_REST] {
+            let (span, duration) = (5.5, 3.0);
+            for &u0 in &[0.0, 0.21, 0.5, 0.93] {
+                let base = theta_offset(code, span, duration, u0 * duration).v;
+                let c = local_polynomial(code, span, u0);
+                for &d in &[0.01, 0.05, 1.0 - u0] {
+                    let poly = d * (c[0] + d * (c[1] + d * (c[2] + d * (c[3] + d * c[4]))));
+                    let want = theta_offset(code, span, duration, (u0 + d) * duration).v - base;
+                    assert!(
+                        (poly - want).abs() < 1e-12,
+                        "code {code} u0 {u0} d {d}: {poly} vs {want}"
+                    );
+                }
+            }
+        }
     }
 }

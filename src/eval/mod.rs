@@ -5,7 +5,7 @@
 
 mod summary;
 
-pub use summary::{Accumulator, Status, Summary, Value, REACH_TOL};
+pub use summary::{Accumulator, AccumulatorParts, Status, Summary, Value, REACH_TOL};
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, Result};
@@ -152,6 +152,40 @@ pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Sample {
     evaluate(header, &segments[locate(segments, x, 0)], arm, t)
 }
 
+/// `theta(t_k) - theta_0` of sample `k` of `samples`: the one expression every path uses to
+/// place a sample (MODEL §6, §10).
+pub fn sample_offset(header: &SetHeader, k: usize, samples: usize) -> Jet {
+    let t = sample_time(k, samples, header.duration);
+    theta_offset(header.time_law, header.span, header.duration, t)
+}
+
+/// For each segment, the first sample index whose theta offset is at or past the segment's
+/// knot (the right limit of MODEL §3). Sample `k` belongs to the last segment whose start is
+/// `<= k`. The CPU and GPU both take a sample's segment from this table, so they agree on it
+/// even for a sample that lands within rounding of a knot, where a and Q jump.
+pub fn segment_starts(
+    header: &SetHeader,
+    segments: &[Segment],
+    samples: usize,
+    out: &mut Vec<u32>,
+) {
+    out.clear();
+    out.push(0);
+    for seg in &segments[1..] {
+        // Binary search on the monotone sample offsets: first k with offset >= theta_start.
+        let (mut lo, mut hi) = (0usize, samples);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if sample_offset(header, mid, samples).v >= seg.theta_start {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        out.push(lo as u32);
+    }
+}
+
 /// Calls `f(k, sample)` for the `samples` uniform samples of set `set`.
 fn for_each_sample(
     plan: &Plan,
@@ -162,15 +196,16 @@ fn for_each_sample(
 ) {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
-    let mut cursor = 0;
+    let mut starts = Vec::with_capacity(segments.len());
+    segment_starts(header, segments, samples, &mut starts);
+    let mut seg = 0;
     for k in 0..samples {
+        while seg + 1 < segments.len() && starts[seg + 1] as usize <= k {
+            seg += 1;
+        }
         let t = sample_time(k, samples, header.duration);
         let offset = theta_offset(header.time_law, header.span, header.duration, t);
-        cursor = locate(segments, offset.v, cursor);
-        f(
-            k,
-            &evaluate_offset(header, &segments[cursor], arm, t, offset),
-        );
+        f(k, &evaluate_offset(header, &segments[seg], arm, t, offset));
     }
 }
 

@@ -161,6 +161,7 @@ pub struct Accumulator {
     force_sq: [f64; 3],
     energy: f64,
     peak_speed: f64,
+    /// Squared norms until `finish`.
     peak_accel: f64,
     peak_jerk: f64,
     peak_force: [f64; 3],
@@ -187,7 +188,45 @@ fn norm(v: [f64; 3]) -> f64 {
     norm_sq(v).sqrt()
 }
 
+/// The raw sums and extremes of an [`Accumulator`], as the GPU's summary kernel returns them.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct AccumulatorParts {
+    pub path: f64,
+    pub energy: f64,
+    pub force_sq: [f64; 3],
+    pub probe: f64,
+    pub peak_speed: f64,
+    pub peak_accel_sq: f64,
+    pub peak_jerk_sq: f64,
+    pub peak_force: [f64; 3],
+    pub peak_power: f64,
+    pub l_min: f64,
+    pub l_max: f64,
+    pub phi_min: f64,
+    pub phi_max: f64,
+}
+
 impl Accumulator {
+    /// An accumulator from sums and extremes computed elsewhere (the GPU).
+    pub fn from_parts(p: AccumulatorParts) -> Self {
+        Accumulator {
+            path: p.path,
+            force_sq: p.force_sq,
+            energy: p.energy,
+            peak_speed: p.peak_speed,
+            peak_accel: p.peak_accel_sq,
+            peak_jerk: p.peak_jerk_sq,
+            peak_force: p.peak_force,
+            peak_power: p.peak_power,
+            l_min: p.l_min,
+            l_max: p.l_max,
+            phi_min: p.phi_min,
+            phi_max: p.phi_max,
+            probe: p.probe,
+            last_t: 0.0,
+        }
+    }
+
     pub fn new() -> Self {
         Accumulator {
             path: 0.0,

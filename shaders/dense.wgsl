@@ -1,0 +1,38 @@
+// Dense samples: one invocation per (set, sample), struct-of-arrays output.
+// Column c of the output holds field c of every sample of the chunk:
+//   0 t | 1-3 q | 4-6 q_d | 7-9 q_dd | 10-12 P | 13-15 v | 16-18 a | 19-21 jerk | 22-24 Q
+// (the sample CSV's columns after `set`; src/gpu/mod.rs reads them back in that order).
+
+override WG: u32 = 64u;
+
+@group(0) @binding(3) var<storage, read_write> columns: array<f32>;
+
+fn put3(col: u32, n: u32, i: u32, v: vec3<f32>) {
+    columns[col * n + i] = v.x;
+    columns[(col + 1u) * n + i] = v.y;
+    columns[(col + 2u) * n + i] = v.z;
+}
+
+@compute @workgroup_size(WG)
+fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
+    let n = params.set_count * params.samples;
+    let i = group_index(wid) * WG + lid;
+    if (i >= n) {
+        return;
+    }
+    let header = sets[i / params.samples];
+    let k = i % params.samples;
+    if (header.valid == 0u) {
+        return; // the host zeroes invalid sets' rows and reports their status
+    }
+    let s = evaluate(header, k);
+    columns[i] = s.t;
+    put3(1u, n, i, s.q);
+    put3(4u, n, i, s.qd);
+    put3(7u, n, i, s.qdd);
+    put3(10u, n, i, s.p);
+    put3(13u, n, i, s.v);
+    put3(16u, n, i, s.a);
+    put3(19u, n, i, s.j);
+    put3(22u, n, i, s.force);
+}

@@ -1,0 +1,163 @@
+//! The f32 twins of the packed layout (`src/plan.rs`) that the shaders declare in
+//! `shaders/common.wgsl`. Every struct is asserted to have WGSL's size and field offsets
+//! (WGSL `vec4<f32>` is 16-byte aligned; plain `[f32; 4]` is not, so offsets are checked).
+
+use crate::arm::Arm;
+use crate::eval;
+use crate::plan::{Segment, SetHeader};
+use crate::time;
+use bytemuck::{Pod, Zeroable};
+use std::mem::{offset_of, size_of};
+
+/// WGSL `SetHeader` (20 bytes, array stride 20: all fields are 4-byte scalars).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuSet {
+    pub first_segment: u32,
+    pub segment_count: u32,
+    pub valid: u32,
+    /// Projection plane distance L (m).
+    pub plane: f32,
+    /// T (s).
+    pub duration: f32,
+}
+
+/// WGSL `Segment` (96 bytes; the vec4 fields at 16, 48, 64, 80 as WGSL's alignment puts them).
+///
+/// Besides the Hermite coefficients it carries, for the sample count of the call, the time law
+/// as a local polynomial: `theta - theta_i = c0 + c1 d + ... + c5 d^5` with
+/// `d = (k - first_sample) / (S - 1)`, so f32 never forms `theta(t) - theta_i` by cancellation.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuSegment {
+    /// theta_i (rad), for the q output only.
+    pub theta_knot: f32,
+    pub h_theta: f32,
+    pub sin_theta: f32,
+    pub cos_theta: f32,
+    pub r: [f32; 4],
+    pub phi_start: f32,
+    pub h_phi: f32,
+    pub l_in_theta: u32,
+    pub first_sample: u32,
+    pub l: [f32; 4],
+    /// c0, c1, c2, c3 of the local time polynomial.
+    pub time_lo: [f32; 4],
+    /// c4, c5, 0, 0.
+    pub time_hi: [f32; 4],
+}
+
+/// WGSL `Params` (uniform, 64 bytes): the dispatch and the arm's constant terms (MODEL §7).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuParams {
+    pub set_count: u32,
+    pub samples: u32,
+    pub groups_x: u32,
+    pub _pad0: u32,
+    pub l1: f32,
+    pub gravity: f32,
+    pub half_l3: f32,
+    pub i1z: f32,
+    pub ix: f32,
+    pub iy: f32,
+    pub iz: f32,
+    pub m2_half: f32,
+    pub m2_half_sq: f32,
+    pub m3: f32,
+    pub mp: f32,
+    pub _pad1: f32,
+}
+
+/// WGSL `Partial` of `summary.wgsl` (68 bytes): the raw accumulator of one set.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+pub struct GpuPartial {
+    /// path, energy, Q1^2, Q2^2, Q3^2 (trapezoid sums), probe
+    pub sums: [f32; 6],
+    /// |v|, |a|^2, |j|^2, |Q1|, |Q2|, |Q3|, |Q . q_d|, -l_min, l_max, -phi_min, phi_max
+    pub maxs: [f32; 11],
+}
+
+/// Columns of the dense kernel's struct-of-arrays output (t, q, q_d, q_dd, P, v, a, j, Q).
+pub const DENSE_COLUMNS: usize = 25;
+
+const _: () = {
+    assert!(size_of::<GpuSet>() == 20);
+    assert!(size_of::<GpuSegment>() == 96);
+    assert!(offset_of!(GpuSegment, r) == 16);
+    assert!(offset_of!(GpuSegment, phi_start) == 32);
+    assert!(offset_of!(GpuSegment, first_sample) == 44);
+    assert!(offset_of!(GpuSegment, l) == 48);
+    assert!(offset_of!(GpuSegment, time_lo) == 64);
+    assert!(offset_of!(GpuSegment, time_hi) == 80);
+    assert!(size_of::<GpuParams>() == 64);
+    assert!(offset_of!(GpuParams, l1) == 16);
+    assert!(offset_of!(GpuParams, mp) == 56);
+    assert!(size_of::<GpuPartial>() == 68);
+    assert!(offset_of!(GpuPartial, maxs) == 24);
+};
+
+impl GpuSet {
+    /// `first_segment` is rebased to the chunk's segment table.
+    pub fn new(h: &SetHeader, valid: bool, chunk_first_segment: u32) -> Self {
+        GpuSet {
+            first_segment: h.first_segment - chunk_first_segment,
+            segment_count: h.segment_count,
+            valid: (valid && h.segment_count > 0) as u32,
+            plane: h.plane as f32,
+            duration: h.duration as f32,
+        }
+    }
+}
+
+impl GpuSegment {
+    /// Segment `seg` of a set with header `h`, whose first sample (of `samples`) is `first`.
+    pub fn new(h: &SetHeader, seg: &Segment, first: u32, samples: usize) -> Self {
+        let f = |a: [f64; 4]| a.map(|x| x as f32);
+        // Time law around the segment's first sample, in f64 here (time::local_polynomial).
+        let k = first as usize;
+        let c0 = eval::sample_offset(h, k, samples).v - seg.theta_start;
+        let u0 = time::sample_time(k, samples, h.duration) / h.duration;
+        let [c1, c2, c3, c4, c5] = time::local_polynomial(h.time_law, h.span, u0);
+        GpuSegment {
+            theta_knot: (h.theta0 + seg.theta_start) as f32,
+            h_theta: seg.h_theta as f32,
+            sin_theta: seg.sin_theta as f32,
+            cos_theta: seg.cos_theta as f32,
+            r: f(seg.r),
+            phi_start: seg.phi_start as f32,
+            h_phi: seg.h_phi as f32,
+            l_in_theta: seg.l_in_theta,
+            first_sample: first,
+            l: f(seg.l),
+            time_lo: f([c0, c1, c2, c3]),
+            time_hi: f([c4, c5, 0.0, 0.0]),
+        }
+    }
+}
+
+impl GpuParams {
+    pub fn new(arm: &Arm, set_count: u32, samples: u32, groups_x: u32) -> Self {
+        let (g, s) = (arm.guide, arm.slider);
+        let half2 = arm.l2 / 2.0;
+        GpuParams {
+            set_count,
+            samples,
+            groups_x,
+            _pad0: 0,
+            l1: arm.l1 as f32,
+            gravity: arm.gravity as f32,
+            half_l3: (arm.l3 / 2.0) as f32,
+            i1z: arm.column.izz as f32,
+            ix: (g.ixx + s.ixx) as f32,
+            iy: (g.iyy + s.iyy) as f32,
+            iz: (g.izz + s.izz) as f32,
+            m2_half: (g.mass * half2) as f32,
+            m2_half_sq: (g.mass * half2 * half2) as f32,
+            m3: s.mass as f32,
+            mp: arm.payload as f32,
+            _pad1: 0.0,
+        }
+    }
+}

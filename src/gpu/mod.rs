@@ -1,0 +1,766 @@
+//! The GPU batch evaluator (wgpu, f32): dense samples and per-set summaries for many sets at
+//! once, checked against the f64 reference in `tests/gpu.rs`.
+//!
+//! One [`GpuEvaluator`] holds the device, both pipelines, the bind-group layout and a pool of
+//! two buffer slots, all made once and reused. A call splits its sets into chunks that respect
+//! the adapter's limits; chunk i+1 is uploaded and submitted before chunk i is read back, so
+//! upload, compute and readback overlap. Host memory per call is bounded by two chunks.
+
+pub mod layout;
+
+use crate::arm::Arm;
+use crate::error::{GnomonError, Result};
+use crate::eval::{self, Accumulator, Sample, Summary};
+use crate::plan::Plan;
+use layout::{GpuParams, GpuPartial, GpuSegment, GpuSet, DENSE_COLUMNS};
+use std::sync::mpsc;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
+const DENSE_WGSL: &str = include_str!("../../shaders/dense.wgsl");
+const SUMMARY_WGSL: &str = include_str!("../../shaders/summary.wgsl");
+
+/// Largest workgroup the summary kernel's shared arrays hold (`MAX_WG` in summary.wgsl).
+pub const MAX_WORKGROUP: u32 = 128;
+
+/// How to set up the evaluator.
+#[derive(Clone, Debug)]
+pub struct GpuOptions {
+    /// Invocations per workgroup, a power of two in 32..=128 (default 64, chosen by measurement:
+    /// see the README).
+    pub workgroup_size: u32,
+    /// Upper bound on one chunk's largest buffer (bytes); the adapter's limits cap it too.
+    /// Tests lower it to force many chunks.
+    pub max_chunk_bytes: u64,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            workgroup_size: 64,
+            max_chunk_bytes: 128 << 20,
+        }
+    }
+}
+
+/// What the evaluator runs on.
+#[derive(Clone, Debug)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub software: bool,
+    pub driver: String,
+    pub max_storage_binding: u64,
+    pub max_workgroups_per_dim: u32,
+    pub timestamps: bool,
+}
+
+impl std::fmt::Display for AdapterSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} ({}, {}{})",
+            self.name,
+            self.backend,
+            if self.software {
+                "software"
+            } else {
+                "hardware"
+            },
+            if self.driver.is_empty() {
+                String::new()
+            } else {
+                format!(", {}", self.driver)
+            }
+        )
+    }
+}
+
+/// Buffers of one in-flight chunk.
+struct Slot {
+    params: wgpu::Buffer,
+    sets: wgpu::Buffer,
+    segments: wgpu::Buffer,
+    output: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    query_resolve: Option<wgpu::Buffer>,
+    /// Capacities in bytes (sets, segments, output).
+    caps: (u64, u64, u64),
+}
+
+/// A chunk of sets to evaluate: indices into the plan.
+struct Chunk {
+    sets: Vec<usize>,
+}
+
+pub struct GpuEvaluator {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    adapter: AdapterSummary,
+    layout: wgpu::BindGroupLayout,
+    dense: wgpu::ComputePipeline,
+    summary: wgpu::ComputePipeline,
+    query_set: Option<wgpu::QuerySet>,
+    timestamp_period_ns: f64,
+    workgroup_size: u32,
+    chunk_bytes: u64,
+    max_dim: u32,
+    slots: Mutex<Vec<Slot>>,
+    errors: Arc<Mutex<Vec<String>>>,
+    lost: Arc<Mutex<Option<String>>>,
+    kernel_ns: Mutex<Option<f64>>,
+}
+
+const HINT: &str = "install a Vulkan driver (for a software one: apt-get install \
+    mesa-vulkan-drivers libvulkan1, then WGPU_BACKEND=vulkan), or use --backend cpu";
+
+fn device_type_name(t: wgpu::DeviceType) -> &'static str {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => "discrete GPU",
+        wgpu::DeviceType::IntegratedGpu => "integrated GPU",
+        wgpu::DeviceType::VirtualGpu => "virtual GPU",
+        wgpu::DeviceType::Cpu => "CPU (software)",
+        wgpu::DeviceType::Other => "other",
+    }
+}
+
+/// Hardware first, software (lavapipe, llvmpipe, WARP) last.
+fn adapter_rank(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+impl GpuEvaluator {
+    /// Picks the best adapter (hardware before software; `WGPU_BACKEND` and the other wgpu
+    /// environment variables are honoured), requests its full limits, and builds the pipelines.
+    pub fn new(opts: GpuOptions) -> Result<Self> {
+        let wg = opts.workgroup_size;
+        if !(32..=MAX_WORKGROUP).contains(&wg) || !wg.is_power_of_two() {
+            return Err(GnomonError::Gpu {
+                while_doing: "configuring",
+                message: format!(
+                    "workgroup size {wg} is not a power of two in 32..={MAX_WORKGROUP}"
+                ),
+            });
+        }
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+        adapters.sort_by_key(|a| adapter_rank(a.get_info().device_type));
+        let adapter = adapters
+            .into_iter()
+            .next()
+            .ok_or_else(|| GnomonError::NoAdapter {
+                hint: HINT.to_string(),
+            })?;
+        let info = adapter.get_info();
+        let limits = adapter.limits();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let features = if timestamps {
+            wgpu::Features::TIMESTAMP_QUERY
+        } else {
+            wgpu::Features::empty()
+        };
+        // The defaults are lower than what adapters offer (128 MiB storage bindings on lavapipe):
+        // ask for the adapter's own limits explicitly.
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("gnomon"),
+            required_features: features,
+            required_limits: limits.clone(),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| GnomonError::DeviceRequest {
+            message: e.to_string(),
+            hint: HINT.to_string(),
+        })?;
+
+        // Errors wgpu would otherwise panic on are collected and turned into typed errors.
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            sink.lock().unwrap().push(e.to_string());
+        }));
+        let lost = Arc::new(Mutex::new(None));
+        let lost_sink = lost.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            *lost_sink.lock().unwrap() = Some(format!("{reason:?}: {message}"));
+        });
+
+        let storage = |binding, read_only| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only },
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("gnomon bindings"),
+            entries: &[
+                wgpu::BindGroupLayoutEntry {
+                    binding: 0,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty: wgpu::BufferBindingType::Uniform,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                },
+                storage(1, true),
+                storage(2, true),
+                storage(3, false),
+            ],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("gnomon pipeline layout"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = |label: &str, kernel: &str| {
+            let source = format!("{COMMON_WGSL}\n{kernel}");
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: Some(&pipeline_layout),
+                module: &module,
+                entry_point: Some("main"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[("WG", wg as f64)],
+                    zero_initialize_workgroup_memory: false,
+                },
+                cache: None,
+            })
+        };
+        let dense = pipeline("gnomon dense", DENSE_WGSL);
+        let summary = pipeline("gnomon summary", SUMMARY_WGSL);
+        let query_set = timestamps.then(|| {
+            device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("gnomon timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: 4,
+            })
+        });
+        let max_binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        let evaluator = GpuEvaluator {
+            adapter: AdapterSummary {
+                name: info.name.clone(),
+                backend: format!("{:?}", info.backend),
+                device_type: device_type_name(info.device_type).to_string(),
+                software: info.device_type == wgpu::DeviceType::Cpu,
+                driver: format!("{} {}", info.driver, info.driver_info)
+                    .trim()
+                    .to_string(),
+                max_storage_binding: max_binding,
+                max_workgroups_per_dim: limits.max_compute_workgroups_per_dimension,
+                timestamps,
+            },
+            timestamp_period_ns: queue.get_timestamp_period() as f64,
+            device,
+            queue,
+            layout,
+            dense,
+            summary,
+            query_set,
+            workgroup_size: wg,
+            chunk_bytes: opts.max_chunk_bytes.min(max_binding).max(1 << 16),
+            max_dim: limits.max_compute_workgroups_per_dimension.max(1),
+            slots: Mutex::new(Vec::new()),
+            errors,
+            lost,
+            kernel_ns: Mutex::new(None),
+        };
+        evaluator.check("building the pipelines")?;
+        Ok(evaluator)
+    }
+
+    pub fn adapter(&self) -> &AdapterSummary {
+        &self.adapter
+    }
+
+    pub fn workgroup_size(&self) -> u32 {
+        self.workgroup_size
+    }
+
+    /// GPU time of the kernels of the last call (timestamp queries), if the adapter has them.
+    pub fn last_kernel_seconds(&self) -> Option<f64> {
+        self.kernel_ns.lock().unwrap().map(|ns| ns * 1e-9)
+    }
+
+    /// Raises errors collected from wgpu since the last check.
+    fn check(&self, while_doing: &'static str) -> Result<()> {
+        if let Some(message) = self.lost.lock().unwrap().clone() {
+            return Err(GnomonError::DeviceLost { message });
+        }
+        let mut errors = self.errors.lock().unwrap();
+        if let Some(message) = errors.first().cloned() {
+            errors.clear();
+            if message.to_lowercase().contains("out of memory") {
+                return Err(GnomonError::GpuOutOfMemory {
+                    while_doing,
+                    hint: "lower the chunk size or the sample count".into(),
+                });
+            }
+            return Err(GnomonError::Gpu {
+                while_doing,
+                message,
+            });
+        }
+        Ok(())
+    }
+
+    /// Summaries of every set of `plan` over `samples` uniform samples (the sweep path):
+    /// nothing per sample leaves the GPU. Invalid sets get their status, the others are
+    /// evaluated.
+    pub fn summaries(&self, plan: &Plan, arm: &Arm, samples: usize) -> Result<Vec<Summary>> {
+        check_samples(samples)?;
+        let per_set = std::mem::size_of::<GpuPartial>() as u64;
+        let all: Vec<usize> = (0..plan.len()).collect();
+        let chunks = self.chunks(plan, &all, per_set);
+        let mut out: Vec<Summary> = Vec::with_capacity(plan.len());
+        self.run(
+            plan,
+            arm,
+            samples,
+            Kernel::Summary,
+            chunks,
+            |chunk, bytes| {
+                let parts: &[GpuPartial] =
+                    bytemuck::cast_slice(&bytes[..chunk.sets.len() * per_set as usize]);
+                for (&set, p) in chunk.sets.iter().zip(parts) {
+                    out.push(match plan.status(set) {
+                        Some(e) => Summary::invalid(e),
+                        None => partial_to_accumulator(p).finish(plan, set, arm),
+                    });
+                }
+            },
+        )?;
+        Ok(out)
+    }
+
+    /// Dense samples of the chosen sets of `plan` into `out` (sets.len() x samples, in the
+    /// order of `sets`). Returns each set's result; failed sets keep zeroed rows.
+    pub fn samples_into(
+        &self,
+        plan: &Plan,
+        sets: &[usize],
+        arm: &Arm,
+        samples: usize,
+        out: &mut [Sample],
+    ) -> Result<Vec<Result<()>>> {
+        check_samples(samples)?;
+        let expected = sets.len() * samples;
+        if out.len() != expected {
+            return Err(GnomonError::BufferSize {
+                expected,
+                got: out.len(),
+            });
+        }
+        let per_set = (samples * DENSE_COLUMNS * 4) as u64;
+        if per_set > self.chunk_bytes {
+            return Err(GnomonError::Gpu {
+                while_doing: "planning chunks",
+                message: format!(
+                    "{samples} samples of one set need {per_set} bytes, more than the {} bytes one chunk may hold",
+                    self.chunk_bytes
+                ),
+            });
+        }
+        let chunks = self.chunks(plan, sets, per_set);
+        let mut results = Vec::with_capacity(sets.len());
+        let mut row = 0;
+        self.run(plan, arm, samples, Kernel::Dense, chunks, |chunk, bytes| {
+            let n = chunk.sets.len() * samples;
+            let cols: &[f32] = bytemuck::cast_slice(&bytes[..n * DENSE_COLUMNS * 4]);
+            for (j, &set) in chunk.sets.iter().enumerate() {
+                let rows = &mut out[row * samples..(row + 1) * samples];
+                row += 1;
+                if let Some(e) = plan.status(set) {
+                    rows.fill(Sample::default());
+                    results.push(Err(e.clone()));
+                    continue;
+                }
+                for (k, r) in rows.iter_mut().enumerate() {
+                    *r = read_sample(cols, n, j * samples + k);
+                }
+                results.push(match rows.iter().find(|s| !s.is_finite()) {
+                    Some(bad) => {
+                        let t = bad.t;
+                        rows.fill(Sample::default());
+                        Err(GnomonError::NonFiniteResult {
+                            set,
+                            what: "GPU sample",
+                            t,
+                        })
+                    }
+                    None => Ok(()),
+                });
+            }
+        })?;
+        Ok(results)
+    }
+
+    /// Splits `sets` into chunks whose output (`per_set` bytes a set) and segment table fit
+    /// one chunk's buffers.
+    fn chunks(&self, plan: &Plan, sets: &[usize], per_set: u64) -> Vec<Chunk> {
+        let seg_bytes = std::mem::size_of::<GpuSegment>() as u64;
+        let set_bytes = std::mem::size_of::<GpuSet>() as u64;
+        let mut chunks = vec![];
+        let mut cur = Chunk { sets: vec![] };
+        let (mut out_b, mut seg_b) = (0u64, 0u64);
+        for &s in sets {
+            let segs = plan.headers[s].segment_count as u64 * seg_bytes;
+            let full = out_b + per_set > self.chunk_bytes
+                || seg_b + segs > self.chunk_bytes
+                || (cur.sets.len() as u64 + 1) * set_bytes > self.chunk_bytes;
+            if full && !cur.sets.is_empty() {
+                chunks.push(std::mem::replace(&mut cur, Chunk { sets: vec![] }));
+                out_b = 0;
+                seg_b = 0;
+            }
+            cur.sets.push(s);
+            out_b += per_set;
+            seg_b += segs;
+        }
+        if !cur.sets.is_empty() {
+            chunks.push(cur);
+        }
+        chunks
+    }
+
+    /// A slot whose buffers hold at least these byte counts.
+    fn slot(&self, slots: &mut Vec<Slot>, index: usize, need: (u64, u64, u64)) -> Result<()> {
+        let fits = slots
+            .get(index)
+            .is_some_and(|s| s.caps.0 >= need.0 && s.caps.1 >= need.1 && s.caps.2 >= need.2);
+        if fits {
+            return Ok(());
+        }
+        // Grow to the chunk limit at once so later chunks (and calls) reuse the slot.
+        let caps = (
+            need.0
+                .max(4096)
+                .next_power_of_two()
+                .min(self.chunk_bytes.max(need.0)),
+            need.1
+                .max(4096)
+                .next_power_of_two()
+                .min(self.chunk_bytes.max(need.1)),
+            need.2
+                .max(4096)
+                .next_power_of_two()
+                .min(self.chunk_bytes.max(need.2)),
+        );
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+        let buffer = |label, size, usage| {
+            self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        use wgpu::BufferUsages as U;
+        let slot = Slot {
+            params: buffer("params", 64, U::UNIFORM | U::COPY_DST),
+            sets: buffer("sets", caps.0, U::STORAGE | U::COPY_DST),
+            segments: buffer("segments", caps.1, U::STORAGE | U::COPY_DST),
+            output: buffer("output", caps.2, U::STORAGE | U::COPY_SRC),
+            readback: buffer("readback", caps.2 + 256, U::MAP_READ | U::COPY_DST),
+            query_resolve: self
+                .query_set
+                .as_ref()
+                .map(|_| buffer("timestamps", 256, U::QUERY_RESOLVE | U::COPY_SRC)),
+            caps,
+        };
+        if pollster::block_on(scope.pop()).is_some() {
+            return Err(GnomonError::GpuOutOfMemory {
+                while_doing: "allocating chunk buffers",
+                hint: format!(
+                    "{} bytes a chunk were asked for; lower max_chunk_bytes or the sample count",
+                    caps.0 + caps.1 + 2 * caps.2
+                ),
+            });
+        }
+        self.check("allocating chunk buffers")?;
+        if index < slots.len() {
+            slots[index] = slot;
+        } else {
+            slots.push(slot);
+        }
+        Ok(())
+    }
+
+    /// Folds `groups` workgroups into a 2-D grid within the per-dimension limit, as square as
+    /// needed and no wider: x * y >= groups with x <= max_dim, waste < y.
+    fn fold(&self, groups: u32) -> (u32, u32) {
+        if groups <= self.max_dim {
+            return (groups.max(1), 1);
+        }
+        let y = groups.div_ceil(self.max_dim);
+        (groups.div_ceil(y), y)
+    }
+
+    /// Uploads, dispatches and reads back the chunks, two in flight; `consume` gets each
+    /// chunk's readback bytes in order.
+    fn run(
+        &self,
+        plan: &Plan,
+        arm: &Arm,
+        samples: usize,
+        kernel: Kernel,
+        chunks: Vec<Chunk>,
+        mut consume: impl FnMut(&Chunk, &[u8]),
+    ) -> Result<()> {
+        let mut slots = self.slots.lock().unwrap();
+        let mut pending: Option<InFlight> = None;
+        let mut kernel_ns = 0.0;
+        let mut starts = Vec::new();
+        for (ci, chunk) in chunks.into_iter().enumerate() {
+            let index = ci % 2;
+            // Pack the chunk: sets rebased onto the chunk's own segment table.
+            let mut gsets = Vec::with_capacity(chunk.sets.len());
+            let mut gsegs = Vec::new();
+            for &s in &chunk.sets {
+                let h = &plan.headers[s];
+                let base = h.first_segment - gsegs.len() as u32;
+                gsets.push(GpuSet::new(h, plan.status(s).is_none(), base));
+                if plan.status(s).is_none() {
+                    let segs = plan.segments_of(s);
+                    eval::segment_starts(h, segs, samples, &mut starts);
+                    gsegs.extend(
+                        segs.iter()
+                            .zip(&starts)
+                            .map(|(g, &k)| GpuSegment::new(h, g, k, samples)),
+                    );
+                }
+            }
+            if gsegs.is_empty() {
+                gsegs.push(GpuSegment::default()); // bindings may not be empty
+            }
+            let out_bytes = match kernel {
+                Kernel::Dense => (chunk.sets.len() * samples * DENSE_COLUMNS * 4) as u64,
+                Kernel::Summary => (chunk.sets.len() * std::mem::size_of::<GpuPartial>()) as u64,
+            };
+            let set_bytes = std::mem::size_of_val(&gsets[..]) as u64;
+            let seg_bytes = std::mem::size_of_val(&gsegs[..]) as u64;
+            self.slot(&mut slots, index, (set_bytes, seg_bytes, out_bytes))?;
+            let slot = &slots[index];
+            let groups = match kernel {
+                Kernel::Dense => ((chunk.sets.len() * samples) as u64)
+                    .div_ceil(self.workgroup_size as u64) as u32,
+                Kernel::Summary => chunk.sets.len() as u32,
+            };
+            let (gx, gy) = self.fold(groups);
+            let params = GpuParams::new(arm, chunk.sets.len() as u32, samples as u32, gx);
+            self.queue
+                .write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
+            self.queue
+                .write_buffer(&slot.sets, 0, bytemuck::cast_slice(&gsets));
+            self.queue
+                .write_buffer(&slot.segments, 0, bytemuck::cast_slice(&gsegs));
+            let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("gnomon chunk"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: slot.params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: slot.sets.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: slot.segments.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: slot.output.as_entire_binding(),
+                    },
+                ],
+            });
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+            let q0 = 2 * index as u32;
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("gnomon kernel"),
+                    timestamp_writes: self.query_set.as_ref().map(|qs| {
+                        wgpu::ComputePassTimestampWrites {
+                            query_set: qs,
+                            beginning_of_pass_write_index: Some(q0),
+                            end_of_pass_write_index: Some(q0 + 1),
+                        }
+                    }),
+                });
+                pass.set_pipeline(match kernel {
+                    Kernel::Dense => &self.dense,
+                    Kernel::Summary => &self.summary,
+                });
+                pass.set_bind_group(0, &bind, &[]);
+                pass.dispatch_workgroups(gx, gy, 1);
+            }
+            encoder.copy_buffer_to_buffer(&slot.output, 0, &slot.readback, 0, out_bytes);
+            let ts_offset = out_bytes.div_ceil(8) * 8;
+            if let (Some(qs), Some(resolve)) = (&self.query_set, &slot.query_resolve) {
+                encoder.resolve_query_set(qs, q0..q0 + 2, resolve, 0);
+                encoder.copy_buffer_to_buffer(resolve, 0, &slot.readback, ts_offset, 16);
+            }
+            let read_len = if self.query_set.is_some() {
+                ts_offset + 16
+            } else {
+                out_bytes
+            };
+            let submission = self.queue.submit(Some(encoder.finish()));
+            let (tx, rx) = mpsc::channel();
+            slot.readback
+                .slice(..read_len)
+                .map_async(wgpu::MapMode::Read, move |r| {
+                    let _ = tx.send(r);
+                });
+            self.check("submitting a chunk")?;
+            // While this chunk computes, read back the previous one.
+            if let Some(p) = pending.take() {
+                kernel_ns += self.finish(&slots, p, &mut consume)?;
+            }
+            pending = Some(InFlight {
+                slot: index,
+                chunk,
+                submission,
+                rx,
+                out_bytes,
+                ts_offset: self.query_set.as_ref().map(|_| ts_offset),
+                read_len,
+            });
+        }
+        if let Some(p) = pending.take() {
+            kernel_ns += self.finish(&slots, p, &mut consume)?;
+        }
+        *self.kernel_ns.lock().unwrap() = self.query_set.as_ref().map(|_| kernel_ns);
+        Ok(())
+    }
+
+    /// Waits for one chunk, hands its bytes to `consume` and unmaps; returns its kernel time.
+    fn finish(
+        &self,
+        slots: &[Slot],
+        p: InFlight,
+        consume: &mut impl FnMut(&Chunk, &[u8]),
+    ) -> Result<f64> {
+        let lost = |e: &dyn std::fmt::Display| GnomonError::DeviceLost {
+            message: e.to_string(),
+        };
+        self.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(p.submission),
+                timeout: Some(Duration::from_secs(600)),
+            })
+            .map_err(|e| lost(&e))?;
+        self.check("computing a chunk")?;
+        match p.rx.recv_timeout(Duration::from_secs(60)) {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(lost(&e)),
+            Err(e) => return Err(lost(&e)),
+        }
+        let slot = &slots[p.slot];
+        let ns = {
+            let view = slot
+                .readback
+                .slice(..p.read_len)
+                .get_mapped_range()
+                .map_err(|e| lost(&e))?;
+            consume(&p.chunk, &view[..p.out_bytes as usize]);
+            p.ts_offset.map_or(0.0, |off| {
+                let ts: &[u64] = bytemuck::cast_slice(&view[off as usize..off as usize + 16]);
+                ts[1].saturating_sub(ts[0]) as f64 * self.timestamp_period_ns
+            })
+        };
+        slot.readback.unmap();
+        Ok(ns)
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Kernel {
+    Dense,
+    Summary,
+}
+
+struct InFlight {
+    slot: usize,
+    chunk: Chunk,
+    submission: wgpu::SubmissionIndex,
+    rx: mpsc::Receiver<std::result::Result<(), wgpu::BufferAsyncError>>,
+    out_bytes: u64,
+    ts_offset: Option<u64>,
+    read_len: u64,
+}
+
+fn check_samples(samples: usize) -> Result<()> {
+    if samples < 2 {
+        return Err(GnomonError::TooFewSamples { value: samples });
+    }
+    if samples > u32::MAX as usize / 2 {
+        return Err(GnomonError::Gpu {
+            while_doing: "planning chunks",
+            message: format!("{samples} samples per set do not fit the GPU's 32-bit indices"),
+        });
+    }
+    Ok(())
+}
+
+/// Sample `i` of `n` from the struct-of-arrays columns (order of `dense.wgsl`).
+fn read_sample(cols: &[f32], n: usize, i: usize) -> Sample {
+    let c = |k: usize| cols[k * n + i] as f64;
+    let v3 = |k: usize| [c(k), c(k + 1), c(k + 2)];
+    Sample {
+        t: c(0),
+        q: v3(1),
+        qd: v3(4),
+        qdd: v3(7),
+        p: v3(10),
+        v: v3(13),
+        a: v3(16),
+        j: v3(19),
+        force: v3(22),
+    }
+}
+
+fn partial_to_accumulator(p: &GpuPartial) -> Accumulator {
+    let s = p.sums.map(|x| x as f64);
+    let m = p.maxs.map(|x| x as f64);
+    Accumulator::from_parts(eval::AccumulatorParts {
+        path: s[0],
+        energy: s[1],
+        force_sq: [s[2], s[3], s[4]],
+        probe: s[5],
+        peak_speed: m[0],
+        peak_accel_sq: m[1],
+        peak_jerk_sq: m[2],
+        peak_force: [m[3], m[4], m[5]],
+        peak_power: m[6],
+        l_min: -m[7],
+        l_max: m[8],
+        phi_min: -m[9],
+        phi_max: m[10],
+    })
+}

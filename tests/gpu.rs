@@ -1,0 +1,519 @@
+//! The GPU evaluator against the f64 reference, on whatever adapter wgpu finds (lavapipe in CI,
+//! installed by `.ci/run`). No adapter is a failure, never a skip.
+//!
+//! Tolerances (MODEL §10, issue 3), each relative to that output's largest magnitude in its set:
+//! q and P 2e-6; v, a, Q (and q_d) 1e-5; jerk (and q_dd) 1e-4. Summaries: the same per field
+//! class, and 5e-5 for peak power and energy (Q . q_d can cancel). Sets whose l runs away far
+//! outside the reach get 10x (see `RUNAWAY_FACTOR`). Measured errors are printed
+//! (`cargo test --release --test gpu -- --nocapture`).
+
+mod common;
+
+use common::*;
+use gnomon::eval::{self, Sample, Status, Summary};
+use gnomon::generate::Generator;
+use gnomon::gpu::{GpuEvaluator, GpuOptions};
+use gnomon::{Arm, Plan, RadialLaw, Rules, TangentRule, TimeLaw, ViaPoints};
+use std::sync::OnceLock;
+
+fn gpu() -> &'static GpuEvaluator {
+    static GPU: OnceLock<GpuEvaluator> = OnceLock::new();
+    GPU.get_or_init(|| match GpuEvaluator::new(GpuOptions::default()) {
+        Ok(g) => {
+            eprintln!("GPU tests run on {}", g.adapter());
+            g
+        }
+        Err(e) => panic!("GPU tests need an adapter and found none: {e}"),
+    })
+}
+
+/// Worst relative error of each output group over a set's samples.
+#[derive(Debug, Default, Clone, Copy)]
+struct Errors {
+    q: f64,
+    qd: f64,
+    qdd: f64,
+    p: f64,
+    v: f64,
+    a: f64,
+    j: f64,
+    force: f64,
+}
+
+fn vec_err(gpu: &[Sample], cpu: &[Sample], f: impl Fn(&Sample) -> [f64; 3]) -> f64 {
+    let scale = cpu.iter().map(|s| norm(f(s))).fold(1e-30, f64::max);
+    let diff = gpu
+        .iter()
+        .zip(cpu)
+        .map(|(g, c)| norm(std::array::from_fn::<f64, 3, _>(|i| f(g)[i] - f(c)[i])))
+        .fold(0.0, f64::max);
+    diff / scale
+}
+
+/// Per component (theta, phi, l are different outputs; so are Q1, Q2, Q3).
+fn comp_err(gpu: &[Sample], cpu: &[Sample], f: impl Fn(&Sample) -> [f64; 3]) -> f64 {
+    (0..3)
+        .map(|i| {
+            let scale = cpu.iter().map(|s| f(s)[i].abs()).fold(1e-30, f64::max);
+            let diff = gpu
+                .iter()
+                .zip(cpu)
+                .map(|(g, c)| (f(g)[i] - f(c)[i]).abs())
+                .fold(0.0, f64::max);
+            // Components that are identically ~0 in the reference (theta_dd at constant rate)
+            // are judged against the group's other components.
+            let e = if scale < 1e-9 { diff } else { diff / scale };
+            if std::env::var("GNOMON_DEBUG").is_ok() && e > 5e-6 {
+                eprintln!("component {i}: diff {diff:e} scale {scale:e}");
+            }
+            e
+        })
+        .fold(0.0, f64::max)
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+fn errors(gpu: &[Sample], cpu: &[Sample]) -> Errors {
+    Errors {
+        q: comp_err(gpu, cpu, |s| s.q),
+        qd: comp_err(gpu, cpu, |s| s.qd),
+        qdd: comp_err(gpu, cpu, |s| s.qdd),
+        p: vec_err(gpu, cpu, |s| s.p),
+        v: vec_err(gpu, cpu, |s| s.v),
+        a: vec_err(gpu, cpu, |s| s.a),
+        j: vec_err(gpu, cpu, |s| s.j),
+        force: comp_err(gpu, cpu, |s| s.force),
+    }
+}
+
+fn worst(a: Errors, b: Errors) -> Errors {
+    Errors {
+        q: a.q.max(b.q),
+        qd: a.qd.max(b.qd),
+        qdd: a.qdd.max(b.qdd),
+        p: a.p.max(b.p),
+        v: a.v.max(b.v),
+        a: a.a.max(b.a),
+        j: a.j.max(b.j),
+        force: a.force.max(b.force),
+    }
+}
+
+/// Sets whose l overshoots its via-points far (an overshooting rule extrapolating l(phi)
+/// beyond its knot interval, MODEL §4) are ill-conditioned in f32: l(w) is evaluated far from
+/// w in [0, 1], where the cubic's slope multiplies the rounding of w, and forces of thousands of
+/// N m come from cancelling terms of J ~ l^2. Those sets, whose l leaves the via-points' range
+/// by more than a quarter of the slider's stroke l2, are held to `RUNAWAY_FACTOR` times the
+/// tolerances; every other set to the tolerances themselves.
+const RUNAWAY_FACTOR: f64 = 10.0;
+
+fn runaway_l(plan: &Plan, set: usize, l_min: f64, l_max: f64, arm: &Arm) -> bool {
+    let h = &plan.headers[set];
+    let margin = 0.25 * arm.l2;
+    l_min < h.l_via_min - margin || l_max > h.l_via_max + margin
+}
+
+fn runaway(plan: &Plan, set: usize, cpu: &[Sample], arm: &Arm) -> bool {
+    let (lo, hi) = cpu.iter().fold((f64::MAX, f64::MIN), |(a, b), s| {
+        (a.min(s.q[2]), b.max(s.q[2]))
+    });
+    runaway_l(plan, set, lo, hi, arm)
+}
+
+fn assert_within(e: Errors, what: &str) {
+    assert_within_factor(e, what, 1.0)
+}
+
+fn assert_within_factor(e: Errors, what: &str, factor: f64) {
+    let checks = [
+        ("q", e.q, 2e-6),
+        ("P", e.p, 2e-6),
+        ("v", e.v, 1e-5),
+        ("a", e.a, 1e-5),
+        ("Q", e.force, 1e-5),
+        ("q_d", e.qd, 1e-5),
+        ("q_dd", e.qdd, 1e-4),
+        ("jerk", e.j, 1e-4),
+    ];
+    for (name, got, tol) in checks {
+        let tol = tol * factor;
+        assert!(
+            got <= tol,
+            "{what}: {name} relative error {got:e} > {tol:e} ({e:?})"
+        );
+    }
+}
+
+/// Dense parity of every set of `plan`; returns the worst errors.
+fn dense_parity(g: &GpuEvaluator, plan: &Plan, arm: &Arm, samples: usize, what: &str) -> Errors {
+    let sets: Vec<usize> = (0..plan.len()).collect();
+    let mut rows = vec![Sample::default(); sets.len() * samples];
+    let res = g
+        .samples_into(plan, &sets, arm, samples, &mut rows)
+        .unwrap();
+    let mut w = Errors::default();
+    for (i, r) in res.iter().enumerate() {
+        let cpu = eval::samples(plan, i, arm, samples);
+        match (r, cpu) {
+            (Ok(()), Ok(cpu)) => {
+                let gpu = &rows[i * samples..(i + 1) * samples];
+                for (g, c) in gpu.iter().zip(&cpu) {
+                    assert!((g.t - c.t).abs() <= 1e-6 * c.t.abs().max(1.0), "{what}: t");
+                }
+                let e = errors(gpu, &cpu);
+                if runaway(plan, i, &cpu, arm) {
+                    assert_within_factor(e, &format!("{what}, runaway set {i}"), RUNAWAY_FACTOR);
+                } else {
+                    assert_within(e, &format!("{what}, set {i}"));
+                    w = worst(w, e);
+                }
+            }
+            (Err(ge), Err(ce)) => assert_eq!(ge.kind(), ce.kind(), "{what}: set {i}"),
+            (g, c) => panic!("{what}: set {i}: GPU {g:?}, CPU {:?}", c.map(|_| ())),
+        }
+    }
+    w
+}
+
+fn rel(a: f64, b: f64, scale: f64) -> f64 {
+    (a - b).abs() / scale.max(1e-30)
+}
+
+/// Summary parity of every set; returns the worst relative error over all numeric fields.
+fn summary_parity(g: &GpuEvaluator, plan: &Plan, arm: &Arm, samples: usize, what: &str) -> f64 {
+    let gs = g.summaries(plan, arm, samples).unwrap();
+    let cs = eval::summaries(plan, arm, samples).unwrap();
+    assert_eq!(gs.len(), cs.len());
+    let mut worst_err: f64 = 0.0;
+    let mut runaways = 0;
+    for (i, (gsum, csum)) in gs.iter().zip(&cs).enumerate() {
+        let ctx = format!("{what}, set {i}");
+        assert_eq!(gsum.status, csum.status, "{ctx}");
+        if csum.status != Status::Ok {
+            continue;
+        }
+        let factor = if runaway_l(plan, i, csum.l_min, csum.l_max, arm) {
+            RUNAWAY_FACTOR
+        } else {
+            1.0
+        };
+        let e = compare_summaries_factor(gsum, csum, &ctx, factor);
+        if factor == 1.0 {
+            worst_err = worst_err.max(e);
+        } else {
+            runaways += 1;
+        }
+    }
+    if runaways > 0 {
+        eprintln!(
+            "{what}: {runaways} of {} sets overshoot (held to {RUNAWAY_FACTOR}x)",
+            cs.len()
+        );
+    }
+    worst_err
+}
+
+fn compare_summaries(g: &Summary, c: &Summary, ctx: &str) -> f64 {
+    compare_summaries_factor(g, c, ctx, 1.0)
+}
+
+fn compare_summaries_factor(g: &Summary, c: &Summary, ctx: &str, factor: f64) -> f64 {
+    assert_eq!(
+        (g.via_points, g.closed, g.degenerate_segments),
+        (c.via_points, c.closed, c.degenerate_segments),
+        "{ctx}"
+    );
+    assert_eq!(
+        g.l_in_reach, c.l_in_reach,
+        "{ctx}: reach flag ({} / {})",
+        g.l_min, g.l_max
+    );
+    assert_eq!(g.phi_in_range, c.phi_in_range, "{ctx}: phi flag");
+    let mut w: f64 = 0.0;
+    let mut check = |name: &str, a: f64, b: f64, scale: f64, tol: f64| {
+        let e = rel(a, b, scale);
+        let tol = tol * factor;
+        assert!(
+            e <= tol,
+            "{ctx}: {name} {a} vs {b}: relative error {e:e} > {tol:e}"
+        );
+        w = w.max(e);
+    };
+    check("duration", g.duration, c.duration, c.duration, 1e-6);
+    check(
+        "path_length",
+        g.path_length,
+        c.path_length,
+        c.path_length,
+        1e-5,
+    );
+    let l_scale = c.l_min.abs().max(c.l_max.abs());
+    check("l_min", g.l_min, c.l_min, l_scale, 2e-6);
+    check("l_max", g.l_max, c.l_max, l_scale, 2e-6);
+    check("peak_speed", g.peak_speed, c.peak_speed, c.peak_speed, 1e-5);
+    check("peak_accel", g.peak_accel, c.peak_accel, c.peak_accel, 1e-5);
+    check("peak_jerk", g.peak_jerk, c.peak_jerk, c.peak_jerk, 1e-4);
+    for k in 0..3 {
+        check(
+            "peak_force",
+            g.peak_force[k],
+            c.peak_force[k],
+            c.peak_force[k],
+            1e-5,
+        );
+        check(
+            "rms_force",
+            g.rms_force[k],
+            c.rms_force[k],
+            c.rms_force[k],
+            1e-5,
+        );
+    }
+    // Power Q . q_d sums three products that can cancel (gravity's work against the motors'),
+    // so its relative error is that of Q times the cancellation: held to 5e-5.
+    check("peak_power", g.peak_power, c.peak_power, c.peak_power, 5e-5);
+    check("energy", g.energy, c.energy, c.energy, 5e-5);
+    w
+}
+
+const RATE: TimeLaw = TimeLaw::ConstantRate { omega: 1.0 };
+const REST: TimeLaw = TimeLaw::RestToRest { duration: 5.0 };
+
+fn all_rules() -> Vec<(Rules, RadialLaw, bool)> {
+    // (rules, law, needs a closed set)
+    let mut out = vec![];
+    for r in local_rules() {
+        out.push((Rules::both(r.clone()), RadialLaw::Phi, false));
+        out.push((Rules::both(r), RadialLaw::Theta, false));
+    }
+    for r in c2_rules() {
+        out.push((Rules::both(r.clone()), RadialLaw::Theta, false));
+        out.push((
+            Rules {
+                polar: r,
+                radial: TangentRule::Pchip,
+            },
+            RadialLaw::Phi,
+            false,
+        ));
+    }
+    out.push((Rules::both(TangentRule::Periodic), RadialLaw::Theta, true));
+    out.push((
+        Rules {
+            polar: TangentRule::Periodic,
+            radial: TangentRule::Makima,
+        },
+        RadialLaw::Phi,
+        true,
+    ));
+    let given = |n: usize| TangentRule::Given((0..n).map(|i| 0.1 * i as f64 - 0.2).collect());
+    out.push((
+        Rules {
+            polar: given(8),
+            radial: given(8),
+        },
+        RadialLaw::Phi,
+        true,
+    ));
+    out
+}
+
+fn open_example() -> ViaPoints {
+    ViaPoints::from_degrees(
+        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
+        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
+        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
+    )
+    .unwrap()
+}
+
+#[test]
+fn dense_and_summary_match_the_reference_for_every_rule_law_and_time_law() {
+    let g = gpu();
+    let arm = Arm::default();
+    let mut w = Errors::default();
+    let mut ws: f64 = 0.0;
+    for (rules, law, closed_only) in all_rules() {
+        for time in [RATE, REST] {
+            let mut plan = Plan::new();
+            plan.push(&ViaPoints::paper(), &rules, law, time).unwrap();
+            if !closed_only {
+                plan.push(&open_example(), &rules, law, time).unwrap();
+            }
+            let what = format!("{rules:?} {law:?} {time:?}");
+            w = worst(w, dense_parity(g, &plan, &arm, 1000, &what));
+            ws = ws.max(summary_parity(g, &plan, &arm, 1000, &what));
+        }
+    }
+    eprintln!("worst dense errors over all rules: {w:?}\nworst summary error: {ws:e}");
+}
+
+#[test]
+fn paper_example_summary_on_the_gpu() {
+    let g = gpu();
+    let arm = Arm::default();
+    let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
+    let s = &g.summaries(&plan, &arm, 1000).unwrap()[0];
+    // The reference's values (MODEL §9.2 with the defaults), within the summary tolerances.
+    assert!(s.l_in_reach && s.closed && s.phi_in_range);
+    assert!(
+        (s.l_min - 0.65).abs() < 2e-6 && (s.l_max - 1.3).abs() < 2e-6,
+        "{s:?}"
+    );
+    let c = eval::summary(&plan, 0, &arm, 1000);
+    compare_summaries(s, &c, "paper");
+}
+
+#[test]
+fn degenerate_segments_match() {
+    let g = gpu();
+    let arm = Arm::default();
+    let via = ViaPoints::from_degrees(
+        &[0.0, 50.0, 100.0, 160.0, 220.0],
+        &[30.0, 40.0, 40.0, 25.0, 25.0],
+        &[0.8, 1.0, 1.2, 0.9, 1.1],
+    )
+    .unwrap();
+    let mut plan = Plan::new();
+    for r in local_rules() {
+        plan.push(&via, &Rules::both(r), RadialLaw::Phi, RATE)
+            .unwrap();
+    }
+    assert!(plan.headers.iter().all(|h| h.degenerate == 2));
+    dense_parity(g, &plan, &arm, 700, "degenerate");
+    summary_parity(g, &plan, &arm, 700, "degenerate");
+    assert!(g
+        .summaries(&plan, &arm, 700)
+        .unwrap()
+        .iter()
+        .all(|s| s.degenerate_segments == 2));
+}
+
+/// Ragged sets of 2..=64 via-points, every rule family, with invalid sets in between.
+fn ragged_plan(sets: usize, seed: u64) -> Plan {
+    let arm = Arm::default();
+    let mut plan = Plan::new();
+    let rules = [
+        Rules::default(),
+        Rules::both(TangentRule::Makima),
+        Rules::both(TangentRule::NotAKnot),
+        Rules::both(TangentRule::CatmullRom),
+    ];
+    for i in 0..sets {
+        if i % 17 == 5 {
+            plan.push_invalid(
+                ViaPoints::new(vec![0.0, -1.0], vec![0.1, 0.2], vec![1.0, 1.0]).unwrap_err(),
+            );
+            continue;
+        }
+        let n = 2 + (i * 7919) % 63;
+        let gen = Generator {
+            closed: i % 3 == 0 && n >= 3,
+            ..Generator::new(seed, n, &arm)
+        };
+        let via = gen.set(i as u64).unwrap();
+        let r = &rules[i % rules.len()];
+        let law = if r.radial.is_c2() || i % 2 == 0 {
+            RadialLaw::Theta
+        } else {
+            RadialLaw::Phi
+        };
+        let time = if i % 5 == 0 { REST } else { RATE };
+        let _ = plan.push(&via, r, law, time);
+    }
+    plan
+}
+
+#[test]
+fn ragged_batches_with_invalid_sets_match() {
+    let g = gpu();
+    let arm = Arm::default();
+    let plan = ragged_plan(120, 7);
+    assert!((0..plan.len()).any(|i| plan.status(i).is_some()));
+    let w = dense_parity(g, &plan, &arm, 333, "ragged");
+    let ws = summary_parity(g, &plan, &arm, 333, "ragged");
+    eprintln!("ragged: worst dense {w:?}, summary {ws:e}");
+}
+
+#[test]
+fn random_sweep_matches() {
+    let g = gpu();
+    let arm = Arm::default();
+    let gen = Generator::new(42, 8, &arm);
+    let mut plan = Plan::new();
+    for i in 0..300 {
+        plan.push(
+            &gen.set(i).unwrap(),
+            &Rules::default(),
+            RadialLaw::Phi,
+            RATE,
+        )
+        .unwrap();
+    }
+    let w = dense_parity(g, &plan, &arm, 1000, "sweep");
+    let ws = summary_parity(g, &plan, &arm, 1000, "sweep");
+    eprintln!("random sweep (300 x 1000, pchip): worst dense {w:?}, summary {ws:e}");
+}
+
+#[test]
+fn batches_larger_than_one_chunk_match() {
+    // 64 KiB chunks: the dense output of one set of 200 samples is 20 KB, so 3 sets a chunk.
+    let g = GpuEvaluator::new(GpuOptions {
+        max_chunk_bytes: 64 << 10,
+        ..GpuOptions::default()
+    })
+    .unwrap();
+    let arm = Arm::default();
+    let plan = ragged_plan(40, 3);
+    dense_parity(&g, &plan, &arm, 200, "chunked dense");
+    // Summaries: 68 B a set, 64 KiB a chunk: 963 sets a chunk; 2,500 sets make 3 chunks.
+    let plan = ragged_plan(2500, 4);
+    summary_parity(&g, &plan, &arm, 64, "chunked summary");
+}
+
+#[test]
+fn dispatch_larger_than_65535_workgroups_is_folded() {
+    let g = gpu();
+    let arm = Arm::default();
+    let gen = Generator::new(9, 4, &arm);
+    let mut plan = Plan::new();
+    for i in 0..70_000 {
+        plan.push(
+            &gen.set(i).unwrap(),
+            &Rules::default(),
+            RadialLaw::Theta,
+            RATE,
+        )
+        .unwrap();
+    }
+    // One workgroup per set: 70,000 workgroups > 65,535 per dimension.
+    summary_parity(g, &plan, &arm, 8, "folded summary");
+}
+
+#[test]
+fn chosen_sets_go_into_caller_buffers_in_order() {
+    let g = gpu();
+    let arm = Arm::default();
+    let plan = ragged_plan(30, 11);
+    let chosen = [29, 3, 17];
+    let mut rows = vec![Sample::default(); chosen.len() * 100];
+    let res = g
+        .samples_into(&plan, &chosen, &arm, 100, &mut rows)
+        .unwrap();
+    for (slot, &set) in chosen.iter().enumerate() {
+        let cpu = eval::samples(&plan, set, &arm, 100);
+        assert_eq!(res[slot].is_ok(), cpu.is_ok());
+        if let Ok(cpu) = cpu {
+            assert_within(
+                errors(&rows[slot * 100..(slot + 1) * 100], &cpu),
+                &format!("set {set}"),
+            );
+        }
+    }
+    // Wrong buffer size is an error, not a panic.
+    assert!(g
+        .samples_into(&plan, &chosen, &arm, 100, &mut rows[..10])
+        .is_err());
+}
