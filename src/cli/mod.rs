@@ -1,5 +1,6 @@
-//! Subcommands: `paper`, `eval`.
+//! Subcommands: `paper`, `eval`, `bench`.
 
+mod bench;
 mod report;
 
 use clap::{Args, Parser, Subcommand};
@@ -7,7 +8,8 @@ use gnomon::error::Interpolant;
 use gnomon::io::csv::{SampleWriter, SummaryWriter};
 use gnomon::io::{AtomicFile, Job};
 use gnomon::{
-    eval, Arm, GnomonError, Plan, RadialLaw, Result, Rules, TangentRule, TimeLaw, ViaPoints,
+    eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, RadialLaw, Result, Rules, TangentRule,
+    TimeLaw, ViaPoints,
 };
 use std::path::PathBuf;
 
@@ -28,6 +30,8 @@ enum Command {
     Paper(PaperArgs),
     /// Evaluates a job file into sample and/or summary CSVs.
     Eval(EvalArgs),
+    /// Throughput of the CPU reference and the GPU, dense and summary-only, in samples/s.
+    Bench(bench::BenchArgs),
 }
 
 #[derive(Args)]
@@ -48,6 +52,9 @@ struct PaperArgs {
     /// Constant rate of the base joint (rad/s).
     #[arg(long, default_value_t = 1.0)]
     omega: f64,
+    /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    backend: BackendChoice,
 }
 
 #[derive(Args)]
@@ -61,6 +68,9 @@ struct EvalArgs {
     /// Per-set summary CSV.
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
+    backend: BackendChoice,
 }
 
 /// Runs the CLI and returns the exit code: 0 on success, 2 on bad input or a failed write.
@@ -69,6 +79,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Paper(a) => paper(a),
         Command::Eval(a) => eval_job(a),
+        Command::Bench(a) => bench::run(a),
     };
     match result {
         Ok(()) => 0,
@@ -88,22 +99,37 @@ fn paper(a: PaperArgs) -> Result<()> {
         RadialLaw::Phi
     };
     let time = TimeLaw::ConstantRate { omega: a.omega };
-    let arm = Arm::default();
+    let evaluator = Evaluator::new(a.backend, Arm::default())?;
+    let arm = *evaluator.arm();
     let plan = Plan::single(&via, &Rules::both(rule), law, time)?;
-    let samples = eval::samples(&plan, 0, &arm, a.samples)?;
+    let mut samples = vec![eval::Sample::default(); a.samples];
+    evaluator
+        .samples_into(&plan, &[0], a.samples, &mut samples)?
+        .remove(0)?;
     let summary = eval::Summary::from_samples(&plan, 0, &arm, &samples);
     report::via_points(&via);
     println!(
         "\noptions: tangents {} (both), radial law {}, constant rate omega = {} rad/s, {} samples, L = {} m",
-        a.tangents, a.radial, a.omega, a.samples, via.plane_distance()
+        a.tangents,
+        a.radial,
+        a.omega,
+        a.samples,
+        via.plane_distance()
     );
     println!(
-        "arm: l1 = {} m, l2 = {} m, l3 = {} m, reach [{}, {}] m; masses: gnomon's defaults (MODEL §7)\n",
-        arm.l1, arm.l2, arm.l3, arm.reach().0, arm.reach().1
+        "arm: l1 = {} m, l2 = {} m, l3 = {} m, reach [{}, {}] m; masses: gnomon's defaults (MODEL §7)",
+        arm.l1,
+        arm.l2,
+        arm.l3,
+        arm.reach().0,
+        arm.reach().1
     );
+    println!("backend: {}\n", evaluator.describe());
     report::summary(&summary);
     if let Some(path) = a.out {
-        write_samples(&path, &[(0, &samples[..])])?;
+        let mut w = SampleWriter::new(AtomicFile::create(&path)?, &path)?;
+        w.write(0, &samples)?;
+        w.into_inner()?.commit()?;
         println!("\nsamples written to {}", path.display());
     }
     Ok(())
@@ -118,55 +144,51 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     }
     let job = Job::read(&a.job)?;
     let plan = job.plan();
+    // Bad input stops `eval` before anything is written (a sweep records it instead).
     if let Some(e) = (0..plan.len()).find_map(|i| plan.status(i)) {
         return Err(e.clone());
     }
+    let evaluator = Evaluator::new(a.backend, job.arm)?;
+    eprintln!("gnomon: {}", evaluator.describe());
     let arm = job.arm;
     let n = job.samples;
-    match &a.out {
+    let summaries = match &a.out {
         Some(path) => {
-            // Dense: evaluate all sets (all cores), summarise from the same samples.
-            let mut rows = vec![eval::Sample::default(); plan.len() * n];
-            for r in eval::batch_samples_into(&plan, &arm, n, &mut rows)? {
-                r?;
-            }
-            let sets: Vec<(usize, &[eval::Sample])> = rows.chunks(n).enumerate().collect();
-            if let Some(sp) = &a.summary {
-                let sums: Vec<_> = sets
-                    .iter()
-                    .map(|(i, s)| eval::Summary::from_samples(&plan, *i, &arm, s))
-                    .collect();
-                write_summaries(sp, &sums)?;
-            }
-            write_samples(path, &sets)?;
-        }
-        None => {
-            let sums = eval::summaries(&plan, &arm, n)?;
-            if let Some(Some(e)) = sums
-                .iter()
-                .enumerate()
-                .find_map(|(i, s)| (s.status != eval::Status::Ok).then(|| plan.status(i).cloned()))
-            {
+            // Dense, streamed set by set into the CSV; summaries from the same samples.
+            let mut w = SampleWriter::new(AtomicFile::create(path)?, path)?;
+            let mut sums = Vec::with_capacity(plan.len());
+            let mut failure = None;
+            let sets: Vec<usize> = (0..plan.len()).collect();
+            evaluator.samples_for_each(&plan, &sets, n, |set, rows, result| {
+                if failure.is_some() {
+                    return;
+                }
+                if let Err(e) = result.and_then(|_| w.write(set, rows)) {
+                    failure = Some(e);
+                    return;
+                }
+                sums.push(eval::Summary::from_samples(&plan, set, &arm, rows));
+            })?;
+            if let Some(e) = failure {
                 return Err(e);
             }
-            write_summaries(a.summary.as_ref().unwrap(), &sums)?;
+            w.into_inner()?.commit()?;
+            sums
         }
+        None => evaluator.summaries(&plan, n)?,
+    };
+    if let Some(sp) = &a.summary {
+        if let Some(s) = summaries.iter().find(|s| s.status != eval::Status::Ok) {
+            return Err(GnomonError::Job {
+                path: a.job.clone(),
+                message: format!("evaluation failed: {:?}", s.status),
+            });
+        }
+        let mut w = SummaryWriter::new(AtomicFile::create(sp)?, sp)?;
+        for (i, s) in summaries.iter().enumerate() {
+            w.write(i, s)?;
+        }
+        w.into_inner()?.commit()?;
     }
     Ok(())
-}
-
-fn write_samples(path: &std::path::Path, sets: &[(usize, &[eval::Sample])]) -> Result<()> {
-    let mut w = SampleWriter::new(AtomicFile::create(path)?, path)?;
-    for (i, s) in sets {
-        w.write(*i, s)?;
-    }
-    w.into_inner()?.commit()
-}
-
-fn write_summaries(path: &std::path::Path, sums: &[eval::Summary]) -> Result<()> {
-    let mut w = SummaryWriter::new(AtomicFile::create(path)?, path)?;
-    for (i, s) in sums.iter().enumerate() {
-        w.write(i, s)?;
-    }
-    w.into_inner()?.commit()
 }

@@ -16,7 +16,8 @@ use crate::time::{sample_time, theta_offset};
 use rayon::prelude::*;
 
 /// One evaluated sample: time, joint coordinates and their derivatives, the end-effector in
-/// frame (0), and the generalized forces. SI units, radians.
+/// frame (0), and the generalized forces. SI units, radians. Its 25 `f64` fields are in the
+/// order of the sample CSV's columns after `set` (and of the GPU's dense output columns).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Sample {

@@ -30,7 +30,8 @@ pub struct GpuOptions {
     /// Invocations per workgroup, a power of two in 32..=128 (default 64, chosen by measurement:
     /// see the README).
     pub workgroup_size: u32,
-    /// Upper bound on one chunk's largest buffer (bytes); the adapter's limits cap it too.
+    /// Upper bound on one chunk's largest buffer (bytes, default 32 MiB: small enough that
+    /// reading back one chunk overlaps computing the next); the adapter's limits cap it too.
     /// Tests lower it to force many chunks.
     pub max_chunk_bytes: u64,
 }
@@ -39,7 +40,7 @@ impl Default for GpuOptions {
     fn default() -> Self {
         GpuOptions {
             workgroup_size: 64,
-            max_chunk_bytes: 128 << 20,
+            max_chunk_bytes: 32 << 20,
         }
     }
 }
@@ -364,7 +365,6 @@ impl GpuEvaluator {
         samples: usize,
         out: &mut [Sample],
     ) -> Result<Vec<Result<()>>> {
-        check_samples(samples)?;
         let expected = sets.len() * samples;
         if out.len() != expected {
             return Err(GnomonError::BufferSize {
@@ -372,6 +372,28 @@ impl GpuEvaluator {
                 got: out.len(),
             });
         }
+        let mut results = Vec::with_capacity(sets.len());
+        let mut row = 0;
+        self.samples_for_each(plan, sets, arm, samples, |_, rows, result| {
+            out[row * samples..(row + 1) * samples].copy_from_slice(rows);
+            row += 1;
+            results.push(result);
+        })?;
+        Ok(results)
+    }
+
+    /// Dense samples of the chosen sets, streamed: `f(set, rows, result)` is called once per
+    /// set, in the order of `sets`, as chunks come back, so memory stays bounded by two chunks
+    /// however many sets there are. A failed set gets zeroed rows and its error.
+    pub fn samples_for_each(
+        &self,
+        plan: &Plan,
+        sets: &[usize],
+        arm: &Arm,
+        samples: usize,
+        mut f: impl FnMut(usize, &[Sample], Result<()>),
+    ) -> Result<()> {
+        check_samples(samples)?;
         let per_set = (samples * DENSE_COLUMNS * 4) as u64;
         if per_set > self.chunk_bytes {
             return Err(GnomonError::Gpu {
@@ -383,23 +405,18 @@ impl GpuEvaluator {
             });
         }
         let chunks = self.chunks(plan, sets, per_set);
-        let mut results = Vec::with_capacity(sets.len());
-        let mut row = 0;
+        let mut rows = vec![Sample::default(); samples];
         self.run(plan, arm, samples, Kernel::Dense, chunks, |chunk, bytes| {
             let n = chunk.sets.len() * samples;
             let cols: &[f32] = bytemuck::cast_slice(&bytes[..n * DENSE_COLUMNS * 4]);
             for (j, &set) in chunk.sets.iter().enumerate() {
-                let rows = &mut out[row * samples..(row + 1) * samples];
-                row += 1;
                 if let Some(e) = plan.status(set) {
                     rows.fill(Sample::default());
-                    results.push(Err(e.clone()));
+                    f(set, &rows, Err(e.clone()));
                     continue;
                 }
-                for (k, r) in rows.iter_mut().enumerate() {
-                    *r = read_sample(cols, n, j * samples + k);
-                }
-                results.push(match rows.iter().find(|s| !s.is_finite()) {
+                read_set(cols, n, j * samples, &mut rows);
+                let result = match rows.iter().find(|s| !s.is_finite()) {
                     Some(bad) => {
                         let t = bad.t;
                         rows.fill(Sample::default());
@@ -410,10 +427,10 @@ impl GpuEvaluator {
                         })
                     }
                     None => Ok(()),
-                });
+                };
+                f(set, &rows, result);
             }
-        })?;
-        Ok(results)
+        })
     }
 
     /// Splits `sets` into chunks whose output (`per_set` bytes a set) and segment table fit
@@ -728,20 +745,16 @@ fn check_samples(samples: usize) -> Result<()> {
     Ok(())
 }
 
-/// Sample `i` of `n` from the struct-of-arrays columns (order of `dense.wgsl`).
-fn read_sample(cols: &[f32], n: usize, i: usize) -> Sample {
-    let c = |k: usize| cols[k * n + i] as f64;
-    let v3 = |k: usize| [c(k), c(k + 1), c(k + 2)];
-    Sample {
-        t: c(0),
-        q: v3(1),
-        qd: v3(4),
-        qdd: v3(7),
-        p: v3(10),
-        v: v3(13),
-        a: v3(16),
-        j: v3(19),
-        force: v3(22),
+/// The rows of one set, starting at sample `first` of the chunk's `n`, from the
+/// struct-of-arrays columns (order of `dense.wgsl`, which is `Sample`'s field order): a
+/// transpose that reads each column's contiguous run once.
+fn read_set(cols: &[f32], n: usize, first: usize, rows: &mut [Sample]) {
+    let flat: &mut [[f64; DENSE_COLUMNS]] = bytemuck::cast_slice_mut(rows);
+    for c in 0..DENSE_COLUMNS {
+        let col = &cols[c * n + first..c * n + first + flat.len()];
+        for (row, &x) in flat.iter_mut().zip(col) {
+            row[c] = x as f64;
+        }
     }
 }
 

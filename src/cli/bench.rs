@@ -1,0 +1,127 @@
+//! `gnomon bench`: throughput of every path on random sets of the same shape as the criterion
+//! benchmark (8 via-points, pchip, radial law phi, constant rate), in samples/s.
+
+use clap::Args;
+use gnomon::eval;
+use gnomon::generate::Generator;
+use gnomon::gpu::{GpuEvaluator, GpuOptions};
+use gnomon::{Arm, Plan, RadialLaw, Result, Rules, TimeLaw};
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Batch sizes (sets), comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "1000,100000")]
+    sets: Vec<usize>,
+    /// Samples per set.
+    #[arg(long, default_value_t = 1000)]
+    samples: usize,
+    /// Via-points per set.
+    #[arg(long, default_value_t = 8)]
+    via: usize,
+    /// Skip the GPU rows.
+    #[arg(long)]
+    cpu_only: bool,
+    /// Skip the one-thread CPU rows (slow at large sizes).
+    #[arg(long)]
+    no_single_thread: bool,
+    /// GPU workgroup size (power of two, 32..=128).
+    #[arg(long, default_value_t = 64)]
+    workgroup: u32,
+}
+
+fn plan(sets: usize, via: usize, arm: &Arm) -> Plan {
+    let g = Generator::new(1, via, arm);
+    let mut plan = Plan::new();
+    for i in 0..sets as u64 {
+        let v = g.set(i).expect("generator ranges are valid");
+        plan.push(&v, &Rules::default(), RadialLaw::Phi, TimeLaw::default())
+            .expect("generated sets are valid");
+    }
+    plan
+}
+
+fn rate(samples: f64, seconds: f64) -> String {
+    format!("{:>10.2} M/s", samples / seconds / 1e6)
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    let arm = Arm::default();
+    let gpu = if a.cpu_only {
+        None
+    } else {
+        Some(GpuEvaluator::new(GpuOptions {
+            workgroup_size: a.workgroup,
+            ..GpuOptions::default()
+        })?)
+    };
+    println!("CPU threads: {}", rayon::current_num_threads());
+    if let Some(g) = &gpu {
+        println!("GPU: {} (workgroup {})", g.adapter(), g.workgroup_size());
+    }
+    println!(
+        "{:<12} {:<28} {:>14} {:>14}",
+        "sets", "path", "end-to-end", "kernel-only"
+    );
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread");
+    for &sets in &a.sets {
+        let p = plan(sets, a.via, &arm);
+        let total = (sets * a.samples) as f64;
+        let row = |path: &str, secs: f64, kernel: Option<f64>| {
+            println!(
+                "{:<12} {:<28} {:>14} {:>14}",
+                sets,
+                path,
+                rate(total, secs),
+                kernel.map_or("-".to_string(), |k| rate(total, k))
+            );
+        };
+        let time = |f: &mut dyn FnMut()| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        };
+        if !a.no_single_thread {
+            let s = time(&mut || {
+                one.install(|| eval::summaries(&p, &arm, a.samples).map(drop))
+                    .ok();
+            });
+            row("cpu summary, 1 thread", s, None);
+        }
+        let s = time(&mut || {
+            eval::summaries(&p, &arm, a.samples).map(drop).ok();
+        });
+        row("cpu summary, all threads", s, None);
+        let cpu = gnomon::Evaluator::cpu(arm);
+        let all: Vec<usize> = (0..sets).collect();
+        let s = time(&mut || {
+            cpu.samples_for_each(&p, &all, a.samples, |_, _, _| {}).ok();
+        });
+        row("cpu dense, all threads", s, None);
+        if let Some(g) = &gpu {
+            // Warm-up: the first dispatch compiles the shaders.
+            let _ = g.summaries(&plan(4, a.via, &arm), &arm, a.samples)?;
+            let mut samples = Vec::new();
+            let _ = g.samples_for_each(
+                &plan(4, a.via, &arm),
+                &[0, 1, 2, 3],
+                &arm,
+                a.samples,
+                |_, _, _| {},
+            );
+            let s = time(&mut || {
+                samples = g.summaries(&p, &arm, a.samples).unwrap_or_default();
+            });
+            row("gpu summary", s, g.last_kernel_seconds());
+            let s = time(&mut || {
+                g.samples_for_each(&p, &all, &arm, a.samples, |_, _, _| {})
+                    .ok();
+            });
+            row("gpu dense (readback to f64)", s, g.last_kernel_seconds());
+        }
+    }
+    Ok(())
+}
