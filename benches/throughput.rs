@@ -1,7 +1,9 @@
-//! CPU reference throughput (and, in `gpu.rs`'s bench group, the GPU): 1,000 sets x 1,000
-//! samples of 8 via-points, dense samples and summary-only, one thread and all threads.
+//! Throughput in samples/s ("elements"): the CPU reference (one thread, all threads) and the
+//! GPU (end to end: upload, compute, readback), dense samples and summary-only, for 1,000 and
+//! 100,000 sets x 1,000 samples of 8 via-points (pchip, radial law phi, constant rate).
 //!
-//! `cargo bench --bench throughput` ; throughput is reported in samples/s ("elements").
+//! `WGPU_BACKEND=vulkan cargo bench --bench throughput` (GPU rows need an adapter; kernel-only
+//! GPU times come from `gnomon bench`, which reads the timestamp queries).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use gnomon::eval::{self, Sample};
@@ -55,5 +57,43 @@ fn cpu(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, cpu);
+fn gpu(c: &mut Criterion) {
+    let Ok(g) = gnomon::gpu::GpuEvaluator::new(Default::default()) else {
+        eprintln!("no GPU adapter: the gpu group is left out");
+        return;
+    };
+    eprintln!("GPU: {}", g.adapter());
+    let arm = Arm::default();
+    for sets in [1_000, 100_000] {
+        let plan = plan(sets);
+        let all: Vec<usize> = (0..sets).collect();
+        let mut group = c.benchmark_group(format!("gpu/{sets}-sets"));
+        group.throughput(Throughput::Elements((sets * SAMPLES) as u64));
+        group.sample_size(10);
+        group.bench_function("summary", |b| {
+            b.iter(|| g.summaries(&plan, &arm, SAMPLES).unwrap())
+        });
+        group.bench_function("dense", |b| {
+            b.iter(|| {
+                g.samples_for_each(&plan, &all, &arm, SAMPLES, |_, _, _| {})
+                    .unwrap()
+            })
+        });
+        group.finish();
+    }
+}
+
+fn cpu_large(c: &mut Criterion) {
+    let arm = Arm::default();
+    let plan = plan(100_000);
+    let mut g = c.benchmark_group("cpu/100000-sets");
+    g.throughput(Throughput::Elements((100_000 * SAMPLES) as u64));
+    g.sample_size(10);
+    g.bench_function("summary/all-threads", |b| {
+        b.iter(|| eval::summaries(&plan, &arm, SAMPLES).unwrap())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, cpu, cpu_large, gpu);
 criterion_main!(benches);

@@ -192,14 +192,20 @@ impl Plan {
         &self.segments[first..first + h.segment_count as usize]
     }
 
-    /// Records a set rejected before planning; it keeps its place and its error.
+    /// Records a set rejected before planning; it keeps its place and its error, labelled with
+    /// its index in this plan.
     pub fn push_invalid(&mut self, error: GnomonError) {
         let set = self.len();
+        self.push_invalid_as(set, error);
+    }
+
+    /// As [`Plan::push_invalid`], labelling the error with `label` (a sweep's own set index).
+    pub fn push_invalid_as(&mut self, label: usize, error: GnomonError) {
         self.headers.push(SetHeader {
             first_segment: self.segments.len() as u32,
             ..SetHeader::default()
         });
-        self.status.push(Some(error.in_set(set)));
+        self.status.push(Some(error.in_set(label)));
         self.via_counts.push(0);
     }
 
@@ -215,6 +221,18 @@ impl Plan {
         self.push_with_plane(via, rules, law, time, via.plane_distance())
     }
 
+    /// As [`Plan::push`], labelling an error with `label` (a sweep's own set index).
+    pub fn push_as(
+        &mut self,
+        label: usize,
+        via: &ViaPoints,
+        rules: &Rules,
+        law: RadialLaw,
+        time: TimeLaw,
+    ) -> Result<()> {
+        self.push_inner(label, via, rules, law, time, via.plane_distance())
+    }
+
     /// As [`Plan::push`] with the projection plane at distance `plane` instead of `max l_i`.
     pub fn push_with_plane(
         &mut self,
@@ -224,7 +242,18 @@ impl Plan {
         time: TimeLaw,
         plane: f64,
     ) -> Result<()> {
-        let set = self.len();
+        self.push_inner(self.len(), via, rules, law, time, plane)
+    }
+
+    fn push_inner(
+        &mut self,
+        set: usize,
+        via: &ViaPoints,
+        rules: &Rules,
+        law: RadialLaw,
+        time: TimeLaw,
+        plane: f64,
+    ) -> Result<()> {
         let built = time
             .validate()
             .and_then(|_| Interpolants::with_plane(via, rules, law, plane));
@@ -232,7 +261,7 @@ impl Plan {
             Ok(i) => i,
             Err(e) => {
                 let e = e.in_set(set);
-                self.push_invalid(e.clone());
+                self.push_invalid_as(set, e.clone());
                 return Err(e);
             }
         };

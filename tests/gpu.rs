@@ -517,3 +517,89 @@ fn chosen_sets_go_into_caller_buffers_in_order() {
         .samples_into(&plan, &chosen, &arm, 100, &mut rows[..10])
         .is_err());
 }
+
+#[test]
+fn cli_eval_gpu_csv_matches_cpu_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("job.json");
+    std::fs::write(
+        &job,
+        r#"{"tangents": {"polar": "makima", "radial": "pchip"}, "samples": 300,
+            "sets": [{"theta": [20, 60, 130, 170, 225, 280, 335, 380], "phi": [39, 51, 37, 38, 28, 45, 36, 39],
+                      "l": [1.0, 0.65, 0.9, 1.1, 1.3, 1.1, 0.8, 1.0]},
+                     {"theta": [0, 50, 120], "phi": [20, 35, 30], "l": [0.7, 1.2, 0.9]}]}"#,
+    )
+    .unwrap();
+    let run = |backend: &str| {
+        let out = dir.path().join(format!("{backend}.csv"));
+        let sum = dir.path().join(format!("{backend}-summary.csv"));
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gnomon"))
+            .args(["eval", "--job", job.to_str().unwrap(), "--backend", backend])
+            .args([
+                "--out",
+                out.to_str().unwrap(),
+                "--summary",
+                sum.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let parse = |p: &std::path::Path| -> Vec<Vec<String>> {
+            std::fs::read_to_string(p)
+                .unwrap()
+                .lines()
+                .map(|l| l.split(',').map(str::to_string).collect())
+                .collect()
+        };
+        (
+            parse(&out),
+            parse(&sum),
+            String::from_utf8(o.stderr).unwrap(),
+        )
+    };
+    let (cpu, cpu_sum, _) = run("cpu");
+    let (gpu, gpu_sum, note) = run("gpu");
+    assert!(note.contains("GPU"), "{note}");
+    assert_eq!(cpu[0], gpu[0], "same header");
+    assert_eq!(cpu.len(), 1 + 600);
+    // Each column relative to its largest magnitude in the set (the tolerances of MODEL §10).
+    let tol = |name: &str| match name {
+        "theta" | "phi" | "l" | "x" | "y" | "z" | "t" => 2e-6,
+        "jx" | "jy" | "jz" | "theta_dd" | "phi_dd" | "l_dd" => 1e-4,
+        _ => 1e-5,
+    };
+    for set in ["0", "1"] {
+        let rows = |t: &Vec<Vec<String>>| -> Vec<Vec<f64>> {
+            t[1..]
+                .iter()
+                .filter(|r| r[0] == set)
+                .map(|r| r[1..].iter().map(|v| v.parse().unwrap()).collect())
+                .collect()
+        };
+        let (c, g) = (rows(&cpu), rows(&gpu));
+        for (col, name) in cpu[0][1..].iter().enumerate() {
+            let scale = c.iter().map(|r| r[col].abs()).fold(1e-30, f64::max);
+            let diff = c
+                .iter()
+                .zip(&g)
+                .map(|(a, b)| (a[col] - b[col]).abs())
+                .fold(0.0, f64::max);
+            // Per column (stricter than per vector); columns that are ~0 throughout
+            // (theta_dd at constant rate) are skipped.
+            if scale > 1e-9 {
+                assert!(
+                    diff / scale <= tol(name),
+                    "set {set} column {name}: {diff:e} / {scale:e}"
+                );
+            }
+        }
+    }
+    assert_eq!(cpu_sum.len(), gpu_sum.len());
+    for (c, g) in cpu_sum[1..].iter().zip(&gpu_sum[1..]) {
+        assert_eq!(
+            c[..5],
+            g[..5],
+            "set, status, via_points, closed, degenerate"
+        );
+    }
+}

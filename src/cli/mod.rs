@@ -1,12 +1,13 @@
-//! Subcommands: `paper`, `eval`, `bench`.
+//! Subcommands: `paper`, `eval`, `bench`, `sweep`.
 
 mod bench;
 mod report;
+mod sweep;
 
 use clap::{Args, Parser, Subcommand};
 use gnomon::error::Interpolant;
-use gnomon::io::csv::{SampleWriter, SummaryWriter};
-use gnomon::io::{AtomicFile, Job};
+use gnomon::io::table::{self, Batch};
+use gnomon::io::Job;
 use gnomon::{
     eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, RadialLaw, Result, Rules, TangentRule,
     TimeLaw, ViaPoints,
@@ -32,6 +33,8 @@ enum Command {
     Eval(EvalArgs),
     /// Throughput of the CPU reference and the GPU, dense and summary-only, in samples/s.
     Bench(bench::BenchArgs),
+    /// Summaries of many candidate sets (generated or from a file): resumable, shardable.
+    Sweep(sweep::SweepArgs),
 }
 
 #[derive(Args)]
@@ -80,6 +83,7 @@ pub fn run() -> i32 {
         Command::Paper(a) => paper(a),
         Command::Eval(a) => eval_job(a),
         Command::Bench(a) => bench::run(a),
+        Command::Sweep(a) => sweep::run(a),
     };
     match result {
         Ok(()) => 0,
@@ -127,9 +131,12 @@ fn paper(a: PaperArgs) -> Result<()> {
     println!("backend: {}\n", evaluator.describe());
     report::summary(&summary);
     if let Some(path) = a.out {
-        let mut w = SampleWriter::new(AtomicFile::create(&path)?, &path)?;
-        w.write(0, &samples)?;
-        w.into_inner()?.commit()?;
+        let schema = table::sample_schema();
+        let mut w = table::create(&path, &schema)?;
+        let mut batch = Batch::new(&schema);
+        table::push_samples(&mut batch, 0, &samples);
+        w.write(&batch)?;
+        w.finish()?;
         println!("\nsamples written to {}", path.display());
     }
     Ok(())
@@ -141,6 +148,10 @@ fn eval_job(a: EvalArgs) -> Result<()> {
             path: a.job.clone(),
             message: "nothing to write: give --out SAMPLES.csv and/or --summary SUMMARY.csv".into(),
         });
+    }
+    // Unknown output formats fail before any work.
+    for p in a.out.iter().chain(&a.summary) {
+        table::Format::of(p)?;
     }
     let job = Job::read(&a.job)?;
     let plan = job.plan();
@@ -154,8 +165,10 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     let n = job.samples;
     let summaries = match &a.out {
         Some(path) => {
-            // Dense, streamed set by set into the CSV; summaries from the same samples.
-            let mut w = SampleWriter::new(AtomicFile::create(path)?, path)?;
+            // Dense, streamed set by set into the table; summaries from the same samples.
+            let schema = table::sample_schema();
+            let mut w = table::create(path, &schema)?;
+            let mut batch = Batch::new(&schema);
             let mut sums = Vec::with_capacity(plan.len());
             let mut failure = None;
             let sets: Vec<usize> = (0..plan.len()).collect();
@@ -163,16 +176,24 @@ fn eval_job(a: EvalArgs) -> Result<()> {
                 if failure.is_some() {
                     return;
                 }
-                if let Err(e) = result.and_then(|_| w.write(set, rows)) {
+                if let Err(e) = result {
                     failure = Some(e);
                     return;
+                }
+                table::push_samples(&mut batch, set as u64, rows);
+                if batch.rows() >= 65_536 {
+                    if let Err(e) = w.write(&batch) {
+                        failure = Some(e);
+                    }
+                    batch = Batch::new(&schema);
                 }
                 sums.push(eval::Summary::from_samples(&plan, set, &arm, rows));
             })?;
             if let Some(e) = failure {
                 return Err(e);
             }
-            w.into_inner()?.commit()?;
+            w.write(&batch)?;
+            w.finish()?;
             sums
         }
         None => evaluator.summaries(&plan, n)?,
@@ -184,11 +205,14 @@ fn eval_job(a: EvalArgs) -> Result<()> {
                 message: format!("evaluation failed: {:?}", s.status),
             });
         }
-        let mut w = SummaryWriter::new(AtomicFile::create(sp)?, sp)?;
+        let schema = table::summary_schema();
+        let mut w = table::create(sp, &schema)?;
+        let mut batch = Batch::new(&schema);
         for (i, s) in summaries.iter().enumerate() {
-            w.write(i, s)?;
+            table::push_summary(&mut batch, i as u64, s);
         }
-        w.into_inner()?.commit()?;
+        w.write(&batch)?;
+        w.finish()?;
     }
     Ok(())
 }

@@ -1,12 +1,14 @@
 //! The f32 twins of the packed layout (`src/plan.rs`) that the shaders declare in
 //! `shaders/common.wgsl`. Every struct is asserted to have WGSL's size and field offsets
-//! (WGSL `vec4<f32>` is 16-byte aligned; plain `[f32; 4]` is not, so offsets are checked).
+//! (WGSL `vec4<f32>` is 16-byte aligned, and so is glam's `Vec4`, which the vec4 fields use;
+//! a plain `[f32; 4]` would not be, so the offsets are checked at compile time).
 
 use crate::arm::Arm;
 use crate::eval;
 use crate::plan::{Segment, SetHeader};
 use crate::time;
 use bytemuck::{Pod, Zeroable};
+use glam::Vec4;
 use std::mem::{offset_of, size_of};
 
 /// WGSL `SetHeader` (20 bytes, array stride 20: all fields are 4-byte scalars).
@@ -35,16 +37,16 @@ pub struct GpuSegment {
     pub h_theta: f32,
     pub sin_theta: f32,
     pub cos_theta: f32,
-    pub r: [f32; 4],
+    pub r: Vec4,
     pub phi_start: f32,
     pub h_phi: f32,
     pub l_in_theta: u32,
     pub first_sample: u32,
-    pub l: [f32; 4],
+    pub l: Vec4,
     /// c0, c1, c2, c3 of the local time polynomial.
-    pub time_lo: [f32; 4],
+    pub time_lo: Vec4,
     /// c4, c5, 0, 0.
-    pub time_hi: [f32; 4],
+    pub time_hi: Vec4,
 }
 
 /// WGSL `Params` (uniform, 64 bytes): the dispatch and the arm's constant terms (MODEL §7).
@@ -91,6 +93,7 @@ const _: () = {
     assert!(offset_of!(GpuSegment, l) == 48);
     assert!(offset_of!(GpuSegment, time_lo) == 64);
     assert!(offset_of!(GpuSegment, time_hi) == 80);
+    assert!(std::mem::align_of::<GpuSegment>() == 16);
     assert!(size_of::<GpuParams>() == 64);
     assert!(offset_of!(GpuParams, l1) == 16);
     assert!(offset_of!(GpuParams, mp) == 56);
@@ -114,7 +117,7 @@ impl GpuSet {
 impl GpuSegment {
     /// Segment `seg` of a set with header `h`, whose first sample (of `samples`) is `first`.
     pub fn new(h: &SetHeader, seg: &Segment, first: u32, samples: usize) -> Self {
-        let f = |a: [f64; 4]| a.map(|x| x as f32);
+        let f = |a: [f64; 4]| Vec4::from_array(a.map(|x| x as f32));
         // Time law around the segment's first sample, in f64 here (time::local_polynomial).
         let k = first as usize;
         let c0 = eval::sample_offset(h, k, samples).v - seg.theta_start;

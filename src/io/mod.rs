@@ -2,6 +2,7 @@
 
 pub mod csv;
 pub mod job;
+pub mod table;
 
 pub use job::Job;
 
@@ -38,6 +39,11 @@ impl AtomicFile {
         &self.path
     }
 
+    pub(crate) fn seek_inner(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        use std::io::Seek;
+        self.writer.seek(pos)
+    }
+
     /// Flushes, syncs and renames into place.
     pub fn commit(self) -> Result<()> {
         let path = self.path;
@@ -45,6 +51,14 @@ impl AtomicFile {
             .writer
             .into_inner()
             .map_err(|e| GnomonError::io(&path, e.into_error()))?;
+        // Temporary files are private (0600); outputs get the usual 0644.
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            let _ = tmp
+                .as_file()
+                .set_permissions(std::fs::Permissions::from_mode(0o644));
+        }
         tmp.as_file()
             .sync_all()
             .map_err(|e| GnomonError::io(&path, e))?;

@@ -1,0 +1,252 @@
+//! `gnomon sweep`: summaries of many candidate sets, generated from a seed or read from a file.
+
+use clap::Args;
+use gnomon::io::job::{Job, RadialName, TangentsSpec, TimeSpec};
+use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
+use gnomon::{Arm, BackendChoice, Evaluator, GnomonError, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+#[derive(Args)]
+pub struct SweepArgs {
+    /// Number of generated sets (with --seed); set i is a pure function of (seed, i).
+    #[arg(long, conflicts_with = "input")]
+    sets: Option<u64>,
+    /// Seed of the generated sets.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Via-points per generated set.
+    #[arg(long, default_value_t = 8)]
+    via: usize,
+    /// Range of each theta step of a generated set, degrees (MIN:MAX).
+    #[arg(long, default_value = "20:70", value_parser = range)]
+    theta_step: (f64, f64),
+    /// Range of phi of a generated set, degrees (MIN:MAX, inside [0, 90)).
+    #[arg(long, default_value = "10:60", value_parser = range)]
+    phi: (f64, f64),
+    /// Range of l of a generated set, metres (MIN:MAX); default the arm's reach [l3, l2 + l3].
+    #[arg(long, value_parser = range)]
+    l: Option<(f64, f64)>,
+    /// Generated sets are closed loops (one turn; the last via-point repeats the first).
+    #[arg(long)]
+    closed: bool,
+    /// Sets from a file instead: a job (.json, with its own arm and method) or a via-point
+    /// table (.csv or .parquet with columns set, theta, phi, l).
+    #[arg(long)]
+    input: Option<PathBuf>,
+    /// Unit of theta and phi in a via-point table.
+    #[arg(long, default_value = "deg", value_parser = ["deg", "rad"])]
+    angles: String,
+    /// Tangent rule for both interpolants (generated sets and via-point tables).
+    #[arg(long, default_value = "pchip")]
+    tangents: String,
+    /// Radial law: phi (the paper's) or theta.
+    #[arg(long, default_value = "phi", value_parser = ["phi", "theta"])]
+    radial: String,
+    /// Constant rate of the base joint, rad/s (the default law).
+    #[arg(long, default_value_t = 1.0)]
+    omega: f64,
+    /// Rest-to-rest quintic law of this duration (s) instead of the constant rate.
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Samples per set for the summary.
+    #[arg(long, default_value_t = 1000)]
+    samples: usize,
+    /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
+    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
+    backend: BackendChoice,
+    /// Summary output: .csv, .parquet or .npz.
+    #[arg(long)]
+    out: PathBuf,
+    /// Evaluate only the sets with index % N == K (K/N).
+    #[arg(long, value_parser = sweep::parse_shard, default_value = "0/1")]
+    shard: (u64, u64),
+    /// Continue an interrupted sweep from OUT.partial.csv.
+    #[arg(long)]
+    resume: bool,
+    /// Print the best K sets (by --by) at the end.
+    #[arg(long)]
+    top: Option<usize>,
+    /// Summary column to rank by (ascending unless --desc).
+    #[arg(long, default_value = "energy")]
+    by: String,
+    /// Rank descending.
+    #[arg(long)]
+    desc: bool,
+    /// Sets per chunk (the unit of progress and of what an interruption keeps).
+    #[arg(long, default_value_t = 16384)]
+    chunk: usize,
+    /// Stop after N chunks as if interrupted (for tests of --resume).
+    #[arg(long, hide = true)]
+    stop_after_chunks: Option<usize>,
+}
+
+fn range(s: &str) -> std::result::Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once(':')
+        .ok_or_else(|| format!("`{s}`: give MIN:MAX"))?;
+    let a: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: MIN is not a number"))?;
+    let b: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: MAX is not a number"))?;
+    if !(a.is_finite() && b.is_finite() && a <= b) {
+        return Err(format!("`{s}`: need finite MIN <= MAX"));
+    }
+    Ok((a, b))
+}
+
+fn method(a: &SweepArgs) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
+    gnomon::TangentRule::from_name(
+        &a.tangents,
+        Some(&[0.0, 0.0]),
+        gnomon::error::Interpolant::Polar,
+    )?;
+    let radial = if a.radial == "theta" {
+        RadialName::Theta
+    } else {
+        RadialName::Phi
+    };
+    let time = match a.duration {
+        Some(duration) => TimeSpec::RestToRest { duration },
+        None => TimeSpec::ConstantRate { omega: a.omega },
+    };
+    gnomon::TimeLaw::from(time).validate()?;
+    if a.samples < 2 {
+        return Err(GnomonError::TooFewSamples { value: a.samples });
+    }
+    Ok((TangentsSpec::Both(a.tangents.clone()), radial, time))
+}
+
+pub fn run(a: SweepArgs) -> Result<()> {
+    let arm = Arm::default();
+    // Check the input before any device work, so bad input fails fast with exit 2.
+    let input = match &a.input {
+        Some(path) if path.extension().and_then(|e| e.to_str()) == Some("json") => {
+            Some(Err(Job::read(path)?))
+        }
+        Some(path) => Some(Ok(sweep::read_points(path, a.angles == "rad")?)),
+        None => None,
+    };
+    if input.is_none() && a.sets.is_none() {
+        return Err(GnomonError::Job {
+            path: a.out.clone(),
+            message: "give --sets N (generated, with --seed) or --input FILE".into(),
+        });
+    }
+    let (tangents, radial, time) = method(&a)?;
+    let job_arm = match &input {
+        Some(Err(job)) => job.arm,
+        _ => arm,
+    };
+    let evaluator = Evaluator::new(a.backend, job_arm)?;
+    eprintln!("gnomon: {}", evaluator.describe());
+    let backend = if evaluator.is_gpu() { "gpu" } else { "cpu" };
+    let sweep = match input {
+        Some(Err(job)) => Sweep::from_job(&job, a.shard, backend),
+        Some(Ok((ids, sets))) => Sweep {
+            source: Source::Sets { ids, sets },
+            arm,
+            tangents,
+            radial,
+            time,
+            samples: a.samples,
+            shard: a.shard,
+            backend: backend.into(),
+        },
+        None => {
+            let (lo, hi) = a.l.unwrap_or(arm.reach());
+            Sweep {
+                source: Source::Generated {
+                    count: a.sets.unwrap_or(0),
+                    seed: a.seed,
+                    via_points: a.via,
+                    theta_step: (a.theta_step.0.to_radians(), a.theta_step.1.to_radians()),
+                    phi: (a.phi.0.to_radians(), a.phi.1.to_radians()),
+                    l: (lo, hi),
+                    closed: a.closed,
+                },
+                arm,
+                tangents,
+                radial,
+                time,
+                samples: a.samples,
+                shard: a.shard,
+                backend: backend.into(),
+            }
+        }
+    };
+
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    // First Ctrl-C: finish the chunk in hand, keep everything done, and stop.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let bar = ProgressBar::with_draw_target(
+        Some(sweep.len()),
+        if std::io::stderr().is_terminal() {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {human_pos}/{human_len} sets  {per_sec}  ETA {eta}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let mut progress = |done: u64| bar.set_position(done);
+    let top = a.top.map(|k| (a.by.as_str(), k, a.desc));
+    let (outcome, best) = sweep::run(
+        &sweep,
+        &evaluator,
+        &a.out,
+        RunOptions {
+            resume: a.resume,
+            chunk: a.chunk,
+            interrupted: &interrupted,
+            progress: &mut progress,
+            stop_after_chunks: a.stop_after_chunks,
+        },
+        top,
+    )?;
+    bar.finish_and_clear();
+    match outcome {
+        Outcome::Complete { rows } => {
+            let secs = bar.elapsed().as_secs_f64();
+            eprintln!(
+                "gnomon: {rows} sets in {secs:.2} s ({:.0} sets/s, {:.2} M samples/s) -> {}",
+                rows as f64 / secs,
+                rows as f64 * sweep.samples as f64 / secs / 1e6,
+                a.out.display()
+            );
+            if a.top.is_some() {
+                println!(
+                    "best {} by {}{}:",
+                    best.len(),
+                    a.by,
+                    if a.desc { " (descending)" } else { "" }
+                );
+                println!("  {:>10}  {:>16}", "set", a.by);
+                for r in &best {
+                    println!("  {:>10}  {:>16.6}", r.set, r.value);
+                }
+            }
+            Ok(())
+        }
+        Outcome::Interrupted { rows, partial } => {
+            eprintln!(
+                "gnomon: interrupted after {rows} sets; they are in {} (run again with --resume)",
+                partial.display()
+            );
+            std::process::exit(130);
+        }
+    }
+}
