@@ -58,6 +58,7 @@ pub mod hermite;
 pub mod io;
 pub mod jet;
 pub mod plan;
+pub mod plot;
 pub mod sweep;
 pub mod tangent;
 pub mod time;

@@ -92,6 +92,21 @@ pub fn local_polynomial(code: u32, span: f64, u0: f64) -> [f64; 5] {
     }
 }
 
+/// The time at which `theta - theta_0` reaches `offset` (in `[0, span]`): both laws are
+/// monotone, so bisection on [`theta_offset`] finds it to the last bit.
+pub fn time_at_offset(code: u32, span: f64, duration: f64, offset: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, duration);
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if theta_offset(code, span, duration, mid).v < offset {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// Time of sample `k` of `samples` (both ends included), from the integer index (MODEL §10).
 pub fn sample_time(k: usize, samples: usize, duration: f64) -> f64 {
     if k + 1 == samples {

@@ -1,4 +1,4 @@
-//! Subcommands: `paper`, `eval`, `bench`, `sweep`.
+//! Subcommands: `paper`, `eval`, `bench`, `sweep`, `plot`, `info`.
 
 mod bench;
 mod report;
@@ -35,6 +35,23 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Summaries of many candidate sets (generated or from a file): resumable, shardable.
     Sweep(sweep::SweepArgs),
+    /// Version, the GPU adapter in use and its relevant limits, and the CPU thread count.
+    Info,
+    /// Pictures of one set of a job: gnomonic plane, 3D trajectory, time plots (SVG and PNG).
+    Plot(PlotArgs),
+}
+
+#[derive(Args)]
+struct PlotArgs {
+    /// The job file (JSON).
+    #[arg(long)]
+    job: PathBuf,
+    /// Which set of the job.
+    #[arg(long, default_value_t = 0)]
+    set: usize,
+    /// Directory for the pictures.
+    #[arg(long)]
+    out: PathBuf,
 }
 
 #[derive(Args)]
@@ -58,6 +75,9 @@ struct PaperArgs {
     /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
+    /// Draw the figures (gnomonic plane, 3D trajectory, time plots) into this directory.
+    #[arg(long)]
+    plots: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -84,6 +104,8 @@ pub fn run() -> i32 {
         Command::Eval(a) => eval_job(a),
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Info => info(),
+        Command::Plot(a) => plot(a),
     };
     match result {
         Ok(()) => 0,
@@ -92,6 +114,60 @@ pub fn run() -> i32 {
             2
         }
     }
+}
+
+fn plot(a: PlotArgs) -> Result<()> {
+    let job = Job::read(&a.job)?;
+    if a.set >= job.sets.len() {
+        return Err(GnomonError::Job {
+            path: a.job.clone(),
+            message: format!("--set {}: the job has {} set(s)", a.set, job.sets.len()),
+        });
+    }
+    let via = job.via_points(a.set)?;
+    let plan = Plan::single(&via, &job.rules(a.set)?, job.radial_law(), job.time_law())
+        .map_err(|e| e.in_set(a.set))?;
+    let samples = eval::samples(&plan, 0, &job.arm, job.samples.max(200))?;
+    let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &job.arm);
+    for f in gnomon::plot::write_all(&fig, &a.out)? {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+fn info() -> Result<()> {
+    println!("gnomon {}", env!("CARGO_PKG_VERSION"));
+    println!("CPU threads: {}", rayon::current_num_threads());
+    match gnomon::gpu::GpuEvaluator::new(Default::default()) {
+        Ok(g) => {
+            let a = g.adapter();
+            println!("GPU adapter: {}", a.name);
+            println!("  backend: {}", a.backend);
+            println!(
+                "  type: {} ({})",
+                a.device_type,
+                if a.software { "software" } else { "hardware" }
+            );
+            if !a.driver.is_empty() {
+                println!("  driver: {}", a.driver);
+            }
+            println!(
+                "  max storage buffer binding: {} MiB",
+                a.max_storage_binding >> 20
+            );
+            println!(
+                "  max workgroups per dimension: {}",
+                a.max_workgroups_per_dim
+            );
+            println!(
+                "  timestamp queries: {}",
+                if a.timestamps { "yes" } else { "no" }
+            );
+            println!("  workgroup size in use: {}", g.workgroup_size());
+        }
+        Err(e) => println!("GPU adapter: none ({e}); --backend auto uses the CPU"),
+    }
+    Ok(())
 }
 
 fn paper(a: PaperArgs) -> Result<()> {
@@ -138,6 +214,12 @@ fn paper(a: PaperArgs) -> Result<()> {
         w.write(&batch)?;
         w.finish()?;
         println!("\nsamples written to {}", path.display());
+    }
+    if let Some(dir) = a.plots {
+        let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &arm);
+        for f in gnomon::plot::write_all(&fig, &dir)? {
+            println!("picture: {}", f.display());
+        }
     }
     Ok(())
 }

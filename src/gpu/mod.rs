@@ -122,7 +122,7 @@ fn device_type_name(t: wgpu::DeviceType) -> &'static str {
         wgpu::DeviceType::DiscreteGpu => "discrete GPU",
         wgpu::DeviceType::IntegratedGpu => "integrated GPU",
         wgpu::DeviceType::VirtualGpu => "virtual GPU",
-        wgpu::DeviceType::Cpu => "CPU (software)",
+        wgpu::DeviceType::Cpu => "CPU",
         wgpu::DeviceType::Other => "other",
     }
 }

@@ -1,0 +1,307 @@
+//! Pictures of one trajectory (plotters, SVG and PNG), the equivalents of the paper's figures:
+//!
+//! - `gnomonic.{svg,png}` (Fig. 5): top view of the projection plane N: the projected
+//!   via-points, their position vectors from the plane's centre, and the polar interpolant R(theta);
+//! - `trajectory.{svg,png}` (Fig. 6): the 3D path of P in frame (0) with the column, the
+//!   via-points and their position vectors from the pivot O2, and the gnomonic curve on N above it;
+//! - `time.{svg,png}`: q, q_d, q_dd and Q1..Q3 against time, one labelled panel each, with the
+//!   via-point times marked.
+
+use crate::arm::Arm;
+use crate::error::{GnomonError, Result};
+use crate::eval::Sample;
+use crate::hermite::Cubic;
+use crate::plan::Plan;
+use crate::via::ViaPoints;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::{Path, PathBuf};
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The bundled DejaVu Sans (assets/, Bitstream Vera licence): no system fonts needed.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// What the three figures need about one set.
+pub struct Figure<'a> {
+    pub via: &'a ViaPoints,
+    pub plan: &'a Plan,
+    pub set: usize,
+    pub samples: &'a [Sample],
+    pub arm: &'a Arm,
+    /// Times at which theta passes the via-points.
+    pub knot_times: Vec<f64>,
+}
+
+impl<'a> Figure<'a> {
+    /// The figure of set `set` of `plan` (valid), made from `via` and its dense samples.
+    pub fn new(
+        via: &'a ViaPoints,
+        plan: &'a Plan,
+        set: usize,
+        samples: &'a [Sample],
+        arm: &'a Arm,
+    ) -> Self {
+        let h = &plan.headers[set];
+        let knot_times = via
+            .theta()
+            .iter()
+            .map(|t| crate::time::time_at_offset(h.time_law, h.span, h.duration, t - h.theta0))
+            .collect();
+        Figure {
+            via,
+            plan,
+            set,
+            samples,
+            arm,
+            knot_times,
+        }
+    }
+}
+
+fn draw_err(path: &Path) -> impl Fn(String) -> GnomonError + '_ {
+    move |message| GnomonError::Job {
+        path: path.to_path_buf(),
+        message: format!("drawing failed: {message}"),
+    }
+}
+
+/// Writes the three figures as SVG and PNG into `dir`; returns the files written.
+pub fn write_all(fig: &Figure<'_>, dir: &Path) -> Result<Vec<PathBuf>> {
+    register_font();
+    std::fs::create_dir_all(dir).map_err(|e| GnomonError::io(dir, e))?;
+    let mut files = vec![];
+    for (name, size) in [
+        ("gnomonic", (900, 900)),
+        ("trajectory", (1000, 900)),
+        ("time", (1500, 1200)),
+    ] {
+        for ext in ["svg", "png"] {
+            let path = dir.join(format!("{name}.{ext}"));
+            let err = draw_err(&path);
+            let result = if ext == "svg" {
+                let root = SVGBackend::new(&path, size).into_drawing_area();
+                draw(name, fig, &root).and_then(|_| root.present().map_err(|e| e.to_string()))
+            } else {
+                let root = BitMapBackend::new(&path, size).into_drawing_area();
+                draw(name, fig, &root).and_then(|_| root.present().map_err(|e| e.to_string()))
+            };
+            result.map_err(err)?;
+            files.push(path);
+        }
+    }
+    Ok(files)
+}
+
+fn draw<DB: DrawingBackend>(
+    name: &str,
+    fig: &Figure<'_>,
+    root: &DrawingArea<DB, Shift>,
+) -> std::result::Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    match name {
+        "gnomonic" => gnomonic(fig, root),
+        "trajectory" => trajectory(fig, root),
+        _ => time_panels(fig, root),
+    }
+    .map_err(|e| e.to_string())
+}
+
+type DrawResult<DB> =
+    std::result::Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// Dense points of the polar interpolant: (theta, R) along every segment.
+fn polar_curve(fig: &Figure<'_>) -> Vec<(f64, f64)> {
+    let h = &fig.plan.headers[fig.set];
+    let mut pts = vec![];
+    for seg in fig.plan.segments_of(fig.set) {
+        for k in 0..=40 {
+            let u = k as f64 / 40.0;
+            pts.push((
+                h.theta0 + seg.theta_start + u * seg.h_theta,
+                Cubic(seg.r).value(u),
+            ));
+        }
+    }
+    pts
+}
+
+fn gnomonic<DB: DrawingBackend>(fig: &Figure<'_>, root: &DrawingArea<DB, Shift>) -> DrawResult<DB> {
+    let plane = fig.plan.headers[fig.set].plane;
+    let curve = polar_curve(fig);
+    let radii = fig.via.gnomonic_radii(plane);
+    let reach = curve.iter().map(|p| p.1.abs()).fold(0.0, f64::max) * 1.15 + 1e-6;
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            format!(
+                "Gnomonic plane N (z = L = {plane:.3} m above the pivot): via-points and R(theta)"
+            ),
+            ("sans-serif", 22),
+        )
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-reach..reach, -reach..reach)?;
+    chart
+        .configure_mesh()
+        .x_desc("x in N [m]")
+        .y_desc("y in N [m]")
+        .label_style(("sans-serif", 16))
+        .draw()?;
+    let xy = |t: f64, r: f64| (r * t.cos(), r * t.sin());
+    chart.draw_series(LineSeries::new(
+        curve.iter().map(|&(t, r)| xy(t, r)),
+        BLUE.stroke_width(2),
+    ))?;
+    for (i, (&t, &r)) in fig.via.theta().iter().zip(&radii).enumerate() {
+        let p = xy(t, r);
+        chart.draw_series(LineSeries::new([(0.0, 0.0), p], RED.mix(0.6)))?;
+        chart.draw_series([Circle::new(p, 5, RED.filled())])?;
+        chart.draw_series([Text::new(
+            format!("P{i}"),
+            (p.0 * 1.06, p.1 * 1.06),
+            ("sans-serif", 16),
+        )])?;
+    }
+    chart.draw_series([Cross::new((0.0, 0.0), 6, BLACK)])?;
+    Ok(())
+}
+
+fn trajectory<DB: DrawingBackend>(
+    fig: &Figure<'_>,
+    root: &DrawingArea<DB, Shift>,
+) -> DrawResult<DB> {
+    let arm = fig.arm;
+    let plane = fig.plan.headers[fig.set].plane;
+    let curve = polar_curve(fig);
+    let top = arm.l1 + plane;
+    let span = fig
+        .samples
+        .iter()
+        .map(|s| s.p[0].abs().max(s.p[1].abs()))
+        .chain(curve.iter().map(|c| c.1.abs()))
+        .fold(0.0, f64::max)
+        * 1.1
+        + 1e-6;
+    let zmax = fig.samples.iter().map(|s| s.p[2]).fold(top, f64::max) * 1.05;
+    let mut chart = ChartBuilder::on(root)
+        .caption(
+            "Trajectory of P in frame (0), with the gnomonic curve on N",
+            ("sans-serif", 22),
+        )
+        .margin(20)
+        .build_cartesian_3d(-span..span, 0.0..zmax, -span..span)?;
+    chart.with_projection(|mut p| {
+        p.pitch = 0.45;
+        p.yaw = 0.6;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart
+        .configure_axes()
+        .label_style(("sans-serif", 14))
+        .draw()?;
+    // Plotters' 3D y axis is vertical: points are (x, z, y) of frame (0).
+    let v = |x: f64, y: f64, z: f64| (x, z, y);
+    let o2 = v(0.0, 0.0, arm.l1);
+    chart.draw_series(LineSeries::new(
+        [v(0.0, 0.0, 0.0), o2],
+        BLACK.stroke_width(5),
+    ))?;
+    chart.draw_series(LineSeries::new(
+        fig.samples.iter().map(|s| v(s.p[0], s.p[1], s.p[2])),
+        BLUE.stroke_width(2),
+    ))?;
+    chart.draw_series(LineSeries::new(
+        curve.iter().map(|&(t, r)| v(r * t.cos(), r * t.sin(), top)),
+        GREEN.mix(0.8).stroke_width(2),
+    ))?;
+    for i in 0..fig.via.len() {
+        let (t, p, l) = (fig.via.theta()[i], fig.via.phi()[i], fig.via.l()[i]);
+        let pt = v(
+            l * p.sin() * t.cos(),
+            l * p.sin() * t.sin(),
+            arm.l1 + l * p.cos(),
+        );
+        chart.draw_series(LineSeries::new([o2, pt], RED.mix(0.5)))?;
+        chart.draw_series([Circle::new(pt, 4, RED.filled())])?;
+        chart.draw_series([Text::new(format!("P{i}"), pt, ("sans-serif", 15))])?;
+    }
+    let label = |s: &str, p| Text::new(s.to_string(), p, ("sans-serif", 18));
+    chart.draw_series([
+        label("x [m]", v(span, 0.0, 0.0)),
+        label("y [m]", v(0.0, span, 0.0)),
+        label("z [m]", v(0.0, 0.0, zmax)),
+        label("N (z = l1 + L)", v(-span, -span, top)),
+    ])?;
+    Ok(())
+}
+
+fn time_panels<DB: DrawingBackend>(
+    fig: &Figure<'_>,
+    root: &DrawingArea<DB, Shift>,
+) -> DrawResult<DB> {
+    let root = root.titled(
+        "Joint motion and generalized forces (dashed: via-point times)",
+        ("sans-serif", 24),
+    )?;
+    let panels = root.split_evenly((4, 3));
+    type Get = fn(&Sample) -> f64;
+    let specs: [(&str, Get); 12] = [
+        ("theta [rad]", |s| s.q[0]),
+        ("phi [rad]", |s| s.q[1]),
+        ("l [m]", |s| s.q[2]),
+        ("theta_d [rad/s]", |s| s.qd[0]),
+        ("phi_d [rad/s]", |s| s.qd[1]),
+        ("l_d [m/s]", |s| s.qd[2]),
+        ("theta_dd [rad/s^2]", |s| s.qdd[0]),
+        ("phi_dd [rad/s^2]", |s| s.qdd[1]),
+        ("l_dd [m/s^2]", |s| s.qdd[2]),
+        ("Q1 base torque [N m]", |s| s.force[0]),
+        ("Q2 pin torque [N m]", |s| s.force[1]),
+        ("Q3 axial force [N]", |s| s.force[2]),
+    ];
+    let t_end = fig.samples.last().map_or(1.0, |s| s.t).max(1e-9);
+    for (area, (label, get)) in panels.iter().zip(specs) {
+        let (lo, hi) = fig
+            .samples
+            .iter()
+            .map(get)
+            .fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+        // Flat series (theta_d at constant rate) get a visible band rather than a 1e-16 one.
+        let pad = ((hi - lo) * 0.08)
+            .max(0.05 * hi.abs().max(lo.abs()))
+            .max(1e-6);
+        let (lo, hi) = (lo - pad, hi + pad);
+        let mut chart = ChartBuilder::on(area)
+            .caption(label, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, lo..hi)?;
+        chart
+            .configure_mesh()
+            .x_desc("t [s]")
+            .label_style(("sans-serif", 13))
+            .light_line_style(WHITE.mix(0.0))
+            .draw()?;
+        for &tk in &fig.knot_times {
+            chart.draw_series(DashedLineSeries::new(
+                [(tk, lo), (tk, hi)],
+                4,
+                4,
+                BLACK.mix(0.35).into(),
+            ))?;
+        }
+        chart.draw_series(LineSeries::new(
+            fig.samples.iter().map(|s| (s.t, get(s))),
+            BLUE.stroke_width(2),
+        ))?;
+    }
+    Ok(())
+}
