@@ -1,0 +1,522 @@
+//! Sweeps as a user runs them: generated sets are a pure function of (seed, index), shards
+//! concatenate to the single run, an interrupted sweep resumes to the same file, formats read
+//! back, bad sets and bad files are reported, and the pictures are drawn.
+
+use gnomon::generate::Generator;
+use gnomon::Arm;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn gnomon(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn sweep(dir: &Path, out: &str, extra: &[&str]) -> (std::process::Output, PathBuf) {
+    let path = dir.join(out);
+    let mut args = vec![
+        "sweep",
+        "--sets",
+        "500",
+        "--seed",
+        "7",
+        "--samples",
+        "64",
+        "--backend",
+        "cpu",
+        "--chunk",
+        "64",
+    ];
+    args.extend_from_slice(extra);
+    args.extend_from_slice(&["--out", path.to_str().unwrap()]);
+    (gnomon(&args), path)
+}
+
+fn rows(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn generated_sets_are_a_pure_function_of_seed_and_index() {
+    let arm = Arm::default();
+    let g = Generator::new(5, 8, &arm);
+    assert_eq!(g.set(123).unwrap(), g.set(123).unwrap());
+    assert_ne!(g.set(123).unwrap(), g.set(124).unwrap());
+    assert_ne!(
+        g.set(123).unwrap(),
+        Generator::new(6, 8, &arm).set(123).unwrap()
+    );
+    // Inside the reach by default, theta steps in 20..70 deg.
+    let v = g.set(9).unwrap();
+    assert!(v.l().iter().all(|&l| (0.65..=1.3).contains(&l)));
+    assert!(v
+        .theta()
+        .windows(2)
+        .all(|w| (20f64.to_radians()..=70f64.to_radians()).contains(&(w[1] - w[0]))));
+    let closed = Generator { closed: true, ..g };
+    assert!(closed.set(3).unwrap().is_closed());
+}
+
+#[test]
+fn shards_concatenated_equal_the_single_run_row_for_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let (o, all) = sweep(dir.path(), "all.csv", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let single = rows(&all);
+    assert_eq!(single.len(), 500);
+    let mut merged = vec![];
+    for k in 0..3 {
+        let shard = format!("{k}/3");
+        let (o, p) = sweep(dir.path(), &format!("shard{k}.csv"), &["--shard", &shard]);
+        assert!(o.status.success());
+        let r = rows(&p);
+        assert!(r
+            .iter()
+            .all(|row| row.split(',').next().unwrap().parse::<u64>().unwrap() % 3 == k));
+        merged.extend(r);
+    }
+    merged.sort_by_key(|r| r.split(',').next().unwrap().parse::<u64>().unwrap());
+    assert_eq!(merged, single);
+}
+
+#[test]
+fn an_interrupted_sweep_resumes_to_the_same_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, whole) = sweep(dir.path(), "whole.csv", &[]);
+    // Stop after 3 chunks (192 sets): no output file, a partial with exactly those rows.
+    let (o, out) = sweep(dir.path(), "cut.csv", &["--stop-after-chunks", "3"]);
+    assert_eq!(o.status.code(), Some(130));
+    assert!(
+        !out.exists(),
+        "an interrupted sweep leaves no file that looks complete"
+    );
+    let partial = gnomon::sweep::partial_path(&out);
+    assert_eq!(rows(&partial).len(), 192);
+    // A kill mid-write leaves a torn last line: resume drops it.
+    use std::io::Write;
+    std::fs::OpenOptions::new()
+        .append(true)
+        .open(&partial)
+        .unwrap()
+        .write_all(b"192,ok,8,fal")
+        .unwrap();
+    // Without --resume the partial is not overwritten.
+    let (o, _) = sweep(dir.path(), "cut.csv", &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    // A different sweep may not continue it.
+    let (o, _) = sweep(dir.path(), "cut.csv", &["--resume", "--seed", "8"]);
+    assert_eq!(o.status.code(), Some(2));
+    let (o, out) = sweep(dir.path(), "cut.csv", &["--resume"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        std::fs::read_to_string(&whole).unwrap()
+    );
+    assert!(!partial.exists());
+}
+
+#[test]
+fn parquet_and_npz_outputs_hold_the_same_rows() {
+    use arrow_array::cast::AsArray;
+    let dir = tempfile::tempdir().unwrap();
+    let (_, csv) = sweep(dir.path(), "s.csv", &[]);
+    let (o, pq) = sweep(dir.path(), "s.parquet", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (o, npz) = sweep(dir.path(), "s.npz", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let energy_csv: Vec<f64> = rows(&csv)
+        .iter()
+        .map(|r| r.split(',').nth(21).unwrap().parse().unwrap())
+        .collect();
+
+    let file = std::fs::File::open(&pq).unwrap();
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .build()
+        .unwrap();
+    let mut energy_pq = vec![];
+    let mut sets = vec![];
+    for rb in reader {
+        let rb = rb.unwrap();
+        assert_eq!(rb.schema().field(0).name(), "set");
+        assert_eq!(rb.num_columns(), 23);
+        energy_pq.extend(
+            rb.column_by_name("energy")
+                .unwrap()
+                .as_primitive::<arrow_array::types::Float64Type>()
+                .values()
+                .iter()
+                .copied(),
+        );
+        sets.extend(
+            rb.column_by_name("set")
+                .unwrap()
+                .as_primitive::<arrow_array::types::UInt64Type>()
+                .values()
+                .iter()
+                .copied(),
+        );
+        assert!(rb
+            .column_by_name("l_in_reach")
+            .unwrap()
+            .as_boolean()
+            .value(0));
+    }
+    assert_eq!(energy_pq, energy_csv, "f64 values survive exactly");
+    assert_eq!(sets, (0..500).collect::<Vec<u64>>());
+
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&npz).unwrap()).unwrap();
+    let names: Vec<String> = zip.file_names().map(str::to_string).collect();
+    assert!(
+        names.contains(&"energy.npy".to_string()) && names.contains(&"status_code.npy".to_string()),
+        "{names:?}"
+    );
+    let mut bytes = vec![];
+    std::io::Read::read_to_end(&mut zip.by_name("energy.npy").unwrap(), &mut bytes).unwrap();
+    let arr = npyz::NpyFile::new(&bytes[..]).unwrap();
+    assert_eq!(arr.shape(), &[500]);
+    assert_eq!(arr.into_vec::<f64>().unwrap(), energy_csv);
+    let mut bytes = vec![];
+    std::io::Read::read_to_end(&mut zip.by_name("status_code.npy").unwrap(), &mut bytes).unwrap();
+    assert!(npyz::NpyFile::new(&bytes[..])
+        .unwrap()
+        .into_vec::<u8>()
+        .unwrap()
+        .iter()
+        .all(|&c| c == 0));
+}
+
+#[test]
+fn bad_sets_in_a_file_get_a_status_and_do_not_stop_the_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let points = dir.path().join("points.csv");
+    std::fs::write(
+        &points,
+        "set,theta,phi,l\n10,0,30,1.0\n10,60,40,0.9\n10,120,35,1.1\n11,0,30,1.0\n11,60,95,0.9\n12,0,20,0.8\n12,50,30,1.2\n",
+    )
+    .unwrap();
+    let out = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        points.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--samples",
+        "50",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = rows(&out);
+    assert_eq!(r.len(), 3);
+    assert!(r[0].starts_with("10,ok,3,"));
+    assert!(r[1].starts_with("11,phi-out-of-range,"), "{}", r[1]);
+    assert!(r[1].contains("set 11, via-point 1"), "{}", r[1]);
+    assert!(r[2].starts_with("12,ok,2,"));
+}
+
+#[test]
+fn malformed_files_are_one_line_errors_with_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let points = dir.path().join("points.csv");
+    std::fs::write(&points, "set,theta,phi,l\n0,0,30,1.0\n0,abc,40,0.9\n").unwrap();
+    let out = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        points.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("line 3") && err.contains("theta") && err.contains("abc"),
+        "{err}"
+    );
+    assert_eq!(err.trim().lines().count(), 1);
+    std::fs::write(&points, "set,theta,l\n0,0,1.0\n").unwrap();
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        points.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no `phi` column"));
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 1, "{names:?}");
+}
+
+#[test]
+fn via_point_tables_in_parquet_are_read() {
+    use arrow_array::{Float64Array, Int64Array, RecordBatch};
+    use std::sync::Arc;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("points.parquet");
+    let schema = Arc::new(arrow_schema::Schema::new(vec![
+        arrow_schema::Field::new("set", arrow_schema::DataType::Int64, false),
+        arrow_schema::Field::new("theta", arrow_schema::DataType::Float64, false),
+        arrow_schema::Field::new("phi", arrow_schema::DataType::Float64, false),
+        arrow_schema::Field::new("l", arrow_schema::DataType::Float64, false),
+    ]));
+    let rb = RecordBatch::try_new(
+        schema.clone(),
+        vec![
+            Arc::new(Int64Array::from(vec![0, 0, 0, 1, 1])),
+            Arc::new(Float64Array::from(vec![20.0, 60.0, 130.0, 0.0, 90.0])),
+            Arc::new(Float64Array::from(vec![39.0, 51.0, 37.0, 20.0, 30.0])),
+            Arc::new(Float64Array::from(vec![1.0, 0.65, 0.9, 0.8, 0.9])),
+        ],
+    )
+    .unwrap();
+    let mut w =
+        parquet::arrow::ArrowWriter::try_new(std::fs::File::create(&path).unwrap(), schema, None)
+            .unwrap();
+    w.write(&rb).unwrap();
+    w.close().unwrap();
+    let out = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        path.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--samples",
+        "40",
+        "--out",
+        out.to_str().unwrap(),
+        "--top",
+        "1",
+        "--by",
+        "path_length",
+        "--desc",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = rows(&out);
+    assert_eq!(r.len(), 2);
+    assert!(r[0].starts_with("0,ok,3,") && r[1].starts_with("1,ok,2,"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("best 1 by path_length"));
+}
+
+#[test]
+fn eval_writes_samples_as_parquet_and_npz() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("job.json");
+    std::fs::write(&job, r#"{"samples": 30, "sets": [{"theta": [0, 50, 120], "phi": [20, 35, 30], "l": [0.7, 1.2, 0.9]}]}"#).unwrap();
+    for ext in ["parquet", "npz", "csv"] {
+        let out = dir.path().join(format!("s.{ext}"));
+        let o = gnomon(&[
+            "eval",
+            "--job",
+            job.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "{ext}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(std::fs::metadata(&out).unwrap().len() > 100);
+    }
+    let mut zip =
+        zip::ZipArchive::new(std::fs::File::open(dir.path().join("s.npz")).unwrap()).unwrap();
+    let mut bytes = vec![];
+    std::io::Read::read_to_end(&mut zip.by_name("l.npy").unwrap(), &mut bytes).unwrap();
+    let l = npyz::NpyFile::new(&bytes[..])
+        .unwrap()
+        .into_vec::<f64>()
+        .unwrap();
+    assert_eq!(l.len(), 30);
+    assert_eq!(l[0], 0.7);
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        job.to_str().unwrap(),
+        "--out",
+        dir.path().join("s.xlsx").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn paper_plots_draw_the_three_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = gnomon(&[
+        "paper",
+        "--plots",
+        dir.path().to_str().unwrap(),
+        "--samples",
+        "300",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for name in ["gnomonic", "trajectory", "time"] {
+        let svg = std::fs::read_to_string(dir.path().join(format!("{name}.svg"))).unwrap();
+        assert!(svg.starts_with("<svg"), "{name}");
+        let png = std::fs::read(dir.path().join(format!("{name}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG", "{name}");
+    }
+    let time = std::fs::read_to_string(dir.path().join("time.svg")).unwrap();
+    for label in ["theta [rad]", "l [m]", "Q3 axial force [N]", "t [s]"] {
+        assert!(time.contains(label), "time plot lacks {label}");
+    }
+    let gn = std::fs::read_to_string(dir.path().join("gnomonic.svg")).unwrap();
+    assert!(gn.contains("x in N [m]") && gn.contains("P7"));
+}
+
+#[test]
+fn info_names_the_threads_and_the_adapter() {
+    let o = gnomon(&["info"]);
+    assert!(o.status.success());
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(
+        text.contains("CPU threads:") && text.contains("GPU adapter:"),
+        "{text}"
+    );
+}
+
+/// Runs a sweep, sends `signal` once the partial file has rows, and returns the exit code.
+fn interrupt(dir: &Path, out: &Path, signal: &str) -> Option<i32> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        .args([
+            "sweep",
+            "--sets",
+            "100000",
+            "--seed",
+            "3",
+            "--samples",
+            "300",
+            "--backend",
+            "cpu",
+            "--chunk",
+            "2000",
+        ])
+        .args(["--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let partial = gnomon::sweep::partial_path(out);
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs() < 60 {
+        if std::fs::read_to_string(&partial)
+            .map(|s| s.lines().count() > 2001)
+            .unwrap_or(false)
+        {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = dir;
+    Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    child.wait().unwrap().code()
+}
+
+#[test]
+fn ctrl_c_and_kill_leave_a_resumable_partial_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let full = dir.path().join("full.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--sets",
+        "100000",
+        "--seed",
+        "3",
+        "--samples",
+        "300",
+        "--backend",
+        "cpu",
+        "--chunk",
+        "2000",
+        "--out",
+        full.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    for (signal, name) in [("-INT", "int.csv"), ("-KILL", "kill.csv")] {
+        let out = dir.path().join(name);
+        let code = interrupt(dir.path(), &out, signal);
+        if signal == "-INT" {
+            assert_eq!(code, Some(130), "Ctrl-C stops after the chunk in hand");
+        }
+        assert!(!out.exists(), "{signal}: no output that looks complete");
+        let o = gnomon(&[
+            "sweep",
+            "--sets",
+            "100000",
+            "--seed",
+            "3",
+            "--samples",
+            "300",
+            "--backend",
+            "cpu",
+            "--chunk",
+            "2000",
+            "--resume",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "{signal}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            std::fs::read(&out).unwrap() == std::fs::read(&full).unwrap(),
+            "{signal}: resumed output differs"
+        );
+    }
+}
+
+#[test]
+fn gpu_shards_equal_the_single_gpu_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, shard: &str| {
+        let out = dir.path().join(name);
+        let o = gnomon(&[
+            "sweep",
+            "--sets",
+            "3000",
+            "--seed",
+            "11",
+            "--samples",
+            "100",
+            "--backend",
+            "gpu",
+            "--chunk",
+            "700",
+            "--shard",
+            shard,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        rows(&out)
+    };
+    let single = run("all.csv", "0/1");
+    let mut merged: Vec<String> = run("a.csv", "0/2")
+        .into_iter()
+        .chain(run("b.csv", "1/2"))
+        .collect();
+    merged.sort_by_key(|r| r.split(',').next().unwrap().parse::<u64>().unwrap());
+    assert_eq!(merged, single);
+}
