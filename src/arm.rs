@@ -1,6 +1,7 @@
 //! The R-R-P arm: geometry (MODEL §1) and the closed-form generalized forces (MODEL §7).
 
 use crate::error::{GnomonError, Result};
+use crate::real::Real;
 use serde::{Deserialize, Serialize};
 
 /// A rigid body's mass and central principal inertias, in its body frame (x, y, z) = (e_phi, e_theta, e_r).
@@ -142,16 +143,18 @@ impl Arm {
         self.forces_sc(s, c, q[2], qd, qdd)
     }
 
-    /// [`Arm::forces`] given `sin(phi)`, `cos(phi)` and l (the evaluator has them already).
-    pub fn forces_sc(&self, s: f64, c: f64, l: f64, qd: [f64; 3], qdd: [f64; 3]) -> Forces {
+    /// [`Arm::forces`] given `sin(phi)`, `cos(phi)` and l (the evaluator has them already);
+    /// for one sample or four.
+    #[inline(always)]
+    pub fn forces_sc<T: Real>(&self, s: T, c: T, l: T, qd: [T; 3], qdd: [T; 3]) -> [T; 3] {
         let m = self.mass_terms(s, c, l);
         let [td, pd, ld] = qd;
         let [tdd, pdd, ldd] = qdd;
-        let (s, c) = (m.s, m.c);
-        let q1 = m.a * tdd + (2.0 * m.k * s * c * pd + m.jl * s * s * ld) * td;
+        let (two, half) = (T::splat(2.0), T::splat(0.5));
+        let q1 = m.a * tdd + (two * m.k * s * c * pd + m.jl * s * s * ld) * td;
         let q2 = (m.j + m.iy) * pdd + m.jl * ld * pd - m.k * s * c * td * td - m.g * s;
-        let q3 = m.m_axial * ldd - 0.5 * m.jl * (s * s * td * td + pd * pd)
-            + self.gravity * m.m_axial * c;
+        let q3 = m.m_axial * ldd - half * m.jl * (s * s * td * td + pd * pd)
+            + T::splat(self.gravity) * m.m_axial * c;
         [q1, q2, q3]
     }
 
@@ -169,40 +172,40 @@ impl Arm {
         m.g * m.c
     }
 
-    fn mass_terms(&self, s: f64, c: f64, l: f64) -> MassTerms {
+    #[inline(always)]
+    fn mass_terms<T: Real>(&self, s: T, c: T, l: T) -> MassTerms<T> {
         let (g2, g3, mp) = (self.guide, self.slider, self.payload);
-        let d3 = l - self.l3 / 2.0;
+        let k = T::splat;
+        let d3 = l - k(self.l3 / 2.0);
         let half2 = self.l2 / 2.0;
-        let j = g2.mass * half2 * half2 + g3.mass * d3 * d3 + mp * l * l;
-        let jl = 2.0 * g3.mass * d3 + 2.0 * mp * l;
-        let ix = g2.ixx + g3.ixx;
-        let iy = g2.iyy + g3.iyy;
-        let iz = g2.izz + g3.izz;
+        let (m3, mp_) = (k(g3.mass), k(mp));
+        let j = k(g2.mass * half2 * half2) + m3 * d3 * d3 + mp_ * l * l;
+        let jl = k(2.0) * (m3 * d3 + mp_ * l);
+        let ix = k(g2.ixx + g3.ixx);
+        let iz = k(g2.izz + g3.izz);
         MassTerms {
-            s,
-            c,
-            a: self.column.izz + (j + ix) * s * s + iz * c * c,
+            a: k(self.column.izz) + (j + ix) * s * s + iz * c * c,
             j,
             jl,
-            iy,
+            iy: k(g2.iyy + g3.iyy),
             k: j + ix - iz,
-            g: self.gravity * (g2.mass * half2 + g3.mass * d3 + mp * l),
-            m_axial: g3.mass + mp,
+            g: k(self.gravity) * (k(g2.mass * half2) + m3 * d3 + mp_ * l),
+            m_axial: k(g3.mass + mp),
+            c,
         }
     }
 }
 
 /// The configuration-dependent terms of MODEL §7 (names as there).
-struct MassTerms {
-    s: f64,
-    c: f64,
-    a: f64,
-    j: f64,
-    jl: f64,
-    iy: f64,
-    k: f64,
-    g: f64,
-    m_axial: f64,
+struct MassTerms<T> {
+    a: T,
+    j: T,
+    jl: T,
+    iy: T,
+    k: T,
+    g: T,
+    m_axial: T,
+    c: T,
 }
 
 fn check_inertia(body: &'static str, b: Body) -> Result<()> {

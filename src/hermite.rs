@@ -12,6 +12,7 @@
 //! ```
 
 use crate::jet::Jet;
+use crate::real::Real;
 
 /// `a0 + a1 u + a2 u^2 + a3 u^3` on `u in [0, 1]`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -30,24 +31,28 @@ impl Cubic {
     }
 
     /// Value at `u` (Horner).
-    pub fn value(&self, u: f64) -> f64 {
-        let [a0, a1, a2, a3] = self.0;
+    #[inline(always)]
+    pub fn value<T: Real>(&self, u: T) -> T {
+        let [a0, a1, a2, a3] = self.0.map(T::splat);
         a0 + u * (a1 + u * (a2 + u * a3))
     }
 
     /// `y(u) - y(0)`, computed without the cancellation of subtracting `a0` (MODEL §4).
-    pub fn rise(&self, u: f64) -> f64 {
-        let [_, a1, a2, a3] = self.0;
+    #[inline(always)]
+    pub fn rise<T: Real>(&self, u: T) -> T {
+        let [_, a1, a2, a3] = self.0.map(T::splat);
         u * (a1 + u * (a2 + u * a3))
     }
 
     /// First, second and third derivatives with respect to `u`.
-    pub fn derivatives(&self, u: f64) -> [f64; 3] {
-        let [_, a1, a2, a3] = self.0;
+    #[inline(always)]
+    pub fn derivatives<T: Real>(&self, u: T) -> [T; 3] {
+        let [_, a1, a2, a3] = self.0.map(T::splat);
+        let (two, three, six) = (T::splat(2.0), T::splat(3.0), T::splat(6.0));
         [
-            a1 + u * (2.0 * a2 + 3.0 * a3 * u),
-            2.0 * a2 + 6.0 * a3 * u,
-            6.0 * a3,
+            a1 + u * (two * a2 + three * a3 * u),
+            two * a2 + six * a3 * u,
+            six * a3,
         ]
     }
 
@@ -57,7 +62,8 @@ impl Cubic {
     }
 
     /// The cubic composed with a jet of its argument `u(t)`: `y(u(t))` and its time derivatives.
-    pub fn compose(&self, u: Jet) -> Jet {
+    #[inline(always)]
+    pub fn compose<T: Real>(&self, u: Jet<T>) -> Jet<T> {
         let [d1, d2, d3] = self.derivatives(u.v);
         u.compose(self.value(u.v), d1, d2, d3)
     }

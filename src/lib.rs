@@ -59,6 +59,7 @@ pub mod io;
 pub mod jet;
 pub mod plan;
 pub mod plot;
+pub mod real;
 pub mod sweep;
 pub mod tangent;
 pub mod time;

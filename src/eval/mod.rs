@@ -12,8 +12,10 @@ use crate::error::{GnomonError, Result};
 use crate::hermite::Cubic;
 use crate::jet::Jet;
 use crate::plan::{Plan, Segment, SetHeader};
+use crate::real::Real;
 use crate::time::{sample_time, theta_offset};
 use rayon::prelude::*;
+use wide::f64x4;
 
 /// One evaluated sample: time, joint coordinates and their derivatives, the end-effector in
 /// frame (0), and the generalized forces. SI units, radians. Its 25 `f64` fields are in the
@@ -75,12 +77,44 @@ pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample 
 
 /// [`evaluate`] given the time law's `theta(t) - theta_0` jet (MODEL §6).
 fn evaluate_offset(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64, offset: Jet) -> Sample {
-    // Relative to the segment's knot: s = theta - theta_i.
+    let k = kinematics(header, seg, arm, offset);
+    Sample {
+        t,
+        q: k.q,
+        qd: k.qd,
+        qdd: k.qdd,
+        p: k.p,
+        v: k.v,
+        a: k.a,
+        j: k.j,
+        force: k.force,
+    }
+}
+
+/// A sample's kinematics and forces, for one sample (`f64`) or four (`f64x4`).
+#[derive(Clone, Copy, Debug)]
+pub struct Kin<T> {
+    pub q: [T; 3],
+    pub qd: [T; 3],
+    pub qdd: [T; 3],
+    pub p: [T; 3],
+    pub v: [T; 3],
+    pub a: [T; 3],
+    pub j: [T; 3],
+    pub force: [T; 3],
+}
+
+/// MODEL §4, §6, §7 on one segment, given `theta(t) - theta_0` as a jet.
+/// `shaders/common.wgsl` (`evaluate`) is the same, line by line, in f32.
+#[inline(always)]
+fn kinematics<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, offset: Jet<T>) -> Kin<T> {
+    let c = T::splat;
+    // Relative to the segment's knot: s = theta - theta_i, u = s / h.
     let s = Jet {
-        v: offset.v - seg.theta_start,
+        v: offset.v - c(seg.theta_start),
         ..offset
     };
-    let u = s.scale(1.0 / seg.h_theta);
+    let u = s.scale(c(1.0 / seg.h_theta));
 
     // §4 polar interpolant R(theta) in the local coordinate.
     let r_cubic = Cubic(seg.r);
@@ -89,37 +123,28 @@ fn evaluate_offset(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64, offset:
 
     // §4 direction: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i), no cancellation.
     let plane = header.plane;
-    let den = plane * plane + r.v * seg.r[0];
-    // The denominator is positive unless R overshoots far below 0; atan of the ratio is then
-    // the same angle as atan2 and cheaper.
-    let dphi = if den > 0.0 {
-        (rise * plane / den).atan()
-    } else {
-        (rise * plane).atan2(den)
-    };
-    let x = r.scale(1.0 / plane);
-    let phi = x.atan_with(seg.phi_start + dphi);
+    let dphi = (rise * c(plane)).phase(c(plane * plane) + r.v * c(seg.r[0]));
+    let x = r.scale(c(1.0 / plane));
+    let phi = x.atan_with(c(seg.phi_start) + dphi);
     // sin and cos of phi = atan(x) are algebraic in x.
-    let inv = 1.0 / (1.0 + x.v * x.v).sqrt();
+    let inv = c(1.0) / (c(1.0) + x.v * x.v).sqrt();
     let (sp, cp) = (x.v * inv, inv);
     let (sin_phi, cos_phi) = phi.sin_cos_with(sp, cp);
 
     // theta and its sine and cosine from the reduced knot angle (§10).
     let (ss, cs) = s.v.sin_cos();
     let theta = Jet {
-        v: header.theta0 + offset.v,
+        v: c(header.theta0) + offset.v,
         ..offset
     };
-    let (sin_theta, cos_theta) = theta.sin_cos_with(
-        seg.sin_theta * cs + seg.cos_theta * ss,
-        seg.cos_theta * cs - seg.sin_theta * ss,
-    );
+    let (st, ct) = (c(seg.sin_theta), c(seg.cos_theta));
+    let (sin_theta, cos_theta) = theta.sin_cos_with(st * cs + ct * ss, ct * cs - st * ss);
 
     // §4 radial interpolant: l(phi), or l(theta) on degenerate segments / radial law theta.
     let w = if seg.l_in_theta != 0 {
         u
     } else {
-        Jet { v: dphi, ..phi }.scale(1.0 / seg.h_phi)
+        Jet { v: dphi, ..phi }.scale(c(1.0 / seg.h_phi))
     };
     let l = Cubic(seg.l).compose(w);
 
@@ -129,19 +154,39 @@ fn evaluate_offset(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64, offset:
     let py = l_sin.mul(sin_theta);
     let pz = l.mul(cos_phi);
 
-    let q = [theta.v, phi.v, l.v];
     let qd = [theta.d1, phi.d1, l.d1];
     let qdd = [theta.d2, phi.d2, l.d2];
-    Sample {
-        t,
-        q,
+    Kin {
+        q: [theta.v, phi.v, l.v],
         qd,
         qdd,
-        p: [px.v, py.v, arm.l1 + pz.v],
+        p: [px.v, py.v, c(arm.l1) + pz.v],
         v: [px.d1, py.d1, pz.d1],
         a: [px.d2, py.d2, pz.d2],
         j: [px.d3, py.d3, pz.d3],
         force: arm.forces_sc(sp, cp, l.v, qd, qdd),
+    }
+}
+
+/// Lane `i` of four samples' kinematics, as a [`Sample`] at time `t`.
+fn lane(k: &Kin<f64x4>, i: usize, t: f64) -> Sample {
+    let g = |v: &[f64x4; 3]| {
+        [
+            v[0].as_array_ref()[i],
+            v[1].as_array_ref()[i],
+            v[2].as_array_ref()[i],
+        ]
+    };
+    Sample {
+        t,
+        q: g(&k.q),
+        qd: g(&k.qd),
+        qdd: g(&k.qdd),
+        p: g(&k.p),
+        v: g(&k.v),
+        a: g(&k.a),
+        j: g(&k.j),
+        force: g(&k.force),
     }
 }
 
@@ -187,26 +232,47 @@ pub fn segment_starts(
     }
 }
 
-/// Calls `f(k, sample)` for the `samples` uniform samples of set `set`.
-fn for_each_sample(
-    plan: &Plan,
-    set: usize,
-    arm: &Arm,
-    samples: usize,
-    mut f: impl FnMut(usize, &Sample),
-) {
+/// Visits the `samples` uniform samples of set `set` in order: four at a time (`four(k0,
+/// kinematics, times)` for samples k0..k0+3, k0 a multiple of 4, all on one segment) where it
+/// can, one at a time (`one(k, sample)`) elsewhere. Which path a sample takes depends only on
+/// its index and the segment table, so every caller sees the same values.
+trait Visit {
+    fn one(&mut self, k: usize, sample: &Sample);
+    fn four(&mut self, k0: usize, kin: &Kin<f64x4>, t: [f64; 4]);
+}
+
+fn for_each_sample(plan: &Plan, set: usize, arm: &Arm, samples: usize, visit: &mut impl Visit) {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(header, segments, samples, &mut starts);
-    let mut seg = 0;
-    for k in 0..samples {
-        while seg + 1 < segments.len() && starts[seg + 1] as usize <= k {
+    let next_start = |seg: usize| starts.get(seg + 1).map_or(usize::MAX, |&k| k as usize);
+    let offset = |k: usize| sample_offset(header, k, samples);
+    let (mut seg, mut k) = (0, 0);
+    while k < samples {
+        while next_start(seg) <= k {
             seg += 1;
         }
-        let t = sample_time(k, samples, header.duration);
-        let offset = theta_offset(header.time_law, header.span, header.duration, t);
-        f(k, &evaluate_offset(header, &segments[seg], arm, t, offset));
+        if k % 4 == 0 && k + 4 <= samples && next_start(seg) >= k + 4 {
+            let o = [offset(k), offset(k + 1), offset(k + 2), offset(k + 3)];
+            let pack = |f: fn(&Jet) -> f64| f64x4::from([f(&o[0]), f(&o[1]), f(&o[2]), f(&o[3])]);
+            let jet = Jet::new(
+                pack(|j| j.v),
+                pack(|j| j.d1),
+                pack(|j| j.d2),
+                pack(|j| j.d3),
+            );
+            let t = std::array::from_fn(|i| sample_time(k + i, samples, header.duration));
+            visit.four(k, &kinematics(header, &segments[seg], arm, jet), t);
+            k += 4;
+        } else {
+            let t = sample_time(k, samples, header.duration);
+            visit.one(
+                k,
+                &evaluate_offset(header, &segments[seg], arm, t, offset(k)),
+            );
+            k += 1;
+        }
     }
 }
 
@@ -226,8 +292,20 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
         out.fill(Sample::default());
         return Err(e.clone());
     }
+    /// Dense rows: lanes are transposed into samples.
+    struct Rows<'a>(&'a mut [Sample]);
+    impl Visit for Rows<'_> {
+        fn one(&mut self, k: usize, s: &Sample) {
+            self.0[k] = *s;
+        }
+        fn four(&mut self, k0: usize, kin: &Kin<f64x4>, t: [f64; 4]) {
+            for (i, &ti) in t.iter().enumerate() {
+                self.0[k0 + i] = lane(kin, i, ti);
+            }
+        }
+    }
     let n = out.len();
-    for_each_sample(plan, set, arm, n, |k, s| out[k] = *s);
+    for_each_sample(plan, set, arm, n, &mut Rows(out));
     if let Some(bad) = out.iter().find(|s| !s.is_finite()) {
         let t = bad.t;
         out.fill(Sample::default());
@@ -277,17 +355,38 @@ pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
         return Summary::invalid(e);
     }
     let header = &plan.headers[set];
-    let mut acc = Accumulator::new();
-    let dt = header.duration / (samples - 1) as f64;
-    for_each_sample(plan, set, arm, samples, |k, s| {
-        let w = if k == 0 || k + 1 == samples {
-            0.5 * dt
-        } else {
-            dt
-        };
-        acc.push(s, w);
-    });
-    acc.finish(plan, set, arm)
+    /// Summary only: lanes go straight into the accumulator's lanes.
+    struct Sum {
+        acc: Accumulator,
+        dt: f64,
+        samples: usize,
+    }
+    impl Sum {
+        fn weight(&self, k: usize) -> f64 {
+            if k == 0 || k + 1 == self.samples {
+                0.5 * self.dt
+            } else {
+                self.dt
+            }
+        }
+    }
+    impl Visit for Sum {
+        fn one(&mut self, k: usize, s: &Sample) {
+            let w = self.weight(k);
+            self.acc.push(s, w);
+        }
+        fn four(&mut self, k0: usize, kin: &Kin<f64x4>, t: [f64; 4]) {
+            let w = f64x4::from(std::array::from_fn::<f64, 4, _>(|i| self.weight(k0 + i)));
+            self.acc.push4(kin, w, t[3]);
+        }
+    }
+    let mut sum = Sum {
+        acc: Accumulator::new(),
+        dt: header.duration / (samples - 1) as f64,
+        samples,
+    };
+    for_each_sample(plan, set, arm, samples, &mut sum);
+    sum.acc.finish(plan, set, arm)
 }
 
 /// Summaries of every set of `plan` on all cores (the sweep path).

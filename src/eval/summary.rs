@@ -2,11 +2,12 @@
 //! with trapezoid weights; `shaders/summary.wgsl` computes the same fields with a workgroup
 //! reduction.
 
-use super::Sample;
+use super::{Kin, Sample};
 use crate::arm::Arm;
 use crate::error::GnomonError;
 use crate::plan::{Plan, FLAG_CLOSED};
 use std::f64::consts::FRAC_PI_2;
+use wide::f64x4;
 
 /// Slack (m) on the reach bounds `[l3, l2 + l3]`: the paper example touches both ends exactly,
 /// and the f32 path must reach the same verdict.
@@ -154,23 +155,27 @@ impl Value {
     }
 }
 
-/// Running peaks, extremes and weighted sums over a set's samples.
+/// Running peaks, extremes and weighted sums over a set's samples, in four lanes: sample `k`
+/// (in push order) goes to lane `k % 4`, so four samples evaluated at once update the lanes
+/// together and one at a time the same lanes, with the same arithmetic per lane. The lanes are
+/// combined in a fixed order at the end.
 #[derive(Clone, Debug)]
 pub struct Accumulator {
-    path: f64,
-    force_sq: [f64; 3],
-    energy: f64,
-    peak_speed: f64,
+    path: [f64; 4],
+    force_sq: [[f64; 4]; 3],
+    energy: [f64; 4],
+    peak_speed: [f64; 4],
     /// Squared norms until `finish`.
-    peak_accel: f64,
-    peak_jerk: f64,
-    peak_force: [f64; 3],
-    peak_power: f64,
-    l_min: f64,
-    l_max: f64,
-    phi_min: f64,
-    phi_max: f64,
-    probe: f64,
+    peak_accel: [f64; 4],
+    peak_jerk: [f64; 4],
+    peak_force: [[f64; 4]; 3],
+    peak_power: [f64; 4],
+    l_min: [f64; 4],
+    l_max: [f64; 4],
+    phi_min: [f64; 4],
+    phi_max: [f64; 4],
+    probe: [f64; 4],
+    count: usize,
     last_t: f64,
 }
 
@@ -184,8 +189,8 @@ fn norm_sq(v: [f64; 3]) -> f64 {
     v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
 }
 
-fn norm(v: [f64; 3]) -> f64 {
-    norm_sq(v).sqrt()
+fn norm_sq4(v: [f64x4; 3]) -> f64x4 {
+    v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
 }
 
 /// The raw sums and extremes of an [`Accumulator`], as the GPU's summary kernel returns them.
@@ -206,75 +211,128 @@ pub struct AccumulatorParts {
     pub phi_max: f64,
 }
 
+/// Lane 0 holds `x`, the others `neutral`.
+fn lane0(x: f64, neutral: f64) -> [f64; 4] {
+    [x, neutral, neutral, neutral]
+}
+
+fn sum4(a: [f64; 4]) -> f64 {
+    (a[0] + a[1]) + (a[2] + a[3])
+}
+
+fn max4(a: [f64; 4]) -> f64 {
+    a[0].max(a[1]).max(a[2].max(a[3]))
+}
+
+fn min4(a: [f64; 4]) -> f64 {
+    a[0].min(a[1]).min(a[2].min(a[3]))
+}
+
 impl Accumulator {
     /// An accumulator from sums and extremes computed elsewhere (the GPU).
     pub fn from_parts(p: AccumulatorParts) -> Self {
+        let inf = f64::INFINITY;
         Accumulator {
-            path: p.path,
-            force_sq: p.force_sq,
-            energy: p.energy,
-            peak_speed: p.peak_speed,
-            peak_accel: p.peak_accel_sq,
-            peak_jerk: p.peak_jerk_sq,
-            peak_force: p.peak_force,
-            peak_power: p.peak_power,
-            l_min: p.l_min,
-            l_max: p.l_max,
-            phi_min: p.phi_min,
-            phi_max: p.phi_max,
-            probe: p.probe,
+            path: lane0(p.path, 0.0),
+            force_sq: p.force_sq.map(|x| lane0(x, 0.0)),
+            energy: lane0(p.energy, 0.0),
+            peak_speed: lane0(p.peak_speed, 0.0),
+            peak_accel: lane0(p.peak_accel_sq, 0.0),
+            peak_jerk: lane0(p.peak_jerk_sq, 0.0),
+            peak_force: p.peak_force.map(|x| lane0(x, 0.0)),
+            peak_power: lane0(p.peak_power, 0.0),
+            l_min: lane0(p.l_min, inf),
+            l_max: lane0(p.l_max, -inf),
+            phi_min: lane0(p.phi_min, inf),
+            phi_max: lane0(p.phi_max, -inf),
+            probe: lane0(p.probe, 0.0),
+            count: 0,
             last_t: 0.0,
         }
     }
 
     pub fn new() -> Self {
+        let inf = f64::INFINITY;
         Accumulator {
-            path: 0.0,
-            force_sq: [0.0; 3],
-            energy: 0.0,
-            peak_speed: 0.0,
-            peak_accel: 0.0,
-            peak_jerk: 0.0,
-            peak_force: [0.0; 3],
-            peak_power: 0.0,
-            l_min: f64::INFINITY,
-            l_max: f64::NEG_INFINITY,
-            phi_min: f64::INFINITY,
-            phi_max: f64::NEG_INFINITY,
-            probe: 0.0,
+            path: [0.0; 4],
+            force_sq: [[0.0; 4]; 3],
+            energy: [0.0; 4],
+            peak_speed: [0.0; 4],
+            peak_accel: [0.0; 4],
+            peak_jerk: [0.0; 4],
+            peak_force: [[0.0; 4]; 3],
+            peak_power: [0.0; 4],
+            l_min: [inf; 4],
+            l_max: [-inf; 4],
+            phi_min: [inf; 4],
+            phi_max: [-inf; 4],
+            probe: [0.0; 4],
+            count: 0,
             last_t: 0.0,
         }
     }
 
-    /// Adds one sample with trapezoid weight `w` (s).
+    /// Adds the next sample with trapezoid weight `w` (s).
     pub fn push(&mut self, s: &Sample, w: f64) {
-        let speed = norm(s.v);
-        let power = s.power().abs();
-        self.path += w * speed;
-        self.energy += w * power;
-        for i in 0..3 {
-            self.force_sq[i] += w * s.force[i] * s.force[i];
-            self.peak_force[i] = self.peak_force[i].max(s.force[i].abs());
+        let i = self.count % 4;
+        self.count += 1;
+        let speed = norm_sq(s.v).sqrt();
+        let power = ((s.force[0] * s.qd[0] + s.force[1] * s.qd[1]) + s.force[2] * s.qd[2]).abs();
+        self.path[i] += w * speed;
+        self.energy[i] += w * power;
+        for c in 0..3 {
+            self.force_sq[c][i] += w * s.force[c] * s.force[c];
+            self.peak_force[c][i] = self.peak_force[c][i].max(s.force[c].abs());
         }
         // Peaks of squared norms; the roots are taken once in `finish`.
-        self.peak_speed = self.peak_speed.max(speed);
-        self.peak_accel = self.peak_accel.max(norm_sq(s.a));
-        self.peak_jerk = self.peak_jerk.max(norm_sq(s.j));
-        self.peak_power = self.peak_power.max(power);
+        self.peak_speed[i] = self.peak_speed[i].max(speed);
+        self.peak_accel[i] = self.peak_accel[i].max(norm_sq(s.a));
+        self.peak_jerk[i] = self.peak_jerk[i].max(norm_sq(s.j));
+        self.peak_power[i] = self.peak_power[i].max(power);
+        self.l_min[i] = self.l_min[i].min(s.q[2]);
+        self.l_max[i] = self.l_max[i].max(s.q[2]);
+        self.phi_min[i] = self.phi_min[i].min(s.q[1]);
+        self.phi_max[i] = self.phi_max[i].max(s.q[1]);
         // `max` drops NaN, sums keep it: this sum sees every input of a peak that is not
         // already in a sum (q, a, jerk), so a non-finite sample cannot go unnoticed.
-        self.probe += s.q[1] + s.q[2] + norm_sq(s.a) + norm_sq(s.j);
-        self.l_min = self.l_min.min(s.q[2]);
-        self.l_max = self.l_max.max(s.q[2]);
-        self.phi_min = self.phi_min.min(s.q[1]);
-        self.phi_max = self.phi_max.max(s.q[1]);
+        self.probe[i] += s.q[1] + s.q[2] + norm_sq(s.a) + norm_sq(s.j);
         self.last_t = s.t;
+    }
+
+    /// Adds the next four samples (lanes 0..3, the push count a multiple of 4) with weights
+    /// `w`; the same arithmetic as four [`Accumulator::push`] calls.
+    pub fn push4(&mut self, k: &Kin<f64x4>, w: f64x4, t_last: f64) {
+        debug_assert_eq!(self.count % 4, 0);
+        self.count += 4;
+        let v = |a: [f64; 4]| f64x4::from(a);
+        let speed = norm_sq4(k.v).sqrt();
+        let power = ((k.force[0] * k.qd[0] + k.force[1] * k.qd[1]) + k.force[2] * k.qd[2]).abs();
+        self.path = (v(self.path) + w * speed).to_array();
+        self.energy = (v(self.energy) + w * power).to_array();
+        for c in 0..3 {
+            let f = k.force[c];
+            self.force_sq[c] = (v(self.force_sq[c]) + w * f * f).to_array();
+            self.peak_force[c] = v(self.peak_force[c]).max(f.abs()).to_array();
+        }
+        self.peak_speed = v(self.peak_speed).max(speed).to_array();
+        self.peak_accel = v(self.peak_accel).max(norm_sq4(k.a)).to_array();
+        self.peak_jerk = v(self.peak_jerk).max(norm_sq4(k.j)).to_array();
+        self.peak_power = v(self.peak_power).max(power).to_array();
+        self.l_min = v(self.l_min).min(k.q[2]).to_array();
+        self.l_max = v(self.l_max).max(k.q[2]).to_array();
+        self.phi_min = v(self.phi_min).min(k.q[1]).to_array();
+        self.phi_max = v(self.phi_max).max(k.q[1]).to_array();
+        self.probe = (v(self.probe) + (k.q[1] + k.q[2] + norm_sq4(k.a) + norm_sq4(k.j))).to_array();
+        self.last_t = t_last;
     }
 
     /// The summary of set `set` of `plan` from what was pushed.
     pub fn finish(self, plan: &Plan, set: usize, arm: &Arm) -> Summary {
         let h = &plan.headers[set];
-        let sums = self.path + self.energy + self.force_sq.iter().sum::<f64>() + self.probe;
+        let path = sum4(self.path);
+        let energy = sum4(self.energy);
+        let force_sq = self.force_sq.map(sum4);
+        let sums = path + energy + force_sq.iter().sum::<f64>() + sum4(self.probe);
         if !sums.is_finite() {
             return Summary::invalid(&GnomonError::NonFiniteResult {
                 set,
@@ -282,8 +340,8 @@ impl Accumulator {
                 t: self.last_t,
             });
         }
-        let l_min = self.l_min.min(h.l_via_min);
-        let l_max = self.l_max.max(h.l_via_max);
+        let l_min = min4(self.l_min).min(h.l_via_min);
+        let l_max = max4(self.l_max).max(h.l_via_max);
         let (lo, hi) = arm.reach();
         let rms = |sq: f64| (sq / h.duration).sqrt();
         Summary {
@@ -292,18 +350,18 @@ impl Accumulator {
             closed: h.flags & FLAG_CLOSED != 0,
             degenerate_segments: h.degenerate,
             duration: h.duration,
-            path_length: self.path,
+            path_length: path,
             l_min,
             l_max,
             l_in_reach: l_min >= lo - REACH_TOL && l_max <= hi + REACH_TOL,
-            phi_in_range: self.phi_min >= 0.0 && self.phi_max < FRAC_PI_2,
-            peak_speed: self.peak_speed,
-            peak_accel: self.peak_accel.sqrt(),
-            peak_jerk: self.peak_jerk.sqrt(),
-            peak_force: self.peak_force,
-            rms_force: self.force_sq.map(rms),
-            peak_power: self.peak_power,
-            energy: self.energy,
+            phi_in_range: min4(self.phi_min) >= 0.0 && max4(self.phi_max) < FRAC_PI_2,
+            peak_speed: max4(self.peak_speed),
+            peak_accel: max4(self.peak_accel).sqrt(),
+            peak_jerk: max4(self.peak_jerk).sqrt(),
+            peak_force: self.peak_force.map(max4),
+            rms_force: force_sq.map(rms),
+            peak_power: max4(self.peak_power),
+            energy,
         }
     }
 }
