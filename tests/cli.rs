@@ -188,3 +188,22 @@ fn eval_needs_an_output() {
     let o = gnomon(&["eval", "--job", job.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn unwritable_output_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(dir.path(), "job.json", JOB);
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        job.to_str().unwrap(),
+        "--summary",
+        "/nonexistent-dir/s.csv",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("/nonexistent-dir/s.csv") && err.contains("No such file"),
+        "{err}"
+    );
+}

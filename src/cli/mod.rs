@@ -1,17 +1,14 @@
 //! Subcommands: `paper`, `eval`, `bench`, `sweep`, `plot`, `info`.
 
 mod bench;
+mod method;
 mod report;
 mod sweep;
 
 use clap::{Args, Parser, Subcommand};
-use gnomon::error::Interpolant;
 use gnomon::io::table::{self, Batch};
 use gnomon::io::Job;
-use gnomon::{
-    eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, RadialLaw, Result, Rules, TangentRule,
-    TimeLaw, ViaPoints,
-};
+use gnomon::{eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, Result, ViaPoints};
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -56,22 +53,11 @@ struct PlotArgs {
 
 #[derive(Args)]
 struct PaperArgs {
-    /// Write the samples to this CSV.
+    /// Write the samples to this file (.csv, .parquet or .npz).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Samples, uniform in time, both ends included.
-    #[arg(long, default_value_t = 1000)]
-    samples: usize,
-    /// Tangent rule for both interpolants (pchip, catmull-rom, akima, makima, natural,
-    /// not-a-knot, periodic; C2 rules need --radial theta).
-    #[arg(long, default_value = "pchip")]
-    tangents: String,
-    /// Radial law: l over phi (the paper's) or over theta.
-    #[arg(long, default_value = "phi", value_parser = ["phi", "theta"])]
-    radial: String,
-    /// Constant rate of the base joint (rad/s).
-    #[arg(long, default_value_t = 1.0)]
-    omega: f64,
+    #[command(flatten)]
+    method: method::MethodArgs,
     /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
@@ -172,28 +158,23 @@ fn info() -> Result<()> {
 
 fn paper(a: PaperArgs) -> Result<()> {
     let via = ViaPoints::paper();
-    let rule = TangentRule::from_name(&a.tangents, None, Interpolant::Polar)?;
-    let law = if a.radial == "theta" {
-        RadialLaw::Theta
-    } else {
-        RadialLaw::Phi
-    };
-    let time = TimeLaw::ConstantRate { omega: a.omega };
+    let (rules, law, time) = a.method.method()?;
+    let n = a.method.samples;
     let evaluator = Evaluator::new(a.backend, Arm::default())?;
     let arm = *evaluator.arm();
-    let plan = Plan::single(&via, &Rules::both(rule), law, time)?;
-    let mut samples = vec![eval::Sample::default(); a.samples];
+    let plan = Plan::single(&via, &rules, law, time)?;
+    let mut samples = vec![eval::Sample::default(); n];
     evaluator
-        .samples_into(&plan, &[0], a.samples, &mut samples)?
+        .samples_into(&plan, &[0], n, &mut samples)?
         .remove(0)?;
     let summary = eval::Summary::from_samples(&plan, 0, &arm, &samples);
     report::via_points(&via);
     println!(
-        "\noptions: tangents {} (both), radial law {}, constant rate omega = {} rad/s, {} samples, L = {} m",
-        a.tangents,
-        a.radial,
-        a.omega,
-        a.samples,
+        "\noptions: tangents {} (both), radial law {}, {}, {} samples, L = {} m",
+        a.method.tangents,
+        a.method.radial,
+        a.method.describe_time(),
+        n,
         via.plane_distance()
     );
     println!(

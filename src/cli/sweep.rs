@@ -1,7 +1,7 @@
 //! `gnomon sweep`: summaries of many candidate sets, generated from a seed or read from a file.
 
 use clap::Args;
-use gnomon::io::job::{Job, RadialName, TangentsSpec, TimeSpec};
+use gnomon::io::job::Job;
 use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
 use gnomon::{Arm, BackendChoice, Evaluator, GnomonError, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -40,21 +40,9 @@ pub struct SweepArgs {
     /// Unit of theta and phi in a via-point table.
     #[arg(long, default_value = "deg", value_parser = ["deg", "rad"])]
     angles: String,
-    /// Tangent rule for both interpolants (generated sets and via-point tables).
-    #[arg(long, default_value = "pchip")]
-    tangents: String,
-    /// Radial law: phi (the paper's) or theta.
-    #[arg(long, default_value = "phi", value_parser = ["phi", "theta"])]
-    radial: String,
-    /// Constant rate of the base joint, rad/s (the default law).
-    #[arg(long, default_value_t = 1.0)]
-    omega: f64,
-    /// Rest-to-rest quintic law of this duration (s) instead of the constant rate.
-    #[arg(long)]
-    duration: Option<f64>,
-    /// Samples per set for the summary.
-    #[arg(long, default_value_t = 1000)]
-    samples: usize,
+    /// The method of generated sets and via-point tables (a job file brings its own).
+    #[command(flatten)]
+    method: super::method::MethodArgs,
     /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     backend: BackendChoice,
@@ -102,28 +90,6 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((a, b))
 }
 
-fn method(a: &SweepArgs) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
-    gnomon::TangentRule::from_name(
-        &a.tangents,
-        Some(&[0.0, 0.0]),
-        gnomon::error::Interpolant::Polar,
-    )?;
-    let radial = if a.radial == "theta" {
-        RadialName::Theta
-    } else {
-        RadialName::Phi
-    };
-    let time = match a.duration {
-        Some(duration) => TimeSpec::RestToRest { duration },
-        None => TimeSpec::ConstantRate { omega: a.omega },
-    };
-    gnomon::TimeLaw::from(time).validate()?;
-    if a.samples < 2 {
-        return Err(GnomonError::TooFewSamples { value: a.samples });
-    }
-    Ok((TangentsSpec::Both(a.tangents.clone()), radial, time))
-}
-
 pub fn run(a: SweepArgs) -> Result<()> {
     let arm = Arm::default();
     // Check the input before any device work, so bad input fails fast with exit 2.
@@ -140,7 +106,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             message: "give --sets N (generated, with --seed) or --input FILE".into(),
         });
     }
-    let (tangents, radial, time) = method(&a)?;
+    let (tangents, radial, time) = a.method.spec()?;
     let job_arm = match &input {
         Some(Err(job)) => job.arm,
         _ => arm,
@@ -148,39 +114,30 @@ pub fn run(a: SweepArgs) -> Result<()> {
     let evaluator = Evaluator::new(a.backend, job_arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
     let backend = if evaluator.is_gpu() { "gpu" } else { "cpu" };
+    // A job brings its own arm and method; generated sets and via-point tables take the flags.
     let sweep = match input {
         Some(Err(job)) => Sweep::from_job(&job, a.shard, backend),
-        Some(Ok((ids, sets))) => Sweep {
-            source: Source::Sets { ids, sets },
-            arm,
-            tangents,
-            radial,
-            time,
-            samples: a.samples,
-            shard: a.shard,
-            backend: backend.into(),
-        },
-        None => {
-            let (lo, hi) = a.l.unwrap_or(arm.reach());
-            Sweep {
-                source: Source::Generated {
+        table => Sweep {
+            source: match table {
+                Some(Ok((ids, sets))) => Source::Sets { ids, sets },
+                _ => Source::Generated {
                     count: a.sets.unwrap_or(0),
                     seed: a.seed,
                     via_points: a.via,
                     theta_step: (a.theta_step.0.to_radians(), a.theta_step.1.to_radians()),
                     phi: (a.phi.0.to_radians(), a.phi.1.to_radians()),
-                    l: (lo, hi),
+                    l: a.l.unwrap_or(arm.reach()),
                     closed: a.closed,
                 },
-                arm,
-                tangents,
-                radial,
-                time,
-                samples: a.samples,
-                shard: a.shard,
-                backend: backend.into(),
-            }
-        }
+            },
+            arm,
+            tangents,
+            radial,
+            time,
+            samples: a.method.samples,
+            shard: a.shard,
+            backend: backend.into(),
+        },
     };
 
     let interrupted = Arc::new(AtomicBool::new(false));
@@ -197,9 +154,15 @@ pub fn run(a: SweepArgs) -> Result<()> {
     );
     bar.set_style(
         ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {human_pos}/{human_len} sets  {per_sec}  ETA {eta}",
+            "{elapsed_precise} [{bar:40}] {human_pos}/{human_len} sets  {rate} sets/s  ETA {eta}",
         )
         .expect("a valid template")
+        .with_key(
+            "rate",
+            |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0}", s.per_sec());
+            },
+        )
         .progress_chars("=> "),
     );
     let mut progress = |done: u64| bar.set_position(done);

@@ -1,0 +1,64 @@
+//! The method flags shared by `paper` and `sweep`: tangent rule, radial law, time law, samples.
+
+use clap::Args;
+use gnomon::error::Interpolant;
+use gnomon::io::job::{RadialName, TangentsSpec, TimeSpec};
+use gnomon::{GnomonError, RadialLaw, Result, Rules, TangentRule, TimeLaw};
+
+#[derive(Args)]
+pub struct MethodArgs {
+    /// Tangent rule for both interpolants: pchip, catmull-rom, akima, makima, natural,
+    /// not-a-knot, periodic (closed sets; the C2 rules need --radial theta).
+    #[arg(long, default_value = "pchip")]
+    pub tangents: String,
+    /// Radial law: l over phi (the paper's) or over theta.
+    #[arg(long, default_value = "phi", value_parser = ["phi", "theta"])]
+    pub radial: String,
+    /// Constant rate of the base joint, rad/s (the default time law).
+    #[arg(long, default_value_t = 1.0)]
+    pub omega: f64,
+    /// Rest-to-rest quintic time law of this duration (s) instead of the constant rate.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Samples per set, uniform in time, both ends included.
+    #[arg(long, default_value_t = 1000)]
+    pub samples: usize,
+}
+
+impl MethodArgs {
+    /// The method as a job file spells it, checked.
+    pub fn spec(&self) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
+        TangentRule::from_name(&self.tangents, Some(&[0.0, 0.0]), Interpolant::Polar)?;
+        let radial = if self.radial == "theta" {
+            RadialName::Theta
+        } else {
+            RadialName::Phi
+        };
+        let time = match self.duration {
+            Some(duration) => TimeSpec::RestToRest { duration },
+            None => TimeSpec::ConstantRate { omega: self.omega },
+        };
+        TimeLaw::from(time).validate()?;
+        if self.samples < 2 {
+            return Err(GnomonError::TooFewSamples {
+                value: self.samples,
+            });
+        }
+        Ok((TangentsSpec::Both(self.tangents.clone()), radial, time))
+    }
+
+    /// The method as the library takes it (one rule for both interpolants, no tangent data).
+    pub fn method(&self) -> Result<(Rules, RadialLaw, TimeLaw)> {
+        let (_, radial, time) = self.spec()?;
+        let rule = TangentRule::from_name(&self.tangents, None, Interpolant::Polar)?;
+        Ok((Rules::both(rule), radial.into(), time.into()))
+    }
+
+    /// The time law in words.
+    pub fn describe_time(&self) -> String {
+        match self.duration {
+            Some(d) => format!("rest-to-rest in {d} s"),
+            None => format!("constant rate omega = {} rad/s", self.omega),
+        }
+    }
+}
