@@ -603,3 +603,73 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
         );
     }
 }
+
+#[test]
+fn no_adapter_is_a_typed_error_and_auto_falls_back_to_the_cpu() {
+    // WGPU_BACKEND=metal selects a backend this Linux build does not have: no adapter at all.
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("job.json");
+    std::fs::write(
+        &job,
+        r#"{"samples": 20, "sets": [{"theta": [0, 50], "phi": [20, 35], "l": [0.7, 1.2]}]}"#,
+    )
+    .unwrap();
+    let sum = dir.path().join("s.csv");
+    let run = |backend: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gnomon"))
+            .env("WGPU_BACKEND", "metal")
+            .args([
+                "eval",
+                "--job",
+                job.to_str().unwrap(),
+                "--summary",
+                sum.to_str().unwrap(),
+                "--backend",
+                backend,
+            ])
+            .output()
+            .unwrap()
+    };
+    let o = run("gpu");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("no GPU adapter") && err.contains("--backend cpu"),
+        "{err}"
+    );
+    assert!(!sum.exists());
+    let o = run("auto");
+    assert!(o.status.success());
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(
+        err.contains("CPU reference") && err.contains("auto: no GPU"),
+        "{err}"
+    );
+    assert!(sum.exists());
+}
+
+#[test]
+fn bad_gpu_options_are_errors_not_panics() {
+    for wg in [0, 48, 256] {
+        let e = GpuEvaluator::new(GpuOptions {
+            workgroup_size: wg,
+            ..GpuOptions::default()
+        });
+        assert!(
+            matches!(e, Err(gnomon::GnomonError::Gpu { .. })),
+            "workgroup {wg}"
+        );
+    }
+    // One set whose dense samples cannot fit one chunk is refused up front.
+    let g = GpuEvaluator::new(GpuOptions {
+        max_chunk_bytes: 64 << 10,
+        ..GpuOptions::default()
+    })
+    .unwrap();
+    let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
+    let mut rows = vec![Sample::default(); 10_000];
+    assert!(g
+        .samples_into(&plan, &[0], &Arm::default(), 10_000, &mut rows)
+        .is_err());
+    assert!(g.summaries(&plan, &Arm::default(), 1).is_err());
+}
