@@ -1,5 +1,5 @@
 //! The GPU evaluator against the f64 reference, on whatever adapter wgpu finds (lavapipe in CI,
-//! installed by `.ci/run`). No adapter is a failure, never a skip.
+//! installed by `.ci/run`). Without an adapter these tests fail; none of them is skipped.
 //!
 //! Tolerances (MODEL §10, issue 3), each relative to that output's largest magnitude in its set:
 //! q and P 2e-6; v, a, Q (and q_d) 1e-5; jerk (and q_dd) 1e-4. Summaries: the same per field

@@ -393,22 +393,25 @@ fn info_names_the_threads_and_the_adapter() {
     );
 }
 
-/// Runs a sweep, sends `signal` once the partial file has rows, and returns the exit code.
-fn interrupt(dir: &Path, out: &Path, signal: &str) -> Option<i32> {
+/// The long sweep the signal tests interrupt (about 1.5 s on two cores).
+const LONG: [&str; 11] = [
+    "sweep",
+    "--sets",
+    "100000",
+    "--seed",
+    "3",
+    "--samples",
+    "300",
+    "--backend",
+    "cpu",
+    "--chunk",
+    "2000",
+];
+
+/// Runs the long sweep, sends `signal` once the partial file has a chunk, returns the exit code.
+fn interrupt(out: &Path, signal: &str) -> Option<i32> {
     let mut child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
-        .args([
-            "sweep",
-            "--sets",
-            "100000",
-            "--seed",
-            "3",
-            "--samples",
-            "300",
-            "--backend",
-            "cpu",
-            "--chunk",
-            "2000",
-        ])
+        .args(LONG)
         .args(["--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -416,15 +419,11 @@ fn interrupt(dir: &Path, out: &Path, signal: &str) -> Option<i32> {
     let partial = gnomon::sweep::partial_path(out);
     let start = std::time::Instant::now();
     while start.elapsed().as_secs() < 60 {
-        if std::fs::read_to_string(&partial)
-            .map(|s| s.lines().count() > 2001)
-            .unwrap_or(false)
-        {
+        if std::fs::read_to_string(&partial).is_ok_and(|s| s.lines().count() > 2001) {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let _ = dir;
     Command::new("kill")
         .args([signal, &child.id().to_string()])
         .status()
@@ -436,45 +435,21 @@ fn interrupt(dir: &Path, out: &Path, signal: &str) -> Option<i32> {
 fn ctrl_c_and_kill_leave_a_resumable_partial_and_no_output() {
     let dir = tempfile::tempdir().unwrap();
     let full = dir.path().join("full.csv");
-    let o = gnomon(&[
-        "sweep",
-        "--sets",
-        "100000",
-        "--seed",
-        "3",
-        "--samples",
-        "300",
-        "--backend",
-        "cpu",
-        "--chunk",
-        "2000",
-        "--out",
-        full.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
+    let run = |extra: &[&str], out: &Path| {
+        let mut args = LONG.to_vec();
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        gnomon(&args)
+    };
+    assert!(run(&[], &full).status.success());
     for (signal, name) in [("-INT", "int.csv"), ("-KILL", "kill.csv")] {
         let out = dir.path().join(name);
-        let code = interrupt(dir.path(), &out, signal);
+        let code = interrupt(&out, signal);
         if signal == "-INT" {
             assert_eq!(code, Some(130), "Ctrl-C stops after the chunk in hand");
         }
         assert!(!out.exists(), "{signal}: no output that looks complete");
-        let o = gnomon(&[
-            "sweep",
-            "--sets",
-            "100000",
-            "--seed",
-            "3",
-            "--samples",
-            "300",
-            "--backend",
-            "cpu",
-            "--chunk",
-            "2000",
-            "--resume",
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = run(&["--resume"], &out);
         assert!(
             o.status.success(),
             "{signal}: {}",
