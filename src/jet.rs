@@ -27,23 +27,6 @@ impl<T: Real> Jet<T> {
         Jet::new(self.v * k, self.d1 * k, self.d2 * k, self.d3 * k)
     }
 
-    #[inline(always)]
-    pub fn add(self, o: Jet<T>) -> Self {
-        Jet::new(self.v + o.v, self.d1 + o.d1, self.d2 + o.d2, self.d3 + o.d3)
-    }
-
-    /// Leibniz's rule up to the third derivative.
-    #[inline(always)]
-    pub fn mul(self, o: Jet<T>) -> Self {
-        let (two, three) = (T::splat(2.0), T::splat(3.0));
-        Jet::new(
-            self.v * o.v,
-            self.d1 * o.v + self.v * o.d1,
-            self.d2 * o.v + two * self.d1 * o.d1 + self.v * o.d2,
-            self.d3 * o.v + three * (self.d2 * o.d1 + self.d1 * o.d2) + self.v * o.d3,
-        )
-    }
-
     /// `F(self(t))` given `F` and its first three derivatives at `self.v` (Faa di Bruno).
     #[inline(always)]
     pub fn compose(self, f0: T, f1: T, f2: T, f3: T) -> Self {
@@ -74,6 +57,29 @@ impl<T: Real> Jet<T> {
             w,
             -(two * x * w * w),
             (T::splat(6.0) * x * x - two) * w * w * w,
+        )
+    }
+}
+
+impl<T: Real> std::ops::Add for Jet<T> {
+    type Output = Jet<T>;
+    #[inline(always)]
+    fn add(self, o: Jet<T>) -> Jet<T> {
+        Jet::new(self.v + o.v, self.d1 + o.d1, self.d2 + o.d2, self.d3 + o.d3)
+    }
+}
+
+/// The product of two jets: Leibniz's rule up to the third derivative.
+impl<T: Real> std::ops::Mul for Jet<T> {
+    type Output = Jet<T>;
+    #[inline(always)]
+    fn mul(self, o: Jet<T>) -> Jet<T> {
+        let (two, three) = (T::splat(2.0), T::splat(3.0));
+        Jet::new(
+            self.v * o.v,
+            self.d1 * o.v + self.v * o.d1,
+            self.d2 * o.v + two * self.d1 * o.d1 + self.v * o.d2,
+            self.d3 * o.v + three * (self.d2 * o.d1 + self.d1 * o.d2) + self.v * o.d3,
         )
     }
 }

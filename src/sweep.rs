@@ -356,10 +356,10 @@ fn finish(
                     ranked.push(Ranked { set, value });
                 }
             }
-            if writer.is_some() {
+            if let Some(w) = writer.as_mut() {
                 push_record(&mut batch, &rec, partial, line)?;
                 if batch.rows() == 65_536 {
-                    writer.as_mut().unwrap().write(&batch)?;
+                    w.write(&batch)?;
                     batch = Batch::new(schema);
                 }
             }

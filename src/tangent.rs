@@ -310,7 +310,7 @@ fn akima(sec: &Secants, closed: bool, modified: bool) -> Vec<f64> {
         }
     };
     let f1: Vec<f64> = (0..n).map(|i| weight(i + 2)).collect();
-    let f2: Vec<f64> = (0..n).map(|i| weight(i)).collect();
+    let f2: Vec<f64> = (0..n).map(weight).collect();
     let f12_max = f1
         .iter()
         .zip(&f2)

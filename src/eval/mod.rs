@@ -1,7 +1,7 @@
 //! The f64 reference evaluator (MODEL §6–8): per-sample kinematics and forces, and per-set
 //! summaries, for one set or a whole [`Plan`] on all cores.
 //!
-//! `shaders/common.wgsl` mirrors [`evaluate`] line by line in f32.
+//! `shaders/common.wgsl` mirrors `kinematics` (behind [`evaluate`]) line by line in f32.
 
 mod summary;
 
@@ -149,10 +149,10 @@ fn kinematics<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, offset: Jet
     let l = Cubic(seg.l).compose(w);
 
     // §6 Cartesian: P = O2 + l e_r, as jets (v, a, jerk come with it).
-    let l_sin = l.mul(sin_phi);
-    let px = l_sin.mul(cos_theta);
-    let py = l_sin.mul(sin_theta);
-    let pz = l.mul(cos_phi);
+    let l_sin = l * sin_phi;
+    let px = l_sin * cos_theta;
+    let py = l_sin * sin_theta;
+    let pz = l * cos_phi;
 
     let qd = [theta.d1, phi.d1, l.d1];
     let qdd = [theta.d2, phi.d2, l.d2];
@@ -306,16 +306,20 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
     }
     let n = out.len();
     for_each_sample(plan, set, arm, n, &mut Rows(out));
-    if let Some(bad) = out.iter().find(|s| !s.is_finite()) {
-        let t = bad.t;
-        out.fill(Sample::default());
-        return Err(GnomonError::NonFiniteResult {
-            set,
-            what: "sample",
-            t,
-        });
+    reject_non_finite(set, out, "sample")
+}
+
+/// Never a NaN in output: rows with a non-finite value (only from absurd input magnitudes) are
+/// zeroed and the set gets an error naming the first such time.
+pub fn reject_non_finite(set: usize, rows: &mut [Sample], what: &'static str) -> Result<()> {
+    match rows.iter().find(|s| !s.is_finite()) {
+        Some(bad) => {
+            let t = bad.t;
+            rows.fill(Sample::default());
+            Err(GnomonError::NonFiniteResult { set, what, t })
+        }
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// Dense samples of one set, allocated.

@@ -416,18 +416,7 @@ impl GpuEvaluator {
                     continue;
                 }
                 read_set(cols, n, j * samples, &mut rows);
-                let result = match rows.iter().find(|s| !s.is_finite()) {
-                    Some(bad) => {
-                        let t = bad.t;
-                        rows.fill(Sample::default());
-                        Err(GnomonError::NonFiniteResult {
-                            set,
-                            what: "GPU sample",
-                            t,
-                        })
-                    }
-                    None => Ok(()),
-                };
+                let result = eval::reject_non_finite(set, &mut rows, "GPU sample");
                 f(set, &rows, result);
             }
         })
