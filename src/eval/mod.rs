@@ -168,25 +168,19 @@ fn kinematics<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, offset: Jet
     }
 }
 
-/// Lane `i` of four samples' kinematics, as a [`Sample`] at time `t`.
-fn lane(k: &Kin<f64x4>, i: usize, t: f64) -> Sample {
-    let g = |v: &[f64x4; 3]| {
-        [
-            v[0].as_array_ref()[i],
-            v[1].as_array_ref()[i],
-            v[2].as_array_ref()[i],
-        ]
-    };
-    Sample {
-        t,
-        q: g(&k.q),
-        qd: g(&k.qd),
-        qdd: g(&k.qdd),
-        p: g(&k.p),
-        v: g(&k.v),
-        a: g(&k.a),
-        j: g(&k.j),
-        force: g(&k.force),
+/// Four samples' kinematics as four [`Sample`]s at times `t`: each field vector is unpacked
+/// once, then the lanes are laid out row by row.
+fn unpack(k: &Kin<f64x4>, t: [f64; 4], out: &mut [Sample]) {
+    let fields = [k.q, k.qd, k.qdd, k.p, k.v, k.a, k.j, k.force];
+    let cols: [[[f64; 4]; 3]; 8] = fields.map(|f| f.map(|v| v.to_array()));
+    for (i, row) in out.iter_mut().enumerate().take(4) {
+        let flat: &mut [f64; 25] = bytemuck::cast_mut(row);
+        flat[0] = t[i];
+        for (f, col) in cols.iter().enumerate() {
+            for (c, lanes) in col.iter().enumerate() {
+                flat[1 + 3 * f + c] = lanes[i];
+            }
+        }
     }
 }
 
@@ -299,9 +293,7 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
             self.0[k] = *s;
         }
         fn four(&mut self, k0: usize, kin: &Kin<f64x4>, t: [f64; 4]) {
-            for (i, &ti) in t.iter().enumerate() {
-                self.0[k0 + i] = lane(kin, i, ti);
-            }
+            unpack(kin, t, &mut self.0[k0..k0 + 4]);
         }
     }
     let n = out.len();
