@@ -12,6 +12,11 @@ use proptest::prelude::*;
 
 const RATE: TimeLaw = TimeLaw::ConstantRate { omega: 1.0 };
 
+/// A valid set at time t.
+fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Sample {
+    eval::at(plan, set, arm, t).unwrap()
+}
+
 /// Evaluates set 0 on segment `seg` at time t (so a knot can be read from either side).
 fn on_segment(plan: &Plan, seg: usize, arm: &Arm, t: f64) -> Sample {
     eval::evaluate(&plan.headers[0], &plan.segments_of(0)[seg], arm, t)
@@ -45,7 +50,7 @@ fn check_via_points_hit(via: &ViaPoints, rules: &Rules, law: RadialLaw) {
     let arm = Arm::default();
     let plan = plan(via, rules.clone(), law, RATE);
     for (i, t) in knot_times(via, 1.0).into_iter().enumerate() {
-        let s = eval::at(&plan, 0, &arm, t);
+        let s = at(&plan, 0, &arm, t);
         let want = [via.theta()[i], via.phi()[i], via.l()[i]];
         for k in 0..3 {
             assert_close(
@@ -141,8 +146,8 @@ fn closed_sets_are_c1_across_the_seam_and_periodic_c2() {
             continue; // natural / not-a-knot / clamped do not know the seam
         }
         let plan = plan(&via, rules.clone(), law, RATE);
-        let start = eval::at(&plan, 0, &arm, 0.0);
-        let end = eval::at(&plan, 0, &arm, period);
+        let start = at(&plan, 0, &arm, 0.0);
+        let end = at(&plan, 0, &arm, period);
         for k in 0..3 {
             assert_close(
                 start.qd[k],
@@ -176,7 +181,7 @@ fn trajectory_does_not_depend_on_the_projection_plane() {
         b.push_with_plane(&via, &rules, law, RATE, 3.7).unwrap();
         for k in 0..=40 {
             let t = k as f64 * a.headers[0].duration / 40.0;
-            let (sa, sb) = (eval::at(&a, 0, &arm, t), eval::at(&b, 0, &arm, t));
+            let (sa, sb) = (at(&a, 0, &arm, t), at(&b, 0, &arm, t));
             for i in 0..3 {
                 assert_close(sa.p[i], sb.p[i], 1e-12, &format!("{rules:?} P{i} t={t}"));
                 assert_close(sa.a[i], sb.a[i], 1e-9, &format!("{rules:?} a{i} t={t}"));
@@ -219,7 +224,7 @@ fn velocity_acceleration_and_jerk_match_finite_differences_of_p() {
                 if t < 2.0 * h || t > dur - 2.0 * h {
                     continue;
                 }
-                let s = |dt: f64| eval::at(&plan, 0, &arm, t + dt);
+                let s = |dt: f64| at(&plan, 0, &arm, t + dt);
                 let (m2, m1, c, p1, p2) = (s(-2.0 * h), s(-h), s(0.0), s(h), s(2.0 * h));
                 let scale_v = 1.0 + max_abs(c.v);
                 let scale_a = 1.0 + max_abs(c.a);
@@ -263,7 +268,7 @@ fn forces_match_euler_lagrange_of_an_independent_lagrangian() {
             );
             for k in 1..30 {
                 let t = k as f64 * 0.1;
-                let s = eval::at(&plan, 0, &arm, t);
+                let s = at(&plan, 0, &arm, t);
                 let want = lagrange_forces(&arm, s.q, s.qd, s.qdd);
                 let scale = 1.0 + max_abs(want);
                 for i in 0..3 {
@@ -287,13 +292,13 @@ fn power_balance_q_dot_qd_equals_de_dt() {
     for (rules, law) in combos(false) {
         let plan = plan(&via, rules.clone(), law, RATE);
         let energy = |t: f64| {
-            let s = eval::at(&plan, 0, &arm, t);
+            let s = at(&plan, 0, &arm, t);
             kinetic(&arm, s.q, s.qd) + potential(&arm, s.q)
         };
         for t in interior_times(&via, 1.0) {
             let h = 1e-5;
             let de_dt = (energy(t + h) - energy(t - h)) / (2.0 * h);
-            let s = eval::at(&plan, 0, &arm, t);
+            let s = at(&plan, 0, &arm, t);
             let p = s.power();
             assert_close(
                 p,
@@ -322,7 +327,7 @@ fn two_point_set_worked_by_hand() {
         TangentRule::Akima,
     ] {
         let plan = plan(&via, Rules::both(r), RadialLaw::Phi, RATE);
-        let s = eval::at(&plan, 0, &arm, 0.5);
+        let s = at(&plan, 0, &arm, 0.5);
         let phi = 0.5f64.atan();
         assert_close(s.q[1], phi, 1e-15, "phi");
         assert_close(s.qd[1], 1.0 / 1.25, 1e-15, "phi_d = 1/(1+theta^2)");
@@ -351,7 +356,7 @@ fn static_forces_are_gravity_alone_at_rest() {
         RadialLaw::Phi,
         TimeLaw::RestToRest { duration: 5.0 },
     );
-    let s = eval::at(&plan, 0, &arm, 0.0);
+    let s = at(&plan, 0, &arm, 0.0);
     let (phi, l) = (30f64.to_radians(), 0.9);
     assert_close(s.force[0], 0.0, 1e-15, "Q1");
     assert_close(
@@ -361,7 +366,7 @@ fn static_forces_are_gravity_alone_at_rest() {
         "Q2",
     );
     assert_close(s.force[2], 9.81 * 0.9 * phi.cos(), 1e-12, "Q3");
-    let end = eval::at(&plan, 0, &arm, 5.0);
+    let end = at(&plan, 0, &arm, 5.0);
     assert!(
         max_abs(end.qd) < 1e-12 && max_abs(end.v) < 1e-12,
         "ends at rest"
@@ -390,7 +395,7 @@ fn paper_example_pchip_stays_in_reach_and_stops_polar_motion() {
         .skip(1)
         .take(6)
     {
-        let s = eval::at(&plan, 0, &arm, t);
+        let s = at(&plan, 0, &arm, t);
         assert!(
             s.qd[1].abs() < 1e-14,
             "phi_d at via-point {i} = {}",
@@ -688,7 +693,7 @@ proptest! {
         prop_assert!(via.is_closed());
         let arm = Arm::default();
         let plan = plan(&via, Rules::both(local_rules()[rule].clone()), RadialLaw::Phi, RATE);
-        let (a, b) = (eval::at(&plan, 0, &arm, 0.0), eval::at(&plan, 0, &arm, plan.headers[0].duration));
+        let (a, b) = (at(&plan, 0, &arm, 0.0), at(&plan, 0, &arm, plan.headers[0].duration));
         for k in 0..3 {
             prop_assert!((a.qd[k] - b.qd[k]).abs() < 1e-9, "qd{} {} vs {}", k, a.qd[k], b.qd[k]);
         }
@@ -700,4 +705,40 @@ proptest! {
         let rows = eval::samples(&plan, 0, &Arm::default(), 200).unwrap();
         prop_assert!(rows.iter().all(Sample::is_finite));
     }
+}
+
+#[test]
+fn misuse_of_the_evaluator_is_an_error_not_a_panic() {
+    let arm = Arm::default();
+    let mut plan = Plan::new();
+    plan.push_invalid(ViaPoints::new(vec![0.0], vec![0.1], vec![1.0]).unwrap_err());
+    plan.push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE)
+        .unwrap();
+    assert!(matches!(
+        eval::at(&plan, 0, &arm, 0.5),
+        Err(GnomonError::TooFewViaPoints { .. })
+    ));
+    assert!(
+        eval::at(&plan, 1, &arm, -1.0).is_ok(),
+        "outside [0, T] extrapolates"
+    );
+    for n in [0, 1] {
+        assert_eq!(eval::summary(&plan, 1, &arm, n).status.label(), "error");
+        let rows = vec![Sample::default(); n];
+        assert_eq!(
+            eval::Summary::from_samples(&plan, 1, &arm, &rows)
+                .status
+                .label(),
+            "error"
+        );
+    }
+    assert!(eval::summaries(&plan, &arm, 1).is_err());
+    let mut rows = vec![Sample::default(); 7];
+    assert!(matches!(
+        eval::batch_samples_into(&plan, &arm, 4, &mut rows),
+        Err(GnomonError::BufferSize {
+            expected: 8,
+            got: 7
+        })
+    ));
 }

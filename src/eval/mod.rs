@@ -184,12 +184,18 @@ fn unpack(k: &Kin<f64x4>, t: [f64; 4], out: &mut [Sample]) {
     }
 }
 
-/// Set `set` at any time `t` in `[0, T]` (a valid set; see [`Plan::status`]).
-pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Sample {
+/// Set `set` at any time `t` (in `[0, T]`; outside it the end segments are extrapolated);
+/// an invalid set gives its error.
+pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Result<Sample> {
+    if let Some(e) = plan.status(set) {
+        return Err(e.clone());
+    }
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let x = theta_offset(header.time_law, header.span, header.duration, t).v;
-    evaluate(header, &segments[locate(segments, x, 0)], arm, t)
+    let mut row = [evaluate(header, &segments[locate(segments, x, 0)], arm, t)];
+    reject_non_finite(set, &mut row, "sample")?;
+    Ok(row[0])
 }
 
 /// `theta(t_k) - theta_0` of sample `k` of `samples`: the one expression every path uses to
@@ -349,6 +355,9 @@ pub fn batch_samples_into(
 pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
     if let Some(e) = plan.status(set) {
         return Summary::invalid(e);
+    }
+    if samples < 2 {
+        return Summary::invalid(&GnomonError::TooFewSamples { value: samples });
     }
     let header = &plan.headers[set];
     /// Summary only: lanes go straight into the accumulator's lanes.

@@ -98,6 +98,9 @@ impl Summary {
             return Summary::invalid(e);
         }
         let n = samples.len();
+        if n < 2 {
+            return Summary::invalid(&GnomonError::TooFewSamples { value: n });
+        }
         let dt = plan.headers[set].duration / (n - 1) as f64;
         let mut acc = Accumulator::new();
         for (k, s) in samples.iter().enumerate() {

@@ -102,10 +102,10 @@ const _: () = {
 };
 
 impl GpuSet {
-    /// `first_segment` is rebased to the chunk's segment table.
-    pub fn new(h: &SetHeader, valid: bool, chunk_first_segment: u32) -> Self {
+    /// The set's segments start at `first_segment` of the chunk's own segment table.
+    pub fn new(h: &SetHeader, valid: bool, first_segment: u32) -> Self {
         GpuSet {
-            first_segment: h.first_segment - chunk_first_segment,
+            first_segment,
             segment_count: h.segment_count,
             valid: (valid && h.segment_count > 0) as u32,
             plane: h.plane as f32,

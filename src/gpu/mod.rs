@@ -545,8 +545,7 @@ impl GpuEvaluator {
             let mut gsegs = Vec::new();
             for &s in &chunk.sets {
                 let h = &plan.headers[s];
-                let base = h.first_segment - gsegs.len() as u32;
-                gsets.push(GpuSet::new(h, plan.status(s).is_none(), base));
+                gsets.push(GpuSet::new(h, plan.status(s).is_none(), gsegs.len() as u32));
                 if plan.status(s).is_none() {
                     let segs = plan.segments_of(s);
                     eval::segment_starts(h, segs, samples, &mut starts);
