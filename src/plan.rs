@@ -199,6 +199,20 @@ impl Plan {
         self.push_invalid_as(set, error);
     }
 
+    /// Moves the sets of `other` to the end of this plan (their errors keep their labels).
+    /// With it, a large batch can be planned in parallel pieces and joined.
+    pub fn append(&mut self, other: Plan) {
+        let base = self.segments.len() as u32;
+        self.headers
+            .extend(other.headers.into_iter().map(|h| SetHeader {
+                first_segment: h.first_segment + base,
+                ..h
+            }));
+        self.segments.extend(other.segments);
+        self.status.extend(other.status);
+        self.via_counts.extend(other.via_counts);
+    }
+
     /// As [`Plan::push_invalid`], labelling the error with `label` (a sweep's own set index).
     pub fn push_invalid_as(&mut self, label: usize, error: GnomonError) {
         self.headers.push(SetHeader {

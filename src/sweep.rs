@@ -86,8 +86,22 @@ impl Sweep {
         }
     }
 
-    /// Plans the sets `indices` (invalid ones keep their place with their status).
+    /// Plans the sets `indices` on all cores, in pieces joined in order (invalid sets keep
+    /// their place with their status).
     fn plan(&self, indices: &[u64]) -> Plan {
+        use rayon::prelude::*;
+        let pieces: Vec<Plan> = indices
+            .par_chunks(1024)
+            .map(|ids| self.plan_serial(ids))
+            .collect();
+        let mut plan = Plan::new();
+        for p in pieces {
+            plan.append(p);
+        }
+        plan
+    }
+
+    fn plan_serial(&self, indices: &[u64]) -> Plan {
         // The method as a job with no sets: rule names, laws and the sets' own tangent data.
         let job = |sets: Vec<SetSpec>| Job {
             arm: self.arm,

@@ -742,3 +742,37 @@ fn misuse_of_the_evaluator_is_an_error_not_a_panic() {
         })
     ));
 }
+
+#[test]
+fn plans_joined_from_pieces_equal_one_plan() {
+    let arm = Arm::default();
+    let g = gnomon::generate::Generator::new(4, 6, &arm);
+    let sets: Vec<ViaPoints> = (0..30).map(|i| g.set(i).unwrap()).collect();
+    let build = |range: std::ops::Range<usize>| {
+        let mut p = Plan::new();
+        for i in range {
+            if i % 7 == 3 {
+                p.push_invalid_as(i, GnomonError::TooFewViaPoints { set: 0, count: 1 });
+            } else {
+                p.push_as(i, &sets[i], &Rules::default(), RadialLaw::Phi, RATE)
+                    .unwrap();
+            }
+        }
+        p
+    };
+    let whole = build(0..30);
+    let mut joined = build(0..11);
+    joined.append(build(11..30));
+    assert_eq!(whole.headers, joined.headers);
+    assert_eq!(whole.segments, joined.segments);
+    for i in 0..30 {
+        assert_eq!(
+            whole.status(i).map(|e| e.to_string()),
+            joined.status(i).map(|e| e.to_string())
+        );
+    }
+    assert_eq!(
+        eval::summaries(&whole, &arm, 50).unwrap(),
+        eval::summaries(&joined, &arm, 50).unwrap()
+    );
+}

@@ -13,6 +13,7 @@ use crate::error::{GnomonError, Result};
 use crate::eval::{self, Accumulator, Sample, Summary};
 use crate::plan::Plan;
 use layout::{GpuParams, GpuPartial, GpuSegment, GpuSet, DENSE_COLUMNS};
+use rayon::prelude::*;
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -537,24 +538,32 @@ impl GpuEvaluator {
         let mut slots = self.slots.lock().unwrap();
         let mut pending: Option<InFlight> = None;
         let mut kernel_ns = 0.0;
-        let mut starts = Vec::new();
         for (ci, chunk) in chunks.into_iter().enumerate() {
             let index = ci % 2;
-            // Pack the chunk: sets rebased onto the chunk's own segment table.
+            // Pack the chunk (on all cores): each set's f32 segments with the time law local to
+            // the call's sample count, then the sets rebased onto the chunk's own table.
+            let per_set: Vec<Vec<GpuSegment>> = chunk
+                .sets
+                .par_iter()
+                .map_init(Vec::new, |starts, &s| {
+                    if plan.status(s).is_some() {
+                        return vec![];
+                    }
+                    let h = &plan.headers[s];
+                    let segs = plan.segments_of(s);
+                    eval::segment_starts(h, segs, samples, starts);
+                    segs.iter()
+                        .zip(starts.iter())
+                        .map(|(g, &k)| GpuSegment::new(h, g, k, samples))
+                        .collect()
+                })
+                .collect();
             let mut gsets = Vec::with_capacity(chunk.sets.len());
-            let mut gsegs = Vec::new();
-            for &s in &chunk.sets {
+            let mut gsegs = Vec::with_capacity(per_set.iter().map(Vec::len).sum());
+            for (&s, segs) in chunk.sets.iter().zip(per_set) {
                 let h = &plan.headers[s];
                 gsets.push(GpuSet::new(h, plan.status(s).is_none(), gsegs.len() as u32));
-                if plan.status(s).is_none() {
-                    let segs = plan.segments_of(s);
-                    eval::segment_starts(h, segs, samples, &mut starts);
-                    gsegs.extend(
-                        segs.iter()
-                            .zip(&starts)
-                            .map(|(g, &k)| GpuSegment::new(h, g, k, samples)),
-                    );
-                }
+                gsegs.extend(segs);
             }
             if gsegs.is_empty() {
                 gsegs.push(GpuSegment::default()); // bindings may not be empty
