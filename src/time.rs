@@ -55,16 +55,18 @@ impl TimeLaw {
 /// and the duration (what the packed layout stores).
 pub fn theta_offset(code: u32, span: f64, duration: f64, t: f64) -> Jet {
     if code == REST_TO_REST {
+        // s(u) = 10u^3 - 15u^4 + 6u^5; the derivatives in factored form (v = 1 - u), which
+        // keeps their relative precision near both ends where they vanish.
         let u = t / duration;
+        let v = 1.0 - u;
         let k1 = span / duration;
         let k2 = k1 / duration;
         let k3 = k2 / duration;
-        let u2 = u * u;
         Jet::new(
-            span * u2 * u * (10.0 + u * (-15.0 + 6.0 * u)),
-            k1 * 30.0 * u2 * (1.0 + u * (-2.0 + u)),
-            k2 * 60.0 * u * (1.0 + u * (-3.0 + 2.0 * u)),
-            k3 * 60.0 * (1.0 + u * (-6.0 + 6.0 * u)),
+            span * u * u * u * (10.0 + u * (-15.0 + 6.0 * u)),
+            k1 * 30.0 * u * u * v * v,
+            k2 * 60.0 * u * v * (v - u),
+            k3 * 60.0 * (1.0 - 6.0 * u * v),
         )
     } else {
         let omega = span / duration;
@@ -79,12 +81,13 @@ pub fn theta_offset(code: u32, span: f64, duration: f64, t: f64) -> Jet {
 /// precision in f32 (MODEL §10 applied to time).
 pub fn local_polynomial(code: u32, span: f64, u0: f64) -> [f64; 5] {
     if code == REST_TO_REST {
-        let u = u0;
+        // s^(n)(u0) / n!, factored as in `theta_offset` (v = 1 - u0).
+        let (u, v) = (u0, 1.0 - u0);
         [
-            span * 30.0 * u * u * (1.0 - u) * (1.0 - u),
-            span * 30.0 * u * (1.0 + u * (-3.0 + 2.0 * u)),
-            span * 10.0 * (1.0 + u * (-6.0 + 6.0 * u)),
-            span * 15.0 * (-1.0 + 2.0 * u),
+            span * 30.0 * u * u * v * v,
+            span * 30.0 * u * v * (v - u),
+            span * 10.0 * (1.0 - 6.0 * u * v),
+            span * 15.0 * (u - v),
             span * 6.0,
         ]
     } else {
