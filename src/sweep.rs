@@ -63,6 +63,22 @@ impl Sweep {
         }
     }
 
+    /// What a resume must match, as JSON: everything, with a file's via-points replaced by their
+    /// count and SHA-256 (a million sets need not be copied next to the output).
+    pub fn identity(&self) -> serde_json::Value {
+        use sha2::{Digest, Sha256};
+        let mut v = serde_json::to_value(self).expect("a sweep serializes");
+        if let Source::Sets { sets, ids } = &self.source {
+            let bytes = serde_json::to_vec(&(ids, sets)).expect("sets serialize");
+            let digest: String = Sha256::digest(&bytes)
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            v["source"] = serde_json::json!({ "Sets": { "count": sets.len(), "sha256": digest } });
+        }
+        v
+    }
+
     /// Indices of this shard's sets, in order.
     pub fn indices(&self) -> impl Iterator<Item = u64> {
         let (k, n) = self.shard;
@@ -274,7 +290,7 @@ pub fn run(
     }
     let partial = partial_path(out);
     let identity = identity_path(out);
-    let me = serde_json::to_string_pretty(sweep).expect("a sweep serializes");
+    let me = serde_json::to_string_pretty(&sweep.identity()).expect("a sweep serializes");
     let done = if partial.exists() {
         if !opts.resume {
             return Err(GnomonError::Job {
@@ -284,11 +300,7 @@ pub fn run(
             });
         }
         let theirs = std::fs::read_to_string(&identity).map_err(io(&identity))?;
-        let theirs: Sweep = serde_json::from_str(&theirs).map_err(|e| GnomonError::Job {
-            path: identity.clone(),
-            message: e.to_string(),
-        })?;
-        if &theirs != sweep {
+        if theirs != me {
             return Err(GnomonError::Job {
                 path: partial.clone(),
                 message:

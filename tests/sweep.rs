@@ -495,3 +495,47 @@ fn gpu_shards_equal_the_single_gpu_run() {
     merged.sort_by_key(|r| r.split(',').next().unwrap().parse::<u64>().unwrap());
     assert_eq!(merged, single);
 }
+
+#[test]
+fn a_file_sweep_resumes_only_with_the_same_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let points = dir.path().join("points.csv");
+    let mut text = String::from("set,theta,phi,l\n");
+    for s in 0..300 {
+        text.push_str(&format!(
+            "{s},0,30,1.0\n{s},60,{},0.9\n{s},120,35,1.1\n",
+            20 + s % 40
+        ));
+    }
+    std::fs::write(&points, &text).unwrap();
+    let out = dir.path().join("s.csv");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "--input",
+            points.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--samples",
+            "40",
+            "--chunk",
+            "50",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        gnomon(&args)
+    };
+    assert_eq!(run(&["--stop-after-chunks", "2"]).status.code(), Some(130));
+    let identity = std::fs::read_to_string(dir.path().join("s.csv.partial.json")).unwrap();
+    assert!(
+        identity.contains("sha256") && identity.len() < 2000,
+        "no copy of the sets: {identity}"
+    );
+    // The same sweep over a changed file may not continue the partial.
+    std::fs::write(&points, text.replace("0,60,20,0.9", "0,60,21,0.9")).unwrap();
+    assert_eq!(run(&["--resume"]).status.code(), Some(2));
+    std::fs::write(&points, &text).unwrap();
+    assert!(run(&["--resume"]).status.success());
+    assert_eq!(rows(&out).len(), 300);
+}
