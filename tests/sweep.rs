@@ -539,3 +539,35 @@ fn a_file_sweep_resumes_only_with_the_same_file() {
     assert!(run(&["--resume"]).status.success());
     assert_eq!(rows(&out).len(), 300);
 }
+
+#[test]
+fn npy_output_is_one_structured_array() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, csv) = sweep(dir.path(), "s.csv", &[]);
+    let (o, npy) = sweep(dir.path(), "s.npy", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&npy).unwrap();
+    let file = npyz::NpyFile::new(&bytes[..]).unwrap();
+    assert_eq!(file.shape(), &[500]);
+    let npyz::DType::Record(fields) = file.dtype() else {
+        panic!("not a record array")
+    };
+    let names: Vec<&str> = fields.iter().map(|f| f.name.as_str()).collect();
+    assert_eq!(&names[..3], ["set", "status_code", "via_points"]);
+    assert!(!names.contains(&"message"));
+    // Decode `energy` by hand from the little-endian records at the end of the file.
+    let width = |t: &str| if t.contains('8') { 8 } else { 1 };
+    let widths: Vec<usize> = fields.iter().map(|f| width(&f.dtype.descr())).collect();
+    let row: usize = widths.iter().sum();
+    let data = &bytes[bytes.len() - 500 * row..];
+    let at = names.iter().position(|n| *n == "energy").unwrap();
+    let off: usize = widths[..at].iter().sum();
+    let energy: Vec<f64> = (0..500)
+        .map(|r| f64::from_le_bytes(data[r * row + off..r * row + off + 8].try_into().unwrap()))
+        .collect();
+    let want: Vec<f64> = rows(&csv)
+        .iter()
+        .map(|r| r.split(',').nth(21).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(energy, want);
+}

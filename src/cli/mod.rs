@@ -71,10 +71,10 @@ struct EvalArgs {
     /// The job file (JSON).
     #[arg(long)]
     job: PathBuf,
-    /// Per-sample CSV.
+    /// Per-sample output (.csv, .parquet, .npz or .npy).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Per-set summary CSV.
+    /// Per-set summary output (.csv, .parquet, .npz or .npy).
     #[arg(long)]
     summary: Option<PathBuf>,
     /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.

@@ -46,7 +46,7 @@ pub struct SweepArgs {
     /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     backend: BackendChoice,
-    /// Summary output: .csv, .parquet or .npz.
+    /// Summary output: .csv, .parquet, .npz or .npy.
     #[arg(long)]
     out: PathBuf,
     /// Evaluate only the sets with index % N == K (K/N).

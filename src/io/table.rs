@@ -8,6 +8,7 @@
 //! | `.csv` | header row, one row per record; floats in the shortest form that round-trips f64 |
 //! | `.parquet` | one column per field (UInt64, Float64, Boolean, Utf8), row groups of 65,536 rows, Snappy |
 //! | `.npz` | one `.npy` array per column, named after it (`np.load(f)["energy"]`); text columns become `<name>_code` (uint8, see [`status_code`]) |
+//! | `.npy` | one structured array, one field per column (`np.load(f)["energy"]`), the same names and types as `.npz` |
 
 use super::AtomicFile;
 use crate::error::{GnomonError, Result};
@@ -194,6 +195,7 @@ pub enum Format {
     Csv,
     Parquet,
     Npz,
+    Npy,
 }
 
 impl Format {
@@ -202,10 +204,11 @@ impl Format {
             Some("csv") => Ok(Format::Csv),
             Some("parquet") => Ok(Format::Parquet),
             Some("npz") => Ok(Format::Npz),
+            Some("npy") => Ok(Format::Npy),
             other => Err(GnomonError::Job {
                 path: path.to_path_buf(),
                 message: format!(
-                    "unknown output format {:?}: use .csv, .parquet or .npz",
+                    "unknown output format {:?}: use .csv, .parquet, .npz or .npy",
                     other.unwrap_or("")
                 ),
             }),
@@ -226,6 +229,7 @@ pub fn create(path: &Path, schema: &[Column]) -> Result<Box<dyn TableWriter>> {
         Format::Csv => Box::new(CsvTable::new(path, schema)?),
         Format::Parquet => Box::new(ParquetTable::new(path, schema)?),
         Format::Npz => Box::new(NpzTable::new(path, schema)?),
+        Format::Npy => Box::new(NpyTable::new(path, schema)?),
     })
 }
 
@@ -491,6 +495,133 @@ fn write_npy<W: Write, R: Read>(
         Kind::F64 => column!(f64, 8, f64::from_le_bytes),
         Kind::Bool => column!(bool, 1, |b: [u8; 1]| b[0] != 0),
         Kind::Str => column!(u8, 1, |b: [u8; 1]| b[0]),
+    }
+}
+
+// ---- NumPy .npy (structured) ----
+
+/// Rows are laid out little-endian in field order and spilled to a temporary file; `finish`
+/// writes the header (npyz, record dtype) and the rows, the row count being known then.
+pub struct NpyTable {
+    path: PathBuf,
+    dtype: npyz::DType,
+    /// (column index, byte width) of the stored columns; `message` is not stored.
+    layout: Vec<(usize, usize)>,
+    spill: BufWriter<tempfile::NamedTempFile>,
+    rows: u64,
+}
+
+/// npy field of a column: name and type string.
+fn npy_field(c: &Column) -> Option<(String, &'static str, usize)> {
+    match c.kind {
+        Kind::U64 => Some((c.name.to_string(), "<u8", 8)),
+        Kind::F64 => Some((c.name.to_string(), "<f8", 8)),
+        Kind::Bool => Some((c.name.to_string(), "|b1", 1)),
+        Kind::Str if c.name == "message" => None,
+        Kind::Str => Some((format!("{}_code", c.name), "|u1", 1)),
+    }
+}
+
+impl NpyTable {
+    pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
+        let mut descr = String::from("[");
+        let mut layout = vec![];
+        for (i, c) in schema.iter().enumerate() {
+            if let Some((name, ty, width)) = npy_field(c) {
+                descr.push_str(&format!("('{name}', '{ty}'), "));
+                layout.push((i, width));
+            }
+        }
+        descr.push(']');
+        let dtype = npyz::DType::parse(&descr).map_err(io_err(path))?;
+        let parent = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let spill = tempfile::Builder::new()
+            .prefix(".gnomon-npy-")
+            .tempfile_in(parent)
+            .map_err(io_err(path))?;
+        Ok(NpyTable {
+            path: path.to_path_buf(),
+            dtype,
+            layout,
+            spill: BufWriter::new(spill),
+            rows: 0,
+        })
+    }
+}
+
+impl TableWriter for NpyTable {
+    fn write(&mut self, batch: &Batch) -> Result<()> {
+        let err = io_err(&self.path);
+        for r in 0..batch.rows() {
+            for &(c, _) in &self.layout {
+                let w = &mut self.spill;
+                match &batch.columns[c] {
+                    Values::U64(v) => w.write_all(&v[r].to_le_bytes()),
+                    Values::F64(v) => w.write_all(&v[r].to_le_bytes()),
+                    Values::Bool(v) => w.write_all(&[v[r] as u8]),
+                    Values::Str(v) => w.write_all(&[status_code(&v[r])]),
+                }
+                .map_err(&err)?;
+            }
+        }
+        self.rows += batch.rows() as u64;
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>) -> Result<()> {
+        use npyz::WriterBuilder;
+        let NpyTable {
+            path,
+            dtype,
+            layout,
+            spill,
+            rows,
+        } = *self;
+        let err = io_err(&path);
+        let spill = spill.into_inner().map_err(|e| err(e.into_error()))?;
+        let mut raw = std::io::BufReader::new(spill.reopen().map_err(&err)?);
+        let width: usize = layout.iter().map(|&(_, w)| w).sum();
+        let mut out = AtomicFile::create(&path)?;
+        {
+            let mut w = npyz::WriteOptions::<RecordBytes>::new()
+                .dtype(dtype)
+                .shape(&[rows])
+                .writer(&mut out)
+                .begin_nd()
+                .map_err(&err)?;
+            let mut row = RecordBytes(vec![0u8; width]);
+            for _ in 0..rows {
+                raw.read_exact(&mut row.0).map_err(&err)?;
+                w.push(&row).map_err(&err)?;
+            }
+            w.finish().map_err(&err)?;
+        }
+        out.commit()
+    }
+}
+
+/// One record already laid out in its dtype's byte order.
+struct RecordBytes(Vec<u8>);
+
+struct RecordWriter;
+
+impl npyz::TypeWrite for RecordWriter {
+    type Value = RecordBytes;
+    fn write_one<W: Write>(&self, mut writer: W, value: &RecordBytes) -> std::io::Result<()> {
+        writer.write_all(&value.0)
+    }
+}
+
+impl npyz::Serialize for RecordBytes {
+    type TypeWriter = RecordWriter;
+    fn writer(dtype: &npyz::DType) -> std::result::Result<RecordWriter, npyz::DTypeError> {
+        match dtype {
+            npyz::DType::Record(_) => Ok(RecordWriter),
+            _ => Err(npyz::DTypeError::custom("a record dtype is needed")),
+        }
     }
 }
 
