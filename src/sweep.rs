@@ -323,26 +323,43 @@ pub fn run(
         .open(&partial)
         .map_err(io(&partial))?;
     let indices: Vec<u64> = sweep.indices().skip(done as usize).collect();
+    let chunks: Vec<&[u64]> = indices.chunks(opts.chunk.max(1)).collect();
     let mut rows = done;
-    for (chunks, ids) in indices.chunks(opts.chunk.max(1)).enumerate() {
-        if opts.interrupted.load(Ordering::SeqCst) || opts.stop_after_chunks == Some(chunks) {
-            return Ok((Outcome::Interrupted { rows, partial }, vec![]));
+    // Two stages: a thread plans chunk i+1 while chunk i is evaluated and written, so the
+    // host's share of a GPU sweep overlaps the device's. Dropping the receiver stops it.
+    let stopped = std::thread::scope(|scope| -> Result<bool> {
+        let (tx, planned) = std::sync::mpsc::sync_channel::<Plan>(1);
+        let plan_chunks = &chunks;
+        scope.spawn(move || {
+            for ids in plan_chunks {
+                if tx.send(sweep.plan(ids)).is_err() {
+                    break;
+                }
+            }
+        });
+        for (n, (ids, plan)) in chunks.iter().zip(planned).enumerate() {
+            if opts.interrupted.load(Ordering::SeqCst) || opts.stop_after_chunks == Some(n) {
+                return Ok(true);
+            }
+            let sums = evaluator.summaries(&plan, sweep.samples)?;
+            let mut batch = Batch::new(&schema);
+            for (&i, s) in ids.iter().zip(&sums) {
+                table::push_summary(&mut batch, sweep.id(i), s);
+            }
+            // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
+            let mut buf = csv::Writer::from_writer(Vec::new());
+            table::write_csv_rows(&mut buf, &batch)
+                .map_err(|e| GnomonError::io(&partial, std::io::Error::other(e.to_string())))?;
+            let bytes = buf.into_inner().expect("a Vec never fails");
+            file.write_all(&bytes).map_err(io(&partial))?;
+            file.sync_data().map_err(io(&partial))?;
+            rows += ids.len() as u64;
+            (opts.progress)(rows);
         }
-        let plan = sweep.plan(ids);
-        let sums = evaluator.summaries(&plan, sweep.samples)?;
-        let mut batch = Batch::new(&schema);
-        for (&i, s) in ids.iter().zip(&sums) {
-            table::push_summary(&mut batch, sweep.id(i), s);
-        }
-        // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
-        let mut buf = csv::Writer::from_writer(Vec::new());
-        table::write_csv_rows(&mut buf, &batch)
-            .map_err(|e| GnomonError::io(&partial, std::io::Error::other(e.to_string())))?;
-        let bytes = buf.into_inner().expect("a Vec never fails");
-        file.write_all(&bytes).map_err(io(&partial))?;
-        file.sync_data().map_err(io(&partial))?;
-        rows += ids.len() as u64;
-        (opts.progress)(rows);
+        Ok(false)
+    })?;
+    if stopped {
+        return Ok((Outcome::Interrupted { rows, partial }, vec![]));
     }
     drop(file);
     let best = finish(&partial, out, &schema, top)?;
