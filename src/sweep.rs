@@ -322,22 +322,24 @@ pub fn run(
         .append(true)
         .open(&partial)
         .map_err(io(&partial))?;
-    let indices: Vec<u64> = sweep.indices().skip(done as usize).collect();
-    let chunks: Vec<&[u64]> = indices.chunks(opts.chunk.max(1)).collect();
     let mut rows = done;
     // Two stages: a thread plans chunk i+1 while chunk i is evaluated and written, so the
-    // host's share of a GPU sweep overlaps the device's. Dropping the receiver stops it.
+    // host's share of a GPU sweep overlaps the device's. Indices are made chunk by chunk, so
+    // memory stays bounded however many sets the sweep has. Dropping the receiver stops it.
+    let chunk = opts.chunk.max(1);
     let stopped = std::thread::scope(|scope| -> Result<bool> {
-        let (tx, planned) = std::sync::mpsc::sync_channel::<Plan>(1);
-        let plan_chunks = &chunks;
+        let (tx, planned) = std::sync::mpsc::sync_channel::<(Vec<u64>, Plan)>(1);
         scope.spawn(move || {
-            for ids in plan_chunks {
-                if tx.send(sweep.plan(ids)).is_err() {
+            let mut pending = sweep.indices().skip(done as usize).peekable();
+            while pending.peek().is_some() {
+                let ids: Vec<u64> = pending.by_ref().take(chunk).collect();
+                let plan = sweep.plan(&ids);
+                if tx.send((ids, plan)).is_err() {
                     break;
                 }
             }
         });
-        for (n, (ids, plan)) in chunks.iter().zip(planned).enumerate() {
+        for (n, (ids, plan)) in planned.into_iter().enumerate() {
             if opts.interrupted.load(Ordering::SeqCst) || opts.stop_after_chunks == Some(n) {
                 return Ok(true);
             }
@@ -376,6 +378,16 @@ fn finish(
 ) -> Result<Vec<Ranked>> {
     let mut ranked = vec![];
     let by = top.and_then(|(f, _, _)| schema.iter().position(|c| c.name == f));
+    // Best first (by value, then set); the list is cut back to k whenever it doubles, so it
+    // stays bounded however many rows there are.
+    let (k, desc) = top.map_or((0, false), |(_, k, d)| (k, d));
+    let keep_best = |ranked: &mut Vec<Ranked>| {
+        ranked.sort_by(|a, b| {
+            let o = a.value.total_cmp(&b.value);
+            (if desc { o.reverse() } else { o }).then(a.set.cmp(&b.set))
+        });
+        ranked.truncate(k);
+    };
     let status_col = 1;
     let convert = table::Format::of(out)? != table::Format::Csv;
     let mut writer = if convert {
@@ -393,10 +405,13 @@ fn finish(
                 message: format!("line {}: {e}", line + 2),
             })?;
             if let Some(c) = by {
-                if &rec[status_col] == "ok" {
-                    let value: f64 = rec[c].parse().unwrap_or(f64::NAN);
+                let value: f64 = rec[c].parse().unwrap_or(f64::NAN);
+                if &rec[status_col] == "ok" && !value.is_nan() {
                     let set: u64 = rec[0].parse().unwrap_or(0);
                     ranked.push(Ranked { set, value });
+                    if ranked.len() > 2 * k.max(1) {
+                        keep_best(&mut ranked);
+                    }
                 }
             }
             if let Some(w) = writer.as_mut() {
@@ -419,14 +434,7 @@ fn finish(
     } else {
         std::fs::rename(partial, out).map_err(io(out))?;
     }
-    if let Some((_, k, desc)) = top {
-        ranked.retain(|r| !r.value.is_nan());
-        ranked.sort_by(|a, b| {
-            let o = a.value.total_cmp(&b.value);
-            (if desc { o.reverse() } else { o }).then(a.set.cmp(&b.set))
-        });
-        ranked.truncate(k);
-    }
+    keep_best(&mut ranked);
     Ok(ranked)
 }
 

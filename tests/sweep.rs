@@ -571,3 +571,39 @@ fn npy_output_is_one_structured_array() {
         .collect();
     assert_eq!(energy, want);
 }
+
+#[test]
+fn top_k_equals_sorting_the_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    for (extra, desc) in [
+        (vec!["--top", "7", "--by", "peak_q2"], false),
+        (vec!["--top", "7", "--by", "peak_q2", "--desc"], true),
+    ] {
+        let (o, out) = sweep(dir.path(), "top.csv", &extra);
+        assert!(o.status.success());
+        let printed: Vec<u64> = String::from_utf8(o.stdout)
+            .unwrap()
+            .lines()
+            .skip(2)
+            .map(|l| l.split_whitespace().next().unwrap().parse().unwrap())
+            .collect();
+        let mut all: Vec<(f64, u64)> = rows(&out)
+            .iter()
+            .map(|r| {
+                let f: Vec<&str> = r.split(',').collect();
+                (f[15].parse().unwrap(), f[0].parse().unwrap())
+            })
+            .collect();
+        all.sort_by(|a, b| {
+            if desc {
+                b.0.total_cmp(&a.0)
+            } else {
+                a.0.total_cmp(&b.0)
+            }
+            .then(a.1.cmp(&b.1))
+        });
+        let want: Vec<u64> = all.iter().take(7).map(|p| p.1).collect();
+        assert_eq!(printed, want, "desc {desc}");
+        std::fs::remove_file(&out).unwrap();
+    }
+}
