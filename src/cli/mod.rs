@@ -26,7 +26,7 @@ struct Cli {
 enum Command {
     /// The paper example (MODEL §9.2) with the defaults: via-points, options and summary.
     Paper(PaperArgs),
-    /// Evaluates a job file into sample and/or summary CSVs.
+    /// Evaluates a job file into sample and/or summary files (.csv, .parquet, .npz, .npy).
     Eval(EvalArgs),
     /// Throughput of the CPU reference and the GPU, dense and summary-only, in samples/s.
     Bench(bench::BenchArgs),
