@@ -102,18 +102,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
         });
         row("cpu dense, all threads", s, None);
         if let Some(g) = &gpu {
-            // Warm-up: the first dispatch compiles the shaders.
-            let _ = g.summaries(&plan(4, a.via, &arm), &arm, a.samples)?;
-            let mut samples = Vec::new();
-            let _ = g.samples_for_each(
-                &plan(4, a.via, &arm),
-                &[0, 1, 2, 3],
-                &arm,
-                a.samples,
-                |_, _, _| {},
-            );
+            // Warm-up: the first dispatch of each kernel compiles its shader.
+            let warm = plan(4, a.via, &arm);
+            g.summaries(&warm, &arm, a.samples)?;
+            g.samples_for_each(&warm, &[0, 1, 2, 3], &arm, a.samples, |_, _, _| {})?;
             let s = time(&mut || {
-                samples = g.summaries(&p, &arm, a.samples).unwrap_or_default();
+                g.summaries(&p, &arm, a.samples).map(drop).ok();
             });
             row("gpu summary", s, g.last_kernel_seconds());
             let s = time(&mut || {

@@ -55,18 +55,13 @@ impl Sample {
     }
 }
 
-/// Index of the segment that holds theta offset `x` (theta - theta_0), walking forward from
-/// `from`: a sample on a knot takes the segment that starts there, one at or past the last knot
-/// the last segment (MODEL §3).
-pub fn locate(segments: &[Segment], x: f64, from: usize) -> usize {
-    let mut i = from.min(segments.len() - 1);
-    while i > 0 && x < segments[i].theta_start {
-        i -= 1;
-    }
-    while i + 1 < segments.len() && x >= segments[i + 1].theta_start {
-        i += 1;
-    }
-    i
+/// Index of the segment that holds theta offset `x` (theta - theta_0): a time on a knot takes
+/// the segment that starts there, one at or past the last knot the last segment (MODEL §3).
+pub fn locate(segments: &[Segment], x: f64) -> usize {
+    segments
+        .partition_point(|s| s.theta_start <= x)
+        .clamp(1, segments.len())
+        - 1
 }
 
 /// Evaluates one set at time `t` on segment `seg` (see [`locate`]).
@@ -193,7 +188,7 @@ pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Result<Sample> {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let x = theta_offset(header.time_law, header.span, header.duration, t).v;
-    let mut row = [evaluate(header, &segments[locate(segments, x, 0)], arm, t)];
+    let mut row = [evaluate(header, &segments[locate(segments, x)], arm, t)];
     reject_non_finite(set, &mut row, "sample")?;
     Ok(row[0])
 }
