@@ -34,7 +34,7 @@ struct Params {
     set_count: u32,
     samples: u32,
     groups_x: u32,       // workgroups along x in the 2-D fold of a large dispatch
-    _pad0: u32,
+    window: u32,         // summary: samples per workgroup; dense: samples per set this dispatch
     l1: f32,
     gravity: f32,
     half_l3: f32,        // l3 / 2
@@ -46,7 +46,7 @@ struct Params {
     m2_half_sq: f32,     // m2 (l2 / 2)^2
     m3: f32,
     mp: f32,
-    _pad1: f32,
+    window_start: u32,   // dense: first sample of the window in its set
 }
 
 @group(0) @binding(0) var<uniform> params: Params;

@@ -1,4 +1,6 @@
-// Dense samples: one invocation per (set, sample), struct-of-arrays output.
+// Dense samples: one invocation per (set, sample) of a window of `params.window` samples
+// starting at sample `params.window_start` of every set in the dispatch (the whole set when it
+// fits a chunk; a long set is evaluated window by window); struct-of-arrays output.
 // Column c of the output holds field c of every sample of the chunk:
 //   0 t | 1-3 q | 4-6 q_d | 7-9 q_dd | 10-12 P | 13-15 v | 16-18 a | 19-21 jerk | 22-24 Q
 // (the sample CSV's columns after `set`; src/gpu/mod.rs reads them back in that order).
@@ -15,13 +17,13 @@ fn put3(col: u32, n: u32, i: u32, v: vec3<f32>) {
 
 @compute @workgroup_size(WG)
 fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let n = params.set_count * params.samples;
+    let n = params.set_count * params.window;
     let i = group_index(wid) * WG + lid;
     if (i >= n) {
         return;
     }
-    let header = sets[i / params.samples];
-    let k = i % params.samples;
+    let header = sets[i / params.window];
+    let k = params.window_start + i % params.window;
     if (header.valid == 0u) {
         return; // the host zeroes invalid sets' rows and reports their status
     }

@@ -1,7 +1,9 @@
-// Per-set summaries (MODEL §8): one workgroup per set. Each invocation accumulates a strided
-// share of the samples with trapezoid weights, then the workgroup reduces the shares in shared
-// memory. Nothing per sample is written. Output: the raw accumulator of src/eval/summary.rs,
-// which the host finishes exactly as the CPU path does.
+// Per-set summaries (MODEL §8): one workgroup per block of `params.window` samples of a set
+// (blocks * sets workgroups). Each invocation accumulates a strided share of its block with
+// trapezoid weights, then the workgroup reduces the shares in shared memory. Nothing per sample
+// is written. Output: one raw accumulator of src/eval/summary.rs per block, which the host
+// combines in f64 and finishes exactly as the CPU path does. Blocks keep every f32 sum short
+// (at most window / WG terms an invocation) however many samples a set has.
 
 override WG: u32 = 64u;
 const MAX_WG: u32 = 128u; // 17 floats x 128 = 8.7 KB of workgroup memory (16 KB is the floor)
@@ -25,17 +27,21 @@ fn norm_sq(v: vec3<f32>) -> f32 {
 
 @compute @workgroup_size(WG)
 fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let set_index = group_index(wid);
+    let group = group_index(wid);
+    let n = params.samples;
+    let blocks = (n + params.window - 1u) / params.window;
+    let set_index = group / blocks;
     if (set_index >= params.set_count) {
         return; // whole workgroup leaves together: no barrier is skipped by part of it
     }
+    let k_begin = (group % blocks) * params.window;
+    let k_end = min(n, k_begin + params.window);
     let header = sets[set_index];
     var sums = array<f32, 6>(0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     var maxs = array<f32, 11>(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -3.0e38, -3.0e38, -3.0e38, -3.0e38);
     if (header.valid != 0u) {
-        let n = params.samples;
         let dt = header.duration / f32(n - 1u);
-        for (var k = lid; k < n; k += WG) {
+        for (var k = k_begin + lid; k < k_end; k += WG) {
             let s = evaluate(header, k);
             var w = dt;
             if (k == 0u || k == n - 1u) {
@@ -80,6 +86,6 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         workgroupBarrier();
     }
     if (lid == 0u) {
-        partials[set_index] = Partial(shared_sums[0], shared_maxs[0]);
+        partials[group] = Partial(shared_sums[0], shared_maxs[0]);
     }
 }

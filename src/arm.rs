@@ -44,8 +44,12 @@ pub struct Column {
 /// Arm parameters. [`Arm::default`] is the paper's geometry with gnomon's own mass model
 /// (the paper gives no masses): solid cylinders of radius 0.04 m (column, 2.0 kg) and
 /// 0.02 m (guide 1.2 kg, slider 0.9 kg), no payload, g = 9.81 m/s².
+///
+/// Read from a job file every field is optional (see [`ArmSpec`]): an inertia not given
+/// follows from the body's mass, its length (l1, l2, l3) and its radius by
+/// [`Body::solid_cylinder`], so changing a length or a mass keeps the defaults consistent.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(from = "ArmSpec")]
 pub struct Arm {
     /// Column height, m: the pivot O2 is at (0, 0, l1).
     pub l1: f64,
@@ -65,7 +69,9 @@ pub struct Arm {
 impl Default for Arm {
     fn default() -> Self {
         let (l1, l2, l3) = (0.05, 0.65, 0.65);
-        let column = Body::solid_cylinder(2.0, 0.04, l1);
+        let [mc, mg, ms] = DEFAULT_MASSES;
+        let [rc, rg, rs] = DEFAULT_RADII;
+        let column = Body::solid_cylinder(mc, rc, l1);
         Arm {
             l1,
             l2,
@@ -76,8 +82,94 @@ impl Default for Arm {
                 mass: column.mass,
                 izz: column.izz,
             },
-            guide: Body::solid_cylinder(1.2, 0.02, l2),
-            slider: Body::solid_cylinder(0.9, 0.02, l3),
+            guide: Body::solid_cylinder(mg, rg, l2),
+            slider: Body::solid_cylinder(ms, rs, l3),
+        }
+    }
+}
+
+/// Default radii of the solid-cylinder mass model (m): column, guide, slider.
+pub const DEFAULT_RADII: [f64; 3] = [0.04, 0.02, 0.02];
+/// Default masses (kg): column, guide, slider.
+pub const DEFAULT_MASSES: [f64; 3] = [2.0, 1.2, 0.9];
+
+/// A body as a job file gives it: every field optional. Inertias not given are those of a
+/// solid cylinder of the body's mass, radius (default [`DEFAULT_RADII`]) and length.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySpec {
+    pub mass: Option<f64>,
+    pub radius: Option<f64>,
+    pub ixx: Option<f64>,
+    pub iyy: Option<f64>,
+    pub izz: Option<f64>,
+}
+
+impl BodySpec {
+    fn resolve(self, default_mass: f64, default_radius: f64, length: f64) -> Body {
+        let mass = self.mass.unwrap_or(default_mass);
+        let cyl = Body::solid_cylinder(mass, self.radius.unwrap_or(default_radius), length);
+        Body {
+            mass,
+            ixx: self.ixx.unwrap_or(cyl.ixx),
+            iyy: self.iyy.unwrap_or(cyl.iyy),
+            izz: self.izz.unwrap_or(cyl.izz),
+        }
+    }
+}
+
+/// The column as a job file gives it: `izz` not given is `mass radius^2 / 2`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ColumnSpec {
+    pub mass: Option<f64>,
+    pub radius: Option<f64>,
+    pub izz: Option<f64>,
+}
+
+/// The arm as a job file gives it (`"arm": {...}`): every field optional, defaults as
+/// [`Arm::default`]; inertias follow from masses and lengths unless given.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSpec {
+    pub l1: Option<f64>,
+    pub l2: Option<f64>,
+    pub l3: Option<f64>,
+    pub gravity: Option<f64>,
+    pub payload: Option<f64>,
+    #[serde(default)]
+    pub column: ColumnSpec,
+    #[serde(default)]
+    pub guide: BodySpec,
+    #[serde(default)]
+    pub slider: BodySpec,
+}
+
+impl From<ArmSpec> for Arm {
+    fn from(a: ArmSpec) -> Self {
+        let d = Arm::default();
+        let (l1, l2, l3) = (a.l1.unwrap_or(d.l1), a.l2.unwrap_or(d.l2), a.l3.unwrap_or(d.l3));
+        let [mc, mg, ms] = DEFAULT_MASSES;
+        let [rc, rg, rs] = DEFAULT_RADII;
+        let column = BodySpec {
+            mass: a.column.mass,
+            radius: a.column.radius,
+            izz: a.column.izz,
+            ..BodySpec::default()
+        }
+        .resolve(mc, rc, l1);
+        Arm {
+            l1,
+            l2,
+            l3,
+            gravity: a.gravity.unwrap_or(d.gravity),
+            payload: a.payload.unwrap_or(d.payload),
+            column: Column {
+                mass: column.mass,
+                izz: column.izz,
+            },
+            guide: a.guide.resolve(mg, rg, l2),
+            slider: a.slider.resolve(ms, rs, l3),
         }
     }
 }
@@ -227,12 +319,6 @@ fn check_inertia(body: &'static str, b: Body) -> Result<()> {
     let slack = 1e-9 * (ixx + iyy + izz);
     if ixx > iyy + izz + slack || iyy > ixx + izz + slack || izz > ixx + iyy + slack {
         return Err(bad());
-    }
-    if b.mass < 0.0 {
-        return Err(GnomonError::NegativeMass {
-            body,
-            value: b.mass,
-        });
     }
     Ok(())
 }

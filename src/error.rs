@@ -25,11 +25,53 @@ impl std::fmt::Display for Interpolant {
     }
 }
 
+/// The unit an angle was given in (errors quote values in the input's unit).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum AngleUnit {
+    #[default]
+    Rad,
+    Deg,
+}
+
+impl std::fmt::Display for AngleUnit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            AngleUnit::Rad => "rad",
+            AngleUnit::Deg => "deg",
+        })
+    }
+}
+
+/// A number in a message: the shortest round-trip form for ordinary magnitudes, scientific
+/// notation (`1e308`, not 309 digits) for very large or very small ones.
+pub fn num(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 || !x.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Why a phi is refused: no gnomonic image, or too close to pi/2 for f32.
+fn phi_why(value: f64, unit: AngleUnit) -> &'static str {
+    let rad = match unit {
+        AngleUnit::Rad => value,
+        AngleUnit::Deg => value.to_radians(),
+    };
+    if (0.0..std::f64::consts::FRAC_PI_2).contains(&rad) {
+        "within one f32 step of 90 deg, where the GPU cannot evaluate it (the largest phi accepted \
+         is 1.5707962513 rad, the largest f32 below pi/2)"
+    } else {
+        "the point has no gnomonic image"
+    }
+}
+
 /// Everything that can go wrong in gnomon, with the offending values.
 #[derive(Clone, Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GnomonError {
-    #[error("set {set}, via-point {index}: {field} = {value} is not a finite number")]
+    #[error("set {set}, via-point {index}: {field} = {} is not a finite number", num(*value))]
     NonFinite {
         set: usize,
         index: usize,
@@ -46,26 +88,31 @@ pub enum GnomonError {
         l: usize,
     },
     #[error(
-        "set {set}, via-point {index}: theta = {value} rad is not greater than the previous {previous} rad \
-         (theta must increase strictly; unwrap loops, e.g. 20, ..., 380 deg)"
+        "set {set}, via-point {index}: theta = {} {unit} is not greater than the previous {} {unit} \
+         (theta must increase strictly; unwrap loops, e.g. 20, ..., 380 deg)",
+        num(*value), num(*previous)
     )]
     ThetaNotIncreasing {
         set: usize,
         index: usize,
         previous: f64,
         value: f64,
+        /// The unit of `previous` and `value`: the input's.
+        unit: AngleUnit,
     },
     #[error(
-        "set {set}, via-point {index}: phi = {value} rad ({deg:.4} deg) is outside [0, pi/2): \
-         the point has no gnomonic image",
-        deg = value.to_degrees()
+        "set {set}, via-point {index}: phi = {} {unit} is outside [0, 90) deg: {}",
+        num(*value),
+        phi_why(*value, *unit)
     )]
     PhiOutOfRange {
         set: usize,
         index: usize,
         value: f64,
+        /// The unit of `value`: the input's.
+        unit: AngleUnit,
     },
-    #[error("set {set}, via-point {index}: l = {value} m is not positive")]
+    #[error("set {set}, via-point {index}: l = {} m is not positive", num(*value))]
     LengthNotPositive {
         set: usize,
         index: usize,
@@ -93,26 +140,50 @@ pub enum GnomonError {
     },
     #[error("unknown tangent rule `{name}` (one of: {known})")]
     UnknownRule { name: String, known: String },
-    #[error("set {set}, via-point {index}: the {interpolant} tangent {value} is not finite")]
+    #[error(
+        "set {set}: the {interpolant} C2 spline system of rule `{rule}` is singular (knot steps too \
+         uneven or not finite)"
+    )]
+    SingularSpline {
+        set: usize,
+        interpolant: Interpolant,
+        rule: &'static str,
+    },
+    #[error(
+        "set {set}: {interpolant}_tangents are given but the {interpolant} rule `{rule}` does not use them \
+         (only `clamped` and `given` do)"
+    )]
+    TangentsIgnored {
+        set: usize,
+        interpolant: Interpolant,
+        rule: &'static str,
+    },
+    #[error(
+        "set {set}: the duration {} s is outside [{}, {}] s (the f32 range of the GPU's rates and jerks; \
+         check omega or the duration)",
+        num(*duration), crate::time::MIN_DURATION, crate::time::MAX_DURATION
+    )]
+    DurationOutOfRange { set: usize, duration: f64 },
+    #[error("set {set}, via-point {index}: the {interpolant} tangent {} is not finite", num(*value))]
     TangentNotFinite {
         set: usize,
         index: usize,
         interpolant: Interpolant,
         value: f64,
     },
-    #[error("set {set}: evaluation produced a non-finite {what} at t = {t} s (input too large?)")]
+    #[error("set {set}: evaluation produced a non-finite {what} at t = {} s (input too large?)", num(*t))]
     NonFiniteResult {
         set: usize,
         what: &'static str,
         t: f64,
     },
-    #[error("arm: {name} = {value} is invalid ({why})")]
+    #[error("arm: {name} = {} is invalid ({why})", num(*value))]
     BadArmParameter {
         name: &'static str,
         value: f64,
         why: &'static str,
     },
-    #[error("arm: {body} mass = {value} kg is negative")]
+    #[error("arm: {body} mass = {} kg is negative", num(*value))]
     NegativeMass { body: &'static str, value: f64 },
     #[error(
         "arm: the {body} inertias ({ixx}, {iyy}, {izz}) kg m^2 violate the triangle inequality \
@@ -124,12 +195,17 @@ pub enum GnomonError {
         iyy: f64,
         izz: f64,
     },
-    #[error("time law: omega = {value} rad/s must be finite and > 0")]
+    #[error("time law: omega = {} rad/s must be finite and > 0", num(*value))]
     BadOmega { value: f64 },
-    #[error("time law: duration = {value} s must be finite and > 0")]
+    #[error("time law: duration = {} s must be finite and > 0", num(*value))]
     BadDuration { value: f64 },
     #[error("samples = {value}: at least 2 samples per set are needed (both ends are included)")]
     TooFewSamples { value: usize },
+    #[error("--{option}: {message}")]
+    BadOption {
+        option: &'static str,
+        message: String,
+    },
     #[error("{path}: {message}")]
     Job { path: PathBuf, message: String },
     #[error("{path}: {source}")]
@@ -154,6 +230,10 @@ pub enum GnomonError {
     },
     #[error("GPU device lost: {message}")]
     DeviceLost { message: String },
+    #[error("interrupted by a signal; nothing was written")]
+    Interrupted,
+    #[error("out of memory: {bytes} bytes of {what} could not be allocated")]
+    OutOfMemory { bytes: usize, what: &'static str },
     #[error("buffer of {got} samples given, {expected} needed")]
     BufferSize { expected: usize, got: usize },
 }
@@ -181,6 +261,9 @@ impl GnomonError {
             | C2RuleUnderRadialPhi { set, .. }
             | TangentCount { set, .. }
             | TangentNotFinite { set, .. }
+            | TangentsIgnored { set, .. }
+            | SingularSpline { set, .. }
+            | DurationOutOfRange { set, .. }
             | NonFiniteResult { set, .. } => *set = set_index,
             _ => {}
         }
@@ -201,6 +284,9 @@ impl GnomonError {
             C2RuleUnderRadialPhi { .. } => "c2-rule-under-radial-phi",
             TangentCount { .. } => "tangent-count",
             TangentNotFinite { .. } => "tangent-not-finite",
+            TangentsIgnored { .. } => "tangents-ignored",
+            SingularSpline { .. } => "singular-spline",
+            DurationOutOfRange { .. } => "duration-out-of-range",
             NonFiniteResult { .. } => "non-finite-result",
             UnknownRule { .. } => "unknown-rule",
             _ => "error",

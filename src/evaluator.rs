@@ -8,7 +8,8 @@ use crate::gpu::{GpuEvaluator, GpuOptions};
 use crate::plan::Plan;
 use rayon::prelude::*;
 
-/// Which backend to use; `Auto` takes the GPU if wgpu finds any adapter, else the CPU.
+/// Which backend to use; `Auto` takes a hardware GPU if wgpu finds one, else the CPU reference
+/// (a software adapter only when asked for by `Gpu`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum BackendChoice {
     Cpu,
@@ -53,8 +54,24 @@ impl Evaluator {
         match choice {
             BackendChoice::Cpu => Ok(Self::cpu(arm)),
             BackendChoice::Gpu => Self::gpu(arm, GpuOptions::default()),
+            // A software adapter (lavapipe, WARP, SwiftShader) runs on the same cores as the CPU
+            // reference and is several times slower than it: auto takes it only by name.
             BackendChoice::Auto => match Self::gpu(arm, GpuOptions::default()) {
-                Ok(e) => Ok(e),
+                Ok(e) if !e.gpu.as_ref().is_some_and(|g| g.adapter().software) => {
+                    let mut e = e;
+                    e.note = format!("{} (auto: a hardware GPU)", e.note);
+                    Ok(e)
+                }
+                Ok(e) => {
+                    let name = e.gpu.as_ref().map(|g| g.adapter().name.clone()).unwrap_or_default();
+                    let mut cpu = Self::cpu(arm);
+                    cpu.note = format!(
+                        "{} (auto: the only GPU adapter, {name}, is a software rasterizer, slower than \
+                         the CPU reference; --backend gpu uses it anyway)",
+                        cpu.note
+                    );
+                    Ok(cpu)
+                }
                 Err(e) => {
                     let mut cpu = Self::cpu(arm);
                     cpu.note = format!("{} (auto: no GPU: {e})", cpu.note);
@@ -116,28 +133,71 @@ impl Evaluator {
             .collect())
     }
 
-    /// Dense samples streamed set by set, in the order of `sets`, with bounded memory:
-    /// `f(set, rows, result)`.
+    /// Dense samples streamed in order, with memory bounded whatever the sample count:
+    /// `f(set, first, rows, result)` gets samples `first..first + rows.len()` of `set`, the sets
+    /// in the order of `sets`, each set's samples in order (one call per set when a set fits a
+    /// window, several for a long set).
     pub fn samples_for_each(
         &self,
         plan: &Plan,
         sets: &[usize],
         samples: usize,
-        mut f: impl FnMut(usize, &[Sample], Result<()>),
+        mut f: impl FnMut(usize, usize, &[Sample], Result<()>),
     ) -> Result<()> {
         if let Some(g) = &self.gpu {
             return g.samples_for_each(plan, sets, &self.arm, samples, f);
         }
-        // CPU: blocks of sets evaluated in parallel, handed over in order.
-        const BLOCK: usize = 256;
-        let mut rows = vec![Sample::default(); BLOCK.min(sets.len().max(1)) * samples];
-        for block in sets.chunks(BLOCK) {
-            let rows = &mut rows[..block.len() * samples];
-            let results = self.samples_into(plan, block, samples, rows)?;
-            for ((&set, r), res) in block.iter().zip(rows.chunks(samples)).zip(results) {
-                f(set, r, res);
+        if samples < 2 {
+            return Err(GnomonError::TooFewSamples { value: samples });
+        }
+        // CPU: blocks of whole sets evaluated in parallel when a set is short; a long set in
+        // windows of WINDOW samples, evaluated in parallel pieces. At most WINDOW rows
+        // (~50 MB) are held.
+        const WINDOW: usize = 1 << 18;
+        let mut rows = try_rows(WINDOW.min(samples.max(WINDOW.min(sets.len() * samples))))?;
+        if samples <= WINDOW {
+            let block = (WINDOW / samples).max(1);
+            for group in sets.chunks(block) {
+                let rows = &mut rows[..group.len() * samples];
+                let results = self.samples_into(plan, group, samples, rows)?;
+                for ((&set, r), res) in group.iter().zip(rows.chunks(samples)).zip(results) {
+                    f(set, 0, r, res);
+                }
+            }
+            return Ok(());
+        }
+        const PIECE: usize = 1 << 14;
+        for &set in sets {
+            for first in (0..samples).step_by(WINDOW) {
+                let rows = &mut rows[..WINDOW.min(samples - first)];
+                let result = rows
+                    .par_chunks_mut(PIECE)
+                    .enumerate()
+                    .map(|(i, piece)| {
+                        eval::samples_window_into(plan, set, &self.arm, samples, first + i * PIECE, piece)
+                    })
+                    .collect::<Vec<_>>()
+                    .into_iter()
+                    .find(|r| r.is_err())
+                    .unwrap_or(Ok(()));
+                if result.is_err() {
+                    rows.fill(Sample::default());
+                }
+                f(set, first, rows, result);
             }
         }
         Ok(())
     }
+}
+
+/// A buffer of `n` rows, or a typed error if the memory cannot be had (never an abort).
+pub(crate) fn try_rows(n: usize) -> Result<Vec<Sample>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n)
+        .map_err(|_| GnomonError::OutOfMemory {
+            bytes: n.saturating_mul(std::mem::size_of::<Sample>()),
+            what: "sample rows",
+        })?;
+    v.resize(n, Sample::default());
+    Ok(v)
 }

@@ -268,8 +268,17 @@ impl Plan {
         time: TimeLaw,
         plane: f64,
     ) -> Result<()> {
+        let span = via.theta()[via.len() - 1] - via.theta()[0];
+        let duration = time.duration(span);
         let built = time
             .validate()
+            .and_then(|_| {
+                if (crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
+                    Ok(())
+                } else {
+                    Err(GnomonError::DurationOutOfRange { set, duration })
+                }
+            })
             .and_then(|_| Interpolants::with_plane(via, rules, law, plane));
         let interp = match built {
             Ok(i) => i,
@@ -282,7 +291,6 @@ impl Plan {
         let first = self.segments.len();
         let degenerate = append_segments(&mut self.segments, via, &interp, law);
         let theta = via.theta();
-        let span = theta[theta.len() - 1] - theta[0];
         let (lo, hi) = via
             .l()
             .iter()
@@ -297,7 +305,7 @@ impl Plan {
             plane: interp.plane,
             theta0: theta[0],
             span,
-            duration: time.duration(span),
+            duration,
             l_via_min: lo,
             l_via_max: hi,
         });

@@ -180,8 +180,8 @@ impl Sweep {
 /// How a run ended.
 #[derive(Debug, PartialEq, Eq)]
 pub enum Outcome {
-    /// All sets done; the output is in place.
-    Complete { rows: u64 },
+    /// All sets done; the output is in place. `resumed` of the rows came from an earlier run.
+    Complete { rows: u64, resumed: u64 },
     /// Stopped (Ctrl-C) after `rows` rows; the partial file holds them.
     Interrupted { rows: u64, partial: PathBuf },
 }
@@ -223,7 +223,8 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> GnomonError + '_ {
 
 /// Complete rows already in a partial file, after cutting off a torn last line. Checks the
 /// header and that the rows are this sweep's first rows, in order.
-fn recover(partial: &Path, sweep: &Sweep, header: &str) -> Result<u64> {
+fn recover(partial: &Path, sweep: &Sweep, schema: &[table::Column]) -> Result<u64> {
+    let header = schema.iter().map(|c| c.name).collect::<Vec<_>>().join(",");
     let bad = |message: String| GnomonError::Job {
         path: partial.to_path_buf(),
         message,
@@ -246,13 +247,33 @@ fn recover(partial: &Path, sweep: &Sweep, header: &str) -> Result<u64> {
         if n == 0 || !line.ends_with('\n') {
             break; // end, or a torn last line from a kill mid-write: dropped
         }
-        let key: Option<u64> = line.split(',').next().and_then(|k| k.parse().ok());
-        let want = expected.next().map(|i| sweep.id(i));
-        if key.is_none() || key != want {
-            return Err(bad(format!(
-                "row {} is for set {key:?}, this sweep expects {want:?}: remove it to start over",
-                rows + 1
-            )));
+        let rec = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .from_reader(line.as_bytes())
+            .records()
+            .next();
+        let rec = match rec {
+            Some(Ok(r)) => r,
+            _ => return Err(bad(format!("line {}: not a CSV row: remove the file to start over", rows + 2))),
+        };
+        check_row(&rec, schema).map_err(|m| {
+            bad(format!("line {}: {m}: the partial file was changed; remove it to start over", rows + 2))
+        })?;
+        let key: u64 = rec[0].parse().expect("checked by check_row");
+        match expected.next().map(|i| sweep.id(i)) {
+            Some(want) if want == key => {}
+            Some(want) => {
+                return Err(bad(format!(
+                    "row {} is for set {key}, this sweep expects set {want}: remove it to start over",
+                    rows + 1
+                )))
+            }
+            None => {
+                return Err(bad(format!(
+                    "row {} is for set {key}, past the last set of this sweep: remove it to start over",
+                    rows + 1
+                )))
+            }
         }
         rows += 1;
         good_end += n as u64;
@@ -308,7 +329,7 @@ pub fn run(
                         .into(),
             });
         }
-        recover(&partial, sweep, &header)?
+        recover(&partial, sweep, &schema)?
     } else {
         std::fs::write(&identity, &me).map_err(io(&identity))?;
         let mut f = std::fs::File::create(&partial).map_err(io(&partial))?;
@@ -366,7 +387,13 @@ pub fn run(
     drop(file);
     let best = finish(&partial, out, &schema, top)?;
     let _ = std::fs::remove_file(&identity);
-    Ok((Outcome::Complete { rows }, best))
+    Ok((
+        Outcome::Complete {
+            rows,
+            resumed: done,
+        },
+        best,
+    ))
 }
 
 /// Converts the complete partial file into `out` (by extension), ranks, and cleans up.
@@ -438,6 +465,32 @@ fn finish(
     Ok(ranked)
 }
 
+/// Checks one summary row as read back from a partial file: the schema's column count, a known
+/// status, integers and booleans where the schema has them, and for an `ok` row every float
+/// present and finite (an invalid row's floats are empty).
+fn check_row(rec: &csv::StringRecord, schema: &[table::Column]) -> std::result::Result<(), String> {
+    if rec.len() != schema.len() {
+        return Err(format!("{} fields, a summary row has {}", rec.len(), schema.len()));
+    }
+    let status = &rec[1];
+    if !table::STATUS_CODES.contains(&status) {
+        return Err(format!("status `{status}` is not a status gnomon writes"));
+    }
+    for (c, field) in schema.iter().zip(rec.iter()) {
+        let ok = match c.kind {
+            Kind::U64 => field.parse::<u64>().is_ok(),
+            Kind::Bool => field == "true" || field == "false",
+            Kind::F64 if status == "ok" => field.parse::<f64>().is_ok_and(f64::is_finite),
+            Kind::F64 => field.is_empty() || field.parse::<f64>().is_ok(),
+            Kind::Str => true,
+        };
+        if !ok {
+            return Err(format!("{} = `{field}` is not valid for a{} row", c.name, if status == "ok" { "n ok" } else { "n invalid" }));
+        }
+    }
+    Ok(())
+}
+
 fn push_record(batch: &mut Batch, rec: &csv::StringRecord, path: &Path, line: usize) -> Result<()> {
     for (i, col) in batch.columns.iter_mut().enumerate() {
         let field = &rec[i];
@@ -447,6 +500,7 @@ fn push_record(batch: &mut Batch, rec: &csv::StringRecord, path: &Path, line: us
         };
         match col {
             Values::U64(v) => v.push(field.parse().map_err(|_| bad())?),
+            Values::F64(v) if field.is_empty() => v.push(f64::NAN),
             Values::F64(v) => v.push(field.parse().map_err(|_| bad())?),
             Values::Bool(v) => v.push(field == "true"),
             Values::Str(v) => v.push(field.to_string()),
@@ -462,7 +516,13 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
         path: path.to_path_buf(),
         message,
     };
-    let mut rows: Vec<(u64, [f64; 3])> = vec![];
+    // (set, (theta, phi, l), where: "line N" of a CSV or "row N" of a Parquet file).
+    let mut rows: Vec<(u64, [f64; 3], usize)> = vec![];
+    let place = if path.extension().and_then(|e| e.to_str()) == Some("csv") {
+        "line"
+    } else {
+        "row"
+    };
     match path.extension().and_then(|e| e.to_str()) {
         Some("csv") => {
             let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
@@ -496,7 +556,7 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
                         ))
                     })?;
                 }
-                rows.push((set, v));
+                rows.push((set, v, line));
             }
         }
         Some("parquet") => {
@@ -532,7 +592,11 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
                     if set.is_null(i) || f.iter().any(|a| a.is_null(i)) {
                         return Err(bad(format!("row {row}: a value is missing")));
                     }
-                    rows.push((set.value(i), [f[0].value(i), f[1].value(i), f[2].value(i)]));
+                    rows.push((
+                        set.value(i),
+                        [f[0].value(i), f[1].value(i), f[2].value(i)],
+                        row,
+                    ));
                 }
             }
         }
@@ -544,8 +608,17 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
     }
     let mut ids = vec![];
     let mut sets: Vec<SetSpec> = vec![];
-    for (id, [t, p, l]) in rows {
+    let mut seen = std::collections::HashSet::new();
+    for (id, [t, p, l], at) in rows {
         if ids.last() != Some(&id) {
+            // A set's rows must be consecutive: set 0 after set 1 is refused, not made into a
+            // second set 0 (which would silently split it).
+            if !seen.insert(id) {
+                return Err(bad(format!(
+                    "{place} {at}: set {id} appears again after set {}; the rows of one set must be consecutive",
+                    ids.last().copied().unwrap_or(id)
+                )));
+            }
             ids.push(id);
             sets.push(SetSpec::default());
         }

@@ -5,7 +5,6 @@
 //! the signed step, weights use `|h|`, and a degenerate step (`|h| <= zero_step`) has secant 0.
 
 use crate::error::{GnomonError, Interpolant, Result};
-use nalgebra::{DMatrix, DVector};
 
 /// How the tangents of one interpolant are chosen.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -72,7 +71,35 @@ impl TangentRule {
 
     /// Parses a rule name; `clamped` takes its 2 end slopes and `given` one tangent per
     /// via-point from `values` (counted again against the set when it is planned).
+    /// Checks that `name` is a rule's name (one of [`RULE_NAMES`]) and returns it.
+    pub fn check_name(name: &str) -> Result<&'static str> {
+        RULE_NAMES
+            .iter()
+            .find(|&&r| r == name)
+            .copied()
+            .ok_or_else(|| GnomonError::UnknownRule {
+                name: name.to_string(),
+                known: RULE_NAMES.join(", "),
+            })
+    }
+
+    /// Whether the rule of this name is a C2 spline (natural, not-a-knot, clamped, periodic).
+    pub fn is_c2_name(name: &str) -> bool {
+        matches!(name, "natural" | "not-a-knot" | "clamped" | "periodic")
+    }
+
+    /// The rule named `name`; `values` are its tangent data (clamped: 2 end slopes, given:
+    /// one per via-point), refused for a rule that does not use them.
     pub fn from_name(name: &str, values: Option<&[f64]>, which: Interpolant) -> Result<Self> {
+        if values.is_some() && !matches!(name, "clamped" | "given") {
+            if let Some(&rule) = RULE_NAMES.iter().find(|&&r| r == name) {
+                return Err(GnomonError::TangentsIgnored {
+                    set: 0,
+                    interpolant: which,
+                    rule,
+                });
+            }
+        }
         Ok(match name {
             "pchip" => TangentRule::Pchip,
             "catmull-rom" => TangentRule::CatmullRom,
@@ -136,6 +163,19 @@ impl Secants {
     }
 }
 
+/// A spline system without a solution is an error naming the rule, never zero tangents.
+fn singular(
+    m: std::result::Result<Vec<f64>, Singular>,
+    rule: &TangentRule,
+    which: Interpolant,
+) -> Result<Vec<f64>> {
+    m.map_err(|Singular| GnomonError::SingularSpline {
+        set: 0,
+        interpolant: which,
+        rule: rule.name(),
+    })
+}
+
 /// Tangents `m_0..m_{n-1}` for the data with these secants under `rule`. `closed` joins the last
 /// knot to the first (they are the same point): local rules look across the seam and the periodic
 /// spline is allowed. `which` only labels errors.
@@ -151,8 +191,8 @@ pub fn tangents(
         TangentRule::CatmullRom => local(sec, closed, catmull_rom_interior, |_, _, d0, _| d0),
         TangentRule::Akima => akima(sec, closed, false),
         TangentRule::Makima => akima(sec, closed, true),
-        TangentRule::Natural => spline(sec, EndCondition::Natural),
-        TangentRule::NotAKnot => not_a_knot(sec),
+        TangentRule::Natural => singular(spline(sec, EndCondition::Natural), rule, which)?,
+        TangentRule::NotAKnot => singular(not_a_knot(sec), rule, which)?,
         TangentRule::Clamped { start, end } => {
             for (index, value) in [(0, *start), (n - 1, *end)] {
                 if !value.is_finite() {
@@ -164,7 +204,7 @@ pub fn tangents(
                     });
                 }
             }
-            spline(sec, EndCondition::Clamped(*start, *end))
+            singular(spline(sec, EndCondition::Clamped(*start, *end)), rule, which)?
         }
         TangentRule::Periodic => {
             if !closed {
@@ -173,7 +213,7 @@ pub fn tangents(
                     span: sec.h.iter().sum(),
                 });
             }
-            periodic(sec)
+            singular(periodic(sec), rule, which)?
         }
         TangentRule::Given(values) => {
             if values.len() != n {
@@ -334,99 +374,213 @@ enum EndCondition {
     Clamped(f64, f64),
 }
 
-/// The interior rows of every C2 spline:
-/// `h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1} = 3 (h_i d_{i-1} + h_{i-1} d_i)`.
-fn interior_rows(sec: &Secants, a: &mut DMatrix<f64>, b: &mut DVector<f64>) {
-    let (h, d) = (&sec.h, &sec.delta);
-    for i in 1..h.len() {
-        a[(i, i - 1)] = h[i];
-        a[(i, i)] = 2.0 * (h[i - 1] + h[i]);
-        a[(i, i + 1)] = h[i - 1];
-        b[i] = 3.0 * (h[i] * d[i - 1] + h[i - 1] * d[i]);
+/// A tridiagonal system: row i is `lower[i] x_{i-1} + diag[i] x_i + upper[i] x_{i+1} = rhs[i]`
+/// (`lower[0]` and `upper[n-1]` unused). O(n) time and memory.
+struct Tridiagonal {
+    lower: Vec<f64>,
+    diag: Vec<f64>,
+    upper: Vec<f64>,
+    rhs: Vec<f64>,
+}
+
+/// Why a spline system has no solution (a pivot that is zero or not finite).
+#[derive(Debug)]
+struct Singular;
+
+impl Tridiagonal {
+    fn zeros(n: usize) -> Self {
+        Tridiagonal {
+            lower: vec![0.0; n],
+            diag: vec![0.0; n],
+            upper: vec![0.0; n],
+            rhs: vec![0.0; n],
+        }
+    }
+
+    /// Gaussian elimination with partial pivoting (LAPACK's `dgtsv`): a row swap brings in a
+    /// second superdiagonal, so it also solves SciPy's not-a-knot end rows, which are not
+    /// diagonally dominant.
+    fn solve(self) -> std::result::Result<Vec<f64>, Singular> {
+        let Tridiagonal {
+            lower,
+            mut diag,
+            mut upper,
+            mut rhs,
+        } = self;
+        let n = diag.len();
+        let mut upper2 = vec![0.0; n];
+        // Row i of the eliminated system is diag[i], upper[i], upper2[i] on columns i, i+1, i+2.
+        for i in 0..n.saturating_sub(1) {
+            let below = lower[i + 1];
+            if diag[i].abs() >= below.abs() {
+                if diag[i] == 0.0 {
+                    return Err(Singular);
+                }
+                let f = below / diag[i];
+                diag[i + 1] -= f * upper[i];
+                rhs[i + 1] -= f * rhs[i];
+            } else {
+                // Swap rows i and i+1.
+                let f = diag[i] / below;
+                diag[i] = below;
+                let (u_i, d_next) = (upper[i], diag[i + 1]);
+                upper[i] = d_next;
+                diag[i + 1] = u_i - f * d_next;
+                if i + 2 < n {
+                    upper2[i] = upper[i + 1];
+                    upper[i + 1] = -f * upper2[i];
+                }
+                rhs.swap(i, i + 1);
+                rhs[i + 1] -= f * rhs[i];
+            }
+        }
+        let mut x = vec![0.0; n];
+        for i in (0..n).rev() {
+            let mut v = rhs[i];
+            if i + 1 < n {
+                v -= upper[i] * x[i + 1];
+            }
+            if i + 2 < n {
+                v -= upper2[i] * x[i + 2];
+            }
+            if diag[i] == 0.0 {
+                return Err(Singular);
+            }
+            x[i] = v / diag[i];
+        }
+        if x.iter().all(|v| v.is_finite()) {
+            Ok(x)
+        } else {
+            Err(Singular)
+        }
     }
 }
 
-fn solve(a: DMatrix<f64>, b: DVector<f64>) -> Vec<f64> {
-    // The systems are strictly diagonally dominant (natural, clamped, periodic) or SciPy's
-    // well-posed not-a-knot rows, so LU does not fail for strictly increasing knots.
-    a.lu()
-        .solve(&b)
-        .map(|x| x.iter().copied().collect())
-        .unwrap_or_else(|| vec![0.0; b.len()])
+/// The interior rows of every C2 spline:
+/// `h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1} = 3 (h_i d_{i-1} + h_{i-1} d_i)`.
+fn interior_rows(sec: &Secants, t: &mut Tridiagonal) {
+    let (h, d) = (&sec.h, &sec.delta);
+    for i in 1..h.len() {
+        t.lower[i] = h[i];
+        t.diag[i] = 2.0 * (h[i - 1] + h[i]);
+        t.upper[i] = h[i - 1];
+        t.rhs[i] = 3.0 * (h[i] * d[i - 1] + h[i - 1] * d[i]);
+    }
 }
 
-fn spline(sec: &Secants, ends: EndCondition) -> Vec<f64> {
+fn spline(sec: &Secants, ends: EndCondition) -> std::result::Result<Vec<f64>, Singular> {
     let n = sec.segments() + 1;
     let d = &sec.delta;
-    let mut a = DMatrix::zeros(n, n);
-    let mut b = DVector::zeros(n);
-    interior_rows(sec, &mut a, &mut b);
+    let mut t = Tridiagonal::zeros(n);
+    interior_rows(sec, &mut t);
     match ends {
         EndCondition::Natural => {
             // y'' = 0 at both ends.
-            a[(0, 0)] = 2.0;
-            a[(0, 1)] = 1.0;
-            b[0] = 3.0 * d[0];
-            a[(n - 1, n - 2)] = 1.0;
-            a[(n - 1, n - 1)] = 2.0;
-            b[n - 1] = 3.0 * d[n - 2];
+            t.diag[0] = 2.0;
+            t.upper[0] = 1.0;
+            t.rhs[0] = 3.0 * d[0];
+            t.lower[n - 1] = 1.0;
+            t.diag[n - 1] = 2.0;
+            t.rhs[n - 1] = 3.0 * d[n - 2];
         }
         EndCondition::Clamped(start, end) => {
-            a[(0, 0)] = 1.0;
-            b[0] = start;
-            a[(n - 1, n - 1)] = 1.0;
-            b[n - 1] = end;
+            t.diag[0] = 1.0;
+            t.rhs[0] = start;
+            t.diag[n - 1] = 1.0;
+            t.rhs[n - 1] = end;
         }
     }
-    solve(a, b)
+    t.solve()
 }
 
 /// SciPy's `CubicSpline(bc_type="not-a-knot")`, with its special cases: two knots give the line,
 /// three the parabola through them.
-fn not_a_knot(sec: &Secants) -> Vec<f64> {
+fn not_a_knot(sec: &Secants) -> std::result::Result<Vec<f64>, Singular> {
     let (h, d) = (&sec.h, &sec.delta);
     let segs = h.len();
     let n = segs + 1;
     match segs {
-        1 => return vec![d[0]; 2],
+        1 => return Ok(vec![d[0]; 2]),
         2 => {
             let c = (d[1] - d[0]) / (h[0] + h[1]);
-            return vec![d[0] - c * h[0], d[0] + c * h[0], d[1] + c * h[1]];
+            return Ok(vec![d[0] - c * h[0], d[0] + c * h[0], d[1] + c * h[1]]);
         }
         _ => {}
     }
-    let mut a = DMatrix::zeros(n, n);
-    let mut b = DVector::zeros(n);
-    interior_rows(sec, &mut a, &mut b);
+    let mut t = Tridiagonal::zeros(n);
+    interior_rows(sec, &mut t);
     let w = h[0] + h[1];
-    a[(0, 0)] = h[1];
-    a[(0, 1)] = w;
-    b[0] = ((h[0] + 2.0 * w) * h[1] * d[0] + h[0] * h[0] * d[1]) / w;
+    t.diag[0] = h[1];
+    t.upper[0] = w;
+    t.rhs[0] = ((h[0] + 2.0 * w) * h[1] * d[0] + h[0] * h[0] * d[1]) / w;
     let w = h[segs - 1] + h[segs - 2];
-    a[(n - 1, n - 2)] = w;
-    a[(n - 1, n - 1)] = h[segs - 2];
-    b[n - 1] = (h[segs - 1] * h[segs - 1] * d[segs - 2]
+    t.lower[n - 1] = w;
+    t.diag[n - 1] = h[segs - 2];
+    t.rhs[n - 1] = (h[segs - 1] * h[segs - 1] * d[segs - 2]
         + (2.0 * w + h[segs - 1]) * h[segs - 2] * d[segs - 1])
         / w;
-    solve(a, b)
+    t.solve()
 }
 
 /// Periodic C2 spline: knot n-1 is knot 0, so the unknowns are m_0..m_{n-2} and every row is an
-/// interior row with cyclic neighbours (a cyclic tridiagonal system).
-fn periodic(sec: &Secants) -> Vec<f64> {
+/// interior row with cyclic neighbours: a cyclic tridiagonal system, solved in O(n) by the
+/// Sherman-Morrison formula around one tridiagonal solve pair.
+fn periodic(sec: &Secants) -> std::result::Result<Vec<f64>, Singular> {
     let (h, d) = (&sec.h, &sec.delta);
     let k = h.len();
-    let mut a = DMatrix::zeros(k, k);
-    let mut b = DVector::zeros(k);
+    let mut t = Tridiagonal::zeros(k);
+    // Corner coefficients: row 0 on m_{k-1}, row k-1 on m_0.
+    let (mut corner_lo, mut corner_hi) = (0.0, 0.0);
     for i in 0..k {
         let p = (i + k - 1) % k;
-        let nx = (i + 1) % k;
-        a[(i, p)] += h[i];
-        a[(i, i)] += 2.0 * (h[p] + h[i]);
-        a[(i, nx)] += h[p];
-        b[i] = 3.0 * (h[i] * d[p] + h[p] * d[i]);
+        t.diag[i] += 2.0 * (h[p] + h[i]);
+        t.rhs[i] = 3.0 * (h[i] * d[p] + h[p] * d[i]);
+        // Neighbour coefficients; with k <= 2 the cyclic neighbours are ordinary ones (or the
+        // knot itself), so they fold into the band.
+        let (prev, next) = (h[i], h[p]);
+        for (col, coef) in [(p, prev), ((i + 1) % k, next)] {
+            match col {
+                c if c == i => t.diag[i] += coef,
+                c if c + 1 == i => t.lower[i] += coef,
+                c if c == i + 1 => t.upper[i] += coef,
+                _ if i == 0 => corner_hi += coef,
+                _ => corner_lo += coef,
+            }
+        }
     }
-    let mut m = solve(a, b);
+    let mut m = if corner_hi == 0.0 && corner_lo == 0.0 {
+        t.solve()?
+    } else {
+        // A = T + u v^T with u = (gamma, 0.., corner_lo), v = (1, 0.., corner_hi / gamma).
+        let gamma = -t.diag[0];
+        let mut t2 = Tridiagonal {
+            lower: t.lower.clone(),
+            diag: t.diag.clone(),
+            upper: t.upper.clone(),
+            rhs: vec![0.0; k],
+        };
+        t2.diag[0] -= gamma;
+        t2.diag[k - 1] -= corner_lo * corner_hi / gamma;
+        let mut u = vec![0.0; k];
+        u[0] = gamma;
+        u[k - 1] = corner_lo;
+        let y = Tridiagonal {
+            rhs: t.rhs.clone(),
+            lower: t2.lower.clone(),
+            diag: t2.diag.clone(),
+            upper: t2.upper.clone(),
+        }
+        .solve()?;
+        let z = Tridiagonal { rhs: u, ..t2 }.solve()?;
+        let vy = y[0] + corner_hi / gamma * y[k - 1];
+        let vz = z[0] + corner_hi / gamma * z[k - 1];
+        let denom = 1.0 + vz;
+        if denom == 0.0 || !denom.is_finite() {
+            return Err(Singular);
+        }
+        let f = vy / denom;
+        y.iter().zip(&z).map(|(a, b)| a - f * b).collect()
+    };
     m.push(m[0]);
-    m
+    Ok(m)
 }

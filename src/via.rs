@@ -1,7 +1,12 @@
 //! Via-points and the gnomonic projection (MODEL §2).
 
-use crate::error::{GnomonError, Result};
-use std::f64::consts::{FRAC_PI_2, TAU};
+use crate::error::{AngleUnit, GnomonError, Result};
+use std::f64::consts::TAU;
+
+/// The largest phi accepted (rad): the largest f32 below pi/2 (1.5707962...). A phi above it
+/// rounds to pi/2 or past it in f32, where the GPU cannot evaluate the set; one bound for both
+/// backends keeps them accepting the same sets (MODEL §10).
+pub const PHI_MAX: f64 = f32::from_bits((std::f64::consts::FRAC_PI_2 as f32).to_bits() - 1) as f64;
 
 /// Tolerance on `theta_{n-1} - theta_0 = 2 pi k` for a closed set (MODEL §2).
 pub const CLOSED_THETA_TOL: f64 = 1e-9;
@@ -51,13 +56,15 @@ impl ViaPoints {
                     index,
                     previous: theta[index - 1],
                     value: t,
+                    unit: AngleUnit::Rad,
                 });
             }
-            if !(0.0..FRAC_PI_2).contains(&p) {
+            if !(0.0..=PHI_MAX).contains(&p) {
                 return Err(GnomonError::PhiOutOfRange {
                     set: 0,
                     index,
                     value: p,
+                    unit: AngleUnit::Rad,
                 });
             }
             if r <= 0.0 {
@@ -74,7 +81,40 @@ impl ViaPoints {
     /// As [`ViaPoints::new`], with theta and phi in degrees.
     pub fn from_degrees(theta_deg: &[f64], phi_deg: &[f64], l: &[f64]) -> Result<Self> {
         let rad = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect();
-        Self::new(rad(theta_deg), rad(phi_deg), l.to_vec())
+        // Errors quote the values as given, in degrees.
+        Self::new(rad(theta_deg), rad(phi_deg), l.to_vec()).map_err(|e| match e {
+            GnomonError::ThetaNotIncreasing { set, index, .. } => {
+                GnomonError::ThetaNotIncreasing {
+                    set,
+                    index,
+                    previous: theta_deg[index - 1],
+                    value: theta_deg[index],
+                    unit: AngleUnit::Deg,
+                }
+            }
+            GnomonError::PhiOutOfRange { set, index, .. } => GnomonError::PhiOutOfRange {
+                set,
+                index,
+                value: phi_deg[index],
+                unit: AngleUnit::Deg,
+            },
+            GnomonError::NonFinite {
+                set,
+                index,
+                field,
+                ..
+            } if field != "l" => GnomonError::NonFinite {
+                set,
+                index,
+                field,
+                value: if field == "theta" {
+                    theta_deg[index]
+                } else {
+                    phi_deg[index]
+                },
+            },
+            other => other,
+        })
     }
 
     /// The paper example (MODEL §9.2).

@@ -182,11 +182,26 @@ fn malformed_job_files_are_one_line_errors() {
 }
 
 #[test]
-fn eval_needs_an_output() {
+fn eval_without_outputs_prints_the_summary() {
     let dir = tempfile::tempdir().unwrap();
     let job = write(dir.path(), "job.json", JOB);
     let o = gnomon(&["eval", "--job", job.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8(o.stdout).unwrap();
+    // Two sets: a table with a header and one line each; the rest-to-rest law gives T = 4 s.
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 3, "{text}");
+    assert!(lines[0].contains("energy/J") && lines[1].contains("4.0000"), "{text}");
+    // One set: the block `paper` prints.
+    let one = JOB.replace(
+        r#",
+    {"theta": [0, 90, 180, 270], "phi": [20, 30, 25, 35], "l": [0.8, 0.9, 1.0, 1.1]}"#,
+        "",
+    );
+    let job = write(dir.path(), "one.json", &one);
+    let o = gnomon(&["eval", "--job", job.to_str().unwrap()]);
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("summary:") && text.contains("4.0000 s"), "{text}");
 }
 
 #[test]

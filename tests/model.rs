@@ -616,6 +616,7 @@ fn every_bad_input_class_has_its_own_error() {
         set: 0,
         index: 3,
         value: 1.7,
+        unit: gnomon::error::AngleUnit::Rad,
     }
     .in_set(12)
     .to_string();
@@ -682,8 +683,14 @@ proptest! {
         let law = if theta_law { RadialLaw::Theta } else { RadialLaw::Phi };
         check_via_points_hit(&via, &Rules::both(r.clone()), law);
         let plan = plan(&via, Rules::both(r), law, RATE);
-        let rows = eval::samples(&plan, 0, &Arm::default(), 300).unwrap();
-        prop_assert!(rows.iter().all(Sample::is_finite));
+        // `samples` refuses any non-finite row, so Ok is the finiteness check; the ends must
+        // also be the first and last via-points.
+        let rows = eval::samples(&plan, 0, &Arm::default(), 300);
+        prop_assert!(rows.is_ok(), "{:?}", rows.err());
+        let rows = rows.unwrap();
+        let n = via.len() - 1;
+        prop_assert!((rows[0].q[2] - via.l()[0]).abs() < 1e-9 && (rows[299].q[2] - via.l()[n]).abs() < 1e-9);
+        prop_assert!((rows[299].q[1] - via.phi()[n]).abs() < 1e-9);
         let s = eval::summary(&plan, 0, &Arm::default(), 300);
         prop_assert_eq!(s.status, eval::Status::Ok);
     }
@@ -702,8 +709,12 @@ proptest! {
     #[test]
     fn random_spline_sets_never_produce_nan(via in open_set(10), rule in 0usize..3) {
         let plan = plan(&via, Rules::both(c2_rules()[rule].clone()), RadialLaw::Theta, TimeLaw::RestToRest { duration: 2.0 });
-        let rows = eval::samples(&plan, 0, &Arm::default(), 200).unwrap();
-        prop_assert!(rows.iter().all(Sample::is_finite));
+        // Ok means every row is finite (`samples` refuses a non-finite one); rest to rest
+        // also starts and ends at rest.
+        let rows = eval::samples(&plan, 0, &Arm::default(), 200);
+        prop_assert!(rows.is_ok(), "{:?}", rows.err());
+        let rows = rows.unwrap();
+        prop_assert!(rows[0].qd.iter().chain(&rows[199].qd).all(|v| v.abs() < 1e-12));
     }
 }
 

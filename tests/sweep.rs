@@ -387,10 +387,15 @@ fn info_names_the_threads_and_the_adapter() {
     let o = gnomon(&["info"]);
     assert!(o.status.success());
     let text = String::from_utf8(o.stdout).unwrap();
-    assert!(
-        text.contains("CPU threads:") && text.contains("GPU adapter:"),
-        "{text}"
-    );
+    assert!(text.contains("CPU threads:"), "{text}");
+    // An adapter's details, or "none" with the reason; CI has lavapipe, so there it must be
+    // an adapter.
+    let found = text.contains("GPU adapter: ") && text.contains("  type: ");
+    let none = text.contains("GPU adapter: none (");
+    assert!(found != none, "{text}");
+    if std::env::var_os("CI").is_some() {
+        assert!(found, "CI has lavapipe: {text}");
+    }
 }
 
 /// The long sweep the signal tests interrupt (about 1.5 s on two cores).

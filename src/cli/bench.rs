@@ -98,20 +98,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let cpu = gnomon::Evaluator::cpu(arm);
         let all: Vec<usize> = (0..sets).collect();
         let s = time(&mut || {
-            cpu.samples_for_each(&p, &all, a.samples, |_, _, _| {}).ok();
+            cpu.samples_for_each(&p, &all, a.samples, |_, _, _, _| {}).ok();
         });
         row("cpu dense, all threads", s, None);
         if let Some(g) = &gpu {
             // Warm-up: the first dispatch of each kernel compiles its shader.
             let warm = plan(4, a.via, &arm);
             g.summaries(&warm, &arm, a.samples)?;
-            g.samples_for_each(&warm, &[0, 1, 2, 3], &arm, a.samples, |_, _, _| {})?;
+            g.samples_for_each(&warm, &[0, 1, 2, 3], &arm, a.samples, |_, _, _, _| {})?;
             let s = time(&mut || {
                 g.summaries(&p, &arm, a.samples).map(drop).ok();
             });
             row("gpu summary", s, g.last_kernel_seconds());
             let s = time(&mut || {
-                g.samples_for_each(&p, &all, &arm, a.samples, |_, _, _| {})
+                g.samples_for_each(&p, &all, &arm, a.samples, |_, _, _, _| {})
                     .ok();
             });
             row("gpu dense (readback to f64)", s, g.last_kernel_seconds());

@@ -28,12 +28,30 @@ pub struct MethodArgs {
 impl MethodArgs {
     /// The method as a job file spells it, checked.
     pub fn spec(&self) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
-        TangentRule::from_name(&self.tangents, Some(&[0.0, 0.0]), Interpolant::Polar)?;
+        let rule = TangentRule::check_name(&self.tangents)?;
+        if matches!(rule, "clamped" | "given") {
+            return Err(GnomonError::BadOption {
+                option: "tangents",
+                message: format!(
+                    "`{rule}` needs tangent data for each set, which only a job file carries \
+                     (`polar_tangents`, `radial_tangents`)"
+                ),
+            });
+        }
         let radial = if self.radial == "theta" {
             RadialName::Theta
         } else {
             RadialName::Phi
         };
+        if radial == RadialName::Phi && TangentRule::is_c2_name(rule) {
+            return Err(GnomonError::BadOption {
+                option: "tangents",
+                message: format!(
+                    "the C2 rule `{rule}` is ill-posed for l under radial law phi (phi reverses \
+                     along the via-points); add --radial theta to get a C2 l"
+                ),
+            });
+        }
         let time = match self.duration {
             Some(duration) => TimeSpec::RestToRest { duration },
             None => TimeSpec::ConstantRate { omega: self.omega },

@@ -8,8 +8,17 @@ mod sweep;
 use clap::{Args, Parser, Subcommand};
 use gnomon::io::table::{self, Batch};
 use gnomon::io::Job;
+use gnomon::eval::{Accumulator, Summary};
 use gnomon::{eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, Result, ViaPoints};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by the signal handler of `eval`, `paper` and `plot`: stop, remove temporaries, exit 130.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+fn interrupted() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
 
 #[derive(Parser)]
 #[command(
@@ -58,7 +67,8 @@ struct PaperArgs {
     out: Option<PathBuf>,
     #[command(flatten)]
     method: method::MethodArgs,
-    /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
+    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
+    /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
     /// Draw the figures (gnomonic plane, 3D trajectory, time plots) into this directory.
@@ -77,7 +87,8 @@ struct EvalArgs {
     /// Per-set summary output (.csv, .parquet, .npz or .npy).
     #[arg(long)]
     summary: Option<PathBuf>,
-    /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
+    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
+    /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
     backend: BackendChoice,
 }
@@ -85,6 +96,17 @@ struct EvalArgs {
 /// Runs the CLI and returns the exit code: 0 on success, 2 on bad input or a failed write.
 pub fn run() -> i32 {
     let cli = Cli::parse();
+    if !matches!(cli.command, Command::Sweep(_)) {
+        // SIGINT, SIGTERM, SIGHUP: the work stops at the next window and every temporary is
+        // removed on the way out (a sweep installs its own handler, which keeps its partial).
+        let _ = ctrlc::set_handler(|| {
+            if INTERRUPTED.swap(true, Ordering::SeqCst) {
+                // A second signal: leave now, removing what is registered.
+                gnomon::io::remove_temporaries();
+                std::process::exit(130);
+            }
+        });
+    }
     let result = match cli.command {
         Command::Paper(a) => paper(a),
         Command::Eval(a) => eval_job(a),
@@ -95,6 +117,10 @@ pub fn run() -> i32 {
     };
     match result {
         Ok(()) => 0,
+        Err(GnomonError::Interrupted) => {
+            eprintln!("gnomon: interrupted; nothing was written");
+            130
+        }
         Err(e) => {
             eprintln!("gnomon: {e}");
             2
@@ -150,6 +176,9 @@ fn info() -> Result<()> {
                 if a.timestamps { "yes" } else { "no" }
             );
             println!("  workgroup size in use: {}", g.workgroup_size());
+            if a.software {
+                println!("  --backend auto uses the CPU reference (a software adapter is slower)");
+            }
         }
         Err(e) => println!("GPU adapter: none ({e}); --backend auto uses the CPU"),
     }
@@ -160,14 +189,18 @@ fn paper(a: PaperArgs) -> Result<()> {
     let via = ViaPoints::paper();
     let (rules, law, time) = a.method.method()?;
     let n = a.method.samples;
+    if let Some(p) = &a.out {
+        table::Format::of(p)?;
+    }
     let evaluator = Evaluator::new(a.backend, Arm::default())?;
     let arm = *evaluator.arm();
     let plan = Plan::single(&via, &rules, law, time)?;
-    let mut samples = vec![eval::Sample::default(); n];
-    evaluator
-        .samples_into(&plan, &[0], n, &mut samples)?
-        .remove(0)?;
-    let summary = eval::Summary::from_samples(&plan, 0, &arm, &samples);
+    // Samples stream to the file (bounded memory for any --samples); the summary comes from
+    // the same samples.
+    let summary = match &a.out {
+        Some(path) => write_dense(&evaluator, &plan, n, path)?.remove(0),
+        None => evaluator.summaries(&plan, n)?.remove(0),
+    };
     report::via_points(&via);
     println!(
         "\noptions: tangents {} (both), radial law {}, {}, {} samples, L = {} m",
@@ -178,7 +211,7 @@ fn paper(a: PaperArgs) -> Result<()> {
         via.plane_distance()
     );
     println!(
-        "arm: l1 = {} m, l2 = {} m, l3 = {} m, reach [{}, {}] m; masses: gnomon's defaults (MODEL §7)",
+        "arm: l1 = {} m, l2 = {} m, l3 = {} m, reach [{}, {}] m; masses: gnomon's defaults (docs/model.md)",
         arm.l1,
         arm.l2,
         arm.l3,
@@ -187,16 +220,12 @@ fn paper(a: PaperArgs) -> Result<()> {
     );
     println!("backend: {}\n", evaluator.describe());
     report::summary(&summary);
-    if let Some(path) = a.out {
-        let schema = table::sample_schema();
-        let mut w = table::create(&path, &schema)?;
-        let mut batch = Batch::new(&schema);
-        table::push_samples(&mut batch, 0, &samples);
-        w.write(&batch)?;
-        w.finish()?;
+    if let Some(path) = &a.out {
         println!("\nsamples written to {}", path.display());
     }
     if let Some(dir) = a.plots {
+        // Pictures need the samples in memory: at most PLOT_SAMPLES of them.
+        let samples = eval::samples(&plan, 0, &arm, n.clamp(200, PLOT_SAMPLES))?;
         let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &arm);
         for f in gnomon::plot::write_all(&fig, &dir)? {
             println!("picture: {}", f.display());
@@ -205,17 +234,64 @@ fn paper(a: PaperArgs) -> Result<()> {
     Ok(())
 }
 
-fn eval_job(a: EvalArgs) -> Result<()> {
-    if a.out.is_none() && a.summary.is_none() {
-        return Err(GnomonError::Job {
-            path: a.job.clone(),
-            message: "nothing to write: give --out SAMPLES.csv and/or --summary SUMMARY.csv".into(),
-        });
+/// Samples a picture draws at most (a line has no more pixels than that).
+const PLOT_SAMPLES: usize = 20_000;
+
+/// Streams the dense samples of every set of `plan` into `path` (by extension) and returns
+/// the summaries of the same samples. Memory is bounded whatever the sample count; on any
+/// error nothing is left at `path` (the temporary file is removed).
+fn write_dense(evaluator: &Evaluator, plan: &Plan, n: usize, path: &Path) -> Result<Vec<Summary>> {
+    let arm = *evaluator.arm();
+    let schema = table::sample_schema();
+    let mut w = table::create(path, &schema)?;
+    let mut batch = Batch::new(&schema);
+    let mut sums = Vec::with_capacity(plan.len());
+    let mut failure = None;
+    let mut acc = Accumulator::new();
+    let sets: Vec<usize> = (0..plan.len()).collect();
+    evaluator.samples_for_each(plan, &sets, n, |set, first, rows, result| {
+        if failure.is_some() || interrupted() {
+            return;
+        }
+        if let Err(e) = result {
+            failure = Some(e);
+            return;
+        }
+        table::push_samples(&mut batch, set as u64, rows);
+        if batch.rows() >= 65_536 {
+            if let Err(e) = w.write(&batch) {
+                failure = Some(e);
+            }
+            batch = Batch::new(&schema);
+        }
+        // Trapezoid weights of the samples in this window, pushed in sample order.
+        let dt = plan.headers[set].duration / (n - 1) as f64;
+        for (i, s) in rows.iter().enumerate() {
+            let k = first + i;
+            acc.push(s, if k == 0 || k + 1 == n { 0.5 * dt } else { dt });
+        }
+        if first + rows.len() == n {
+            sums.push(std::mem::take(&mut acc).finish(plan, set, &arm));
+        }
+    })?;
+    if interrupted() {
+        return Err(GnomonError::Interrupted);
     }
-    // Unknown output formats fail before any work.
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    w.write(&batch)?;
+    w.finish()?;
+    Ok(sums)
+}
+
+fn eval_job(a: EvalArgs) -> Result<()> {
+    // Unknown output formats and outputs that would overwrite an input, or each other, fail
+    // before any work.
     for p in a.out.iter().chain(&a.summary) {
         table::Format::of(p)?;
     }
+    refuse_same_paths(&[("--job", Some(&a.job)), ("--out", a.out.as_ref()), ("--summary", a.summary.as_ref())])?;
     let job = Job::read(&a.job)?;
     let plan = job.plan();
     // Bad input stops `eval` before anything is written (a sweep records it instead).
@@ -224,58 +300,62 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     }
     let evaluator = Evaluator::new(a.backend, job.arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
-    let arm = job.arm;
     let n = job.samples;
     let summaries = match &a.out {
-        Some(path) => {
-            // Dense, streamed set by set into the table; summaries from the same samples.
-            let schema = table::sample_schema();
-            let mut w = table::create(path, &schema)?;
+        Some(path) => write_dense(&evaluator, &plan, n, path)?,
+        None => evaluator.summaries(&plan, n)?,
+    };
+    if let Some(s) = summaries.iter().find(|s| s.status != eval::Status::Ok) {
+        return Err(GnomonError::Job {
+            path: a.job.clone(),
+            message: format!("evaluation failed: {}", s.status.message()),
+        });
+    }
+    if interrupted() {
+        return Err(GnomonError::Interrupted);
+    }
+    match &a.summary {
+        Some(sp) => {
+            let schema = table::summary_schema();
+            let mut w = table::create(sp, &schema)?;
             let mut batch = Batch::new(&schema);
-            let mut sums = Vec::with_capacity(plan.len());
-            let mut failure = None;
-            let sets: Vec<usize> = (0..plan.len()).collect();
-            evaluator.samples_for_each(&plan, &sets, n, |set, rows, result| {
-                if failure.is_some() {
-                    return;
-                }
-                if let Err(e) = result {
-                    failure = Some(e);
-                    return;
-                }
-                table::push_samples(&mut batch, set as u64, rows);
-                if batch.rows() >= 65_536 {
-                    if let Err(e) = w.write(&batch) {
-                        failure = Some(e);
-                    }
-                    batch = Batch::new(&schema);
-                }
-                sums.push(eval::Summary::from_samples(&plan, set, &arm, rows));
-            })?;
-            if let Some(e) = failure {
-                return Err(e);
+            for (i, s) in summaries.iter().enumerate() {
+                table::push_summary(&mut batch, i as u64, s);
             }
             w.write(&batch)?;
             w.finish()?;
-            sums
         }
-        None => evaluator.summaries(&plan, n)?,
-    };
-    if let Some(sp) = &a.summary {
-        if let Some(s) = summaries.iter().find(|s| s.status != eval::Status::Ok) {
-            return Err(GnomonError::Job {
-                path: a.job.clone(),
-                message: format!("evaluation failed: {:?}", s.status),
-            });
+        // Neither file asked for a summary: print it, like `paper`.
+        None if a.out.is_none() => {
+            if let [one] = &summaries[..] {
+                report::summary(one);
+            } else {
+                report::summary_table(&summaries);
+            }
         }
-        let schema = table::summary_schema();
-        let mut w = table::create(sp, &schema)?;
-        let mut batch = Batch::new(&schema);
-        for (i, s) in summaries.iter().enumerate() {
-            table::push_summary(&mut batch, i as u64, s);
+        None => {}
+    }
+    Ok(())
+}
+
+/// Refuses two options naming one file (an output over an input, or two outputs), by path
+/// as given and, for files that exist, by identity.
+fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
+    let given: Vec<(&str, &PathBuf)> = paths.iter().filter_map(|(n, p)| p.map(|p| (*n, p))).collect();
+    let key = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| {
+        // Not there yet: its directory's canonical path and its name.
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf()).join(p.file_name().unwrap_or_default())
+    });
+    for (i, (na, pa)) in given.iter().enumerate() {
+        for (nb, pb) in &given[i + 1..] {
+            if key(pa) == key(pb) {
+                return Err(GnomonError::BadOption {
+                    option: na.trim_start_matches('-'),
+                    message: format!("{} is also given as {nb}: one file cannot be both", pa.display()),
+                });
+            }
         }
-        w.write(&batch)?;
-        w.finish()?;
     }
     Ok(())
 }

@@ -60,3 +60,28 @@ pub fn summary(s: &Summary) {
         println!("  {k:<26} {v}");
     }
 }
+
+/// Many sets: one line each with the main figures.
+pub fn summary_table(sums: &[Summary]) {
+    println!(
+        "{:>6}  {:<10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>6}",
+        "set", "status", "T/s", "path/m", "peak|Q1|", "peak|Q2|", "peak|Q3|", "energy/J", "reach"
+    );
+    for (i, s) in sums.iter().enumerate() {
+        if s.status != Status::Ok {
+            println!("{i:>6}  {:<10}  {}", s.status.label(), s.status.message());
+            continue;
+        }
+        println!(
+            "{i:>6}  {:<10}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>6}",
+            "ok",
+            s.duration,
+            s.path_length,
+            s.peak_force[0],
+            s.peak_force[1],
+            s.peak_force[2],
+            s.energy,
+            if s.l_in_reach { "yes" } else { "NO" }
+        );
+    }
+}

@@ -1,7 +1,7 @@
 //! `gnomon sweep`: summaries of many candidate sets, generated from a seed or read from a file.
 
 use clap::Args;
-use gnomon::io::job::Job;
+use gnomon::io::job::{Job, TangentsSpec};
 use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
 use gnomon::{Arm, BackendChoice, Evaluator, GnomonError, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -43,7 +43,8 @@ pub struct SweepArgs {
     /// The method of generated sets and via-point tables (a job file brings its own).
     #[command(flatten)]
     method: super::method::MethodArgs,
-    /// cpu: the f64 reference; gpu: the f32 GPU path; auto: GPU if any adapter, else CPU.
+    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
+    /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
     backend: BackendChoice,
     /// Summary output: .csv, .parquet, .npz or .npy.
@@ -90,6 +91,31 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((a, b))
 }
 
+/// Settings under which every generated set would be invalid are refused up front.
+fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
+    let bad = |option: &'static str, message: String| Err(GnomonError::BadOption { option, message });
+    let min_via = if a.closed { 3 } else { 2 };
+    if a.via < min_via {
+        return bad("via", format!("{}: a{} set needs at least {min_via} via-points", a.via, if a.closed { " closed" } else { "n open" }));
+    }
+    if !a.closed && a.theta_step.0 <= 0.0 {
+        return bad("theta-step", format!("{}:{}: steps must be > 0 deg (theta increases strictly)", a.theta_step.0, a.theta_step.1));
+    }
+    let phi_max = gnomon::via::PHI_MAX.to_degrees();
+    if a.phi.0 < 0.0 || a.phi.1 > phi_max {
+        return bad("phi", format!("{}:{}: phi must lie inside [0, 90) deg", a.phi.0, a.phi.1));
+    }
+    if let Some((lo, _)) = a.l {
+        if lo <= 0.0 {
+            return bad("l", format!("{lo}: l must be > 0 m"));
+        }
+    }
+    if tangents.names().0 == "periodic" && !a.closed {
+        return bad("tangents", "periodic needs closed sets: add --closed".into());
+    }
+    Ok(())
+}
+
 pub fn run(a: SweepArgs) -> Result<()> {
     let arm = Arm::default();
     // Check the input before any device work, so bad input fails fast with exit 2.
@@ -107,6 +133,9 @@ pub fn run(a: SweepArgs) -> Result<()> {
         });
     }
     let (tangents, radial, time) = a.method.spec()?;
+    if input.is_none() {
+        check_generator(&a, &tangents)?;
+    }
     let job_arm = match &input {
         Some(Err(job)) => job.arm,
         _ => arm,
@@ -182,12 +211,19 @@ pub fn run(a: SweepArgs) -> Result<()> {
     )?;
     bar.finish_and_clear();
     match outcome {
-        Outcome::Complete { rows } => {
+        Outcome::Complete { rows, resumed } => {
+            // The rate counts only the sets this run evaluated.
             let secs = bar.elapsed().as_secs_f64();
+            let fresh = rows - resumed;
+            let kept = if resumed > 0 {
+                format!(" ({resumed} kept from the partial file)")
+            } else {
+                String::new()
+            };
             eprintln!(
-                "gnomon: {rows} sets in {secs:.2} s ({:.0} sets/s, {:.2} M samples/s) -> {}",
-                rows as f64 / secs,
-                rows as f64 * sweep.samples as f64 / secs / 1e6,
+                "gnomon: {fresh} sets in {secs:.2} s ({:.0} sets/s, {:.2} M samples/s){kept} -> {}",
+                fresh as f64 / secs,
+                fresh as f64 * sweep.samples as f64 / secs / 1e6,
                 a.out.display()
             );
             if a.top.is_some() {

@@ -237,18 +237,32 @@ trait Visit {
 }
 
 fn for_each_sample(plan: &Plan, set: usize, arm: &Arm, samples: usize, visit: &mut impl Visit) {
+    for_each_sample_in(plan, set, arm, samples, 0..samples, visit);
+}
+
+/// [`for_each_sample`] for the samples `range` only. With `range.start` a multiple of 4 every
+/// sample takes the path it takes in a whole-set visit, so windows join bit for bit.
+fn for_each_sample_in(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    range: std::ops::Range<usize>,
+    visit: &mut impl Visit,
+) {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(header, segments, samples, &mut starts);
     let next_start = |seg: usize| starts.get(seg + 1).map_or(usize::MAX, |&k| k as usize);
     let offset = |k: usize| sample_offset(header, k, samples);
-    let (mut seg, mut k) = (0, 0);
-    while k < samples {
+    let (mut seg, mut k) = (0, range.start);
+    let end = range.end.min(samples);
+    while k < end {
         while next_start(seg) <= k {
             seg += 1;
         }
-        if k % 4 == 0 && k + 4 <= samples && next_start(seg) >= k + 4 {
+        if k % 4 == 0 && k + 4 <= end && next_start(seg) >= k + 4 {
             let o = [offset(k), offset(k + 1), offset(k + 2), offset(k + 3)];
             let pack = |f: fn(&Jet) -> f64| f64x4::from([f(&o[0]), f(&o[1]), f(&o[2]), f(&o[3])]);
             let jet = Jet::new(
@@ -287,18 +301,47 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
         out.fill(Sample::default());
         return Err(e.clone());
     }
-    /// Dense rows: lanes are transposed into samples.
-    struct Rows<'a>(&'a mut [Sample]);
-    impl Visit for Rows<'_> {
-        fn one(&mut self, k: usize, s: &Sample) {
-            self.0[k] = *s;
-        }
-        fn four(&mut self, k0: usize, kin: &Kin<f64x4>, t: [f64; 4]) {
-            unpack(kin, t, &mut self.0[k0..k0 + 4]);
-        }
-    }
     let n = out.len();
-    for_each_sample(plan, set, arm, n, &mut Rows(out));
+    for_each_sample(plan, set, arm, n, &mut Rows(out, 0));
+    reject_non_finite(set, out, "sample")
+}
+
+/// Dense rows of samples `first..first + out.len()` (lanes transposed into samples).
+struct Rows<'a>(&'a mut [Sample], usize);
+
+impl Visit for Rows<'_> {
+    fn one(&mut self, k: usize, s: &Sample) {
+        self.0[k - self.1] = *s;
+    }
+    fn four(&mut self, k0: usize, kin: &Kin<f64x4>, t: [f64; 4]) {
+        let i = k0 - self.1;
+        unpack(kin, t, &mut self.0[i..i + 4]);
+    }
+}
+
+/// Samples `first..first + out.len()` of the `samples` of set `set` (a window of a long set;
+/// `first` a multiple of 4, so the rows equal those of [`samples_into`] bit for bit).
+pub fn samples_window_into(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    first: usize,
+    out: &mut [Sample],
+) -> Result<()> {
+    check_samples(samples)?;
+    if first % 4 != 0 || first + out.len() > samples {
+        return Err(GnomonError::BufferSize {
+            expected: samples - first.min(samples),
+            got: out.len(),
+        });
+    }
+    if let Some(e) = plan.status(set) {
+        out.fill(Sample::default());
+        return Err(e.clone());
+    }
+    let range = first..first + out.len();
+    for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
     reject_non_finite(set, out, "sample")
 }
 

@@ -25,6 +25,14 @@ pub enum Status {
 }
 
 impl Status {
+    /// The error message of an invalid set, "ok" otherwise.
+    pub fn message(&self) -> &str {
+        match self {
+            Status::Ok => "ok",
+            Status::Invalid { message, .. } => message,
+        }
+    }
+
     pub fn label(&self) -> &str {
         match self {
             Status::Ok => "ok",
@@ -34,7 +42,8 @@ impl Status {
 }
 
 /// One set's figures of merit. Peaks are over the samples; integrals use the trapezoid rule on
-/// them. All zero for an invalid set.
+/// them. For an invalid set every float is NaN (written as missing: empty in CSV, null in
+/// Parquet, NaN in NumPy), counts are 0 and flags false, so no invalid row ranks first.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
     pub status: Status,
@@ -68,6 +77,7 @@ pub struct Summary {
 
 impl Summary {
     pub fn invalid(e: &GnomonError) -> Self {
+        let nan = f64::NAN;
         Summary {
             status: Status::Invalid {
                 kind: e.kind(),
@@ -76,19 +86,19 @@ impl Summary {
             via_points: 0,
             closed: false,
             degenerate_segments: 0,
-            duration: 0.0,
-            path_length: 0.0,
-            l_min: 0.0,
-            l_max: 0.0,
+            duration: nan,
+            path_length: nan,
+            l_min: nan,
+            l_max: nan,
             l_in_reach: false,
             phi_in_range: false,
-            peak_speed: 0.0,
-            peak_accel: 0.0,
-            peak_jerk: 0.0,
-            peak_force: [0.0; 3],
-            rms_force: [0.0; 3],
-            peak_power: 0.0,
-            energy: 0.0,
+            peak_speed: nan,
+            peak_accel: nan,
+            peak_jerk: nan,
+            peak_force: [nan; 3],
+            rms_force: [nan; 3],
+            peak_power: nan,
+            energy: nan,
         }
     }
 

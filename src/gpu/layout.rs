@@ -56,7 +56,9 @@ pub struct GpuParams {
     pub set_count: u32,
     pub samples: u32,
     pub groups_x: u32,
-    pub _pad0: u32,
+    /// Summary: samples per workgroup (a multiple of the workgroup size). Dense: samples per
+    /// set in this dispatch (a window of the set's samples).
+    pub window: u32,
     pub l1: f32,
     pub gravity: f32,
     pub half_l3: f32,
@@ -68,10 +70,12 @@ pub struct GpuParams {
     pub m2_half_sq: f32,
     pub m3: f32,
     pub mp: f32,
-    pub _pad1: f32,
+    /// Dense: index of the window's first sample in its set (0 for the summary).
+    pub window_start: u32,
 }
 
-/// WGSL `Partial` of `summary.wgsl` (68 bytes): the raw accumulator of one set.
+/// WGSL `Partial` of `summary.wgsl` (68 bytes): the raw accumulator of one block of a set's
+/// samples (one workgroup); the host combines a set's blocks in f64.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuPartial {
@@ -141,14 +145,20 @@ impl GpuSegment {
 }
 
 impl GpuParams {
-    pub fn new(arm: &Arm, set_count: u32, samples: u32, groups_x: u32) -> Self {
+    pub fn new(
+        arm: &Arm,
+        set_count: u32,
+        samples: u32,
+        groups_x: u32,
+        (window_start, window): (u32, u32),
+    ) -> Self {
         let (g, s) = (arm.guide, arm.slider);
         let half2 = arm.l2 / 2.0;
         GpuParams {
             set_count,
             samples,
             groups_x,
-            _pad0: 0,
+            window,
             l1: arm.l1 as f32,
             gravity: arm.gravity as f32,
             half_l3: (arm.l3 / 2.0) as f32,
@@ -160,7 +170,7 @@ impl GpuParams {
             m2_half_sq: (g.mass * half2 * half2) as f32,
             m3: s.mass as f32,
             mp: arm.payload as f32,
-            _pad1: 0.0,
+            window_start,
         }
     }
 }

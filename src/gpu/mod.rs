@@ -92,10 +92,16 @@ struct Slot {
     caps: (u64, u64, u64),
 }
 
-/// A chunk of sets to evaluate: indices into the plan.
+/// A chunk of sets to evaluate: indices into the plan, and the samples of each set it covers
+/// (dense: `(first, count)`; summary: `(0, samples per workgroup)`).
 struct Chunk {
     sets: Vec<usize>,
+    window: (usize, usize),
 }
+
+/// Samples each summary invocation sums in f32 (one block of a set is this many times the
+/// workgroup size).
+pub const SUMMARY_ITERATIONS: usize = 256;
 
 pub struct GpuEvaluator {
     device: wgpu::Device,
@@ -327,32 +333,41 @@ impl GpuEvaluator {
         Ok(())
     }
 
+    /// Samples per summary workgroup: every invocation sums at most
+    /// [`SUMMARY_ITERATIONS`] samples in f32, however long the set.
+    fn summary_block(&self) -> usize {
+        self.workgroup_size as usize * SUMMARY_ITERATIONS
+    }
+
     /// Summaries of every set of `plan` over `samples` uniform samples (the sweep path):
     /// nothing per sample leaves the GPU. Invalid sets get their status, the others are
     /// evaluated.
     pub fn summaries(&self, plan: &Plan, arm: &Arm, samples: usize) -> Result<Vec<Summary>> {
         check_samples(samples)?;
-        let per_set = std::mem::size_of::<GpuPartial>() as u64;
+        let block = self.summary_block();
+        let blocks = samples.div_ceil(block);
+        let part = std::mem::size_of::<GpuPartial>();
+        let per_set = (blocks * part) as u64;
+        if per_set > self.chunk_bytes {
+            return Err(GnomonError::Gpu {
+                while_doing: "planning chunks",
+                message: format!(
+                    "{samples} samples per set need {blocks} summary blocks, more than one chunk holds"
+                ),
+            });
+        }
         let all: Vec<usize> = (0..plan.len()).collect();
-        let chunks = self.chunks(plan, &all, per_set);
+        let chunks = self.chunks(plan, &all, per_set, (0, block));
         let mut out: Vec<Summary> = Vec::with_capacity(plan.len());
-        self.run(
-            plan,
-            arm,
-            samples,
-            Kernel::Summary,
-            chunks,
-            |chunk, bytes| {
-                let parts: &[GpuPartial] =
-                    bytemuck::cast_slice(&bytes[..chunk.sets.len() * per_set as usize]);
-                for (&set, p) in chunk.sets.iter().zip(parts) {
-                    out.push(match plan.status(set) {
-                        Some(e) => Summary::invalid(e),
-                        None => partial_to_accumulator(p).finish(plan, set, arm),
-                    });
-                }
-            },
-        )?;
+        self.run(plan, arm, samples, Kernel::Summary, chunks, |chunk, bytes| {
+            let parts: &[GpuPartial] = bytemuck::cast_slice(&bytes[..chunk.sets.len() * per_set as usize]);
+            for (&set, p) in chunk.sets.iter().zip(parts.chunks(blocks)) {
+                out.push(match plan.status(set) {
+                    Some(e) => Summary::invalid(e),
+                    None => partials_to_accumulator(p).finish(plan, set, arm),
+                });
+            }
+        })?;
         Ok(out)
     }
 
@@ -373,63 +388,88 @@ impl GpuEvaluator {
                 got: out.len(),
             });
         }
-        let mut results = Vec::with_capacity(sets.len());
+        let mut results: Vec<Result<()>> = Vec::with_capacity(sets.len());
         let mut row = 0;
-        self.samples_for_each(plan, sets, arm, samples, |_, rows, result| {
-            out[row * samples..(row + 1) * samples].copy_from_slice(rows);
-            row += 1;
-            results.push(result);
+        self.samples_for_each(plan, sets, arm, samples, |_, first, rows, result| {
+            if first == 0 {
+                results.push(Ok(()));
+                row += 1;
+            }
+            let base = (row - 1) * samples + first;
+            out[base..base + rows.len()].copy_from_slice(rows);
+            let last = results.last_mut().expect("one entry per set");
+            if last.is_ok() {
+                *last = result;
+            }
         })?;
+        // A set that failed in any window is zeroed whole, as on the CPU.
+        for (r, rows) in results.iter().zip(out.chunks_mut(samples)) {
+            if r.is_err() {
+                rows.fill(Sample::default());
+            }
+        }
         Ok(results)
     }
 
-    /// Dense samples of the chosen sets, streamed: `f(set, rows, result)` is called once per
-    /// set, in the order of `sets`, as chunks come back, so memory stays bounded by two chunks
-    /// however many sets there are. A failed set gets zeroed rows and its error.
+    /// Dense samples of the chosen sets, streamed: `f(set, first, rows, result)` gets the
+    /// samples `first..first + rows.len()` of `set`, in the order of `sets` and of the samples,
+    /// as chunks come back. A set whose samples do not fit one chunk comes in windows, so
+    /// memory stays bounded by two chunks whatever the sample count. A failed window has zeroed
+    /// rows and its error.
     pub fn samples_for_each(
         &self,
         plan: &Plan,
         sets: &[usize],
         arm: &Arm,
         samples: usize,
-        mut f: impl FnMut(usize, &[Sample], Result<()>),
+        mut f: impl FnMut(usize, usize, &[Sample], Result<()>),
     ) -> Result<()> {
         check_samples(samples)?;
-        let per_set = (samples * DENSE_COLUMNS * 4) as u64;
-        if per_set > self.chunk_bytes {
-            return Err(GnomonError::Gpu {
-                while_doing: "planning chunks",
-                message: format!(
-                    "{samples} samples of one set need {per_set} bytes, more than the {} bytes one chunk may hold",
-                    self.chunk_bytes
-                ),
-            });
-        }
-        let chunks = self.chunks(plan, sets, per_set);
-        let mut rows = vec![Sample::default(); samples];
+        let per_sample = (DENSE_COLUMNS * 4) as u64;
+        let chunks = if samples as u64 * per_sample <= self.chunk_bytes {
+            self.chunks(plan, sets, samples as u64 * per_sample, (0, samples))
+        } else {
+            // Windows of a multiple of 4 samples (the CPU's lane groups), one set a chunk.
+            let window = ((self.chunk_bytes / per_sample) as usize / 4 * 4).max(4);
+            sets.iter()
+                .flat_map(|&s| {
+                    (0..samples).step_by(window).map(move |k0| Chunk {
+                        sets: vec![s],
+                        window: (k0, window.min(samples - k0)),
+                    })
+                })
+                .collect()
+        };
+        let mut rows = vec![Sample::default(); chunks.iter().map(|c| c.window.1).max().unwrap_or(0)];
         self.run(plan, arm, samples, Kernel::Dense, chunks, |chunk, bytes| {
-            let n = chunk.sets.len() * samples;
+            let (first, len) = chunk.window;
+            let rows = &mut rows[..len];
+            let n = chunk.sets.len() * len;
             let cols: &[f32] = bytemuck::cast_slice(&bytes[..n * DENSE_COLUMNS * 4]);
             for (j, &set) in chunk.sets.iter().enumerate() {
                 if let Some(e) = plan.status(set) {
                     rows.fill(Sample::default());
-                    f(set, &rows, Err(e.clone()));
+                    f(set, first, rows, Err(e.clone()));
                     continue;
                 }
-                read_set(cols, n, j * samples, &mut rows);
-                let result = eval::reject_non_finite(set, &mut rows, "GPU sample");
-                f(set, &rows, result);
+                read_set(cols, n, j * len, rows);
+                let result = eval::reject_non_finite(set, rows, "GPU sample");
+                f(set, first, rows, result);
             }
         })
     }
 
     /// Splits `sets` into chunks whose output (`per_set` bytes a set) and segment table fit
-    /// one chunk's buffers.
-    fn chunks(&self, plan: &Plan, sets: &[usize], per_set: u64) -> Vec<Chunk> {
+    /// one chunk's buffers; every chunk covers the samples `window` of its sets.
+    fn chunks(&self, plan: &Plan, sets: &[usize], per_set: u64, window: (usize, usize)) -> Vec<Chunk> {
         let seg_bytes = std::mem::size_of::<GpuSegment>() as u64;
         let set_bytes = std::mem::size_of::<GpuSet>() as u64;
+        let empty = || Chunk {
+            sets: vec![],
+            window,
+        };
         let mut chunks = vec![];
-        let mut cur = Chunk { sets: vec![] };
+        let mut cur = empty();
         let (mut out_b, mut seg_b) = (0u64, 0u64);
         for &s in sets {
             let segs = plan.headers[s].segment_count as u64 * seg_bytes;
@@ -437,7 +477,7 @@ impl GpuEvaluator {
                 || seg_b + segs > self.chunk_bytes
                 || (cur.sets.len() as u64 + 1) * set_bytes > self.chunk_bytes;
             if full && !cur.sets.is_empty() {
-                chunks.push(std::mem::replace(&mut cur, Chunk { sets: vec![] }));
+                chunks.push(std::mem::replace(&mut cur, empty()));
                 out_b = 0;
                 seg_b = 0;
             }
@@ -568,21 +608,25 @@ impl GpuEvaluator {
             if gsegs.is_empty() {
                 gsegs.push(GpuSegment::default()); // bindings may not be empty
             }
+            let blocks = samples.div_ceil(chunk.window.1);
             let out_bytes = match kernel {
-                Kernel::Dense => (chunk.sets.len() * samples * DENSE_COLUMNS * 4) as u64,
-                Kernel::Summary => (chunk.sets.len() * std::mem::size_of::<GpuPartial>()) as u64,
+                Kernel::Dense => (chunk.sets.len() * chunk.window.1 * DENSE_COLUMNS * 4) as u64,
+                Kernel::Summary => {
+                    (chunk.sets.len() * blocks * std::mem::size_of::<GpuPartial>()) as u64
+                }
             };
             let set_bytes = std::mem::size_of_val(&gsets[..]) as u64;
             let seg_bytes = std::mem::size_of_val(&gsegs[..]) as u64;
             self.slot(&mut slots, index, (set_bytes, seg_bytes, out_bytes))?;
             let slot = &slots[index];
             let groups = match kernel {
-                Kernel::Dense => ((chunk.sets.len() * samples) as u64)
+                Kernel::Dense => ((chunk.sets.len() * chunk.window.1) as u64)
                     .div_ceil(self.workgroup_size as u64) as u32,
-                Kernel::Summary => chunk.sets.len() as u32,
+                Kernel::Summary => (chunk.sets.len() * blocks) as u32,
             };
             let (gx, gy) = self.fold(groups);
-            let params = GpuParams::new(arm, chunk.sets.len() as u32, samples as u32, gx);
+            let window = (chunk.window.0 as u32, chunk.window.1 as u32);
+            let params = GpuParams::new(arm, chunk.sets.len() as u32, samples as u32, gx, window);
             self.queue
                 .write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
             self.queue
@@ -755,9 +799,23 @@ fn read_set(cols: &[f32], n: usize, first: usize, rows: &mut [Sample]) {
     }
 }
 
-fn partial_to_accumulator(p: &GpuPartial) -> Accumulator {
-    let s = p.sums.map(|x| x as f64);
-    let m = p.maxs.map(|x| x as f64);
+/// One set's accumulator from its blocks: sums added and extremes taken in f64.
+fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
+    let mut s = [0.0f64; 6];
+    let mut m = [f64::NEG_INFINITY; 11];
+    for p in blocks {
+        for (acc, &x) in s.iter_mut().zip(&p.sums) {
+            *acc += x as f64;
+        }
+        for (acc, &x) in m.iter_mut().zip(&p.maxs) {
+            // NaN must survive (the probe sum catches it too, but a NaN peak must not vanish).
+            *acc = if x.is_nan() || acc.is_nan() {
+                f64::NAN
+            } else {
+                acc.max(x as f64)
+            };
+        }
+    }
     Accumulator::from_parts(eval::AccumulatorParts {
         path: s[0],
         energy: s[1],

@@ -20,11 +20,43 @@ pub enum Angles {
 }
 
 /// `"pchip"` for both interpolants, or `{"polar": "...", "radial": "..."}`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum TangentsSpec {
     Both(String),
     Each { polar: String, radial: String },
+}
+
+impl<'de> Deserialize<'de> for TangentsSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        use serde::de::Error;
+        // Spelled out, so that a half-given pair says what is missing (an untagged enum
+        // only says that no variant matched).
+        match serde_json::Value::deserialize(d)? {
+            serde_json::Value::String(name) => Ok(TangentsSpec::Both(name)),
+            serde_json::Value::Object(mut map) => {
+                let mut take = |key: &str| match map.remove(key) {
+                    Some(serde_json::Value::String(s)) => Ok(s),
+                    Some(other) => Err(D::Error::custom(format!(
+                        "tangents.{key}: expected a rule name, found {other}"
+                    ))),
+                    None => Err(D::Error::custom(format!(
+                        "tangents: `{key}` is missing (give both `polar` and `radial`, or one name for both)"
+                    ))),
+                };
+                let (polar, radial) = (take("polar")?, take("radial")?);
+                if let Some(extra) = map.keys().next() {
+                    return Err(D::Error::custom(format!(
+                        "tangents: unknown field `{extra}` (only `polar` and `radial`)"
+                    )));
+                }
+                Ok(TangentsSpec::Each { polar, radial })
+            }
+            other => Err(D::Error::custom(format!(
+                "tangents: expected a rule name or {{\"polar\": ..., \"radial\": ...}}, found {other}"
+            ))),
+        }
+    }
 }
 
 impl Default for TangentsSpec {
@@ -142,11 +174,21 @@ impl Job {
 
     /// Parses a job from JSON text (errors as one line).
     pub fn parse(text: &str) -> std::result::Result<Self, String> {
+        // serde would read a JSON array as a struct's fields in order ("expected struct Arm").
+        if !text.trim_start().starts_with('{') {
+            return Err(
+                "a job file is one JSON object: {\"sets\": [{\"theta\": [...], \"phi\": [...], \"l\": [...]}], \
+                 ...} with optional arm, angles, tangents, radial, time, samples"
+                    .into(),
+            );
+        }
         let job: Job = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        if job.sets.is_empty() {
+            return Err("`sets` is empty: a job needs at least one via-point set".into());
+        }
         let (p, r) = job.tangents.names();
         for name in [p, r] {
-            TangentRule::from_name(name, Some(&[0.0, 0.0]), Interpolant::Polar)
-                .map_err(|e| e.to_string())?;
+            TangentRule::check_name(name).map_err(|e| e.to_string())?;
         }
         job.arm.validate().map_err(|e| e.to_string())?;
         TimeLaw::from(job.time)

@@ -10,12 +10,50 @@ use crate::error::{GnomonError, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Temporary files and folders alive now, so that a signal handler can remove them before the
+/// process exits (their `Drop` would not run then).
+static TEMPORARIES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+/// Removes every registered temporary (for a signal handler about to exit).
+pub fn remove_temporaries() {
+    let list = match TEMPORARIES.lock() {
+        Ok(l) => l.clone(),
+        Err(p) => p.into_inner().clone(),
+    };
+    for p in list {
+        let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
+    }
+}
+
+/// Keeps a temporary's path registered while it lives.
+pub(crate) struct Registered(PathBuf);
+
+impl Registered {
+    pub(crate) fn new(path: &Path) -> Self {
+        if let Ok(mut l) = TEMPORARIES.lock() {
+            l.push(path.to_path_buf());
+        }
+        Registered(path.to_path_buf())
+    }
+}
+
+impl Drop for Registered {
+    fn drop(&mut self) {
+        if let Ok(mut l) = TEMPORARIES.lock() {
+            if let Some(i) = l.iter().position(|p| *p == self.0) {
+                l.swap_remove(i);
+            }
+        }
+    }
+}
+
 /// A file that appears at its path only when [`AtomicFile::commit`] succeeds: it is written to a
 /// temporary file in the same directory and renamed, so a failure (bad input found late, disk
 /// full, Ctrl-C) leaves no output that looks complete.
 pub struct AtomicFile {
     path: PathBuf,
     writer: std::io::BufWriter<tempfile::NamedTempFile>,
+    _registered: Registered,
 }
 
 impl AtomicFile {
@@ -29,14 +67,12 @@ impl AtomicFile {
             .suffix(".partial")
             .tempfile_in(dir)
             .map_err(|e| GnomonError::io(path, e))?;
+        let registered = Registered::new(tmp.path());
         Ok(AtomicFile {
             path: path.to_path_buf(),
             writer: std::io::BufWriter::with_capacity(1 << 20, tmp),
+            _registered: registered,
         })
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
     }
 
     pub(crate) fn seek_inner(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
@@ -46,9 +82,12 @@ impl AtomicFile {
 
     /// Flushes, syncs and renames into place.
     pub fn commit(self) -> Result<()> {
-        let path = self.path;
-        let tmp = self
-            .writer
+        let AtomicFile {
+            path,
+            writer,
+            _registered,
+        } = self;
+        let tmp = writer
             .into_inner()
             .map_err(|e| GnomonError::io(&path, e.into_error()))?;
         // Temporary files are private (0600); outputs get the usual 0644.

@@ -165,7 +165,8 @@ pub fn push_samples(batch: &mut Batch, set: u64, rows: &[Sample]) {
 
 /// Stable numeric codes of the `status` column in `.npz` output: 0 is `ok`, then the error
 /// classes of [`GnomonError::kind`] in this order.
-pub const STATUS_CODES: [&str; 14] = [
+/// Codes are appended, never renumbered; an unknown label gets the code of `error`.
+pub const STATUS_CODES: [&str; 17] = [
     "ok",
     "non-finite-input",
     "too-few-via-points",
@@ -180,13 +181,16 @@ pub const STATUS_CODES: [&str; 14] = [
     "non-finite-result",
     "unknown-rule",
     "error",
+    "tangents-ignored",
+    "duration-out-of-range",
+    "singular-spline",
 ];
 
 pub fn status_code(label: &str) -> u8 {
     STATUS_CODES
         .iter()
         .position(|s| *s == label)
-        .unwrap_or(STATUS_CODES.len() - 1) as u8
+        .unwrap_or(13) as u8
 }
 
 /// Output formats, by extension.
@@ -270,6 +274,8 @@ pub fn write_csv_rows<W: Write>(csv: &mut csv::Writer<W>, batch: &Batch) -> csv:
         for col in &batch.columns {
             match col {
                 Values::U64(v) => csv.write_field(v[r].to_string())?,
+                // NaN only stands for a missing value (an invalid set's figures): empty.
+                Values::F64(v) if v[r].is_nan() => csv.write_field("")?,
                 Values::F64(v) => csv.write_field(buf.format(v[r]))?,
                 Values::Bool(v) => csv.write_field(if v[r] { "true" } else { "false" })?,
                 Values::Str(v) => csv.write_field(&v[r])?,
@@ -314,7 +320,8 @@ fn arrow_schema(schema: &[Column]) -> Arc<arrow_schema::Schema> {
                     Kind::Bool => DataType::Boolean,
                     Kind::Str => DataType::Utf8,
                 };
-                Field::new(c.name, t, false)
+                // Floats are nullable: an invalid set's figures are null, not 0.
+                Field::new(c.name, t, c.kind == Kind::F64)
             })
             .collect::<Vec<_>>(),
     ))
@@ -354,7 +361,9 @@ impl TableWriter for ParquetTable {
             .map(|c| -> ArrayRef {
                 match c {
                     Values::U64(v) => Arc::new(UInt64Array::from(v.clone())),
-                    Values::F64(v) => Arc::new(Float64Array::from(v.clone())),
+                    Values::F64(v) => Arc::new(Float64Array::from_iter(
+                        v.iter().map(|&x| (!x.is_nan()).then_some(x)),
+                    )),
                     Values::Bool(v) => Arc::new(BooleanArray::from(v.clone())),
                     Values::Str(v) => Arc::new(StringArray::from(v.clone())),
                 }
@@ -385,6 +394,7 @@ pub struct NpzTable {
     schema: Vec<Column>,
     spills: Vec<BufWriter<std::fs::File>>,
     _dir: tempfile::TempDir,
+    _registered: super::Registered,
     rows: u64,
 }
 
@@ -406,6 +416,7 @@ impl NpzTable {
             path: path.to_path_buf(),
             schema: schema.to_vec(),
             spills,
+            _registered: super::Registered::new(dir.path()),
             _dir: dir,
             rows: 0,
         })
@@ -433,6 +444,7 @@ impl TableWriter for NpzTable {
             schema,
             spills,
             _dir,
+            _registered,
             rows,
         } = *self;
         let err = io_err(&path);
@@ -508,6 +520,7 @@ pub struct NpyTable {
     /// (column index, byte width) of the stored columns; `message` is not stored.
     layout: Vec<(usize, usize)>,
     spill: BufWriter<tempfile::NamedTempFile>,
+    _registered: super::Registered,
     rows: u64,
 }
 
@@ -546,6 +559,7 @@ impl NpyTable {
             path: path.to_path_buf(),
             dtype,
             layout,
+            _registered: super::Registered::new(spill.path()),
             spill: BufWriter::new(spill),
             rows: 0,
         })
@@ -578,6 +592,7 @@ impl TableWriter for NpyTable {
             dtype,
             layout,
             spill,
+            _registered,
             rows,
         } = *self;
         let err = io_err(&path);
