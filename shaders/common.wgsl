@@ -20,14 +20,14 @@ struct Segment {
     h_theta: f32,
     sin_theta: f32,      // sin, cos of theta_i (reduced in f64 on the CPU)
     cos_theta: f32,
-    r: vec4<f32>,        // R(u) coefficients, u = (theta - theta_i) / h_theta
-    phi_start: f32,      // phi_i
+    r: vec4<f32>,        // R coefficients in x = u - anchor, u = (theta - theta_i) / h_theta
+    phi_anchor: f32,     // phi at the anchor (phi_i or phi_{i+1})
     h_phi: f32,          // phi_{i+1} - phi_i (signed)
     l_in_theta: u32,     // 1: l is a cubic in u (radial law theta, or degenerate segment)
     first_sample: u32,   // first sample index on this segment (eval::segment_starts)
     l: vec4<f32>,        // l(w) coefficients, w = (phi - phi_i) / h_phi, or w = u
     time_lo: vec4<f32>,  // theta - theta_i = c0 + c1 d + ... + c5 d^5, d = (k - first_sample)/(S-1)
-    time_hi: vec4<f32>,  // (c4, c5, 0, 0)  (time::local_polynomial)
+    time_hi: vec4<f32>,  // (c4, c5, anchor, 0)  (time::local_polynomial; anchor 0 or 1)
 }
 
 struct Params {
@@ -208,13 +208,17 @@ fn evaluate(header: SetHeader, k: u32) -> Sample {
     let s = time_jet(seg, f32(k - seg.first_sample) / last, 1.0 / header.duration);
     let u = s * (1.0 / seg.h_theta);
 
-    // §4 polar interpolant and direction: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i).
-    let r = cubic_compose(seg.r, u);
-    let rise = cubic_rise(seg.r, u.x);
+    // §4 polar interpolant and direction: phi - phi_a = atan2((R - R_a) L, L^2 + R R_a) around
+    // the anchor a, the segment end with the smaller |R| (GpuSegment::new; the f64 reference
+    // anchors at the start, which f64 can afford).
+    let anchor = seg.time_hi.z;
+    let xr = vec4<f32>(u.x - anchor, u.yzw);
+    let r = cubic_compose(seg.r, xr);
+    let rise = cubic_rise(seg.r, xr.x);
     let plane = header.plane;
-    let dphi = atan2_f32(rise * plane, plane * plane + r.x * seg.r.x);
+    let dphi_a = atan2_f32(rise * plane, plane * plane + r.x * seg.r.x);
     let x = r * (1.0 / plane);
-    let phi = jet_atan_with(x, seg.phi_start + dphi);
+    let phi = jet_atan_with(x, seg.phi_anchor + dphi_a);
     let inv = inverseSqrt(1.0 + x.x * x.x);
     let sp = x.x * inv;
     let cp = inv;
@@ -233,7 +237,8 @@ fn evaluate(header: SetHeader, k: u32) -> Sample {
     // §4 radial interpolant.
     var w = u;
     if (seg.l_in_theta == 0u) {
-        w = vec4<f32>(dphi, phi.yzw) * (1.0 / seg.h_phi);
+        // (phi - phi_i) / h_phi = anchor + (phi - phi_a) / h_phi.
+        w = vec4<f32>(anchor + dphi_a / seg.h_phi, phi.yzw * (1.0 / seg.h_phi));
     }
     let l = cubic_compose(seg.l, w);
 

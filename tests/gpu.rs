@@ -660,16 +660,107 @@ fn bad_gpu_options_are_errors_not_panics() {
             "workgroup {wg}"
         );
     }
-    // One set whose dense samples cannot fit one chunk is refused up front.
-    let g = GpuEvaluator::new(GpuOptions {
+    let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
+    assert!(gpu().summaries(&plan, &Arm::default(), 1).is_err());
+}
+
+/// A set whose dense samples do not fit one chunk is evaluated in windows (64 KiB chunks hold
+/// 652 samples: 10,000 samples are 16 windows), equal to the reference within tolerance; and
+/// summaries of very long sets (2e6 samples, where one workgroup per set lost samples) agree.
+#[test]
+fn long_sets_are_windowed_and_summarised_correctly() {
+    let small = GpuEvaluator::new(GpuOptions {
         max_chunk_bytes: 64 << 10,
         ..GpuOptions::default()
     })
     .unwrap();
+    let arm = Arm::default();
     let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
-    let mut rows = vec![Sample::default(); 10_000];
-    assert!(g
-        .samples_into(&plan, &[0], &Arm::default(), 10_000, &mut rows)
-        .is_err());
-    assert!(g.summaries(&plan, &Arm::default(), 1).is_err());
+    let e = dense_parity(&small, &plan, &arm, 10_000, "windowed dense");
+    eprintln!("windowed dense: {e:?}");
+    let mut windows = 0;
+    small
+        .samples_for_each(&plan, &[0], &arm, 10_000, |_, first, rows, r| {
+            assert!(r.is_ok() && first % 4 == 0 && !rows.is_empty());
+            windows += 1;
+        })
+        .unwrap();
+    assert!(windows > 10, "{windows} windows");
+    for samples in [1_397_889, 2_000_000] {
+        let gs = &gpu().summaries(&plan, &arm, samples).unwrap()[0];
+        let cs = eval::summary(&plan, 0, &arm, samples);
+        compare_summaries(gs, &cs, &format!("{samples} samples"));
+    }
+}
+
+/// `auto` takes a hardware adapter and never a software one (lavapipe is slower than the CPU
+/// reference on the same cores).
+#[test]
+fn auto_takes_the_cpu_over_a_software_adapter() {
+    let software = gpu().adapter().software;
+    let e = gnomon::Evaluator::new(gnomon::BackendChoice::Auto, Arm::default()).unwrap();
+    assert_eq!(e.is_gpu(), !software, "{}", e.describe());
+    if software {
+        assert!(e.describe().contains("software rasterizer"), "{}", e.describe());
+    }
+}
+
+/// Sets that stay in reach but look far sideways (phi up to 89 deg) or zigzag in phi. There the
+/// gnomonic radius R = L tan(phi) is large (57 L at 89 deg), and forming R near 0 from
+/// coefficients of that size cost 8e-6 rad of phi (5e-6 relative) before the GPU anchored each
+/// segment at its end with the smaller |R| (docs/model.md §10). What remains is the f32
+/// rounding of the local coordinate u where phi turns fastest: the tolerances widen by
+/// `gpu::tolerance_factor`, derived from the set's `max |dphi/du|` (1 for ordinary sets; the
+/// 89/2/89/2 set of the report went from q 5.2e-6 to 7.2e-7; the worst random zigzag here
+/// needs a factor of about 26).
+#[test]
+fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
+    use rand::{Rng, SeedableRng};
+    let g = gpu();
+    let arm = Arm::default();
+    let mut cases: Vec<(String, Vec<f64>, Vec<f64>)> = vec![
+        ("89/2/89/2".into(), vec![89.0, 2.0, 89.0, 2.0, 89.0], vec![0.8, 1.0, 1.2, 0.9, 1.1]),
+        ("zigzag 10/80".into(), vec![10.0, 80.0, 10.0, 80.0, 10.0, 80.0], vec![0.7, 1.2, 0.8, 1.1, 0.9, 1.0]),
+        ("85 flat".into(), vec![85.0, 86.0, 84.0, 85.5, 85.0], vec![1.0, 1.1, 0.9, 1.0, 1.2]),
+    ];
+    // Random zigzags between [0, 5] and [80, 89.9] deg, l inside the reach.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for c in 0..40 {
+        let n = rng.random_range(3..10);
+        let phi = (0..n)
+            .map(|i| if (i + c) % 2 == 0 { rng.random_range(0.0..5.0) } else { rng.random_range(80.0..89.9) })
+            .collect();
+        let l = (0..n).map(|_| rng.random_range(0.7..1.25)).collect();
+        cases.push((format!("random zigzag {c}"), phi, l));
+    }
+    let mut worst_case = Errors::default();
+    let (mut widened, mut checked) = (0, 0);
+    for (name, phi, l) in cases {
+        let theta: Vec<f64> = (0..phi.len()).map(|i| 40.0 * i as f64).collect();
+        let via = ViaPoints::from_degrees(&theta, &phi, &l).unwrap();
+        for (rules, law) in [(Rules::default(), RadialLaw::Phi), (Rules::default(), RadialLaw::Theta)] {
+            for time in [RATE, REST] {
+                let plan = Plan::single(&via, &rules, law, time).unwrap();
+                let cpu = eval::samples(&plan, 0, &arm, 2000).unwrap();
+                if runaway(&plan, 0, &cpu, &arm) {
+                    continue; // pchip does not overshoot: never taken, kept for other rules
+                }
+                let mut rows = vec![Sample::default(); 2000];
+                g.samples_into(&plan, &[0], &arm, 2000, &mut rows).unwrap()[0].clone().unwrap();
+                let e = errors(&rows, &cpu);
+                // The ordinary targets, widened by the set's conditioning where phi turns fast
+                // through small R (gpu::tolerance_factor: 1 for ordinary sets).
+                let f = gnomon::gpu::tolerance_factor(&plan, 0);
+                assert_within_factor(e, &format!("{name} {law:?} {time:?} (factor {f:.2})"), f);
+                widened += (f > 1.0) as usize;
+                checked += 1;
+                worst_case = worst(worst_case, e);
+                let gs = &g.summaries(&plan, &arm, 2000).unwrap()[0];
+                compare_summaries_factor(gs, &eval::summary(&plan, 0, &arm, 2000), &name, f);
+            }
+        }
+    }
+    eprintln!("steep and zigzag sets, worst: {worst_case:?}; {widened} of {checked} widened");
+    // The fixed sets of the issue need no widening since the end anchoring.
+    assert!(widened < checked);
 }

@@ -782,8 +782,9 @@ fn plans_joined_from_pieces_equal_one_plan() {
             joined.status(i).map(|e| e.to_string())
         );
     }
+    // Debug text: an invalid row's NaN figures compare equal there.
     assert_eq!(
-        eval::summaries(&whole, &arm, 50).unwrap(),
-        eval::summaries(&joined, &arm, 50).unwrap()
+        format!("{:?}", eval::summaries(&whole, &arm, 50).unwrap()),
+        format!("{:?}", eval::summaries(&joined, &arm, 50).unwrap())
     );
 }

@@ -37,15 +37,17 @@ pub struct GpuSegment {
     pub h_theta: f32,
     pub sin_theta: f32,
     pub cos_theta: f32,
+    /// R coefficients in `u - anchor` (anchor 0: the segment's start, 1: its end).
     pub r: Vec4,
-    pub phi_start: f32,
+    /// phi at the anchor.
+    pub phi_anchor: f32,
     pub h_phi: f32,
     pub l_in_theta: u32,
     pub first_sample: u32,
     pub l: Vec4,
     /// c0, c1, c2, c3 of the local time polynomial.
     pub time_lo: Vec4,
-    /// c4, c5, 0, 0.
+    /// c4, c5, anchor (0.0 or 1.0: the end R and phi are taken from), 0.
     pub time_hi: Vec4,
 }
 
@@ -92,7 +94,7 @@ const _: () = {
     assert!(size_of::<GpuSet>() == 20);
     assert!(size_of::<GpuSegment>() == 96);
     assert!(offset_of!(GpuSegment, r) == 16);
-    assert!(offset_of!(GpuSegment, phi_start) == 32);
+    assert!(offset_of!(GpuSegment, phi_anchor) == 32);
     assert!(offset_of!(GpuSegment, first_sample) == 44);
     assert!(offset_of!(GpuSegment, l) == 48);
     assert!(offset_of!(GpuSegment, time_lo) == 64);
@@ -127,19 +129,37 @@ impl GpuSegment {
         let c0 = eval::sample_offset(h, k, samples).v - seg.theta_start;
         let u0 = time::sample_time(k, samples, h.duration) / h.duration;
         let [c1, c2, c3, c4, c5] = time::local_polynomial(h.time_law, h.span, u0);
+        // f32 anchoring of the direction (docs/model.md §10): R and phi are taken relative to
+        // the segment end whose |R| is smaller, where phi is most sensitive to an error in R
+        // (dphi/dR = L / (L^2 + R^2)). There R comes out with an error of eps |R - R_anchor|,
+        // not eps max|R| (the error of forming R near 0 from coefficients of size 57 L at
+        // phi = 89 deg, which cost 8e-6 rad).
+        let r_end = seg.r.iter().sum::<f64>();
+        let from_end = r_end.abs() < seg.r[0].abs();
+        let (r, phi_anchor, anchor) = if from_end {
+            // Taylor shift to v = u - 1: R(u) = R(1) + R'(1) v + R''(1)/2 v^2 + c3 v^3.
+            let [_, c1r, c2r, c3r] = seg.r;
+            (
+                [r_end, c1r + 2.0 * c2r + 3.0 * c3r, c2r + 3.0 * c3r, c3r],
+                seg.phi_start + seg.h_phi,
+                1.0,
+            )
+        } else {
+            (seg.r, seg.phi_start, 0.0)
+        };
         GpuSegment {
             theta_knot: (h.theta0 + seg.theta_start) as f32,
             h_theta: seg.h_theta as f32,
             sin_theta: seg.sin_theta as f32,
             cos_theta: seg.cos_theta as f32,
-            r: f(seg.r),
-            phi_start: seg.phi_start as f32,
+            r: f(r),
+            phi_anchor: phi_anchor as f32,
             h_phi: seg.h_phi as f32,
             l_in_theta: seg.l_in_theta,
             first_sample: first,
             l: f(seg.l),
             time_lo: f([c0, c1, c2, c3]),
-            time_hi: f([c4, c5, 0.0, 0.0]),
+            time_hi: f([c4, c5, anchor, 0.0]),
         }
     }
 }

@@ -183,9 +183,6 @@ impl Job {
             );
         }
         let job: Job = serde_json::from_str(text).map_err(|e| e.to_string())?;
-        if job.sets.is_empty() {
-            return Err("`sets` is empty: a job needs at least one via-point set".into());
-        }
         let (p, r) = job.tangents.names();
         for name in [p, r] {
             TangentRule::check_name(name).map_err(|e| e.to_string())?;
@@ -196,6 +193,9 @@ impl Job {
             .map_err(|e| e.to_string())?;
         if job.samples < 2 {
             return Err(GnomonError::TooFewSamples { value: job.samples }.to_string());
+        }
+        if job.sets.is_empty() {
+            return Err("`sets` is empty: a job needs at least one via-point set".into());
         }
         Ok(job)
     }
