@@ -340,7 +340,7 @@ fn eval_job(a: EvalArgs) -> Result<()> {
 
 /// Refuses two options naming one file (an output over an input, or two outputs), by path
 /// as given and, for files that exist, by identity.
-fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
+pub(crate) fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
     let given: Vec<(&str, &PathBuf)> = paths.iter().filter_map(|(n, p)| p.map(|p| (*n, p))).collect();
     let key = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| {
         // Not there yet: its directory's canonical path and its name.

@@ -118,6 +118,12 @@ fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
 
 pub fn run(a: SweepArgs) -> Result<()> {
     let arm = Arm::default();
+    let partial = gnomon::sweep::partial_path(&a.out);
+    super::refuse_same_paths(&[
+        ("--input", a.input.as_ref()),
+        ("--out", Some(&a.out)),
+        ("--out's partial file", Some(&partial)),
+    ])?;
     // Check the input before any device work, so bad input fails fast with exit 2.
     let input = match &a.input {
         Some(path) if path.extension().and_then(|e| e.to_str()) == Some("json") => {
