@@ -95,5 +95,23 @@ fn cpu_large(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, cpu, cpu_large, gpu);
+/// Planning one set of 6,000 via-points under a C2 rule: the banded solve is O(n) (a dense LU
+/// took 136 s and 288 MB here).
+fn c2_planning(c: &mut Criterion) {
+    let n = 6000;
+    let theta: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+    let phi: Vec<f64> = (0..n).map(|i| 0.4 + 0.2 * (i as f64 * 0.37).sin()).collect();
+    let l: Vec<f64> = (0..n).map(|i| 1.0 + 0.2 * (i as f64 * 0.11).cos()).collect();
+    let via = gnomon::ViaPoints::new(theta, phi, l).unwrap();
+    let mut g = c.benchmark_group("c2 planning");
+    g.throughput(Throughput::Elements(n as u64));
+    for rule in [gnomon::TangentRule::Natural, gnomon::TangentRule::NotAKnot] {
+        g.bench_function(format!("{} theta, 6000 via-points", rule.name()), |b| {
+            b.iter(|| Plan::single(&via, &Rules::both(rule.clone()), RadialLaw::Theta, TimeLaw::default()).unwrap())
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, cpu, cpu_large, gpu, c2_planning);
 criterion_main!(benches);
