@@ -99,7 +99,9 @@ fn main() {
                     // l_min, l_max relative to the set's largest |l| (as the GPU tests).
                     let scale = if name.starts_with("l_") { c.l_min.abs().max(c.l_max.abs()) } else { a.abs() };
                     let e = (a - b).abs() / scale.max(1e-12) / (tolerance(name) * f);
-                    let w = worst.entry(name).or_insert((0.0, 0));
+                    // Sets whose l stays in reach (what the GPU targets promise) and the rest.
+                    let key: &'static str = if c.l_in_reach { name } else { Box::leak(format!("{name} (out of reach)").into_boxed_str()) };
+                    let w = worst.entry(key).or_insert((0.0, 0));
                     if e > w.0 {
                         *w = (e, ids[k]);
                     }
