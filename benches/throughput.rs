@@ -75,7 +75,7 @@ fn gpu(c: &mut Criterion) {
         });
         group.bench_function("dense", |b| {
             b.iter(|| {
-                g.samples_for_each(&plan, &all, &arm, SAMPLES, |_, _, _| {})
+                g.samples_for_each(&plan, &all, &arm, SAMPLES, |_, _, _, _| {})
                     .unwrap()
             })
         });
