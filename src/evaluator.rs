@@ -63,7 +63,11 @@ impl Evaluator {
                     Ok(e)
                 }
                 Ok(e) => {
-                    let name = e.gpu.as_ref().map(|g| g.adapter().name.clone()).unwrap_or_default();
+                    let name = e
+                        .gpu
+                        .as_ref()
+                        .map(|g| g.adapter().name.clone())
+                        .unwrap_or_default();
                     let mut cpu = Self::cpu(arm);
                     cpu.note = format!(
                         "{} (auto: the only GPU adapter, {name}, is a software rasterizer, slower than \
@@ -154,9 +158,9 @@ impl Evaluator {
         // windows of WINDOW samples, evaluated in parallel pieces. At most WINDOW rows
         // (~50 MB) are held.
         const WINDOW: usize = 1 << 18;
-        let mut rows = try_rows(WINDOW.min(samples.max(WINDOW.min(sets.len() * samples))))?;
         if samples <= WINDOW {
-            let block = (WINDOW / samples).max(1);
+            let block = (WINDOW / samples).min(sets.len()).max(1);
+            let mut rows = try_rows(block * samples)?;
             for group in sets.chunks(block) {
                 let rows = &mut rows[..group.len() * samples];
                 let results = self.samples_into(plan, group, samples, rows)?;
@@ -167,19 +171,17 @@ impl Evaluator {
             return Ok(());
         }
         const PIECE: usize = 1 << 14;
+        let mut rows = try_rows(WINDOW)?;
         for &set in sets {
             for first in (0..samples).step_by(WINDOW) {
                 let rows = &mut rows[..WINDOW.min(samples - first)];
                 let result = rows
                     .par_chunks_mut(PIECE)
                     .enumerate()
-                    .map(|(i, piece)| {
-                        eval::samples_window_into(plan, set, &self.arm, samples, first + i * PIECE, piece)
-                    })
-                    .collect::<Vec<_>>()
-                    .into_iter()
-                    .find(|r| r.is_err())
-                    .unwrap_or(Ok(()));
+                    .try_for_each(|(i, piece)| {
+                        let k0 = first + i * PIECE;
+                        eval::samples_window_into(plan, set, &self.arm, samples, k0, piece)
+                    });
                 if result.is_err() {
                     rows.fill(Sample::default());
                 }

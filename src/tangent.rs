@@ -204,7 +204,11 @@ pub fn tangents(
                     });
                 }
             }
-            singular(spline(sec, EndCondition::Clamped(*start, *end)), rule, which)?
+            singular(
+                spline(sec, EndCondition::Clamped(*start, *end)),
+                rule,
+                which,
+            )?
         }
         TangentRule::Periodic => {
             if !closed {
@@ -374,13 +378,12 @@ enum EndCondition {
     Clamped(f64, f64),
 }
 
-/// A tridiagonal system: row i is `lower[i] x_{i-1} + diag[i] x_i + upper[i] x_{i+1} = rhs[i]`
-/// (`lower[0]` and `upper[n-1]` unused). O(n) time and memory.
+/// A tridiagonal matrix: row i is `lower[i] x_{i-1} + diag[i] x_i + upper[i] x_{i+1}`
+/// (`lower[0]` and `upper[n-1]` unused). Solves in O(n) time and memory.
 struct Tridiagonal {
     lower: Vec<f64>,
     diag: Vec<f64>,
     upper: Vec<f64>,
-    rhs: Vec<f64>,
 }
 
 /// Why a spline system has no solution (a pivot that is zero or not finite).
@@ -393,20 +396,15 @@ impl Tridiagonal {
             lower: vec![0.0; n],
             diag: vec![0.0; n],
             upper: vec![0.0; n],
-            rhs: vec![0.0; n],
         }
     }
 
     /// Gaussian elimination with partial pivoting (LAPACK's `dgtsv`): a row swap brings in a
     /// second superdiagonal, so it also solves SciPy's not-a-knot end rows, which are not
     /// diagonally dominant.
-    fn solve(self) -> std::result::Result<Vec<f64>, Singular> {
-        let Tridiagonal {
-            lower,
-            mut diag,
-            mut upper,
-            mut rhs,
-        } = self;
+    fn solve(&self, rhs: &[f64]) -> std::result::Result<Vec<f64>, Singular> {
+        let lower = &self.lower;
+        let (mut diag, mut upper, mut rhs) = (self.diag.clone(), self.upper.clone(), rhs.to_vec());
         let n = diag.len();
         let mut upper2 = vec![0.0; n];
         // Row i of the eliminated system is diag[i], upper[i], upper2[i] on columns i, i+1, i+2.
@@ -458,13 +456,13 @@ impl Tridiagonal {
 
 /// The interior rows of every C2 spline:
 /// `h_i m_{i-1} + 2 (h_{i-1} + h_i) m_i + h_{i-1} m_{i+1} = 3 (h_i d_{i-1} + h_{i-1} d_i)`.
-fn interior_rows(sec: &Secants, t: &mut Tridiagonal) {
+fn interior_rows(sec: &Secants, t: &mut Tridiagonal, rhs: &mut [f64]) {
     let (h, d) = (&sec.h, &sec.delta);
     for i in 1..h.len() {
         t.lower[i] = h[i];
         t.diag[i] = 2.0 * (h[i - 1] + h[i]);
         t.upper[i] = h[i - 1];
-        t.rhs[i] = 3.0 * (h[i] * d[i - 1] + h[i - 1] * d[i]);
+        rhs[i] = 3.0 * (h[i] * d[i - 1] + h[i - 1] * d[i]);
     }
 }
 
@@ -472,25 +470,26 @@ fn spline(sec: &Secants, ends: EndCondition) -> std::result::Result<Vec<f64>, Si
     let n = sec.segments() + 1;
     let d = &sec.delta;
     let mut t = Tridiagonal::zeros(n);
-    interior_rows(sec, &mut t);
+    let mut rhs = vec![0.0; n];
+    interior_rows(sec, &mut t, &mut rhs);
     match ends {
         EndCondition::Natural => {
             // y'' = 0 at both ends.
             t.diag[0] = 2.0;
             t.upper[0] = 1.0;
-            t.rhs[0] = 3.0 * d[0];
+            rhs[0] = 3.0 * d[0];
             t.lower[n - 1] = 1.0;
             t.diag[n - 1] = 2.0;
-            t.rhs[n - 1] = 3.0 * d[n - 2];
+            rhs[n - 1] = 3.0 * d[n - 2];
         }
         EndCondition::Clamped(start, end) => {
             t.diag[0] = 1.0;
-            t.rhs[0] = start;
+            rhs[0] = start;
             t.diag[n - 1] = 1.0;
-            t.rhs[n - 1] = end;
+            rhs[n - 1] = end;
         }
     }
-    t.solve()
+    t.solve(&rhs)
 }
 
 /// SciPy's `CubicSpline(bc_type="not-a-knot")`, with its special cases: two knots give the line,
@@ -508,18 +507,19 @@ fn not_a_knot(sec: &Secants) -> std::result::Result<Vec<f64>, Singular> {
         _ => {}
     }
     let mut t = Tridiagonal::zeros(n);
-    interior_rows(sec, &mut t);
+    let mut rhs = vec![0.0; n];
+    interior_rows(sec, &mut t, &mut rhs);
     let w = h[0] + h[1];
     t.diag[0] = h[1];
     t.upper[0] = w;
-    t.rhs[0] = ((h[0] + 2.0 * w) * h[1] * d[0] + h[0] * h[0] * d[1]) / w;
+    rhs[0] = ((h[0] + 2.0 * w) * h[1] * d[0] + h[0] * h[0] * d[1]) / w;
     let w = h[segs - 1] + h[segs - 2];
     t.lower[n - 1] = w;
     t.diag[n - 1] = h[segs - 2];
-    t.rhs[n - 1] = (h[segs - 1] * h[segs - 1] * d[segs - 2]
+    rhs[n - 1] = (h[segs - 1] * h[segs - 1] * d[segs - 2]
         + (2.0 * w + h[segs - 1]) * h[segs - 2] * d[segs - 1])
         / w;
-    t.solve()
+    t.solve(&rhs)
 }
 
 /// Periodic C2 spline: knot n-1 is knot 0, so the unknowns are m_0..m_{n-2} and every row is an
@@ -529,16 +529,16 @@ fn periodic(sec: &Secants) -> std::result::Result<Vec<f64>, Singular> {
     let (h, d) = (&sec.h, &sec.delta);
     let k = h.len();
     let mut t = Tridiagonal::zeros(k);
+    let mut rhs = vec![0.0; k];
     // Corner coefficients: row 0 on m_{k-1}, row k-1 on m_0.
     let (mut corner_lo, mut corner_hi) = (0.0, 0.0);
     for i in 0..k {
         let p = (i + k - 1) % k;
         t.diag[i] += 2.0 * (h[p] + h[i]);
-        t.rhs[i] = 3.0 * (h[i] * d[p] + h[p] * d[i]);
-        // Neighbour coefficients; with k <= 2 the cyclic neighbours are ordinary ones (or the
-        // knot itself), so they fold into the band.
-        let (prev, next) = (h[i], h[p]);
-        for (col, coef) in [(p, prev), ((i + 1) % k, next)] {
+        rhs[i] = 3.0 * (h[i] * d[p] + h[p] * d[i]);
+        // Coefficients of m_p (h_i) and m_{i+1} (h_p); with k <= 2 the cyclic neighbours are
+        // ordinary ones (or the knot itself), so they fold into the band.
+        for (col, coef) in [(p, h[i]), ((i + 1) % k, h[p])] {
             match col {
                 c if c == i => t.diag[i] += coef,
                 c if c + 1 == i => t.lower[i] += coef,
@@ -549,29 +549,18 @@ fn periodic(sec: &Secants) -> std::result::Result<Vec<f64>, Singular> {
         }
     }
     let mut m = if corner_hi == 0.0 && corner_lo == 0.0 {
-        t.solve()?
+        t.solve(&rhs)?
     } else {
-        // A = T + u v^T with u = (gamma, 0.., corner_lo), v = (1, 0.., corner_hi / gamma).
+        // A = T' + u v^T with T' = T less the corner terms' diagonal share,
+        // u = (gamma, 0.., corner_lo), v = (1, 0.., corner_hi / gamma).
         let gamma = -t.diag[0];
-        let mut t2 = Tridiagonal {
-            lower: t.lower.clone(),
-            diag: t.diag.clone(),
-            upper: t.upper.clone(),
-            rhs: vec![0.0; k],
-        };
-        t2.diag[0] -= gamma;
-        t2.diag[k - 1] -= corner_lo * corner_hi / gamma;
+        t.diag[0] -= gamma;
+        t.diag[k - 1] -= corner_lo * corner_hi / gamma;
         let mut u = vec![0.0; k];
         u[0] = gamma;
         u[k - 1] = corner_lo;
-        let y = Tridiagonal {
-            rhs: t.rhs.clone(),
-            lower: t2.lower.clone(),
-            diag: t2.diag.clone(),
-            upper: t2.upper.clone(),
-        }
-        .solve()?;
-        let z = Tridiagonal { rhs: u, ..t2 }.solve()?;
+        let y = t.solve(&rhs)?;
+        let z = t.solve(&u)?;
         let vy = y[0] + corner_hi / gamma * y[k - 1];
         let vz = z[0] + corner_hi / gamma * z[k - 1];
         let denom = 1.0 + vz;

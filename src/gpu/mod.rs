@@ -359,15 +359,23 @@ impl GpuEvaluator {
         let all: Vec<usize> = (0..plan.len()).collect();
         let chunks = self.chunks(plan, &all, per_set, (0, block));
         let mut out: Vec<Summary> = Vec::with_capacity(plan.len());
-        self.run(plan, arm, samples, Kernel::Summary, chunks, |chunk, bytes| {
-            let parts: &[GpuPartial] = bytemuck::cast_slice(&bytes[..chunk.sets.len() * per_set as usize]);
-            for (&set, p) in chunk.sets.iter().zip(parts.chunks(blocks)) {
-                out.push(match plan.status(set) {
-                    Some(e) => Summary::invalid(e),
-                    None => partials_to_accumulator(p).finish(plan, set, arm),
-                });
-            }
-        })?;
+        self.run(
+            plan,
+            arm,
+            samples,
+            Kernel::Summary,
+            chunks,
+            |chunk, bytes| {
+                let parts: &[GpuPartial] =
+                    bytemuck::cast_slice(&bytes[..chunk.sets.len() * per_set as usize]);
+                for (&set, p) in chunk.sets.iter().zip(parts.chunks(blocks)) {
+                    out.push(match plan.status(set) {
+                        Some(e) => Summary::invalid(e),
+                        None => partials_to_accumulator(p).finish(plan, set, arm),
+                    });
+                }
+            },
+        )?;
         Ok(out)
     }
 
@@ -389,13 +397,11 @@ impl GpuEvaluator {
             });
         }
         let mut results: Vec<Result<()>> = Vec::with_capacity(sets.len());
-        let mut row = 0;
         self.samples_for_each(plan, sets, arm, samples, |_, first, rows, result| {
             if first == 0 {
                 results.push(Ok(()));
-                row += 1;
             }
-            let base = (row - 1) * samples + first;
+            let base = (results.len() - 1) * samples + first;
             out[base..base + rows.len()].copy_from_slice(rows);
             let last = results.last_mut().expect("one entry per set");
             if last.is_ok() {
@@ -440,7 +446,8 @@ impl GpuEvaluator {
                 })
                 .collect()
         };
-        let mut rows = vec![Sample::default(); chunks.iter().map(|c| c.window.1).max().unwrap_or(0)];
+        let mut rows =
+            vec![Sample::default(); chunks.iter().map(|c| c.window.1).max().unwrap_or(0)];
         self.run(plan, arm, samples, Kernel::Dense, chunks, |chunk, bytes| {
             let (first, len) = chunk.window;
             let rows = &mut rows[..len];
@@ -461,7 +468,13 @@ impl GpuEvaluator {
 
     /// Splits `sets` into chunks whose output (`per_set` bytes a set) and segment table fit
     /// one chunk's buffers; every chunk covers the samples `window` of its sets.
-    fn chunks(&self, plan: &Plan, sets: &[usize], per_set: u64, window: (usize, usize)) -> Vec<Chunk> {
+    fn chunks(
+        &self,
+        plan: &Plan,
+        sets: &[usize],
+        per_set: u64,
+        window: (usize, usize),
+    ) -> Vec<Chunk> {
         let seg_bytes = std::mem::size_of::<GpuSegment>() as u64;
         let set_bytes = std::mem::size_of::<GpuSet>() as u64;
         let empty = || Chunk {
@@ -832,7 +845,6 @@ fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
         phi_max: m[10],
     })
 }
-
 
 /// The largest `|dphi/du|` over the segments of set `set` (rad per unit of the local
 /// coordinate u, sampled at 17 points a segment): how strongly phi reacts to an error in u.
