@@ -29,19 +29,29 @@ fn method(c: u64) -> (Rules, RadialLaw, TimeLaw, bool) {
     let (rule, law) = rules[(c % rules.len() as u64) as usize].clone();
     let closed = matches!(rule, TangentRule::Periodic) || c % 3 == 1;
     let time = if c % 2 == 0 {
-        TimeLaw::ConstantRate { omega: 0.5 + (c % 5) as f64 * 0.4 }
+        TimeLaw::ConstantRate {
+            omega: 0.5 + (c % 5) as f64 * 0.4,
+        }
     } else {
-        TimeLaw::RestToRest { duration: 2.0 + (c % 4) as f64 }
+        TimeLaw::RestToRest {
+            duration: 2.0 + (c % 4) as f64,
+        }
     };
     (Rules::both(rule), law, time, closed)
 }
 
 fn main() {
-    let sets: u64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1_000_000);
+    let sets: u64 = std::env::args()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1_000_000);
     let arm = Arm::default();
     let cpu = Evaluator::cpu(arm);
     let gpu = Evaluator::new(gnomon::BackendChoice::Gpu, arm).expect("a GPU adapter");
-    println!("soak: {sets} sets x {SAMPLES} samples; GPU: {}", gpu.describe());
+    println!(
+        "soak: {sets} sets x {SAMPLES} samples; GPU: {}",
+        gpu.describe()
+    );
     let (mut nan_rows, mut panics, mut ok, mut widened) = (0u64, 0u64, 0u64, 0u64);
     let mut invalid: BTreeMap<String, u64> = BTreeMap::new();
     let mut worst: BTreeMap<&'static str, (f64, u64)> = BTreeMap::new();
@@ -77,9 +87,23 @@ fn main() {
         };
         for (k, (c, g)) in cs.iter().zip(&gs).enumerate() {
             if c.status != g.status {
-                let e = invalid.entry(format!("cpu {} / gpu {}", c.status.label(), g.status.label())).or_default();
+                let e = invalid
+                    .entry(format!(
+                        "cpu {} / gpu {}",
+                        c.status.label(),
+                        g.status.label()
+                    ))
+                    .or_default();
                 if *e == 0 {
-                    println!("first status mismatch: set {} ({:?} {:?} {:?}): cpu {}, gpu {}", ids[k], rules.polar, law, time, c.status.message(), g.status.message());
+                    println!(
+                        "first status mismatch: set {} ({:?} {:?} {:?}): cpu {}, gpu {}",
+                        ids[k],
+                        rules.polar,
+                        law,
+                        time,
+                        c.status.message(),
+                        g.status.message()
+                    );
                 }
                 *e += 1;
                 continue;
@@ -97,10 +121,18 @@ fn main() {
             for ((name, cv), (_, gv)) in c.fields().iter().zip(g.fields().iter()) {
                 if let (Value::Real(a), Value::Real(b)) = (cv, gv) {
                     // l_min, l_max relative to the set's largest |l| (as the GPU tests).
-                    let scale = if name.starts_with("l_") { c.l_min.abs().max(c.l_max.abs()) } else { a.abs() };
+                    let scale = if name.starts_with("l_") {
+                        c.l_min.abs().max(c.l_max.abs())
+                    } else {
+                        a.abs()
+                    };
                     let e = (a - b).abs() / scale.max(1e-12) / (tolerance(name) * f);
                     // Sets whose l stays in reach (what the GPU targets promise) and the rest.
-                    let key: &'static str = if c.l_in_reach { name } else { Box::leak(format!("{name} (out of reach)").into_boxed_str()) };
+                    let key: &'static str = if c.l_in_reach {
+                        name
+                    } else {
+                        Box::leak(format!("{name} (out of reach)").into_boxed_str())
+                    };
                     let w = worst.entry(key).or_insert((0.0, 0));
                     if e > w.0 {
                         *w = (e, ids[k]);
@@ -123,7 +155,9 @@ fn main() {
 }
 
 fn finite(s: &Summary) -> bool {
-    s.fields().iter().all(|(_, v)| !matches!(v, Value::Real(x) if !x.is_finite()))
+    s.fields()
+        .iter()
+        .all(|(_, v)| !matches!(v, Value::Real(x) if !x.is_finite()))
 }
 
 /// The summary tolerances of the GPU tests (relative): power and energy 5e-5 (Q . q_d cancels),

@@ -148,7 +148,11 @@ pub struct ArmSpec {
 impl From<ArmSpec> for Arm {
     fn from(a: ArmSpec) -> Self {
         let d = Arm::default();
-        let (l1, l2, l3) = (a.l1.unwrap_or(d.l1), a.l2.unwrap_or(d.l2), a.l3.unwrap_or(d.l3));
+        let (l1, l2, l3) = (
+            a.l1.unwrap_or(d.l1),
+            a.l2.unwrap_or(d.l2),
+            a.l3.unwrap_or(d.l3),
+        );
         let [mc, mg, ms] = DEFAULT_MASSES;
         let [rc, rg, rs] = DEFAULT_RADII;
         let column = BodySpec {

@@ -254,25 +254,33 @@ fn recover(partial: &Path, sweep: &Sweep, schema: &[table::Column]) -> Result<u6
             .next();
         let rec = match rec {
             Some(Ok(r)) => r,
-            _ => return Err(bad(format!("line {}: not a CSV row: remove the file to start over", rows + 2))),
+            _ => {
+                return Err(bad(format!(
+                    "line {}: not a CSV row: remove the file to start over",
+                    rows + 2
+                )))
+            }
         };
         check_row(&rec, schema).map_err(|m| {
-            bad(format!("line {}: {m}: the partial file was changed; remove it to start over", rows + 2))
+            bad(format!(
+                "line {}: {m}: the partial file was changed; remove it to start over",
+                rows + 2
+            ))
         })?;
         let key: u64 = rec[0].parse().expect("checked by check_row");
         match expected.next().map(|i| sweep.id(i)) {
             Some(want) if want == key => {}
             Some(want) => {
                 return Err(bad(format!(
-                    "row {} is for set {key}, this sweep expects set {want}: remove it to start over",
-                    rows + 1
-                )))
+                "row {} is for set {key}, this sweep expects set {want}: remove it to start over",
+                rows + 1
+            )))
             }
             None => {
                 return Err(bad(format!(
-                    "row {} is for set {key}, past the last set of this sweep: remove it to start over",
-                    rows + 1
-                )))
+                "row {} is for set {key}, past the last set of this sweep: remove it to start over",
+                rows + 1
+            )))
             }
         }
         rows += 1;
@@ -470,7 +478,11 @@ fn finish(
 /// present and finite (an invalid row's floats are empty).
 fn check_row(rec: &csv::StringRecord, schema: &[table::Column]) -> std::result::Result<(), String> {
     if rec.len() != schema.len() {
-        return Err(format!("{} fields, a summary row has {}", rec.len(), schema.len()));
+        return Err(format!(
+            "{} fields, a summary row has {}",
+            rec.len(),
+            schema.len()
+        ));
     }
     let status = &rec[1];
     if !table::STATUS_CODES.contains(&status) {
@@ -485,7 +497,11 @@ fn check_row(rec: &csv::StringRecord, schema: &[table::Column]) -> std::result::
             Kind::Str => true,
         };
         if !ok {
-            return Err(format!("{} = `{field}` is not valid for a{} row", c.name, if status == "ok" { "n ok" } else { "n invalid" }));
+            return Err(format!(
+                "{} = `{field}` is not valid for a{} row",
+                c.name,
+                if status == "ok" { "n ok" } else { "n invalid" }
+            ));
         }
     }
     Ok(())

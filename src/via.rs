@@ -83,15 +83,13 @@ impl ViaPoints {
         let rad = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect();
         // Errors quote the values as given, in degrees.
         Self::new(rad(theta_deg), rad(phi_deg), l.to_vec()).map_err(|e| match e {
-            GnomonError::ThetaNotIncreasing { set, index, .. } => {
-                GnomonError::ThetaNotIncreasing {
-                    set,
-                    index,
-                    previous: theta_deg[index - 1],
-                    value: theta_deg[index],
-                    unit: AngleUnit::Deg,
-                }
-            }
+            GnomonError::ThetaNotIncreasing { set, index, .. } => GnomonError::ThetaNotIncreasing {
+                set,
+                index,
+                previous: theta_deg[index - 1],
+                value: theta_deg[index],
+                unit: AngleUnit::Deg,
+            },
             GnomonError::PhiOutOfRange { set, index, .. } => GnomonError::PhiOutOfRange {
                 set,
                 index,
@@ -99,10 +97,7 @@ impl ViaPoints {
                 unit: AngleUnit::Deg,
             },
             GnomonError::NonFinite {
-                set,
-                index,
-                field,
-                ..
+                set, index, field, ..
             } if field != "l" => GnomonError::NonFinite {
                 set,
                 index,

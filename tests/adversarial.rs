@@ -58,8 +58,15 @@ fn invalid_rows_have_missing_floats_not_zeros() {
     for ext in ["csv", "parquet", "npy"] {
         let out = dir.path().join(format!("s.{ext}"));
         let o = gnomon(&[
-            "sweep", "--input", table.to_str().unwrap(), "--backend", "cpu", "--samples", "20",
-            "--out", out.to_str().unwrap(),
+            "sweep",
+            "--input",
+            table.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--samples",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
         match ext {
@@ -75,10 +82,11 @@ fn invalid_rows_have_missing_floats_not_zeros() {
             "parquet" => {
                 use arrow_array::{cast::AsArray, Array};
                 let f = std::fs::File::open(&out).unwrap();
-                let mut r = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
-                    .unwrap()
-                    .build()
-                    .unwrap();
+                let mut r =
+                    parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f)
+                        .unwrap()
+                        .build()
+                        .unwrap();
                 let b = r.next().unwrap().unwrap();
                 let e = b.column_by_name("energy").unwrap();
                 let e = e.as_primitive::<arrow_array::types::Float64Type>();
@@ -103,28 +111,72 @@ fn the_same_file_twice_is_refused_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let j = write(dir.path(), "j.json", &job(""));
     let x = dir.path().join("x.csv");
-    let o = gnomon(&["eval", "--job", j.to_str().unwrap(), "--out", x.to_str().unwrap(), "--summary", x.to_str().unwrap()]);
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        j.to_str().unwrap(),
+        "--out",
+        x.to_str().unwrap(),
+        "--summary",
+        x.to_str().unwrap(),
+    ]);
     assert_refused(&o, &["--summary", "one file"]);
     assert!(!x.exists());
     // An output over the job itself, spelled differently.
     let jc = write(dir.path(), "j.csv", &job(""));
     let same = dir.path().join(".").join("j.csv");
-    let o = gnomon(&["eval", "--job", jc.to_str().unwrap(), "--summary", same.to_str().unwrap()]);
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        jc.to_str().unwrap(),
+        "--summary",
+        same.to_str().unwrap(),
+    ]);
     assert_refused(&o, &["--job", "one file"]);
-    assert_eq!(std::fs::read_to_string(&jc).unwrap(), job(""), "the job is untouched");
+    assert_eq!(
+        std::fs::read_to_string(&jc).unwrap(),
+        job(""),
+        "the job is untouched"
+    );
     // A sweep over its own input table.
-    let t = write(dir.path(), "t.csv", "set,theta,phi,l\n0,0,20,0.7\n0,50,35,1.2\n");
-    let o = gnomon(&["sweep", "--input", t.to_str().unwrap(), "--out", t.to_str().unwrap(), "--backend", "cpu"]);
+    let t = write(
+        dir.path(),
+        "t.csv",
+        "set,theta,phi,l\n0,0,20,0.7\n0,50,35,1.2\n",
+    );
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        t.to_str().unwrap(),
+        "--out",
+        t.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
     assert_refused(&o, &["--input", "one file"]);
-    assert!(std::fs::read_to_string(&t).unwrap().starts_with("set,theta"));
+    assert!(std::fs::read_to_string(&t)
+        .unwrap()
+        .starts_with("set,theta"));
 }
 
 #[test]
 fn interleaved_set_ids_are_an_error_naming_the_line() {
     let dir = tempfile::tempdir().unwrap();
-    let t = write(dir.path(), "t.csv", "set,theta,phi,l\n0,0,20,0.7\n1,0,20,0.7\n0,50,35,1.2\n1,50,35,1.2\n");
+    let t = write(
+        dir.path(),
+        "t.csv",
+        "set,theta,phi,l\n0,0,20,0.7\n1,0,20,0.7\n0,50,35,1.2\n1,50,35,1.2\n",
+    );
     let out = dir.path().join("s.csv");
-    let o = gnomon(&["sweep", "--input", t.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"]);
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        t.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ]);
     assert_refused(&o, &["line 4", "set 0 appears again"]);
     assert!(!out.exists());
 }
@@ -133,7 +185,19 @@ fn interleaved_set_ids_are_an_error_naming_the_line() {
 fn resume_with(edit: impl Fn(&str) -> String) -> Output {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("s.csv");
-    let base = ["sweep", "--sets", "200", "--seed", "3", "--samples", "20", "--backend", "cpu", "--chunk", "97"];
+    let base = [
+        "sweep",
+        "--sets",
+        "200",
+        "--seed",
+        "3",
+        "--samples",
+        "20",
+        "--backend",
+        "cpu",
+        "--chunk",
+        "97",
+    ];
     let mut args = base.to_vec();
     args.extend(["--stop-after-chunks", "1", "--out", out.to_str().unwrap()]);
     let o = gnomon(&args);
@@ -146,7 +210,11 @@ fn resume_with(edit: impl Fn(&str) -> String) -> Output {
     let o = gnomon(&args);
     if o.status.success() {
         // Only the 103 sets of this run count in the rate line.
-        assert!(stderr(&o).contains("103 sets in") && stderr(&o).contains("97 kept"), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("103 sets in") && stderr(&o).contains("97 kept"),
+            "{}",
+            stderr(&o)
+        );
     } else {
         assert!(!out.exists());
     }
@@ -198,7 +266,10 @@ fn sweeps_whose_every_row_would_be_invalid_are_refused() {
         (vec!["--theta-step", "0:0"], "--theta-step"),
         (vec!["--phi", "10:95"], "--phi"),
         (vec!["--tangents", "natural"], "--radial theta"),
-        (vec!["--tangents", "periodic", "--radial", "theta"], "--closed"),
+        (
+            vec!["--tangents", "periodic", "--radial", "theta"],
+            "--closed",
+        ),
         (vec!["--tangents", "given"], "job file"),
         (vec!["--tangents", "clamped"], "job file"),
     ] {
@@ -208,7 +279,10 @@ fn sweeps_whose_every_row_would_be_invalid_are_refused() {
         assert!(!out.exists() && !dir.path().join("s.csv.partial.csv").exists());
     }
     let j = write(dir.path(), "j.json", r#"{"sets": []}"#);
-    assert_refused(&gnomon(&["eval", "--job", j.to_str().unwrap()]), &["`sets` is empty"]);
+    assert_refused(
+        &gnomon(&["eval", "--job", j.to_str().unwrap()]),
+        &["`sets` is empty"],
+    );
 }
 
 #[test]
@@ -226,7 +300,9 @@ fn every_arm_field_is_optional_and_inertias_follow_the_masses() {
     // A given inertia wins; an unknown field is still an error.
     let j = Job::parse(&job(r#""arm": {"column": {"izz": 0.5}},"#)).unwrap();
     assert_eq!(j.arm.column.izz, 0.5);
-    assert!(Job::parse(&job(r#""arm": {"guide": {"masss": 3}},"#)).unwrap_err().contains("masss"));
+    assert!(Job::parse(&job(r#""arm": {"guide": {"masss": 3}},"#))
+        .unwrap_err()
+        .contains("masss"));
 }
 
 #[test]
@@ -236,27 +312,42 @@ fn messages_say_what_is_wrong_in_the_input_s_terms() {
         let j = write(dir.path(), "j.json", text);
         gnomon(&["eval", "--job", j.to_str().unwrap()])
     };
-    assert_refused(&run(&job(r#""tangents": {"polar": "pchip"},"#)), &["`radial` is missing"]);
+    assert_refused(
+        &run(&job(r#""tangents": {"polar": "pchip"},"#)),
+        &["`radial` is missing"],
+    );
     assert_refused(&run("[1, 2]"), &["a job file is one JSON object"]);
     let with = |set: &str| format!(r#"{{"sets": [{set}]}}"#);
     assert_refused(
-        &run(&with(r#"{"theta": [0, 50], "phi": [20, 35], "l": [1, 1], "polar_tangents": [0, 0]}"#)),
+        &run(&with(
+            r#"{"theta": [0, 50], "phi": [20, 35], "l": [1, 1], "polar_tangents": [0, 0]}"#,
+        )),
         &["polar_tangents are given", "`pchip` does not use them"],
     );
     assert_refused(
         &run(&with(r#"{"theta": [10, 5], "phi": [20, 35], "l": [1, 1]}"#)),
         &["theta = 5 deg", "previous 10 deg"],
     );
-    let o = run(&with(r#"{"theta": [0, 5], "phi": [20, 1e308], "l": [1, 1]}"#));
+    let o = run(&with(
+        r#"{"theta": [0, 5], "phi": [20, 1e308], "l": [1, 1]}"#,
+    ));
     assert_refused(&o, &["phi = 1e308 deg"]);
     assert!(stderr(&o).len() < 200, "{}", stderr(&o));
-    let o = run(&job(r#""time": {"law": "constant-rate", "omega": 1e-300},"#));
+    let o = run(&job(
+        r#""time": {"law": "constant-rate", "omega": 1e-300},"#,
+    ));
     assert_refused(&o, &["duration", "omega"]);
     assert!(!stderr(&o).contains("NaN"));
     // pi/2 - 1 ulp: refused by the one validation both backends share.
-    let o = run(r#"{"angles": "rad", "sets": [{"theta": [0, 1], "phi": [0.1, 1.5707963267948963], "l": [1, 1]}]}"#);
+    let o = run(
+        r#"{"angles": "rad", "sets": [{"theta": [0, 1], "phi": [0.1, 1.5707963267948963], "l": [1, 1]}]}"#,
+    );
     assert_refused(&o, &["via-point 1", "f32"]);
-    let via = gnomon::ViaPoints::new(vec![0.0, 1.0], vec![0.1, gnomon::via::PHI_MAX], vec![1.0, 1.0]);
+    let via = gnomon::ViaPoints::new(
+        vec![0.0, 1.0],
+        vec![0.1, gnomon::via::PHI_MAX],
+        vec![1.0, 1.0],
+    );
     assert!(via.is_ok(), "the largest accepted phi is accepted");
     assert!(gnomon::via::PHI_MAX < std::f64::consts::FRAC_PI_2);
     assert!(((gnomon::via::PHI_MAX as f32).next_up() as f64) > std::f64::consts::FRAC_PI_2);
@@ -265,10 +356,22 @@ fn messages_say_what_is_wrong_in_the_input_s_terms() {
 #[test]
 fn eval_streams_a_long_set_in_bounded_memory_and_leaves_nothing_on_failure() {
     let dir = tempfile::tempdir().unwrap();
-    let j = write(dir.path(), "j.json", &format!(r#"{{"samples": 1000000, "sets": [{SET}]}}"#));
+    let j = write(
+        dir.path(),
+        "j.json",
+        &format!(r#"{{"samples": 1000000, "sets": [{SET}]}}"#),
+    );
     let out = dir.path().join("d.npy");
     let child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
-        .args(["eval", "--job", j.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+        .args([
+            "eval",
+            "--job",
+            j.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            "cpu",
+        ])
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
@@ -287,10 +390,22 @@ fn eval_streams_a_long_set_in_bounded_memory_and_leaves_nothing_on_failure() {
 fn signals_during_eval_remove_every_temporary() {
     for (signal, ext) in [("INT", "csv"), ("TERM", "npz"), ("TERM", "npy")] {
         let dir = tempfile::tempdir().unwrap();
-        let j = write(dir.path(), "j.json", &format!(r#"{{"samples": 20000000, "sets": [{SET}]}}"#));
+        let j = write(
+            dir.path(),
+            "j.json",
+            &format!(r#"{{"samples": 20000000, "sets": [{SET}]}}"#),
+        );
         let out = dir.path().join(format!("d.{ext}"));
         let child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
-            .args(["eval", "--job", j.to_str().unwrap(), "--out", out.to_str().unwrap(), "--backend", "cpu"])
+            .args([
+                "eval",
+                "--job",
+                j.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                "--backend",
+                "cpu",
+            ])
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
@@ -301,10 +416,17 @@ fn signals_during_eval_remove_every_temporary() {
         }
         assert!(!leftovers(dir.path()).is_empty(), "no temporary appeared");
         std::thread::sleep(std::time::Duration::from_millis(300));
-        Command::new("kill").args([&format!("-{signal}"), &child.id().to_string()]).status().unwrap();
+        Command::new("kill")
+            .args([&format!("-{signal}"), &child.id().to_string()])
+            .status()
+            .unwrap();
         let o = child.wait_with_output().unwrap();
         assert_eq!(o.status.code(), Some(130), "{signal}: {}", stderr(&o));
-        assert!(leftovers(dir.path()).is_empty(), "{signal} {ext}: {:?}", leftovers(dir.path()));
+        assert!(
+            leftovers(dir.path()).is_empty(),
+            "{signal} {ext}: {:?}",
+            leftovers(dir.path())
+        );
         assert!(!out.exists());
     }
 }

@@ -191,7 +191,10 @@ fn eval_without_outputs_prints_the_summary() {
     // Two sets: a table with a header and one line each; the rest-to-rest law gives T = 4 s.
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 3, "{text}");
-    assert!(lines[0].contains("energy/J") && lines[1].contains("4.0000"), "{text}");
+    assert!(
+        lines[0].contains("energy/J") && lines[1].contains("4.0000"),
+        "{text}"
+    );
     // One set: the block `paper` prints.
     let one = JOB.replace(
         r#",
@@ -201,7 +204,10 @@ fn eval_without_outputs_prints_the_summary() {
     let job = write(dir.path(), "one.json", &one);
     let o = gnomon(&["eval", "--job", job.to_str().unwrap()]);
     let text = String::from_utf8(o.stdout).unwrap();
-    assert!(text.contains("summary:") && text.contains("4.0000 s"), "{text}");
+    assert!(
+        text.contains("summary:") && text.contains("4.0000 s"),
+        "{text}"
+    );
 }
 
 #[test]

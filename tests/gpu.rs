@@ -701,7 +701,11 @@ fn auto_takes_the_cpu_over_a_software_adapter() {
     let e = gnomon::Evaluator::new(gnomon::BackendChoice::Auto, Arm::default()).unwrap();
     assert_eq!(e.is_gpu(), !software, "{}", e.describe());
     if software {
-        assert!(e.describe().contains("software rasterizer"), "{}", e.describe());
+        assert!(
+            e.describe().contains("software rasterizer"),
+            "{}",
+            e.describe()
+        );
     }
 }
 
@@ -719,16 +723,34 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
     let g = gpu();
     let arm = Arm::default();
     let mut cases: Vec<(String, Vec<f64>, Vec<f64>)> = vec![
-        ("89/2/89/2".into(), vec![89.0, 2.0, 89.0, 2.0, 89.0], vec![0.8, 1.0, 1.2, 0.9, 1.1]),
-        ("zigzag 10/80".into(), vec![10.0, 80.0, 10.0, 80.0, 10.0, 80.0], vec![0.7, 1.2, 0.8, 1.1, 0.9, 1.0]),
-        ("85 flat".into(), vec![85.0, 86.0, 84.0, 85.5, 85.0], vec![1.0, 1.1, 0.9, 1.0, 1.2]),
+        (
+            "89/2/89/2".into(),
+            vec![89.0, 2.0, 89.0, 2.0, 89.0],
+            vec![0.8, 1.0, 1.2, 0.9, 1.1],
+        ),
+        (
+            "zigzag 10/80".into(),
+            vec![10.0, 80.0, 10.0, 80.0, 10.0, 80.0],
+            vec![0.7, 1.2, 0.8, 1.1, 0.9, 1.0],
+        ),
+        (
+            "85 flat".into(),
+            vec![85.0, 86.0, 84.0, 85.5, 85.0],
+            vec![1.0, 1.1, 0.9, 1.0, 1.2],
+        ),
     ];
     // Random zigzags between [0, 5] and [80, 89.9] deg, l inside the reach.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     for c in 0..40 {
         let n = rng.random_range(3..10);
         let phi = (0..n)
-            .map(|i| if (i + c) % 2 == 0 { rng.random_range(0.0..5.0) } else { rng.random_range(80.0..89.9) })
+            .map(|i| {
+                if (i + c) % 2 == 0 {
+                    rng.random_range(0.0..5.0)
+                } else {
+                    rng.random_range(80.0..89.9)
+                }
+            })
             .collect();
         let l = (0..n).map(|_| rng.random_range(0.7..1.25)).collect();
         cases.push((format!("random zigzag {c}"), phi, l));
@@ -738,7 +760,10 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
     for (name, phi, l) in cases {
         let theta: Vec<f64> = (0..phi.len()).map(|i| 40.0 * i as f64).collect();
         let via = ViaPoints::from_degrees(&theta, &phi, &l).unwrap();
-        for (rules, law) in [(Rules::default(), RadialLaw::Phi), (Rules::default(), RadialLaw::Theta)] {
+        for (rules, law) in [
+            (Rules::default(), RadialLaw::Phi),
+            (Rules::default(), RadialLaw::Theta),
+        ] {
             for time in [RATE, REST] {
                 let plan = Plan::single(&via, &rules, law, time).unwrap();
                 let cpu = eval::samples(&plan, 0, &arm, 2000).unwrap();
@@ -746,7 +771,9 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
                     continue; // pchip does not overshoot: never taken, kept for other rules
                 }
                 let mut rows = vec![Sample::default(); 2000];
-                g.samples_into(&plan, &[0], &arm, 2000, &mut rows).unwrap()[0].clone().unwrap();
+                g.samples_into(&plan, &[0], &arm, 2000, &mut rows).unwrap()[0]
+                    .clone()
+                    .unwrap();
                 let e = errors(&rows, &cpu);
                 // The ordinary targets, widened by the set's conditioning where phi turns fast
                 // through small R (gpu::tolerance_factor: 1 for ordinary sets).

@@ -52,7 +52,8 @@ fn dense(rule: &TangentRule, s: &Secants) -> Vec<f64> {
             b[0] = ((h[0] + 2.0 * w) * h[1] * d[0] + h[0] * h[0] * d[1]) / w;
             let w = h[k - 1] + h[k - 2];
             (a[(k, k - 1)], a[(k, k)]) = (w, h[k - 2]);
-            b[k] = (h[k - 1] * h[k - 1] * d[k - 2] + (2.0 * w + h[k - 1]) * h[k - 2] * d[k - 1]) / w;
+            b[k] =
+                (h[k - 1] * h[k - 1] * d[k - 2] + (2.0 * w + h[k - 1]) * h[k - 2] * d[k - 1]) / w;
         }
         _ => unreachable!(),
     }
@@ -94,7 +95,10 @@ proptest! {
 #[test]
 fn a_singular_spline_system_is_an_error_not_zero_tangents() {
     // Steps +1, -1 make the natural system [[2,1,0],[-1,0,1],[0,1,2]] singular (det 0).
-    let s = Secants { h: vec![1.0, -1.0], delta: vec![1.0, 2.0] };
+    let s = Secants {
+        h: vec![1.0, -1.0],
+        delta: vec![1.0, 2.0],
+    };
     let e = tangents(&TangentRule::Natural, &s, false, Interpolant::Radial).unwrap_err();
     assert_eq!(e.kind(), "singular-spline", "{e}");
 }
@@ -104,10 +108,20 @@ fn a_natural_spline_through_100_000_via_points_is_planned() {
     // A dense solve would need 80 GB here; the banded one is O(n).
     let n = 100_000;
     let theta: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
-    let phi: Vec<f64> = (0..n).map(|i| 0.4 + 0.2 * (i as f64 * 0.37).sin()).collect();
-    let l: Vec<f64> = (0..n).map(|i| 1.0 + 0.2 * (i as f64 * 0.11).cos()).collect();
+    let phi: Vec<f64> = (0..n)
+        .map(|i| 0.4 + 0.2 * (i as f64 * 0.37).sin())
+        .collect();
+    let l: Vec<f64> = (0..n)
+        .map(|i| 1.0 + 0.2 * (i as f64 * 0.11).cos())
+        .collect();
     let via = ViaPoints::new(theta, phi, l).unwrap();
-    let plan = Plan::single(&via, &Rules::both(TangentRule::Natural), RadialLaw::Theta, TimeLaw::default()).unwrap();
+    let plan = Plan::single(
+        &via,
+        &Rules::both(TangentRule::Natural),
+        RadialLaw::Theta,
+        TimeLaw::default(),
+    )
+    .unwrap();
     assert_eq!(plan.segments_of(0).len(), n - 1);
 }
 
@@ -116,17 +130,50 @@ fn json() -> impl Strategy<Value = serde_json::Value> {
     let leaf = prop_oneof![
         Just(serde_json::Value::Null),
         any::<bool>().prop_map(serde_json::Value::Bool),
-        any::<f64>().prop_filter("JSON numbers are finite", |x| x.is_finite()).prop_map(|x| serde_json::json!(x)),
+        any::<f64>()
+            .prop_filter("JSON numbers are finite", |x| x.is_finite())
+            .prop_map(|x| serde_json::json!(x)),
         any::<i64>().prop_map(|x| serde_json::json!(x)),
         "[a-z_]{0,8}".prop_map(serde_json::Value::String),
-        prop::sample::select(vec!["pchip", "natural", "deg", "rad", "constant-rate", "rest-to-rest", "theta", "phi"])
-            .prop_map(|s| serde_json::Value::String(s.into())),
+        prop::sample::select(vec![
+            "pchip",
+            "natural",
+            "deg",
+            "rad",
+            "constant-rate",
+            "rest-to-rest",
+            "theta",
+            "phi"
+        ])
+        .prop_map(|s| serde_json::Value::String(s.into())),
     ];
     leaf.prop_recursive(4, 64, 8, |inner| {
         prop_oneof![
             prop::collection::vec(inner.clone(), 0..6).prop_map(serde_json::Value::Array),
             prop::collection::btree_map(
-                prop::sample::select(vec!["arm", "angles", "tangents", "radial", "time", "samples", "sets", "theta", "phi", "l", "law", "omega", "duration", "polar", "radial_tangents", "polar_tangents", "guide", "mass", "ixx", "l2"]).prop_map(str::to_string),
+                prop::sample::select(vec![
+                    "arm",
+                    "angles",
+                    "tangents",
+                    "radial",
+                    "time",
+                    "samples",
+                    "sets",
+                    "theta",
+                    "phi",
+                    "l",
+                    "law",
+                    "omega",
+                    "duration",
+                    "polar",
+                    "radial_tangents",
+                    "polar_tangents",
+                    "guide",
+                    "mass",
+                    "ixx",
+                    "l2"
+                ])
+                .prop_map(str::to_string),
                 inner,
                 0..6,
             )
@@ -140,8 +187,20 @@ fn awkward() -> impl Strategy<Value = f64> {
     prop_oneof![
         any::<f64>(),
         prop::sample::select(vec![
-            0.0, -0.0, f64::MIN_POSITIVE / 4.0, 1e-300, 1e300, f64::MAX, f64::INFINITY, f64::NEG_INFINITY, f64::NAN,
-            std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2 - 1e-16, gnomon::via::PHI_MAX, 1.0, 0.5,
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE / 4.0,
+            1e-300,
+            1e300,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            std::f64::consts::FRAC_PI_2,
+            std::f64::consts::FRAC_PI_2 - 1e-16,
+            gnomon::via::PHI_MAX,
+            1.0,
+            0.5,
         ]),
         -10.0f64..10.0,
     ]

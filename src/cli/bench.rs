@@ -98,7 +98,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let cpu = gnomon::Evaluator::cpu(arm);
         let all: Vec<usize> = (0..sets).collect();
         let s = time(&mut || {
-            cpu.samples_for_each(&p, &all, a.samples, |_, _, _, _| {}).ok();
+            cpu.samples_for_each(&p, &all, a.samples, |_, _, _, _| {})
+                .ok();
         });
         row("cpu dense, all threads", s, None);
         if let Some(g) = &gpu {

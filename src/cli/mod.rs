@@ -6,9 +6,9 @@ mod report;
 mod sweep;
 
 use clap::{Args, Parser, Subcommand};
+use gnomon::eval::{Accumulator, Summary};
 use gnomon::io::table::{self, Batch};
 use gnomon::io::Job;
-use gnomon::eval::{Accumulator, Summary};
 use gnomon::{eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, Result, ViaPoints};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -291,7 +291,11 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     for p in a.out.iter().chain(&a.summary) {
         table::Format::of(p)?;
     }
-    refuse_same_paths(&[("--job", Some(&a.job)), ("--out", a.out.as_ref()), ("--summary", a.summary.as_ref())])?;
+    refuse_same_paths(&[
+        ("--job", Some(&a.job)),
+        ("--out", a.out.as_ref()),
+        ("--summary", a.summary.as_ref()),
+    ])?;
     let job = Job::read(&a.job)?;
     let plan = job.plan();
     // Bad input stops `eval` before anything is written (a sweep records it instead).
@@ -341,18 +345,31 @@ fn eval_job(a: EvalArgs) -> Result<()> {
 /// Refuses two options naming one file (an output over an input, or two outputs), by path
 /// as given and, for files that exist, by identity.
 pub(crate) fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
-    let given: Vec<(&str, &PathBuf)> = paths.iter().filter_map(|(n, p)| p.map(|p| (*n, p))).collect();
-    let key = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| {
-        // Not there yet: its directory's canonical path and its name.
-        let dir = p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf()).join(p.file_name().unwrap_or_default())
-    });
+    let given: Vec<(&str, &PathBuf)> = paths
+        .iter()
+        .filter_map(|(n, p)| p.map(|p| (*n, p)))
+        .collect();
+    let key = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            // Not there yet: its directory's canonical path and its name.
+            let dir = p
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            std::fs::canonicalize(dir)
+                .unwrap_or_else(|_| dir.to_path_buf())
+                .join(p.file_name().unwrap_or_default())
+        })
+    };
     for (i, (na, pa)) in given.iter().enumerate() {
         for (nb, pb) in &given[i + 1..] {
             if key(pa) == key(pb) {
                 return Err(GnomonError::BadOption {
                     option: na.trim_start_matches('-'),
-                    message: format!("{} is also given as {nb}: one file cannot be both", pa.display()),
+                    message: format!(
+                        "{} is also given as {nb}: one file cannot be both",
+                        pa.display()
+                    ),
                 });
             }
         }

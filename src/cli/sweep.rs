@@ -93,17 +93,34 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
 
 /// Settings under which every generated set would be invalid are refused up front.
 fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
-    let bad = |option: &'static str, message: String| Err(GnomonError::BadOption { option, message });
+    let bad =
+        |option: &'static str, message: String| Err(GnomonError::BadOption { option, message });
     let min_via = if a.closed { 3 } else { 2 };
     if a.via < min_via {
-        return bad("via", format!("{}: a{} set needs at least {min_via} via-points", a.via, if a.closed { " closed" } else { "n open" }));
+        return bad(
+            "via",
+            format!(
+                "{}: a{} set needs at least {min_via} via-points",
+                a.via,
+                if a.closed { " closed" } else { "n open" }
+            ),
+        );
     }
     if !a.closed && a.theta_step.0 <= 0.0 {
-        return bad("theta-step", format!("{}:{}: steps must be > 0 deg (theta increases strictly)", a.theta_step.0, a.theta_step.1));
+        return bad(
+            "theta-step",
+            format!(
+                "{}:{}: steps must be > 0 deg (theta increases strictly)",
+                a.theta_step.0, a.theta_step.1
+            ),
+        );
     }
     let phi_max = gnomon::via::PHI_MAX.to_degrees();
     if a.phi.0 < 0.0 || a.phi.1 > phi_max {
-        return bad("phi", format!("{}:{}: phi must lie inside [0, 90) deg", a.phi.0, a.phi.1));
+        return bad(
+            "phi",
+            format!("{}:{}: phi must lie inside [0, 90) deg", a.phi.0, a.phi.1),
+        );
     }
     if let Some((lo, _)) = a.l {
         if lo <= 0.0 {
@@ -111,7 +128,10 @@ fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
         }
     }
     if tangents.names().0 == "periodic" && !a.closed {
-        return bad("tangents", "periodic needs closed sets: add --closed".into());
+        return bad(
+            "tangents",
+            "periodic needs closed sets: add --closed".into(),
+        );
     }
     Ok(())
 }

@@ -187,10 +187,7 @@ pub const STATUS_CODES: [&str; 17] = [
 ];
 
 pub fn status_code(label: &str) -> u8 {
-    STATUS_CODES
-        .iter()
-        .position(|s| *s == label)
-        .unwrap_or(13) as u8
+    STATUS_CODES.iter().position(|s| *s == label).unwrap_or(13) as u8
 }
 
 /// Output formats, by extension.
