@@ -99,14 +99,7 @@ fn cpu_large(c: &mut Criterion) {
 /// took 136 s and 288 MB here).
 fn c2_planning(c: &mut Criterion) {
     let n = 6000;
-    let theta: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
-    let phi: Vec<f64> = (0..n)
-        .map(|i| 0.4 + 0.2 * (i as f64 * 0.37).sin())
-        .collect();
-    let l: Vec<f64> = (0..n)
-        .map(|i| 1.0 + 0.2 * (i as f64 * 0.11).cos())
-        .collect();
-    let via = gnomon::ViaPoints::new(theta, phi, l).unwrap();
+    let via = gnomon::generate::long_smooth_set(n).unwrap();
     let mut g = c.benchmark_group("c2 planning");
     g.throughput(Throughput::Elements(n as u64));
     for rule in [gnomon::TangentRule::Natural, gnomon::TangentRule::NotAKnot] {

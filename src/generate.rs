@@ -82,3 +82,16 @@ impl Generator {
         ViaPoints::new(theta, phi, l)
     }
 }
+
+/// A smooth open set of `n` via-points (theta steps of 0.01 rad, phi and l on slow waves inside
+/// the reach): the long sets of the C2-planning tests and benchmarks.
+pub fn long_smooth_set(n: usize) -> crate::Result<ViaPoints> {
+    let theta = (0..n).map(|i| i as f64 * 0.01).collect();
+    let phi = (0..n)
+        .map(|i| 0.4 + 0.2 * (i as f64 * 0.37).sin())
+        .collect();
+    let l = (0..n)
+        .map(|i| 1.0 + 0.2 * (i as f64 * 0.11).cos())
+        .collect();
+    ViaPoints::new(theta, phi, l)
+}

@@ -107,14 +107,7 @@ fn a_singular_spline_system_is_an_error_not_zero_tangents() {
 fn a_natural_spline_through_100_000_via_points_is_planned() {
     // A dense solve would need 80 GB here; the banded one is O(n).
     let n = 100_000;
-    let theta: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
-    let phi: Vec<f64> = (0..n)
-        .map(|i| 0.4 + 0.2 * (i as f64 * 0.37).sin())
-        .collect();
-    let l: Vec<f64> = (0..n)
-        .map(|i| 1.0 + 0.2 * (i as f64 * 0.11).cos())
-        .collect();
-    let via = ViaPoints::new(theta, phi, l).unwrap();
+    let via = gnomon::generate::long_smooth_set(n).unwrap();
     let plan = Plan::single(
         &via,
         &Rules::both(TangentRule::Natural),
