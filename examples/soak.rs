@@ -3,7 +3,7 @@
 //! phi and l ranges (so some sets are invalid or leave the reach). Prints the counts of
 //! non-finite values in ok rows, panics, invalid rows by class, and the worst CPU/GPU
 //! disagreement per field (relative to the CPU value, in units of the field's tolerance times
-//! the set's `gpu::tolerance_factor`).
+//! the set's `gpu::tolerance_factor` and, for fields built on a or Q, its `gpu::cancellation`).
 //!
 //! `cargo run --release --example soak -- [SETS]` (default 1,000,000).
 
@@ -86,7 +86,7 @@ fn main() {
             continue;
         };
         for (k, (c, g)) in cs.iter().zip(&gs).enumerate() {
-            if c.status != g.status {
+            if c.status.label() != g.status.label() {
                 let e = invalid
                     .entry(format!(
                         "cpu {} / gpu {}",
@@ -117,6 +117,8 @@ fn main() {
                 nan_rows += 1;
             }
             let f = gnomon::gpu::tolerance_factor(&plan, k);
+            let rows = gnomon::eval::samples(&plan, k, &arm, SAMPLES).expect("an ok set");
+            let cancel = gnomon::gpu::cancellation(&arm, &rows);
             widened += (f > 1.0) as u64;
             for ((name, cv), (_, gv)) in c.fields().iter().zip(g.fields().iter()) {
                 if let (Value::Real(a), Value::Real(b)) = (cv, gv) {
@@ -126,12 +128,19 @@ fn main() {
                     } else {
                         a.abs()
                     };
-                    let e = (a - b).abs() / scale.max(1e-12) / (tolerance(name) * f);
-                    // Sets whose l stays in reach (what the GPU targets promise) and the rest.
-                    let key: &'static str = if c.l_in_reach {
+                    let e = (a - b).abs()
+                        / scale.max(1e-12)
+                        / (tolerance(name) * f * cancelled(name, &cancel));
+                    // Sets whose l stays in reach (what the GPU targets promise) and the rest;
+                    // phi leaving [0, pi/2) is reported separately.
+                    let key: &'static str = if c.l_in_reach && c.phi_in_range {
+                        name
+                    } else if c.l_in_reach {
+                        Box::leak(format!("{name} (phi out of range)").into_boxed_str())
+                    } else if false {
                         name
                     } else {
-                        Box::leak(format!("{name} (out of reach)").into_boxed_str())
+                        Box::leak(format!("{name} (l out of reach)").into_boxed_str())
                     };
                     let w = worst.entry(key).or_insert((0.0, 0));
                     if e > w.0 {
@@ -158,6 +167,19 @@ fn finite(s: &Summary) -> bool {
     s.fields()
         .iter()
         .all(|(_, v)| !matches!(v, Value::Real(x) if !x.is_finite()))
+}
+
+/// The cancellation ratio that widens a field's tolerance (1 for fields not built on a or Q).
+fn cancelled(name: &str, c: &gnomon::gpu::Cancellation) -> f64 {
+    let q = |i: usize| c.force[i];
+    match name {
+        "peak_accel" => c.accel,
+        "peak_q1" | "rms_q1" => q(0),
+        "peak_q2" | "rms_q2" => q(1),
+        "peak_q3" | "rms_q3" => q(2),
+        "peak_power" | "energy" => q(0).max(q(1)).max(q(2)),
+        _ => 1.0,
+    }
 }
 
 /// The summary tolerances of the GPU tests (relative): power and energy 5e-5 (Q . q_d cancels),

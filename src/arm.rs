@@ -254,6 +254,28 @@ impl Arm {
         [q1, q2, q3]
     }
 
+    /// The sums of the magnitudes of the terms of each generalized force (MODEL §7), term by
+    /// term as [`Arm::forces_sc`] adds them: `|Q_i|` can be much smaller than this where the
+    /// terms cancel, and an f32 evaluation errs relative to this, not to `|Q_i|`.
+    pub fn force_term_magnitudes(&self, q: [f64; 3], qd: [f64; 3], qdd: [f64; 3]) -> Forces {
+        let (s, c) = q[1].sin_cos();
+        let m = self.mass_terms(s, c, q[2]);
+        let [td, pd, ld] = qd;
+        let [tdd, pdd, ldd] = qdd;
+        [
+            (m.a * tdd).abs()
+                + (2.0 * m.k * s * c * pd * td).abs()
+                + (m.jl * s * s * ld * td).abs(),
+            ((m.j + m.iy) * pdd).abs()
+                + (m.jl * ld * pd).abs()
+                + (m.k * s * c * td * td).abs()
+                + (m.g * s).abs(),
+            (m.m_axial * ldd).abs()
+                + (0.5 * m.jl * (s * s * td * td + pd * pd)).abs()
+                + (self.gravity * m.m_axial * c).abs(),
+        ]
+    }
+
     /// Kinetic energy `1/2 q_d^T M(q) q_d` (J).
     pub fn kinetic_energy(&self, q: [f64; 3], qd: [f64; 3]) -> f64 {
         let (s, c) = q[1].sin_cos();

@@ -177,6 +177,12 @@ pub enum GnomonError {
         what: &'static str,
         t: f64,
     },
+    #[error(
+        "set {set}: its figures leave the f32 range of the GPU (above 3.4e38; l runs to {} .. {} m, \
+         far outside its via-points): not evaluated on either backend",
+        num(*l_min), num(*l_max)
+    )]
+    OutOfF32Range { set: usize, l_min: f64, l_max: f64 },
     #[error("arm: {name} = {} is invalid ({why})", num(*value))]
     BadArmParameter {
         name: &'static str,
@@ -263,6 +269,7 @@ impl GnomonError {
             | TangentNotFinite { set, .. }
             | TangentsIgnored { set, .. }
             | SingularSpline { set, .. }
+            | OutOfF32Range { set, .. }
             | DurationOutOfRange { set, .. }
             | NonFiniteResult { set, .. } => *set = set_index,
             _ => {}
@@ -286,6 +293,7 @@ impl GnomonError {
             TangentNotFinite { .. } => "tangent-not-finite",
             TangentsIgnored { .. } => "tangents-ignored",
             SingularSpline { .. } => "singular-spline",
+            OutOfF32Range { .. } => "out-of-f32-range",
             DurationOutOfRange { .. } => "duration-out-of-range",
             NonFiniteResult { .. } => "non-finite-result",
             UnknownRule { .. } => "unknown-rule",

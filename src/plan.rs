@@ -154,6 +154,8 @@ pub struct Plan {
     status: Vec<Option<GnomonError>>,
     /// Via-point count of each set (0 where its input was rejected before planning).
     via_counts: Vec<u32>,
+    /// The set number errors name: its index here, or a sweep's own id (`push_as`).
+    labels: Vec<usize>,
 }
 
 impl Plan {
@@ -179,6 +181,11 @@ impl Plan {
     /// `None` for a valid set, else the error that stopped it.
     pub fn status(&self, set: usize) -> Option<&GnomonError> {
         self.status[set].as_ref()
+    }
+
+    /// The number errors of set `set` name (its index, or the label it was pushed with).
+    pub fn label(&self, set: usize) -> usize {
+        self.labels[set]
     }
 
     pub fn via_count(&self, set: usize) -> usize {
@@ -211,6 +218,7 @@ impl Plan {
         self.segments.extend(other.segments);
         self.status.extend(other.status);
         self.via_counts.extend(other.via_counts);
+        self.labels.extend(other.labels);
     }
 
     /// As [`Plan::push_invalid`], labelling the error with `label` (a sweep's own set index).
@@ -221,6 +229,7 @@ impl Plan {
         });
         self.status.push(Some(error.in_set(label)));
         self.via_counts.push(0);
+        self.labels.push(label);
     }
 
     /// Plans a set and appends it. On error the set is kept as invalid (so batch indices stay
@@ -311,6 +320,7 @@ impl Plan {
         });
         self.status.push(None);
         self.via_counts.push(via.len() as u32);
+        self.labels.push(set);
         Ok(())
     }
 }

@@ -21,6 +21,36 @@ fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
+/// `gnomon eval --job job --out out --backend backend`, started (stderr captured).
+fn spawn_eval(job: &Path, out: &Path, backend: &str) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        .args([
+            "eval",
+            "--job",
+            job.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--backend",
+            backend,
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// `gnomon sweep --input input --out out` on the CPU.
+fn sweep_file(input: &Path, out: &Path) -> Output {
+    gnomon(&[
+        "sweep",
+        "--input",
+        input.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--backend",
+        "cpu",
+    ])
+}
+
 /// Files left in `dir` whose name starts with `.gnomon-` (temporaries).
 fn leftovers(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
@@ -144,15 +174,7 @@ fn the_same_file_twice_is_refused_before_any_work() {
         "t.csv",
         "set,theta,phi,l\n0,0,20,0.7\n0,50,35,1.2\n",
     );
-    let o = gnomon(&[
-        "sweep",
-        "--input",
-        t.to_str().unwrap(),
-        "--out",
-        t.to_str().unwrap(),
-        "--backend",
-        "cpu",
-    ]);
+    let o = sweep_file(&t, &t);
     assert_refused(&o, &["--input", "one file"]);
     assert!(std::fs::read_to_string(&t)
         .unwrap()
@@ -168,15 +190,7 @@ fn interleaved_set_ids_are_an_error_naming_the_line() {
         "set,theta,phi,l\n0,0,20,0.7\n1,0,20,0.7\n0,50,35,1.2\n1,50,35,1.2\n",
     );
     let out = dir.path().join("s.csv");
-    let o = gnomon(&[
-        "sweep",
-        "--input",
-        t.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--backend",
-        "cpu",
-    ]);
+    let o = sweep_file(&t, &out);
     assert_refused(&o, &["line 4", "set 0 appears again"]);
     assert!(!out.exists());
 }
@@ -354,36 +368,33 @@ fn messages_say_what_is_wrong_in_the_input_s_terms() {
 }
 
 #[test]
-fn eval_streams_a_long_set_in_bounded_memory_and_leaves_nothing_on_failure() {
+fn eval_streams_a_long_set_in_bounded_memory_on_both_backends() {
     let dir = tempfile::tempdir().unwrap();
     let j = write(
         dir.path(),
         "j.json",
-        &format!(r#"{{"samples": 1000000, "sets": [{SET}]}}"#),
+        &format!(r#"{{"samples": 2000000, "sets": [{SET}]}}"#),
     );
-    let out = dir.path().join("d.npy");
-    let child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
-        .args([
-            "eval",
-            "--job",
-            j.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--backend",
-            "cpu",
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });
-    let pid = child.id() as libc::pid_t;
-    assert_eq!(unsafe { libc::wait4(pid, &mut status, 0, &mut usage) }, pid);
-    assert_eq!(libc::WEXITSTATUS(status), 0);
-    // 1e6 rows of 26 f64 are 208 MB of file; the process holds a bounded window of them.
-    let peak_mb = usage.ru_maxrss as f64 / 1024.0;
-    assert!(peak_mb < 200.0, "peak RSS {peak_mb:.0} MB");
-    assert_eq!(std::fs::metadata(&out).unwrap().len() / 1_000_000, 208);
-    assert!(leftovers(dir.path()).is_empty());
+    for backend in ["cpu", "gpu"] {
+        let out = dir.path().join(format!("d-{backend}.npy"));
+        let child = spawn_eval(&j, &out, backend);
+        let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });
+        let pid = child.id() as libc::pid_t;
+        assert_eq!(unsafe { libc::wait4(pid, &mut status, 0, &mut usage) }, pid);
+        assert_eq!(libc::WEXITSTATUS(status), 0, "{backend}");
+        // 2e6 rows of 26 f64 are 416 MB of file; the process holds a bounded window of them
+        // (the GPU's 335,544-sample cap per set is gone: it streams in chunk-sized windows).
+        let peak_mb = usage.ru_maxrss as f64 / 1024.0;
+        eprintln!("{backend}: peak RSS {peak_mb:.0} MB for one set of 2e6 samples");
+        assert!(peak_mb < 200.0, "{backend}: peak RSS {peak_mb:.0} MB");
+        assert_eq!(
+            std::fs::metadata(&out).unwrap().len() / 1_000_000,
+            416,
+            "{backend}"
+        );
+        assert!(leftovers(dir.path()).is_empty());
+        std::fs::remove_file(&out).unwrap();
+    }
 }
 
 #[test]
@@ -396,19 +407,7 @@ fn signals_during_eval_remove_every_temporary() {
             &format!(r#"{{"samples": 20000000, "sets": [{SET}]}}"#),
         );
         let out = dir.path().join(format!("d.{ext}"));
-        let child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
-            .args([
-                "eval",
-                "--job",
-                j.to_str().unwrap(),
-                "--out",
-                out.to_str().unwrap(),
-                "--backend",
-                "cpu",
-            ])
-            .stderr(std::process::Stdio::piped())
-            .spawn()
-            .unwrap();
+        let child = spawn_eval(&j, &out, "cpu");
         // Wait until the temporary exists, then signal.
         let t0 = std::time::Instant::now();
         while leftovers(dir.path()).is_empty() && t0.elapsed().as_secs() < 20 {

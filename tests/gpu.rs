@@ -126,22 +126,59 @@ fn assert_within(e: Errors, what: &str) {
     assert_within_factor(e, what, 1.0)
 }
 
+/// Factors on the tolerances: `all` on every output (the set's `gpu::tolerance_factor`, or the
+/// runaway factor), and on top of it the set's `gpu::cancellation` ratios for a and Q.
+#[derive(Clone, Copy, Debug)]
+struct Widen {
+    all: f64,
+    accel: f64,
+    force: [f64; 3],
+}
+
+impl Widen {
+    fn uniform(all: f64) -> Self {
+        Widen {
+            all,
+            accel: 1.0,
+            force: [1.0; 3],
+        }
+    }
+
+    /// From the set's conditioning and its reference samples.
+    fn of(plan: &Plan, set: usize, arm: &Arm, cpu: &[Sample]) -> Self {
+        let c = gnomon::gpu::cancellation(arm, cpu);
+        Widen {
+            all: gnomon::gpu::tolerance_factor(plan, set),
+            accel: c.accel,
+            force: c.force,
+        }
+    }
+
+    fn max_force(&self) -> f64 {
+        self.force.iter().fold(1.0, |a, &b| a.max(b))
+    }
+}
+
 fn assert_within_factor(e: Errors, what: &str, factor: f64) {
+    assert_within_widened(e, what, Widen::uniform(factor))
+}
+
+fn assert_within_widened(e: Errors, what: &str, w: Widen) {
     let checks = [
         ("q", e.q, 2e-6),
         ("P", e.p, 2e-6),
         ("v", e.v, 1e-5),
-        ("a", e.a, 1e-5),
-        ("Q", e.force, 1e-5),
+        ("a", e.a, 1e-5 * w.accel),
+        ("Q", e.force, 1e-5 * w.max_force()),
         ("q_d", e.qd, 1e-5),
         ("q_dd", e.qdd, 1e-4),
         ("jerk", e.j, 1e-4),
     ];
     for (name, got, tol) in checks {
-        let tol = tol * factor;
+        let tol = tol * w.all;
         assert!(
             got <= tol,
-            "{what}: {name} relative error {got:e} > {tol:e} ({e:?})"
+            "{what}: {name} relative error {got:e} > {tol:e} ({e:?}, {w:?})"
         );
     }
 }
@@ -220,6 +257,11 @@ fn compare_summaries(g: &Summary, c: &Summary, ctx: &str) -> f64 {
 }
 
 fn compare_summaries_factor(g: &Summary, c: &Summary, ctx: &str, factor: f64) -> f64 {
+    compare_summaries_widened(g, c, ctx, Widen::uniform(factor))
+}
+
+fn compare_summaries_widened(g: &Summary, c: &Summary, ctx: &str, widen: Widen) -> f64 {
+    let factor = widen.all;
     assert_eq!(
         (g.via_points, g.closed, g.degenerate_segments),
         (c.via_points, c.closed, c.degenerate_segments),
@@ -253,7 +295,13 @@ fn compare_summaries_factor(g: &Summary, c: &Summary, ctx: &str, factor: f64) ->
     check("l_min", g.l_min, c.l_min, l_scale, 2e-6);
     check("l_max", g.l_max, c.l_max, l_scale, 2e-6);
     check("peak_speed", g.peak_speed, c.peak_speed, c.peak_speed, 1e-5);
-    check("peak_accel", g.peak_accel, c.peak_accel, c.peak_accel, 1e-5);
+    check(
+        "peak_accel",
+        g.peak_accel,
+        c.peak_accel,
+        c.peak_accel,
+        1e-5 * widen.accel,
+    );
     check("peak_jerk", g.peak_jerk, c.peak_jerk, c.peak_jerk, 1e-4);
     for k in 0..3 {
         check(
@@ -261,20 +309,27 @@ fn compare_summaries_factor(g: &Summary, c: &Summary, ctx: &str, factor: f64) ->
             g.peak_force[k],
             c.peak_force[k],
             c.peak_force[k],
-            1e-5,
+            1e-5 * widen.force[k],
         );
         check(
             "rms_force",
             g.rms_force[k],
             c.rms_force[k],
             c.rms_force[k],
-            1e-5,
+            1e-5 * widen.force[k],
         );
     }
     // Power Q . q_d sums three products that can cancel (gravity's work against the motors'),
     // so its relative error is that of Q times the cancellation: held to 5e-5.
-    check("peak_power", g.peak_power, c.peak_power, c.peak_power, 5e-5);
-    check("energy", g.energy, c.energy, c.energy, 5e-5);
+    let power = 5e-5 * widen.max_force();
+    check(
+        "peak_power",
+        g.peak_power,
+        c.peak_power,
+        c.peak_power,
+        power,
+    );
+    check("energy", g.energy, c.energy, c.energy, power);
     w
 }
 
@@ -787,7 +842,175 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
             }
         }
     }
+    // R passing through 0 (phi leaves [0, pi/2) between via-points, l in reach): a closed
+    // periodic set the soak found 2.4x over the targets before the factor covered phi's
+    // higher u-derivatives (bench/soak.sh, set 134061 of its mix).
+    let theta = [
+        0.0,
+        0.8470315880730871,
+        2.171894607116344,
+        2.8000609061916766,
+        4.176953149901679,
+        5.155878146569186,
+        std::f64::consts::TAU,
+    ];
+    let phi = [
+        9.79798925990351,
+        29.91836455328543,
+        79.44380169850865,
+        89.43799653834967,
+        52.38253257292616,
+        61.70878322438851,
+        9.79798925990351,
+    ];
+    let l = [
+        1.1709341026724285,
+        1.1003040152812191,
+        1.1003254389953943,
+        1.222584685367899,
+        1.2165201091416324,
+        1.01324912454337,
+        1.1709341026724285,
+    ];
+    let phi_rad: Vec<f64> = phi.iter().map(|p: &f64| p.to_radians()).collect();
+    let via = ViaPoints::new(theta.to_vec(), phi_rad, l.to_vec()).unwrap();
+    let plan = Plan::single(
+        &via,
+        &Rules::both(TangentRule::Periodic),
+        RadialLaw::Theta,
+        TimeLaw::RestToRest { duration: 3.0 },
+    )
+    .unwrap();
+    let f = gnomon::gpu::tolerance_factor(&plan, 0);
+    let cpu = eval::samples(&plan, 0, &arm, 200).unwrap();
+    let mut rows = vec![Sample::default(); 200];
+    g.samples_into(&plan, &[0], &arm, 200, &mut rows).unwrap()[0]
+        .clone()
+        .unwrap();
+    assert_within_factor(
+        errors(&rows, &cpu),
+        &format!("R through 0 (factor {f:.1})"),
+        f,
+    );
+    let cs = eval::summary(&plan, 0, &arm, 200);
+    assert!(cs.l_in_reach && !cs.phi_in_range);
+    compare_summaries_factor(
+        &g.summaries(&plan, &arm, 200).unwrap()[0],
+        &cs,
+        "R through 0",
+        f,
+    );
     eprintln!("steep and zigzag sets, worst: {worst_case:?}; {widened} of {checked} widened");
     // The fixed sets of the issue need no widening since the end anchoring.
     assert!(widened < checked);
+}
+
+/// A set whose l runs away to -6e9 m (l(phi) extrapolated 4,600 intervals past a knot interval
+/// of 1.4e-4 rad): its squared forces overflow f32, so the GPU could not evaluate it while the
+/// CPU gave absurd but finite figures. Both backends now refuse it the same way, naming the
+/// set by its label (the soak found it as set 10320 of its mix).
+#[test]
+fn figures_beyond_f32_range_are_refused_by_both_backends() {
+    let theta = vec![
+        0.0,
+        1.5023078895797601,
+        4.259674169202766,
+        std::f64::consts::TAU,
+    ];
+    let phi = [
+        80.11070104818847,
+        40.225629001553,
+        40.21763405514281,
+        80.11070104818847,
+    ];
+    let l = vec![
+        1.0018439231017644,
+        1.424706600250984,
+        1.4550805365888881,
+        1.0018439231017644,
+    ];
+    let via = ViaPoints::new(theta, phi.iter().map(|p: &f64| p.to_radians()).collect(), l).unwrap();
+    let mut plan = Plan::new();
+    plan.push_as(
+        10320,
+        &via,
+        &Rules::both(TangentRule::Makima),
+        RadialLaw::Phi,
+        TimeLaw::RestToRest { duration: 3.0 },
+    )
+    .unwrap();
+    let arm = Arm::default();
+    let c = eval::summary(&plan, 0, &arm, 200);
+    let g = &gpu().summaries(&plan, &arm, 200).unwrap()[0];
+    for s in [&c, g] {
+        assert_eq!(
+            s.status.label(),
+            "out-of-f32-range",
+            "{}",
+            s.status.message()
+        );
+        assert!(
+            s.status.message().starts_with("set 10320:"),
+            "{}",
+            s.status.message()
+        );
+    }
+}
+
+/// A set whose axial force cancels: m l_dd (about 2,400 N) against the centripetal pull leaves
+/// a peak |Q3| of 667 N, so f32's error, relative to the terms, is 3.6 times larger relative to
+/// Q3. The soak found it 1.8x over the plain target (set 211118 of its mix); the tolerances of
+/// a and Q scale by the set's `gpu::cancellation` ratios, and hold.
+#[test]
+fn cancelling_forces_are_held_to_their_terms() {
+    let theta = vec![
+        4.378305399539597,
+        5.617751396922062,
+        6.950644873931708,
+        7.101380787128957,
+        8.452825319492776,
+        8.771846618645911,
+    ];
+    let phi: [f64; 6] = [
+        53.454964991865936,
+        0.5613795958773495,
+        88.03059419228713,
+        50.40541176616974,
+        8.507479378734997,
+        54.499144577930636,
+    ];
+    let l = vec![
+        1.1540945801635825,
+        1.2430453347573371,
+        1.1966383749746676,
+        0.9073280542999831,
+        1.1624483545580149,
+        0.7795752513915615,
+    ];
+    let via = ViaPoints::new(theta, phi.iter().map(|p| p.to_radians()).collect(), l).unwrap();
+    let plan = Plan::single(
+        &via,
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::RestToRest { duration: 3.0 },
+    )
+    .unwrap();
+    let arm = Arm::default();
+    let n = 200;
+    let cpu = eval::samples(&plan, 0, &arm, n).unwrap();
+    let widen = Widen::of(&plan, 0, &arm, &cpu);
+    assert!(widen.force[2] > 3.0, "{widen:?}");
+    let mut rows = vec![Sample::default(); n];
+    gpu().samples_into(&plan, &[0], &arm, n, &mut rows).unwrap()[0]
+        .clone()
+        .unwrap();
+    assert_within_widened(errors(&rows, &cpu), "cancelling Q3", widen);
+    let cs = eval::summary(&plan, 0, &arm, n);
+    assert!(cs.l_in_reach && cs.phi_in_range);
+    compare_summaries_widened(
+        &gpu().summaries(&plan, &arm, n).unwrap()[0],
+        &cs,
+        "cancelling Q3",
+        widen,
+    );
 }

@@ -189,7 +189,7 @@ pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Result<Sample> {
     let segments = plan.segments_of(set);
     let x = theta_offset(header.time_law, header.span, header.duration, t).v;
     let mut row = [evaluate(header, &segments[locate(segments, x)], arm, t)];
-    reject_non_finite(set, &mut row, "sample")?;
+    reject_non_finite(plan.label(set), &mut row, "sample")?;
     Ok(row[0])
 }
 
@@ -303,7 +303,7 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
     }
     let n = out.len();
     for_each_sample(plan, set, arm, n, &mut Rows(out, 0));
-    reject_non_finite(set, out, "sample")
+    reject_non_finite(plan.label(set), out, "sample")
 }
 
 /// Dense rows of samples `first..first + out.len()` (lanes transposed into samples).
@@ -342,7 +342,7 @@ pub fn samples_window_into(
     }
     let range = first..first + out.len();
     for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
-    reject_non_finite(set, out, "sample")
+    reject_non_finite(plan.label(set), out, "sample")
 }
 
 /// Never a NaN in output: rows with a non-finite value (only from absurd input magnitudes) are

@@ -13,6 +13,9 @@ use wide::f64x4;
 /// and the f32 path must reach the same verdict.
 pub const REACH_TOL: f64 = 1e-6;
 
+/// The largest figure either backend can give (f32::MAX): the GPU evaluates in f32.
+pub const F32_RANGE: f64 = f32::MAX as f64;
+
 /// Whether a set was evaluated.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
@@ -346,11 +349,29 @@ impl Accumulator {
         let energy = sum4(self.energy);
         let force_sq = self.force_sq.map(sum4);
         let sums = path + energy + force_sq.iter().sum::<f64>() + sum4(self.probe);
-        if !sums.is_finite() {
+        let label = plan.label(set);
+        if sums.is_nan() {
             return Summary::invalid(&GnomonError::NonFiniteResult {
-                set,
+                set: label,
                 what: "summary",
                 t: self.last_t,
+            });
+        }
+        // One verdict for both backends: figures (or the squares the summary sums) beyond the
+        // f32 range overflow on the GPU, so they make the set invalid on the CPU too. Only a set
+        // whose l runs away by orders of magnitude gets here (l(phi) extrapolated far outside a
+        // short knot interval, docs/model.md §4).
+        let squares = [
+            max4(self.peak_accel),
+            max4(self.peak_jerk),
+            max4(self.peak_power),
+            force_sq.iter().fold(0.0, |a, &b| a.max(b)),
+        ];
+        if !sums.is_finite() || squares.iter().any(|&x| x > F32_RANGE) {
+            return Summary::invalid(&GnomonError::OutOfF32Range {
+                set: label,
+                l_min: min4(self.l_min),
+                l_max: max4(self.l_max),
             });
         }
         let l_min = min4(self.l_min).min(h.l_via_min);

@@ -6,7 +6,10 @@
 //! the adapter's limits; chunk i+1 is uploaded and submitted before chunk i is read back, so
 //! upload, compute and readback overlap. Host memory per call is bounded by two chunks.
 
+pub mod accuracy;
 pub mod layout;
+
+pub use accuracy::{cancellation, tolerance_factor, u_derivatives, Cancellation, UDerivatives};
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, Result};
@@ -98,6 +101,10 @@ struct Chunk {
     sets: Vec<usize>,
     window: (usize, usize),
 }
+
+/// The most samples of one long set a dense window takes (6.5 MB of f32 columns, 13 MB of
+/// f64 rows on the host).
+pub const DENSE_WINDOW: usize = 1 << 16;
 
 /// Samples each summary invocation sums in f32 (one block of a set is this many times the
 /// workgroup size).
@@ -435,8 +442,10 @@ impl GpuEvaluator {
         let chunks = if samples as u64 * per_sample <= self.chunk_bytes {
             self.chunks(plan, sets, samples as u64 * per_sample, (0, samples))
         } else {
-            // Windows of a multiple of 4 samples (the CPU's lane groups), one set a chunk.
-            let window = ((self.chunk_bytes / per_sample) as usize / 4 * 4).max(4);
+            // Windows of a multiple of 4 samples (the CPU's lane groups), one set a chunk, of at
+            // most DENSE_WINDOW samples: host rows (f64) and device buffers stay small.
+            let fit = (self.chunk_bytes / per_sample) as usize;
+            let window = (fit.min(DENSE_WINDOW) / 4 * 4).max(4);
             sets.iter()
                 .flat_map(|&s| {
                     (0..samples).step_by(window).map(move |k0| Chunk {
@@ -460,7 +469,7 @@ impl GpuEvaluator {
                     continue;
                 }
                 read_set(cols, n, j * len, rows);
-                let result = eval::reject_non_finite(set, rows, "GPU sample");
+                let result = eval::reject_non_finite(plan.label(set), rows, "GPU sample");
                 f(set, first, rows, result);
             }
         })
@@ -844,42 +853,4 @@ fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
         phi_min: -m[9],
         phi_max: m[10],
     })
-}
-
-/// The largest `|dphi/du|` over the segments of set `set` (rad per unit of the local
-/// coordinate u, sampled at 17 points a segment): how strongly phi reacts to an error in u.
-/// The GPU forms u in f32 (an error of about one ulp of u), so its phi can be off by about
-/// `2^-24 * conditioning` rad where phi turns fast through small R (a steep zigzag to 89 deg
-/// and back); the GPU tolerances are scaled by [`tolerance_factor`] accordingly.
-pub fn direction_conditioning(plan: &Plan, set: usize) -> f64 {
-    if plan.status(set).is_some() {
-        return 0.0;
-    }
-    let l = plan.headers[set].plane;
-    plan.segments_of(set)
-        .iter()
-        .flat_map(|seg| {
-            let [c0, c1, c2, c3] = seg.r;
-            (0..=16).map(move |i| {
-                let u = i as f64 / 16.0;
-                let r = c0 + u * (c1 + u * (c2 + u * c3));
-                let dr = c1 + u * (2.0 * c2 + 3.0 * c3 * u);
-                (l * dr / (l * l + r * r)).abs()
-            })
-        })
-        .fold(0.0, f64::max)
-}
-
-/// The factor (>= 1) by which the GPU's stated tolerances widen for set `set`: 1 unless phi
-/// turns so fast through small R that one f32 ulp of the local coordinate costs more than the
-/// q target (docs/model.md §10): `max(1, 8 * 2^-24 * conditioning / (2e-6 * max phi))`, the
-/// factor 8 covering the few ulps the local coordinate can carry.
-pub fn tolerance_factor(plan: &Plan, set: usize) -> f64 {
-    let k = direction_conditioning(plan, set);
-    let phi_max = plan
-        .segments_of(set)
-        .iter()
-        .map(|s| s.phi_start.abs().max((s.phi_start + s.h_phi).abs()))
-        .fold(1e-3, f64::max);
-    (8.0 * f32::EPSILON as f64 / 2.0 * k / (2e-6 * phi_max)).max(1.0)
 }

@@ -166,7 +166,7 @@ pub fn push_samples(batch: &mut Batch, set: u64, rows: &[Sample]) {
 /// Stable numeric codes of the `status` column in `.npz` output: 0 is `ok`, then the error
 /// classes of [`GnomonError::kind`] in this order.
 /// Codes are appended, never renumbered; an unknown label gets the code of `error`.
-pub const STATUS_CODES: [&str; 17] = [
+pub const STATUS_CODES: [&str; 18] = [
     "ok",
     "non-finite-input",
     "too-few-via-points",
@@ -184,6 +184,7 @@ pub const STATUS_CODES: [&str; 17] = [
     "tangents-ignored",
     "duration-out-of-range",
     "singular-spline",
+    "out-of-f32-range",
 ];
 
 pub fn status_code(label: &str) -> u8 {

@@ -1,0 +1,149 @@
+//! How accurate the f32 GPU path can be for a given set, as factors on the stated tolerances
+//! (docs/model.md §10): the conditioning of phi and l in the local coordinate u, and the
+//! cancellation between the terms of the acceleration and of the forces.
+
+use crate::arm::Arm;
+use crate::eval::Sample;
+use crate::plan::Plan;
+
+/// The largest `|d^k phi / du^k|` and `|d^k l / du^k|`, k = 0..3, over the segments of a set
+/// (per unit of the local coordinate u to the k; sampled at 33 points a segment).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct UDerivatives {
+    pub phi: [f64; 4],
+    pub l: [f64; 4],
+}
+
+/// The [`UDerivatives`] of set `set`: how strongly phi, l and their derivatives react to an
+/// error in u. The GPU forms u in f32, so it carries an error of a few ulps; where phi turns
+/// fast through small R (a steep zigzag to 89 deg and back, or R passing through 0 when phi
+/// leaves [0, pi/2)), or l(phi) is steep on a short phi interval, that error is what limits
+/// the GPU's accuracy.
+pub fn u_derivatives(plan: &Plan, set: usize) -> UDerivatives {
+    let mut peak = UDerivatives::default();
+    if plan.status(set).is_some() {
+        return peak;
+    }
+    let plane = plan.headers[set].plane;
+    for seg in plan.segments_of(set) {
+        let [c0, c1, c2, c3] = seg.r;
+        let [e0, e1, e2, e3] = seg.l;
+        for i in 0..=32 {
+            let u = i as f64 / 32.0;
+            // R and its u-derivatives; phi = phi_i + atan2((R - R_i) L, L^2 + R R_i), whose
+            // derivatives in u are those of atan(R / L).
+            let r = c0 + u * (c1 + u * (c2 + u * c3));
+            let r1 = c1 + u * (2.0 * c2 + 3.0 * c3 * u);
+            let r2 = 2.0 * c2 + 6.0 * c3 * u;
+            let r3 = 6.0 * c3;
+            let d = plane * plane + r * r;
+            let n = r2 * d - 2.0 * r * r1 * r1;
+            let n1 = r3 * d - 2.0 * r * r1 * r2 - 2.0 * r1 * r1 * r1;
+            let dphi = ((r - c0) * plane).atan2(plane * plane + r * c0);
+            let phi = [
+                seg.phi_start + dphi,
+                plane * r1 / d,
+                plane * n / (d * d),
+                plane * (n1 * d - 4.0 * r * r1 * n) / (d * d * d),
+            ];
+            // l = cubic(w): w = u, or w = (phi - phi_i) / h_phi (radial law phi), by the chain
+            // rule up to the third derivative.
+            let w = if seg.l_in_theta != 0 {
+                [u, 1.0, 0.0, 0.0]
+            } else {
+                [
+                    dphi / seg.h_phi,
+                    phi[1] / seg.h_phi,
+                    phi[2] / seg.h_phi,
+                    phi[3] / seg.h_phi,
+                ]
+            };
+            let x = w[0];
+            let (l0, l1, l2, l3) = (
+                e0 + x * (e1 + x * (e2 + x * e3)),
+                e1 + x * (2.0 * e2 + 3.0 * e3 * x),
+                2.0 * e2 + 6.0 * e3 * x,
+                6.0 * e3,
+            );
+            let l = [
+                l0,
+                l1 * w[1],
+                l2 * w[1] * w[1] + l1 * w[2],
+                l3 * w[1] * w[1] * w[1] + 3.0 * l2 * w[1] * w[2] + l1 * w[3],
+            ];
+            for k in 0..4 {
+                peak.phi[k] = peak.phi[k].max(phi[k].abs());
+                peak.l[k] = peak.l[k].max(l[k].abs());
+            }
+        }
+    }
+    peak
+}
+
+/// The factor (>= 1) by which the GPU's stated tolerances widen for set `set`: 1 unless phi or
+/// l change so fast in u that a few f32 ulps of the local coordinate cost more than a target
+/// (docs/model.md §10). An error `du` moves the k-th u-derivative of phi or l by about the
+/// (k+1)-th times `du`; with `du = 8 * 2^-24`, the factor is the worst, over phi and l, of
+/// `du max|f_u| / (2e-6 max|f|)` (q), `du max|f_uu| / (1e-5 max|f_u|)` (v) and
+/// `du max|f_uuu| / (1e-5 max|f_uu|)` (a and Q).
+pub fn tolerance_factor(plan: &Plan, set: usize) -> f64 {
+    let d = u_derivatives(plan, set);
+    let du = 8.0 * f32::EPSILON as f64 / 2.0;
+    let ratio = |num: f64, den: f64, tol: f64| {
+        if den > 0.0 {
+            du * num / (tol * den)
+        } else {
+            0.0
+        }
+    };
+    [d.phi, d.l]
+        .iter()
+        .flat_map(|f| {
+            [
+                ratio(f[1], f[0].max(1e-3), 2e-6),
+                ratio(f[2], f[1], 1e-5),
+                ratio(f[3], f[2], 1e-5),
+            ]
+        })
+        .fold(1.0, f64::max)
+}
+
+/// How much the terms of a set's outputs cancel, over its samples: for the acceleration and each
+/// generalized force, `max (sum of |terms|) / max |output|` (>= 1). An f32 evaluation errs in
+/// proportion to the terms, so the tolerances of `a` and `Q` (and of the summary fields built
+/// on them) scale by these ratios where a large term is cancelled by another (a fast axial
+/// acceleration against the centripetal pull).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cancellation {
+    pub accel: f64,
+    pub force: [f64; 3],
+}
+
+/// [`Cancellation`] from a set's (reference) samples.
+pub fn cancellation(arm: &Arm, rows: &[Sample]) -> Cancellation {
+    let (mut a_terms, mut a_peak) = (0.0f64, 0.0f64);
+    let (mut q_terms, mut q_peak) = ([0.0f64; 3], [0.0f64; 3]);
+    for r in rows {
+        let [_, phi, l] = r.q;
+        let [td, pd, ld] = r.qd;
+        let [tdd, pdd, ldd] = r.qdd;
+        let (s, c) = phi.sin_cos();
+        // MODEL §6: a in (e_r, e_phi, e_theta), term by term.
+        let radial = ldd.abs() + (l * pd * pd).abs() + (l * td * td * s * s).abs();
+        let polar = (l * pdd).abs() + (2.0 * ld * pd).abs() + (l * td * td * s * c).abs();
+        let azimuthal =
+            (l * tdd * s).abs() + (2.0 * ld * td * s).abs() + (2.0 * l * td * pd * c).abs();
+        a_terms = a_terms.max((radial * radial + polar * polar + azimuthal * azimuthal).sqrt());
+        a_peak = a_peak.max((r.a[0] * r.a[0] + r.a[1] * r.a[1] + r.a[2] * r.a[2]).sqrt());
+        let terms = arm.force_term_magnitudes(r.q, r.qd, r.qdd);
+        for i in 0..3 {
+            q_terms[i] = q_terms[i].max(terms[i]);
+            q_peak[i] = q_peak[i].max(r.force[i].abs());
+        }
+    }
+    let ratio = |t: f64, p: f64| if p > 0.0 { (t / p).max(1.0) } else { 1.0 };
+    Cancellation {
+        accel: ratio(a_terms, a_peak),
+        force: std::array::from_fn(|i| ratio(q_terms[i], q_peak[i])),
+    }
+}
