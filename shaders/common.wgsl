@@ -21,13 +21,13 @@ struct Segment {
     sin_theta: f32,      // sin, cos of theta_i (reduced in f64 on the CPU)
     cos_theta: f32,
     r: vec4<f32>,        // R coefficients in x = u - anchor, u = (theta - theta_i) / h_theta
-    phi_anchor: f32,     // phi at the anchor (phi_i or phi_{i+1})
+    phi_anchor: f32,     // phi at the anchor (computed in f64)
     h_phi: f32,          // phi_{i+1} - phi_i (signed)
     l_in_theta: u32,     // 1: l is a cubic in u (radial law theta, or degenerate segment)
     first_sample: u32,   // first sample index on this segment (eval::segment_starts)
     l: vec4<f32>,        // l(w) coefficients, w = (phi - phi_i) / h_phi, or w = u
     time_lo: vec4<f32>,  // theta - theta_i = c0 + c1 d + ... + c5 d^5, d = (k - first_sample)/(S-1)
-    time_hi: vec4<f32>,  // (c4, c5, anchor, 0)  (time::local_polynomial; anchor 0 or 1)
+    time_hi: vec4<f32>,  // (c4, c5, anchor, w_anchor)  (time::local_polynomial; GpuSegment::new)
 }
 
 struct Params {
@@ -209,7 +209,7 @@ fn evaluate(header: SetHeader, k: u32) -> Sample {
     let u = s * (1.0 / seg.h_theta);
 
     // §4 polar interpolant and direction: phi - phi_a = atan2((R - R_a) L, L^2 + R R_a) around
-    // the anchor a, the segment end with the smaller |R| (GpuSegment::new; the f64 reference
+    // the anchor a, where |R| is smallest on the segment (GpuSegment::new; the f64 reference
     // anchors at the start, which f64 can afford).
     let anchor = seg.time_hi.z;
     let xr = vec4<f32>(u.x - anchor, u.yzw);
@@ -237,8 +237,8 @@ fn evaluate(header: SetHeader, k: u32) -> Sample {
     // §4 radial interpolant.
     var w = u;
     if (seg.l_in_theta == 0u) {
-        // (phi - phi_i) / h_phi = anchor + (phi - phi_a) / h_phi.
-        w = vec4<f32>(anchor + dphi_a / seg.h_phi, phi.yzw * (1.0 / seg.h_phi));
+        // (phi - phi_i) / h_phi = w_anchor + (phi - phi_a) / h_phi.
+        w = vec4<f32>(seg.time_hi.w + dphi_a / seg.h_phi, phi.yzw * (1.0 / seg.h_phi));
     }
     let l = cubic_compose(seg.l, w);
 

@@ -7,7 +7,8 @@ use crate::eval::Sample;
 use crate::plan::Plan;
 
 /// The largest `|d^k phi / du^k|` and `|d^k l / du^k|`, k = 0..3, over the segments of a set
-/// (per unit of the local coordinate u to the k; sampled at 33 points a segment).
+/// (per unit of the local coordinate u to the k; sampled at 33 points a segment and where R
+/// crosses 0 or turns).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UDerivatives {
     pub phi: [f64; 4],
@@ -28,8 +29,7 @@ pub fn u_derivatives(plan: &Plan, set: usize) -> UDerivatives {
     for seg in plan.segments_of(set) {
         let [c0, c1, c2, c3] = seg.r;
         let [e0, e1, e2, e3] = seg.l;
-        for i in 0..=32 {
-            let u = i as f64 / 32.0;
+        for u in probe_points(seg.r) {
             // R and its u-derivatives; phi = phi_i + atan2((R - R_i) L, L^2 + R R_i), whose
             // derivatives in u are those of atan(R / L).
             let r = c0 + u * (c1 + u * (c2 + u * c3));
@@ -78,6 +78,40 @@ pub fn u_derivatives(plan: &Plan, set: usize) -> UDerivatives {
         }
     }
     peak
+}
+
+/// Where to look on a segment: 33 uniform points of u, and where R crosses 0 or turns (roots of
+/// R and R' in [0, 1]), since phi's u-derivatives peak sharply there (a spike of width about
+/// L / |R'| that a uniform grid can miss).
+fn probe_points(c: [f64; 4]) -> Vec<f64> {
+    let r = |u: f64| c[0] + u * (c[1] + u * (c[2] + u * c[3]));
+    let mut points: Vec<f64> = (0..=32).map(|i| i as f64 / 32.0).collect();
+    for i in 0..32 {
+        let (mut a, mut b) = (i as f64 / 32.0, (i + 1) as f64 / 32.0);
+        if r(a) * r(b) < 0.0 {
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if r(a) * r(m) <= 0.0 {
+                    b = m;
+                } else {
+                    a = m;
+                }
+            }
+            points.push(0.5 * (a + b));
+        }
+    }
+    // R' = c1 + 2 c2 u + 3 c3 u^2 = 0.
+    let (qa, qb, qc) = (3.0 * c[3], 2.0 * c[2], c[1]);
+    let disc = qb * qb - 4.0 * qa * qc;
+    if qa != 0.0 && disc >= 0.0 {
+        for sign in [-1.0, 1.0] {
+            points.push((-qb + sign * disc.sqrt()) / (2.0 * qa));
+        }
+    } else if qa == 0.0 && qb != 0.0 {
+        points.push(-qc / qb);
+    }
+    points.retain(|u| (0.0..=1.0).contains(u));
+    points
 }
 
 /// The factor (>= 1) by which the GPU's stated tolerances widen for set `set`: 1 unless phi or

@@ -37,7 +37,7 @@ pub struct GpuSegment {
     pub h_theta: f32,
     pub sin_theta: f32,
     pub cos_theta: f32,
-    /// R coefficients in `u - anchor` (anchor 0: the segment's start, 1: its end).
+    /// R coefficients in `u - anchor` (the anchor: where |R| is smallest on the segment).
     pub r: Vec4,
     /// phi at the anchor.
     pub phi_anchor: f32,
@@ -47,7 +47,8 @@ pub struct GpuSegment {
     pub l: Vec4,
     /// c0, c1, c2, c3 of the local time polynomial.
     pub time_lo: Vec4,
-    /// c4, c5, anchor (0.0 or 1.0: the end R and phi are taken from), 0.
+    /// c4, c5, the anchor (u where R and phi are taken from), and the radial coordinate
+    /// `(phi_anchor - phi_i) / h_phi` there.
     pub time_hi: Vec4,
 }
 
@@ -130,22 +131,35 @@ impl GpuSegment {
         let u0 = time::sample_time(k, samples, h.duration) / h.duration;
         let [c1, c2, c3, c4, c5] = time::local_polynomial(h.time_law, h.span, u0);
         // f32 anchoring of the direction (docs/model.md §10): R and phi are taken relative to
-        // the segment end whose |R| is smaller, where phi is most sensitive to an error in R
-        // (dphi/dR = L / (L^2 + R^2)). There R comes out with an error of eps |R - R_anchor|,
-        // not eps max|R| (the error of forming R near 0 from coefficients of size 57 L at
-        // phi = 89 deg, which cost 8e-6 rad).
-        let r_end = seg.r.iter().sum::<f64>();
-        let from_end = r_end.abs() < seg.r[0].abs();
-        let (r, phi_anchor, anchor) = if from_end {
-            // Taylor shift to v = u - 1: R(u) = R(1) + R'(1) v + R''(1)/2 v^2 + c3 v^3.
-            let [_, c1r, c2r, c3r] = seg.r;
-            (
-                [r_end, c1r + 2.0 * c2r + 3.0 * c3r, c2r + 3.0 * c3r, c3r],
-                seg.phi_start + seg.h_phi,
-                1.0,
-            )
+        // the point of the segment where |R| is smallest (one of 17 points of u), where phi is
+        // most sensitive to an error in R (dphi/dR = L / (L^2 + R^2)). There R comes out with
+        // an error of eps |R - R_anchor|, not eps max|R|: forming R near 0 from coefficients
+        // of size 57 L (phi = 89 deg) cost 8e-6 rad, and so did R passing through 0 inside a
+        // segment.
+        let cubic = |u: f64| seg.r[0] + u * (seg.r[1] + u * (seg.r[2] + u * seg.r[3]));
+        let anchor = (0..=16)
+            .map(|i| i as f64 / 16.0)
+            .min_by(|&a, &b| cubic(a).abs().total_cmp(&cubic(b).abs()))
+            .unwrap_or(0.0);
+        // Taylor shift to x = u - anchor: R = R(a) + R'(a) x + R''(a)/2 x^2 + c3 x^3.
+        let [_, c1r, c2r, c3r] = seg.r;
+        let a = anchor;
+        let r_anchor = cubic(a);
+        let r = [
+            r_anchor,
+            c1r + a * (2.0 * c2r + 3.0 * c3r * a),
+            c2r + 3.0 * c3r * a,
+            c3r,
+        ];
+        let plane = h.plane;
+        let dphi = ((r_anchor - seg.r[0]) * plane).atan2(plane * plane + r_anchor * seg.r[0]);
+        let phi_anchor = seg.phi_start + dphi;
+        // The radial interpolant's coordinate at the anchor, (phi_a - phi_i) / h_phi (unused
+        // where l is a cubic in u).
+        let w_anchor = if seg.l_in_theta != 0 {
+            a
         } else {
-            (seg.r, seg.phi_start, 0.0)
+            dphi / seg.h_phi
         };
         GpuSegment {
             theta_knot: (h.theta0 + seg.theta_start) as f32,
@@ -159,7 +173,7 @@ impl GpuSegment {
             first_sample: first,
             l: f(seg.l),
             time_lo: f([c0, c1, c2, c3]),
-            time_hi: f([c4, c5, anchor, 0.0]),
+            time_hi: f([c4, c5, anchor, w_anchor]),
         }
     }
 }
