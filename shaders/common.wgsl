@@ -2,9 +2,9 @@
 //   structs      <-> src/gpu/layout.rs (asserted sizes and offsets), src/plan.rs
 //   jet_*        <-> src/jet.rs          (a jet (f, f', f'', f''') is a vec4<f32>)
 //   cubic_*      <-> src/hermite.rs      (local coordinate u, Horner)
-//   time_jet     <-> src/time.rs         (MODEL §6; local_polynomial, theta_offset)
-//   evaluate     <-> src/eval/mod.rs     (MODEL §4, §6, §7)
-// Everything is f32 (MODEL §10): no absolute angles are subtracted, sample times come from the
+//   time_jet     <-> src/time.rs         (docs/model.md §6; local_polynomial, theta_offset)
+//   evaluate     <-> src/eval/mod.rs     (docs/model.md §4, §6, §7)
+// Everything is f32 (docs/model.md §10): no absolute angles are subtracted, sample times come from the
 // integer sample index, and atan is our own (the built-in is only ~3.5e-6 on lavapipe).
 
 struct SetHeader {
@@ -181,7 +181,7 @@ struct Sample {
     force: vec3<f32>,
 }
 
-// MODEL §7, from sin/cos of phi and l (Arm::forces_sc).
+// docs/model.md §7, from sin/cos of phi and l (Arm::forces_sc).
 fn forces(s: f32, c: f32, l: f32, qd: vec3<f32>, qdd: vec3<f32>) -> vec3<f32> {
     let d3 = l - params.half_l3;
     let j = params.m2_half_sq + params.m3 * d3 * d3 + params.mp * l * l;

@@ -1,4 +1,4 @@
-// Per-set summaries (MODEL §8): one workgroup per block of `params.window` samples of a set
+// Per-set summaries (docs/model.md §8): one workgroup per block of `params.window` samples of a set
 // (blocks * sets workgroups). Each invocation accumulates a strided share of its block with
 // trapezoid weights, then the workgroup reduces the shares in shared memory. Nothing per sample
 // is written. Output: one raw accumulator of src/eval/summary.rs per block, which the host

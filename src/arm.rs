@@ -1,4 +1,4 @@
-//! The R-R-P arm: geometry (MODEL §1) and the closed-form generalized forces (MODEL §7).
+//! The R-R-P arm: geometry (docs/model.md §1) and the closed-form generalized forces (docs/model.md §7).
 
 use crate::error::{GnomonError, Result};
 use crate::real::Real;
@@ -182,7 +182,7 @@ impl From<ArmSpec> for Arm {
 pub type Forces = [f64; 3];
 
 impl Arm {
-    /// Reach of the prismatic joint, `[l3, l2 + l3]` (MODEL §1).
+    /// Reach of the prismatic joint, `[l3, l2 + l3]` (docs/model.md §1).
     pub fn reach(&self) -> (f64, f64) {
         (self.l3, self.l2 + self.l3)
     }
@@ -233,7 +233,7 @@ impl Arm {
         Ok(())
     }
 
-    /// The closed-form generalized forces of MODEL §7 at (q, q_d, q_dd), q = (theta, phi, l).
+    /// The closed-form generalized forces of docs/model.md §7 at (q, q_d, q_dd), q = (theta, phi, l).
     pub fn forces(&self, q: [f64; 3], qd: [f64; 3], qdd: [f64; 3]) -> Forces {
         let (s, c) = q[1].sin_cos();
         self.forces_sc(s, c, q[2], qd, qdd)
@@ -254,7 +254,7 @@ impl Arm {
         [q1, q2, q3]
     }
 
-    /// The sums of the magnitudes of the terms of each generalized force (MODEL §7), term by
+    /// The sums of the magnitudes of the terms of each generalized force (docs/model.md §7), term by
     /// term as [`Arm::forces_sc`] adds them: `|Q_i|` can be much smaller than this where the
     /// terms cancel, and an f32 evaluation errs relative to this, not to `|Q_i|`.
     pub fn force_term_magnitudes(&self, q: [f64; 3], qd: [f64; 3], qdd: [f64; 3]) -> Forces {
@@ -314,7 +314,7 @@ impl Arm {
     }
 }
 
-/// The configuration-dependent terms of MODEL §7 (names as there).
+/// The configuration-dependent terms of docs/model.md §7 (names as there).
 struct MassTerms<T> {
     a: T,
     j: T,

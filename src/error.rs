@@ -7,7 +7,7 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-/// Which interpolant a tangent-rule error is about (MODEL §4).
+/// Which interpolant a tangent-rule error is about (docs/model.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interpolant {
     /// `R(theta)`, the left/right motion.

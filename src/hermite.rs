@@ -1,6 +1,6 @@
-//! Cubic Hermite segments in the local coordinate `u = (x - x_i) / h` (MODEL §3, §10).
+//! Cubic Hermite segments in the local coordinate `u = (x - x_i) / h` (docs/model.md §3, §10).
 //!
-//! MODEL §3 writes a segment as `y_i + m_i s + c2 s^2 + c3 s^3` in `s = x - x_i`. Substituting
+//! docs/model.md §3 writes a segment as `y_i + m_i s + c2 s^2 + c3 s^3` in `s = x - x_i`. Substituting
 //! `s = h u` gives coefficients that need no division and are what both evaluators (f64 here,
 //! f32 in `shaders/common.wgsl`) use, so no sample is ever computed in absolute x:
 //!
@@ -37,7 +37,7 @@ impl Cubic {
         a0 + u * (a1 + u * (a2 + u * a3))
     }
 
-    /// `y(u) - y(0)`, computed without the cancellation of subtracting `a0` (MODEL §4).
+    /// `y(u) - y(0)`, computed without the cancellation of subtracting `a0` (docs/model.md §4).
     #[inline(always)]
     pub fn rise<T: Real>(&self, u: T) -> T {
         let [_, a1, a2, a3] = self.0.map(T::splat);

@@ -2,7 +2,7 @@
 //!
 //! Pushing `theta(t)` through the interpolants, `atan`, `sin`, `cos` and products gives q, its
 //! derivatives and the end-effector's position, velocity, acceleration and jerk from one code path
-//! (MODEL §6). `shaders/common.wgsl` has the same type as `vec4<f32>` with the same functions.
+//! (docs/model.md §6). `shaders/common.wgsl` has the same type as `vec4<f32>` with the same functions.
 //! Generic over [`Real`]: `f64`, or four samples at once.
 
 use crate::real::Real;

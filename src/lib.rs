@@ -5,8 +5,9 @@
 //! onto a plane above the pivot, a piecewise cubic Hermite interpolant of the projected radius
 //! over theta gives the left/right motion, and a second one gives the radial length (up/down
 //! motion); with a time law this yields q(t), the end-effector's motion and, through Lagrange's
-//! equations, the two joint torques and the axial force. The spec is `MODEL.md` (sections are
-//! cited as "MODEL §n" throughout).
+//! equations, the two joint torques and the axial force. The mathematics, with every formula,
+//! its derivation and the f32 error analysis, is [`model`] (`docs/model.md`; the code cites it as
+//! "docs/model.md §n").
 //!
 //! ## Conventions
 //!
@@ -57,6 +58,8 @@ pub mod gpu;
 pub mod hermite;
 pub mod io;
 pub mod jet;
+#[doc = include_str!("../docs/model.md")]
+pub mod model {}
 pub mod plan;
 pub mod plot;
 pub mod real;

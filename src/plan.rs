@@ -1,9 +1,9 @@
-//! The CPU stage (MODEL §2–5): via-points in, one packed table of per-segment Hermite
+//! The CPU stage (docs/model.md §2–5): via-points in, one packed table of per-segment Hermite
 //! coefficients out, for many sets at once.
 //!
 //! Layout (`#[repr(C)]`, `Pod`): one [`SetHeader`] per set, whose `first_segment ..
 //! first_segment + segment_count` index a flat [`Segment`] table. Every coefficient is in the
-//! segment's local coordinate (MODEL §10); angles are stored relative to the segment's knot or
+//! segment's local coordinate (docs/model.md §10); angles are stored relative to the segment's knot or
 //! reduced on the CPU side (sin/cos of `theta_i`), so an f32 evaluator never subtracts large angles.
 //! The GPU path uploads the same table converted field by field to f32 (`gpu::layout`).
 
@@ -14,10 +14,10 @@ use crate::time::TimeLaw;
 use crate::via::ViaPoints;
 use bytemuck::{Pod, Zeroable};
 
-/// `|phi_{i+1} - phi_i|` at or below this makes a segment degenerate (MODEL §4).
+/// `|phi_{i+1} - phi_i|` at or below this makes a segment degenerate (docs/model.md §4).
 pub const DEGENERATE_PHI: f64 = 1e-9;
 
-/// How the radial length l is interpolated (MODEL §4).
+/// How the radial length l is interpolated (docs/model.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum RadialLaw {
     /// l as a Hermite function of phi on each segment (the paper's law, the default).
@@ -110,14 +110,14 @@ pub struct Interpolants {
 }
 
 impl Interpolants {
-    /// Gnomonic radii and tangents of both interpolants (MODEL §2, §5), on the plane
+    /// Gnomonic radii and tangents of both interpolants (docs/model.md §2, §5), on the plane
     /// `L = max l_i`.
     pub fn new(via: &ViaPoints, rules: &Rules, law: RadialLaw) -> Result<Self> {
         Self::with_plane(via, rules, law, via.plane_distance())
     }
 
     /// As [`Interpolants::new`] on the plane at distance `plane` (> 0); the trajectory does not
-    /// depend on it (MODEL §2), which the tests check.
+    /// depend on it (docs/model.md §2), which the tests check.
     pub fn with_plane(via: &ViaPoints, rules: &Rules, law: RadialLaw, plane: f64) -> Result<Self> {
         let closed = via.is_closed();
         let radii = via.gnomonic_radii(plane);
@@ -325,7 +325,7 @@ impl Plan {
     }
 }
 
-/// Builds the Hermite segments of one set (MODEL §3, §4); returns the degenerate count.
+/// Builds the Hermite segments of one set (docs/model.md §3, §4); returns the degenerate count.
 fn append_segments(
     out: &mut Vec<Segment>,
     via: &ViaPoints,

@@ -1,4 +1,4 @@
-//! Tangent rules (MODEL §5): the slopes `m_i = dy/dx` at the knots of a piecewise cubic Hermite
+//! Tangent rules (docs/model.md §5): the slopes `m_i = dy/dx` at the knots of a piecewise cubic Hermite
 //! interpolant.
 //!
 //! The knots may run backwards (l over phi, where phi reverses along the via-points): secants use

@@ -1,4 +1,4 @@
-//! Time laws (MODEL §6): theta as a function of time, as a jet.
+//! Time laws (docs/model.md §6): theta as a function of time, as a jet.
 
 use crate::error::{GnomonError, Result};
 use crate::jet::Jet;
@@ -84,7 +84,7 @@ pub fn theta_offset(code: u32, span: f64, duration: f64, t: f64) -> Jet {
 /// `[c1, c2, c3, c4, c5]` with `theta - theta(t_0) = c1 d + c2 d^2 + ... + c5 d^5` exactly (the
 /// quintic has no higher terms). The GPU evaluates the time law in this local coordinate so
 /// that the short offset of a sample from its segment's first sample keeps its relative
-/// precision in f32 (MODEL §10 applied to time).
+/// precision in f32 (docs/model.md §10 applied to time).
 pub fn local_polynomial(code: u32, span: f64, u0: f64) -> [f64; 5] {
     if code == REST_TO_REST {
         // s^(n)(u0) / n!, factored as in `theta_offset` (v = 1 - u0).
@@ -116,7 +116,7 @@ pub fn time_at_offset(code: u32, span: f64, duration: f64, offset: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// Time of sample `k` of `samples` (both ends included), from the integer index (MODEL §10).
+/// Time of sample `k` of `samples` (both ends included), from the integer index (docs/model.md §10).
 pub fn sample_time(k: usize, samples: usize, duration: f64) -> f64 {
     if k + 1 == samples {
         duration

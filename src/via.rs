@@ -1,14 +1,14 @@
-//! Via-points and the gnomonic projection (MODEL §2).
+//! Via-points and the gnomonic projection (docs/model.md §2).
 
 use crate::error::{AngleUnit, GnomonError, Result};
 use std::f64::consts::TAU;
 
 /// The largest phi accepted (rad): the largest f32 below pi/2 (1.5707962...). A phi above it
 /// rounds to pi/2 or past it in f32, where the GPU cannot evaluate the set; one bound for both
-/// backends keeps them accepting the same sets (MODEL §10).
+/// backends keeps them accepting the same sets (docs/model.md §10).
 pub const PHI_MAX: f64 = f32::from_bits((std::f64::consts::FRAC_PI_2 as f32).to_bits() - 1) as f64;
 
-/// Tolerance on `theta_{n-1} - theta_0 = 2 pi k` for a closed set (MODEL §2).
+/// Tolerance on `theta_{n-1} - theta_0 = 2 pi k` for a closed set (docs/model.md §2).
 pub const CLOSED_THETA_TOL: f64 = 1e-9;
 /// Tolerance on `phi_{n-1} = phi_0` and `l_{n-1} = l_0` for a closed set (round-off of unit conversion).
 pub const CLOSED_VALUE_TOL: f64 = 1e-12;
@@ -112,7 +112,7 @@ impl ViaPoints {
         })
     }
 
-    /// The paper example (MODEL §9.2).
+    /// The paper example (docs/model.md §9.2).
     pub fn paper() -> Self {
         Self::from_degrees(
             &[20.0, 60.0, 130.0, 170.0, 225.0, 280.0, 335.0, 380.0],
@@ -148,7 +148,7 @@ impl ViaPoints {
         self.l.iter().copied().fold(f64::MIN, f64::max)
     }
 
-    /// Gnomonic radii `R_i = L tan(phi_i)` on the plane at distance `plane` (MODEL §2).
+    /// Gnomonic radii `R_i = L tan(phi_i)` on the plane at distance `plane` (docs/model.md §2).
     pub fn gnomonic_radii(&self, plane: f64) -> Vec<f64> {
         self.phi.iter().map(|p| plane * p.tan()).collect()
     }

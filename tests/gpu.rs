@@ -1,7 +1,7 @@
 //! The GPU evaluator against the f64 reference, on whatever adapter wgpu finds (lavapipe in CI,
 //! installed by `.ci/run`). Without an adapter these tests fail; none of them is skipped.
 //!
-//! Tolerances (MODEL §10, issue 3), each relative to that output's largest magnitude in its set:
+//! Tolerances (docs/model.md §10, issue 3), each relative to that output's largest magnitude in its set:
 //! q and P 2e-6; v, a, Q (and q_d) 1e-5; jerk (and q_dd) 1e-4. Summaries: the same per field
 //! class, and 5e-5 for peak power and energy (Q . q_d can cancel). Sets whose l runs away far
 //! outside the reach get 10x (see `RUNAWAY_FACTOR`). Measured errors are printed
@@ -102,7 +102,7 @@ fn worst(a: Errors, b: Errors) -> Errors {
 }
 
 /// Sets whose l overshoots its via-points far (an overshooting rule extrapolating l(phi)
-/// beyond its knot interval, MODEL §4) are ill-conditioned in f32: l(w) is evaluated far from
+/// beyond its knot interval, docs/model.md §4) are ill-conditioned in f32: l(w) is evaluated far from
 /// w in [0, 1], where the cubic's slope multiplies the rounding of w, and forces of thousands of
 /// N m come from cancelling terms of J ~ l^2. Those sets, whose l leaves the via-points' range
 /// by more than a quarter of the slider's stroke l2, are held to `RUNAWAY_FACTOR` times the
@@ -411,7 +411,7 @@ fn paper_example_summary_on_the_gpu() {
     let arm = Arm::default();
     let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
     let s = &g.summaries(&plan, &arm, 1000).unwrap()[0];
-    // The reference's values (MODEL §9.2 with the defaults), within the summary tolerances.
+    // The reference's values (docs/model.md §9.2 with the defaults), within the summary tolerances.
     assert!(s.l_in_reach && s.closed && s.phi_in_range);
     assert!(
         (s.l_min - 0.65).abs() < 2e-6 && (s.l_max - 1.3).abs() < 2e-6,
@@ -617,7 +617,7 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
     assert!(note.contains("GPU"), "{note}");
     assert_eq!(cpu[0], gpu[0], "same header");
     assert_eq!(cpu.len(), 1 + 600);
-    // Each column relative to its largest magnitude in the set (the tolerances of MODEL §10).
+    // Each column relative to its largest magnitude in the set (the tolerances of docs/model.md §10).
     let tol = |name: &str| match name {
         "theta" | "phi" | "l" | "x" | "y" | "z" | "t" => 2e-6,
         "jx" | "jy" | "jz" | "theta_dd" | "phi_dd" | "l_dd" => 1e-4,

@@ -406,7 +406,7 @@ fn paper_example_pchip_stays_in_reach_and_stops_polar_motion() {
 
 #[test]
 fn paper_example_periodic_in_theta_leaves_the_reach() {
-    // MODEL §5: periodic R with periodic l(theta) is C2 and closed but reaches l = 0.60 m.
+    // docs/model.md §5: periodic R with periodic l(theta) is C2 and closed but reaches l = 0.60 m.
     let arm = Arm::default();
     let plan = plan(
         &ViaPoints::paper(),

@@ -33,7 +33,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The paper example (MODEL §9.2) with the defaults: via-points, options and summary.
+    /// The paper example (docs/model.md §9.2) with the defaults: via-points, options and summary.
     Paper(PaperArgs),
     /// Evaluates a job file into sample and/or summary files (.csv, .parquet, .npz, .npy).
     Eval(EvalArgs),

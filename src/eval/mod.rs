@@ -1,4 +1,4 @@
-//! The f64 reference evaluator (MODEL §6–8): per-sample kinematics and forces, and per-set
+//! The f64 reference evaluator (docs/model.md §6–8): per-sample kinematics and forces, and per-set
 //! summaries, for one set or a whole [`Plan`] on all cores.
 //!
 //! `shaders/common.wgsl` mirrors `kinematics` (behind [`evaluate`]) line by line in f32.
@@ -56,7 +56,7 @@ impl Sample {
 }
 
 /// Index of the segment that holds theta offset `x` (theta - theta_0): a time on a knot takes
-/// the segment that starts there, one at or past the last knot the last segment (MODEL §3).
+/// the segment that starts there, one at or past the last knot the last segment (docs/model.md §3).
 pub fn locate(segments: &[Segment], x: f64) -> usize {
     segments
         .partition_point(|s| s.theta_start <= x)
@@ -70,7 +70,7 @@ pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample 
     evaluate_offset(header, seg, arm, t, offset)
 }
 
-/// [`evaluate`] given the time law's `theta(t) - theta_0` jet (MODEL §6).
+/// [`evaluate`] given the time law's `theta(t) - theta_0` jet (docs/model.md §6).
 fn evaluate_offset(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64, offset: Jet) -> Sample {
     let k = kinematics(header, seg, arm, offset);
     Sample {
@@ -99,7 +99,7 @@ pub struct Kin<T> {
     pub force: [T; 3],
 }
 
-/// MODEL §4, §6, §7 on one segment, given `theta(t) - theta_0` as a jet.
+/// docs/model.md §4, §6, §7 on one segment, given `theta(t) - theta_0` as a jet.
 /// `shaders/common.wgsl` (`evaluate`) is the same, line by line, in f32.
 #[inline(always)]
 fn kinematics<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, offset: Jet<T>) -> Kin<T> {
@@ -194,14 +194,14 @@ pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Result<Sample> {
 }
 
 /// `theta(t_k) - theta_0` of sample `k` of `samples`: the one expression every path uses to
-/// place a sample (MODEL §6, §10).
+/// place a sample (docs/model.md §6, §10).
 pub fn sample_offset(header: &SetHeader, k: usize, samples: usize) -> Jet {
     let t = sample_time(k, samples, header.duration);
     theta_offset(header.time_law, header.span, header.duration, t)
 }
 
 /// For each segment, the first sample index whose theta offset is at or past the segment's
-/// knot (the right limit of MODEL §3). Sample `k` belongs to the last segment whose start is
+/// knot (the right limit of docs/model.md §3). Sample `k` belongs to the last segment whose start is
 /// `<= k`. The CPU and GPU both take a sample's segment from this table, so they agree on it
 /// even for a sample that lands within rounding of a knot, where a and Q jump.
 pub fn segment_starts(

@@ -1,4 +1,4 @@
-//! The per-set summary a sweep needs (MODEL §8), built by one [`Accumulator`] from samples
+//! The per-set summary a sweep needs (docs/model.md §8), built by one [`Accumulator`] from samples
 //! with trapezoid weights; `shaders/summary.wgsl` computes the same fields with a workgroup
 //! reduction.
 
@@ -52,7 +52,7 @@ pub struct Summary {
     pub status: Status,
     pub via_points: usize,
     pub closed: bool,
-    /// Segments where l fell back to a function of theta (MODEL §4).
+    /// Segments where l fell back to a function of theta (docs/model.md §4).
     pub degenerate_segments: u32,
     /// T (s).
     pub duration: f64,

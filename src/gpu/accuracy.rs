@@ -162,7 +162,7 @@ pub fn cancellation(arm: &Arm, rows: &[Sample]) -> Cancellation {
         let [td, pd, ld] = r.qd;
         let [tdd, pdd, ldd] = r.qdd;
         let (s, c) = phi.sin_cos();
-        // MODEL §6: a in (e_r, e_phi, e_theta), term by term.
+        // docs/model.md §6: a in (e_r, e_phi, e_theta), term by term.
         let radial = ldd.abs() + (l * pd * pd).abs() + (l * td * td * s * s).abs();
         let polar = (l * pdd).abs() + (2.0 * ld * pd).abs() + (l * td * td * s * c).abs();
         let azimuthal =

@@ -52,7 +52,7 @@ pub struct GpuSegment {
     pub time_hi: Vec4,
 }
 
-/// WGSL `Params` (uniform, 64 bytes): the dispatch and the arm's constant terms (MODEL §7).
+/// WGSL `Params` (uniform, 64 bytes): the dispatch and the arm's constant terms (docs/model.md §7).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
 pub struct GpuParams {
