@@ -1,9 +1,9 @@
 // Dense samples: one invocation per (set, sample) of a window of `params.window` samples
 // starting at sample `params.window_start` of every set in the dispatch (the whole set when it
 // fits a chunk; a long set is evaluated window by window); struct-of-arrays output.
-// Column c of the output holds field c of every sample of the chunk:
-//   0 t | 1-3 q | 4-6 q_d | 7-9 q_dd | 10-12 P | 13-15 v | 16-18 a | 19-21 jerk | 22-24 Q
-// (the sample CSV's columns after `set`; src/gpu/mod.rs reads them back in that order).
+// Column c of the output holds column c of every sample of the chunk, in the order of
+// src/contract.rs (SAMPLE_COLUMNS; the COL_* constants of the generated prelude), which is
+// `Sample`'s field order; src/gpu/mod.rs reads them back in that order.
 
 override WG: u32 = 64u;
 
@@ -28,13 +28,13 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
         return; // the host zeroes invalid sets' rows and reports their status
     }
     let s = evaluate(header, k);
-    columns[i] = s.t;
-    put3(1u, n, i, s.q);
-    put3(4u, n, i, s.qd);
-    put3(7u, n, i, s.qdd);
-    put3(10u, n, i, s.p);
-    put3(13u, n, i, s.v);
-    put3(16u, n, i, s.a);
-    put3(19u, n, i, s.j);
-    put3(22u, n, i, s.force);
+    columns[COL_T * n + i] = s.t;
+    put3(COL_Q, n, i, s.q);
+    put3(COL_QD, n, i, s.qd);
+    put3(COL_QDD, n, i, s.qdd);
+    put3(COL_P, n, i, s.p);
+    put3(COL_V, n, i, s.v);
+    put3(COL_A, n, i, s.a);
+    put3(COL_J, n, i, s.j);
+    put3(COL_FORCE, n, i, s.force);
 }

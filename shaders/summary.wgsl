@@ -6,20 +6,19 @@
 // (at most window / WG terms an invocation) however many samples a set has.
 
 override WG: u32 = 64u;
-const MAX_WG: u32 = 128u; // 17 floats x 128 = 8.7 KB of workgroup memory (16 KB is the floor)
+// MAX_WG (the prelude): 17 floats x 128 = 8.7 KB of workgroup memory (16 KB is the floor).
 
-// Accumulator layout (GpuPartial in src/gpu/layout.rs):
-//   sums: path, energy, Q1^2, Q2^2, Q3^2, probe  (6, added)
-//   maxs: |v|, |a|^2, |j|^2, |Q1|, |Q2|, |Q3|, |Q . q_d|, -l_min, l_max, -phi_min, phi_max  (11, max)
+// The accumulator: one f32 per slot of src/contract.rs (Sum: added; Max: maximum), the slot
+// constants SUM_* and MAX_* from the generated prelude (GpuPartial in src/gpu/layout.rs).
 struct Partial {
-    sums: array<f32, 6>,
-    maxs: array<f32, 11>,
+    sums: array<f32, SUM_SLOTS>,
+    maxs: array<f32, MAX_SLOTS>,
 }
 
 @group(0) @binding(3) var<storage, read_write> partials: array<Partial>;
 
-var<workgroup> shared_sums: array<array<f32, 6>, MAX_WG>;
-var<workgroup> shared_maxs: array<array<f32, 11>, MAX_WG>;
+var<workgroup> shared_sums: array<array<f32, SUM_SLOTS>, MAX_WG>;
+var<workgroup> shared_maxs: array<array<f32, MAX_SLOTS>, MAX_WG>;
 
 fn norm_sq(v: vec3<f32>) -> f32 {
     return dot(v, v);
@@ -37,8 +36,8 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     let k_begin = (group % blocks) * params.window;
     let k_end = min(n, k_begin + params.window);
     let header = sets[set_index];
-    var sums = array<f32, 6>(0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-    var maxs = array<f32, 11>(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -3.0e38, -3.0e38, -3.0e38, -3.0e38);
+    var sums: array<f32, SUM_SLOTS>; // zero-initialized
+    var maxs = MAX_NEUTRAL;
     if (header.valid != 0u) {
         let dt = header.duration / f32(n - 1u);
         for (var k = k_begin + lid; k < k_end; k += WG) {
@@ -51,23 +50,23 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             let power = abs(dot(s.force, s.qd));
             let a2 = norm_sq(s.a);
             let j2 = norm_sq(s.j);
-            sums[0] += w * speed;
-            sums[1] += w * power;
-            sums[2] += w * s.force.x * s.force.x;
-            sums[3] += w * s.force.y * s.force.y;
-            sums[4] += w * s.force.z * s.force.z;
-            sums[5] += s.q.y + s.q.z + a2 + j2;
-            maxs[0] = max(maxs[0], speed);
-            maxs[1] = max(maxs[1], a2);
-            maxs[2] = max(maxs[2], j2);
-            maxs[3] = max(maxs[3], abs(s.force.x));
-            maxs[4] = max(maxs[4], abs(s.force.y));
-            maxs[5] = max(maxs[5], abs(s.force.z));
-            maxs[6] = max(maxs[6], power);
-            maxs[7] = max(maxs[7], -s.q.z);
-            maxs[8] = max(maxs[8], s.q.z);
-            maxs[9] = max(maxs[9], -s.q.y);
-            maxs[10] = max(maxs[10], s.q.y);
+            sums[SUM_PATH] += w * speed;
+            sums[SUM_ENERGY] += w * power;
+            sums[SUM_Q1_SQ] += w * s.force.x * s.force.x;
+            sums[SUM_Q2_SQ] += w * s.force.y * s.force.y;
+            sums[SUM_Q3_SQ] += w * s.force.z * s.force.z;
+            sums[SUM_PROBE] += s.q.y + s.q.z + a2 + j2;
+            maxs[MAX_SPEED] = max(maxs[MAX_SPEED], speed);
+            maxs[MAX_ACCEL_SQ] = max(maxs[MAX_ACCEL_SQ], a2);
+            maxs[MAX_JERK_SQ] = max(maxs[MAX_JERK_SQ], j2);
+            maxs[MAX_Q1] = max(maxs[MAX_Q1], abs(s.force.x));
+            maxs[MAX_Q2] = max(maxs[MAX_Q2], abs(s.force.y));
+            maxs[MAX_Q3] = max(maxs[MAX_Q3], abs(s.force.z));
+            maxs[MAX_POWER] = max(maxs[MAX_POWER], power);
+            maxs[MAX_NEG_L_MIN] = max(maxs[MAX_NEG_L_MIN], -s.q.z);
+            maxs[MAX_L_MAX] = max(maxs[MAX_L_MAX], s.q.z);
+            maxs[MAX_NEG_PHI_MIN] = max(maxs[MAX_NEG_PHI_MIN], -s.q.y);
+            maxs[MAX_PHI_MAX] = max(maxs[MAX_PHI_MAX], s.q.y);
         }
     }
     shared_sums[lid] = sums;
@@ -76,10 +75,10 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     // Tree reduction; WG is a power of two (checked on the host).
     for (var stride = WG / 2u; stride > 0u; stride = stride / 2u) {
         if (lid < stride) {
-            for (var f = 0u; f < 6u; f++) {
+            for (var f = 0u; f < SUM_SLOTS; f++) {
                 shared_sums[lid][f] += shared_sums[lid + stride][f];
             }
-            for (var f = 0u; f < 11u; f++) {
+            for (var f = 0u; f < MAX_SLOTS; f++) {
                 shared_maxs[lid][f] = max(shared_maxs[lid][f], shared_maxs[lid + stride][f]);
             }
         }

@@ -50,6 +50,7 @@
 //! ```
 
 pub mod arm;
+pub mod contract;
 pub mod error;
 pub mod eval;
 pub mod evaluator;

@@ -5,7 +5,7 @@
 
 mod summary;
 
-pub use summary::{Accumulator, AccumulatorParts, Status, Summary, Value, REACH_TOL};
+pub use summary::{Accumulator, Status, Summary, Value, REACH_TOL};
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, Result};
@@ -50,7 +50,7 @@ impl Sample {
 
     /// Every field finite (an OR over the fields, which the compiler vectorizes).
     pub fn is_finite(&self) -> bool {
-        let fields: &[f64; 25] = bytemuck::cast_ref(self);
+        let fields: &[f64; crate::contract::dense::COUNT] = bytemuck::cast_ref(self);
         !fields.iter().fold(false, |bad, x| bad | !x.is_finite())
     }
 }
@@ -169,7 +169,7 @@ fn unpack(k: &Kin<f64x4>, t: [f64; 4], out: &mut [Sample]) {
     let fields = [k.q, k.qd, k.qdd, k.p, k.v, k.a, k.j, k.force];
     let cols: [[[f64; 4]; 3]; 8] = fields.map(|f| f.map(|v| v.to_array()));
     for (i, row) in out.iter_mut().enumerate().take(4) {
-        let flat: &mut [f64; 25] = bytemuck::cast_mut(row);
+        let flat: &mut [f64; crate::contract::dense::COUNT] = bytemuck::cast_mut(row);
         flat[0] = t[i];
         for (f, col) in cols.iter().enumerate() {
             for (c, lanes) in col.iter().enumerate() {

@@ -4,6 +4,7 @@
 
 use super::{Kin, Sample};
 use crate::arm::Arm;
+use crate::contract::{max_neutral, Max, Sum, MAX_SLOTS, SUM_SLOTS};
 use crate::error::GnomonError;
 use crate::plan::{Plan, FLAG_CLOSED};
 use std::f64::consts::FRAC_PI_2;
@@ -161,36 +162,14 @@ pub enum Value {
     Real(f64),
 }
 
-impl Value {
-    pub fn as_f64(self) -> f64 {
-        match self {
-            Value::Count(c) => c as f64,
-            Value::Flag(b) => b as u8 as f64,
-            Value::Real(x) => x,
-        }
-    }
-}
-
-/// Running peaks, extremes and weighted sums over a set's samples, in four lanes: sample `k`
-/// (in push order) goes to lane `k % 4`, so four samples evaluated at once update the lanes
-/// together and one at a time the same lanes, with the same arithmetic per lane. The lanes are
-/// combined in a fixed order at the end.
+/// Running peaks, extremes and weighted sums over a set's samples, one per slot of the
+/// contract ([`Sum`], [`Max`]), in four lanes: sample `k` (in push order) goes to lane `k % 4`,
+/// so four samples evaluated at once update the lanes together and one at a time the same
+/// lanes, with the same arithmetic per lane. The lanes are combined in a fixed order at the end.
 #[derive(Clone, Debug)]
 pub struct Accumulator {
-    path: [f64; 4],
-    force_sq: [[f64; 4]; 3],
-    energy: [f64; 4],
-    peak_speed: [f64; 4],
-    /// Squared norms until `finish`.
-    peak_accel: [f64; 4],
-    peak_jerk: [f64; 4],
-    peak_force: [[f64; 4]; 3],
-    peak_power: [f64; 4],
-    l_min: [f64; 4],
-    l_max: [f64; 4],
-    phi_min: [f64; 4],
-    phi_max: [f64; 4],
-    probe: [f64; 4],
+    sums: [[f64; 4]; SUM_SLOTS],
+    maxs: [[f64; 4]; MAX_SLOTS],
     count: usize,
     last_t: f64,
 }
@@ -209,29 +188,6 @@ fn norm_sq4(v: [f64x4; 3]) -> f64x4 {
     v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
 }
 
-/// The raw sums and extremes of an [`Accumulator`], as the GPU's summary kernel returns them.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct AccumulatorParts {
-    pub path: f64,
-    pub energy: f64,
-    pub force_sq: [f64; 3],
-    pub probe: f64,
-    pub peak_speed: f64,
-    pub peak_accel_sq: f64,
-    pub peak_jerk_sq: f64,
-    pub peak_force: [f64; 3],
-    pub peak_power: f64,
-    pub l_min: f64,
-    pub l_max: f64,
-    pub phi_min: f64,
-    pub phi_max: f64,
-}
-
-/// Lane 0 holds `x`, the others `neutral`.
-fn lane0(x: f64, neutral: f64) -> [f64; 4] {
-    [x, neutral, neutral, neutral]
-}
-
 fn sum4(a: [f64; 4]) -> f64 {
     (a[0] + a[1]) + (a[2] + a[3])
 }
@@ -240,49 +196,61 @@ fn max4(a: [f64; 4]) -> f64 {
     a[0].max(a[1]).max(a[2].max(a[3]))
 }
 
-fn min4(a: [f64; 4]) -> f64 {
-    a[0].min(a[1]).min(a[2].min(a[3]))
+/// The values of one sample that go into the slots, in f64 or four lanes of it.
+struct SlotValues<T> {
+    sums: [T; SUM_SLOTS],
+    maxs: [T; MAX_SLOTS],
+}
+
+/// The slot values of a sample (or four, in lanes), from its figures: one formula for both
+/// widths, each value stored under its slot's name.
+macro_rules! slot_values {
+    ($zero:expr, $w:expr, $q:expr, $qd:expr, $a:expr, $j:expr, $v:expr, $f:expr, $norm_sq:ident) => {{
+        let speed = $norm_sq($v).sqrt();
+        let power = (($f[0] * $qd[0] + $f[1] * $qd[1]) + $f[2] * $qd[2]).abs();
+        let (a2, j2) = ($norm_sq($a), $norm_sq($j));
+        let mut x = SlotValues {
+            sums: [$zero; SUM_SLOTS],
+            maxs: [$zero; MAX_SLOTS],
+        };
+        x.sums[Sum::Path as usize] = $w * speed;
+        x.sums[Sum::Energy as usize] = $w * power;
+        x.sums[Sum::Q1Sq as usize] = $w * $f[0] * $f[0];
+        x.sums[Sum::Q2Sq as usize] = $w * $f[1] * $f[1];
+        x.sums[Sum::Q3Sq as usize] = $w * $f[2] * $f[2];
+        x.sums[Sum::Probe as usize] = $q[1] + $q[2] + a2 + j2;
+        x.maxs[Max::Speed as usize] = speed;
+        x.maxs[Max::AccelSq as usize] = a2;
+        x.maxs[Max::JerkSq as usize] = j2;
+        x.maxs[Max::Q1 as usize] = $f[0].abs();
+        x.maxs[Max::Q2 as usize] = $f[1].abs();
+        x.maxs[Max::Q3 as usize] = $f[2].abs();
+        x.maxs[Max::Power as usize] = power;
+        x.maxs[Max::NegLMin as usize] = -$q[2];
+        x.maxs[Max::LMax as usize] = $q[2];
+        x.maxs[Max::NegPhiMin as usize] = -$q[1];
+        x.maxs[Max::PhiMax as usize] = $q[1];
+        x
+    }};
 }
 
 impl Accumulator {
-    /// An accumulator from sums and extremes computed elsewhere (the GPU).
-    pub fn from_parts(p: AccumulatorParts) -> Self {
-        let inf = f64::INFINITY;
+    /// An accumulator holding sums and extremes computed elsewhere (the GPU's blocks).
+    pub(crate) fn from_slots(sums: [f64; SUM_SLOTS], maxs: [f64; MAX_SLOTS]) -> Self {
+        let neutral = max_neutral();
         Accumulator {
-            path: lane0(p.path, 0.0),
-            force_sq: p.force_sq.map(|x| lane0(x, 0.0)),
-            energy: lane0(p.energy, 0.0),
-            peak_speed: lane0(p.peak_speed, 0.0),
-            peak_accel: lane0(p.peak_accel_sq, 0.0),
-            peak_jerk: lane0(p.peak_jerk_sq, 0.0),
-            peak_force: p.peak_force.map(|x| lane0(x, 0.0)),
-            peak_power: lane0(p.peak_power, 0.0),
-            l_min: lane0(p.l_min, inf),
-            l_max: lane0(p.l_max, -inf),
-            phi_min: lane0(p.phi_min, inf),
-            phi_max: lane0(p.phi_max, -inf),
-            probe: lane0(p.probe, 0.0),
+            sums: sums.map(|x| [x, 0.0, 0.0, 0.0]),
+            maxs: std::array::from_fn(|i| [maxs[i], neutral[i], neutral[i], neutral[i]]),
             count: 0,
             last_t: 0.0,
         }
     }
 
+    /// An empty accumulator.
     pub fn new() -> Self {
-        let inf = f64::INFINITY;
         Accumulator {
-            path: [0.0; 4],
-            force_sq: [[0.0; 4]; 3],
-            energy: [0.0; 4],
-            peak_speed: [0.0; 4],
-            peak_accel: [0.0; 4],
-            peak_jerk: [0.0; 4],
-            peak_force: [[0.0; 4]; 3],
-            peak_power: [0.0; 4],
-            l_min: [inf; 4],
-            l_max: [-inf; 4],
-            phi_min: [inf; 4],
-            phi_max: [-inf; 4],
-            probe: [0.0; 4],
+            sums: [[0.0; 4]; SUM_SLOTS],
+            maxs: max_neutral().map(|n| [n; 4]),
             count: 0,
             last_t: 0.0,
         }
@@ -292,64 +260,48 @@ impl Accumulator {
     pub fn push(&mut self, s: &Sample, w: f64) {
         let i = self.count % 4;
         self.count += 1;
-        let speed = norm_sq(s.v).sqrt();
-        let power = ((s.force[0] * s.qd[0] + s.force[1] * s.qd[1]) + s.force[2] * s.qd[2]).abs();
-        self.path[i] += w * speed;
-        self.energy[i] += w * power;
-        for c in 0..3 {
-            self.force_sq[c][i] += w * s.force[c] * s.force[c];
-            self.peak_force[c][i] = self.peak_force[c][i].max(s.force[c].abs());
+        let x = slot_values!(0.0, w, s.q, s.qd, s.a, s.j, s.v, s.force, norm_sq);
+        for (acc, x) in self.sums.iter_mut().zip(x.sums) {
+            acc[i] += x;
         }
-        // Peaks of squared norms; the roots are taken once in `finish`.
-        self.peak_speed[i] = self.peak_speed[i].max(speed);
-        self.peak_accel[i] = self.peak_accel[i].max(norm_sq(s.a));
-        self.peak_jerk[i] = self.peak_jerk[i].max(norm_sq(s.j));
-        self.peak_power[i] = self.peak_power[i].max(power);
-        self.l_min[i] = self.l_min[i].min(s.q[2]);
-        self.l_max[i] = self.l_max[i].max(s.q[2]);
-        self.phi_min[i] = self.phi_min[i].min(s.q[1]);
-        self.phi_max[i] = self.phi_max[i].max(s.q[1]);
-        // `max` drops NaN, sums keep it: this sum sees every input of a peak that is not
-        // already in a sum (q, a, jerk), so a non-finite sample cannot go unnoticed.
-        self.probe[i] += s.q[1] + s.q[2] + norm_sq(s.a) + norm_sq(s.j);
+        for (acc, x) in self.maxs.iter_mut().zip(x.maxs) {
+            acc[i] = acc[i].max(x);
+        }
         self.last_t = s.t;
     }
 
     /// Adds the next four samples (lanes 0..3, the push count a multiple of 4) with weights
     /// `w`; the same arithmetic as four [`Accumulator::push`] calls.
-    pub fn push4(&mut self, k: &Kin<f64x4>, w: f64x4, t_last: f64) {
+    pub(crate) fn push4(&mut self, k: &Kin<f64x4>, w: f64x4, t_last: f64) {
         debug_assert_eq!(self.count % 4, 0);
         self.count += 4;
-        let v = |a: [f64; 4]| f64x4::from(a);
-        let speed = norm_sq4(k.v).sqrt();
-        let power = ((k.force[0] * k.qd[0] + k.force[1] * k.qd[1]) + k.force[2] * k.qd[2]).abs();
-        self.path = (v(self.path) + w * speed).to_array();
-        self.energy = (v(self.energy) + w * power).to_array();
-        for c in 0..3 {
-            let f = k.force[c];
-            self.force_sq[c] = (v(self.force_sq[c]) + w * f * f).to_array();
-            self.peak_force[c] = v(self.peak_force[c]).max(f.abs()).to_array();
+        let x = slot_values!(f64x4::ZERO, w, k.q, k.qd, k.a, k.j, k.v, k.force, norm_sq4);
+        for (acc, x) in self.sums.iter_mut().zip(x.sums) {
+            *acc = (f64x4::from(*acc) + x).to_array();
         }
-        self.peak_speed = v(self.peak_speed).max(speed).to_array();
-        self.peak_accel = v(self.peak_accel).max(norm_sq4(k.a)).to_array();
-        self.peak_jerk = v(self.peak_jerk).max(norm_sq4(k.j)).to_array();
-        self.peak_power = v(self.peak_power).max(power).to_array();
-        self.l_min = v(self.l_min).min(k.q[2]).to_array();
-        self.l_max = v(self.l_max).max(k.q[2]).to_array();
-        self.phi_min = v(self.phi_min).min(k.q[1]).to_array();
-        self.phi_max = v(self.phi_max).max(k.q[1]).to_array();
-        self.probe = (v(self.probe) + (k.q[1] + k.q[2] + norm_sq4(k.a) + norm_sq4(k.j))).to_array();
+        for (acc, x) in self.maxs.iter_mut().zip(x.maxs) {
+            *acc = f64x4::from(*acc).max(x).to_array();
+        }
         self.last_t = t_last;
+    }
+
+    fn sum(&self, slot: Sum) -> f64 {
+        sum4(self.sums[slot as usize])
+    }
+
+    fn max(&self, slot: Max) -> f64 {
+        max4(self.maxs[slot as usize])
     }
 
     /// The summary of set `set` of `plan` from what was pushed.
     pub fn finish(self, plan: &Plan, set: usize, arm: &Arm) -> Summary {
         let h = &plan.headers[set];
-        let path = sum4(self.path);
-        let energy = sum4(self.energy);
-        let force_sq = self.force_sq.map(sum4);
-        let sums = path + energy + force_sq.iter().sum::<f64>() + sum4(self.probe);
+        let path = self.sum(Sum::Path);
+        let energy = self.sum(Sum::Energy);
+        let force_sq = [Sum::Q1Sq, Sum::Q2Sq, Sum::Q3Sq].map(|c| self.sum(c));
+        let sums = path + energy + force_sq.iter().sum::<f64>() + self.sum(Sum::Probe);
         let label = plan.label(set);
+        let (l_lo, l_hi) = (-self.max(Max::NegLMin), self.max(Max::LMax));
         if sums.is_nan() {
             return Summary::invalid(&GnomonError::NonFiniteResult {
                 set: label,
@@ -362,20 +314,20 @@ impl Accumulator {
         // whose l runs away by orders of magnitude gets here (l(phi) extrapolated far outside a
         // short knot interval, docs/model.md §4).
         let squares = [
-            max4(self.peak_accel),
-            max4(self.peak_jerk),
-            max4(self.peak_power),
+            self.max(Max::AccelSq),
+            self.max(Max::JerkSq),
+            self.max(Max::Power),
             force_sq.iter().fold(0.0, |a, &b| a.max(b)),
         ];
         if !sums.is_finite() || squares.iter().any(|&x| x > F32_RANGE) {
             return Summary::invalid(&GnomonError::OutOfF32Range {
                 set: label,
-                l_min: min4(self.l_min),
-                l_max: max4(self.l_max),
+                l_min: l_lo,
+                l_max: l_hi,
             });
         }
-        let l_min = min4(self.l_min).min(h.l_via_min);
-        let l_max = max4(self.l_max).max(h.l_via_max);
+        let l_min = l_lo.min(h.l_via_min);
+        let l_max = l_hi.max(h.l_via_max);
         let (lo, hi) = arm.reach();
         let rms = |sq: f64| (sq / h.duration).sqrt();
         Summary {
@@ -388,13 +340,13 @@ impl Accumulator {
             l_min,
             l_max,
             l_in_reach: l_min >= lo - REACH_TOL && l_max <= hi + REACH_TOL,
-            phi_in_range: min4(self.phi_min) >= 0.0 && max4(self.phi_max) < FRAC_PI_2,
-            peak_speed: max4(self.peak_speed),
-            peak_accel: max4(self.peak_accel).sqrt(),
-            peak_jerk: max4(self.peak_jerk).sqrt(),
-            peak_force: self.peak_force.map(max4),
+            phi_in_range: -self.max(Max::NegPhiMin) >= 0.0 && self.max(Max::PhiMax) < FRAC_PI_2,
+            peak_speed: self.max(Max::Speed),
+            peak_accel: self.max(Max::AccelSq).sqrt(),
+            peak_jerk: self.max(Max::JerkSq).sqrt(),
+            peak_force: [Max::Q1, Max::Q2, Max::Q3].map(|c| self.max(c)),
             rms_force: force_sq.map(rms),
-            peak_power: max4(self.peak_power),
+            peak_power: self.max(Max::Power),
             energy,
         }
     }

@@ -1,15 +1,16 @@
 //! The f32 twins of the packed layout (`src/plan.rs`) that the shaders declare in
-//! `shaders/common.wgsl`. Every struct is asserted to have WGSL's size and field offsets
-//! (WGSL `vec4<f32>` is 16-byte aligned, and so is glam's `Vec4`, which the vec4 fields use;
-//! a plain `[f32; 4]` would not be, so the offsets are checked at compile time).
+//! `shaders/common.wgsl`. WGSL `vec4<f32>` is 16-byte aligned, and so is glam's `Vec4`, which
+//! the vec4 fields use (a plain `[f32; 4]` would not be). The test at the end parses the WGSL
+//! the pipelines are built from with naga and checks every struct's size, alignment and
+//! member offsets against these types.
 
 use crate::arm::Arm;
+use crate::contract::{MAX_SLOTS, SUM_SLOTS};
 use crate::eval;
 use crate::plan::{Segment, SetHeader};
 use crate::time;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec4;
-use std::mem::{offset_of, size_of};
 
 /// WGSL `SetHeader` (20 bytes, array stride 20: all fields are 4-byte scalars).
 #[repr(C)]
@@ -77,36 +78,16 @@ pub struct GpuParams {
     pub window_start: u32,
 }
 
-/// WGSL `Partial` of `summary.wgsl` (68 bytes): the raw accumulator of one block of a set's
-/// samples (one workgroup); the host combines a set's blocks in f64.
+/// WGSL `Partial` of `summary.wgsl`: the raw accumulator of one block of a set's samples (one
+/// workgroup), one f32 per slot of the contract; the host combines a set's blocks in f64.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
 pub struct GpuPartial {
-    /// path, energy, Q1^2, Q2^2, Q3^2 (trapezoid sums), probe
-    pub sums: [f32; 6],
-    /// |v|, |a|^2, |j|^2, |Q1|, |Q2|, |Q3|, |Q . q_d|, -l_min, l_max, -phi_min, phi_max
-    pub maxs: [f32; 11],
+    /// The [`crate::contract::Sum`] slots.
+    pub sums: [f32; SUM_SLOTS],
+    /// The [`crate::contract::Max`] slots.
+    pub maxs: [f32; MAX_SLOTS],
 }
-
-/// Columns of the dense kernel's struct-of-arrays output (t, q, q_d, q_dd, P, v, a, j, Q).
-pub const DENSE_COLUMNS: usize = 25;
-
-const _: () = {
-    assert!(size_of::<GpuSet>() == 20);
-    assert!(size_of::<GpuSegment>() == 96);
-    assert!(offset_of!(GpuSegment, r) == 16);
-    assert!(offset_of!(GpuSegment, phi_anchor) == 32);
-    assert!(offset_of!(GpuSegment, first_sample) == 44);
-    assert!(offset_of!(GpuSegment, l) == 48);
-    assert!(offset_of!(GpuSegment, time_lo) == 64);
-    assert!(offset_of!(GpuSegment, time_hi) == 80);
-    assert!(std::mem::align_of::<GpuSegment>() == 16);
-    assert!(size_of::<GpuParams>() == 64);
-    assert!(offset_of!(GpuParams, l1) == 16);
-    assert!(offset_of!(GpuParams, mp) == 56);
-    assert!(size_of::<GpuPartial>() == 68);
-    assert!(offset_of!(GpuPartial, maxs) == 24);
-};
 
 impl GpuSet {
     /// The set's segments start at `first_segment` of the chunk's own segment table.
@@ -206,5 +187,134 @@ impl GpuParams {
             mp: arm.payload as f32,
             window_start,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The WGSL structs against their Rust twins, as naga lays them out from the very source
+    //! the pipelines are built from. Needs no adapter.
+    use super::*;
+    use std::mem::{align_of, offset_of, size_of};
+
+    /// A Rust type's size, alignment and member offsets, from the compiler.
+    struct RustLayout {
+        wgsl: &'static str,
+        size: usize,
+        align: usize,
+        members: Vec<(&'static str, usize)>,
+    }
+
+    macro_rules! rust_layout {
+        ($wgsl:literal, $ty:ty { $($field:ident),+ $(,)? }) => {
+            RustLayout {
+                wgsl: $wgsl,
+                size: size_of::<$ty>(),
+                align: align_of::<$ty>(),
+                members: vec![$((stringify!($field), offset_of!($ty, $field))),+],
+            }
+        };
+    }
+
+    fn twins() -> Vec<RustLayout> {
+        vec![
+            rust_layout!(
+                "SetHeader",
+                GpuSet {
+                    first_segment,
+                    segment_count,
+                    valid,
+                    plane,
+                    duration
+                }
+            ),
+            rust_layout!(
+                "Segment",
+                GpuSegment {
+                    theta_knot,
+                    h_theta,
+                    sin_theta,
+                    cos_theta,
+                    r,
+                    phi_anchor,
+                    h_phi,
+                    l_in_theta,
+                    first_sample,
+                    l,
+                    time_lo,
+                    time_hi
+                }
+            ),
+            rust_layout!(
+                "Params",
+                GpuParams {
+                    set_count,
+                    samples,
+                    groups_x,
+                    window,
+                    l1,
+                    gravity,
+                    half_l3,
+                    i1z,
+                    ix,
+                    iy,
+                    iz,
+                    m2_half,
+                    m2_half_sq,
+                    m3,
+                    mp,
+                    window_start
+                }
+            ),
+            rust_layout!("Partial", GpuPartial { sums, maxs }),
+        ]
+    }
+
+    #[test]
+    fn every_wgsl_struct_matches_its_rust_twin() {
+        let mut seen = 0;
+        for (kernel, source) in crate::gpu::kernels() {
+            let module = naga::front::wgsl::parse_str(&source)
+                .unwrap_or_else(|e| panic!("{kernel}.wgsl: {}", e.emit_to_string(&source)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::default(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{kernel}.wgsl does not validate: {e:?}"));
+            let mut layouter = naga::proc::Layouter::default();
+            layouter.update(module.to_ctx()).expect("layout");
+            for (handle, ty) in module.types.iter() {
+                let naga::TypeInner::Struct { members, .. } = &ty.inner else {
+                    continue;
+                };
+                let name = ty.name.as_deref().unwrap_or("?");
+                let Some(twin) = twins().into_iter().find(|t| t.wgsl == name) else {
+                    continue;
+                };
+                seen += 1;
+                let layout = layouter[handle];
+                // Array stride (what a storage array of the struct steps by) and alignment.
+                assert_eq!(
+                    layout.to_stride() as usize,
+                    twin.size,
+                    "{kernel}: {name} size"
+                );
+                let align = layout.alignment.round_up(1) as usize;
+                assert_eq!(twin.align, align, "{kernel}: {name} alignment");
+                let wgsl: Vec<(String, usize)> = members
+                    .iter()
+                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
+                    .collect();
+                let rust: Vec<(String, usize)> = twin
+                    .members
+                    .iter()
+                    .map(|(n, o)| (n.to_string(), *o))
+                    .collect();
+                assert_eq!(wgsl, rust, "{kernel}: {name} members and offsets");
+            }
+        }
+        // SetHeader, Segment, Params in both kernels; Partial in the summary kernel.
+        assert_eq!(seen, 7, "every twin was found in the WGSL");
     }
 }

@@ -12,10 +12,11 @@ pub mod layout;
 pub use accuracy::{cancellation, tolerance_factor, u_derivatives, Cancellation, UDerivatives};
 
 use crate::arm::Arm;
+use crate::contract::{dense::COUNT as DENSE_COLUMNS, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, Result};
 use crate::eval::{self, Accumulator, Sample, Summary};
 use crate::plan::Plan;
-use layout::{GpuParams, GpuPartial, GpuSegment, GpuSet, DENSE_COLUMNS};
+use layout::{GpuParams, GpuPartial, GpuSegment, GpuSet};
 use rayon::prelude::*;
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
@@ -25,8 +26,25 @@ const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
 const DENSE_WGSL: &str = include_str!("../../shaders/dense.wgsl");
 const SUMMARY_WGSL: &str = include_str!("../../shaders/summary.wgsl");
 
-/// Largest workgroup the summary kernel's shared arrays hold (`MAX_WG` in summary.wgsl).
-pub const MAX_WORKGROUP: u32 = 128;
+pub use crate::contract::MAX_WORKGROUP;
+
+/// The WGSL a kernel is built from: the contract's generated constants, the shared code and
+/// the kernel, joined in that order.
+pub(crate) fn shader_source(kernel: &str) -> String {
+    format!(
+        "{}\n{COMMON_WGSL}\n{kernel}",
+        crate::contract::wgsl_prelude()
+    )
+}
+
+/// The kernels by name, each as [`shader_source`] builds it (for the layout test).
+#[cfg(test)]
+pub(crate) fn kernels() -> [(&'static str, String); 2] {
+    [
+        ("dense", shader_source(DENSE_WGSL)),
+        ("summary", shader_source(SUMMARY_WGSL)),
+    ]
+}
 
 /// How to set up the evaluator.
 #[derive(Clone, Debug)]
@@ -244,7 +262,7 @@ impl GpuEvaluator {
             immediate_size: 0,
         });
         let pipeline = |label: &str, kernel: &str| {
-            let source = format!("{COMMON_WGSL}\n{kernel}");
+            let source = shader_source(kernel);
             let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
@@ -823,13 +841,13 @@ fn read_set(cols: &[f32], n: usize, first: usize, rows: &mut [Sample]) {
 
 /// One set's accumulator from its blocks: sums added and extremes taken in f64.
 fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
-    let mut s = [0.0f64; 6];
-    let mut m = [f64::NEG_INFINITY; 11];
+    let mut sums = [0.0f64; SUM_SLOTS];
+    let mut maxs = [f64::NEG_INFINITY; MAX_SLOTS];
     for p in blocks {
-        for (acc, &x) in s.iter_mut().zip(&p.sums) {
+        for (acc, &x) in sums.iter_mut().zip(&p.sums) {
             *acc += x as f64;
         }
-        for (acc, &x) in m.iter_mut().zip(&p.maxs) {
+        for (acc, &x) in maxs.iter_mut().zip(&p.maxs) {
             // NaN must survive (the probe sum catches it too, but a NaN peak must not vanish).
             *acc = if x.is_nan() || acc.is_nan() {
                 f64::NAN
@@ -838,19 +856,5 @@ fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
             };
         }
     }
-    Accumulator::from_parts(eval::AccumulatorParts {
-        path: s[0],
-        energy: s[1],
-        force_sq: [s[2], s[3], s[4]],
-        probe: s[5],
-        peak_speed: m[0],
-        peak_accel_sq: m[1],
-        peak_jerk_sq: m[2],
-        peak_force: [m[3], m[4], m[5]],
-        peak_power: m[6],
-        l_min: -m[7],
-        l_max: m[8],
-        phi_min: -m[9],
-        phi_max: m[10],
-    })
+    Accumulator::from_slots(sums, maxs)
 }

@@ -1,6 +1,5 @@
 //! Files in and out: the job file, and CSV writers that never leave a half-written file behind.
 
-pub mod csv;
 pub mod job;
 pub mod table;
 

@@ -11,6 +11,7 @@
 //! | `.npy` | one structured array, one field per column (`np.load(f)["energy"]`), the same names and types as `.npz` |
 
 use super::AtomicFile;
+use crate::contract::{dense, SAMPLE_COLUMNS};
 use crate::error::{GnomonError, Result};
 use crate::eval::{Sample, Status, Summary, Value};
 use std::io::{BufWriter, Read, Seek, Write};
@@ -111,15 +112,17 @@ pub fn summary_schema() -> Vec<Column> {
     cols
 }
 
-/// The sample table: `set` and the 25 sample columns of [`super::csv::SAMPLE_COLUMNS`].
+/// The sample table: `set` and the columns of [`crate::contract::SAMPLE_COLUMNS`].
 pub fn sample_schema() -> Vec<Column> {
-    super::csv::SAMPLE_COLUMNS
-        .iter()
-        .enumerate()
-        .map(|(i, name)| Column {
-            name,
-            kind: if i == 0 { Kind::U64 } else { Kind::F64 },
-        })
+    let set = Column {
+        name: "set",
+        kind: Kind::U64,
+    };
+    std::iter::once(set)
+        .chain(SAMPLE_COLUMNS.iter().map(|c| Column {
+            name: c.name,
+            kind: Kind::F64,
+        }))
         .collect()
 }
 
@@ -157,7 +160,7 @@ pub fn push_samples(batch: &mut Batch, set: u64, rows: &[Sample]) {
         if let Values::F64(v) = col {
             v.extend(
                 rows.iter()
-                    .map(|r| bytemuck::cast_ref::<Sample, [f64; 25]>(r)[c]),
+                    .map(|r| bytemuck::cast_ref::<Sample, [f64; dense::COUNT]>(r)[c]),
             );
         }
     }
