@@ -1,0 +1,179 @@
+//! Opening the device: the adapter wgpu finds (hardware before software), its full limits,
+//! and error callbacks that turn what wgpu would panic on into typed errors.
+
+use super::GpuEvaluator;
+use crate::error::{GnomonError, Result};
+use std::sync::{Arc, Mutex};
+
+/// How to set up the evaluator.
+#[derive(Clone, Debug)]
+pub struct GpuOptions {
+    /// Invocations per workgroup, a power of two in 32..=128 (default 64, chosen by measurement:
+    /// see the README).
+    pub workgroup_size: u32,
+    /// Upper bound on one chunk's largest buffer (bytes, default 32 MiB: small enough that
+    /// reading back one chunk overlaps computing the next); the adapter's limits cap it too.
+    /// Tests lower it to force many chunks.
+    pub max_chunk_bytes: u64,
+}
+
+impl Default for GpuOptions {
+    fn default() -> Self {
+        GpuOptions {
+            workgroup_size: 64,
+            max_chunk_bytes: 32 << 20,
+        }
+    }
+}
+
+/// What the evaluator runs on.
+#[derive(Clone, Debug)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub software: bool,
+    pub driver: String,
+    pub max_storage_binding: u64,
+    pub max_workgroups_per_dim: u32,
+    pub timestamps: bool,
+}
+
+impl std::fmt::Display for AdapterSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} ({}, {}{})",
+            self.name,
+            self.backend,
+            if self.software {
+                "software"
+            } else {
+                "hardware"
+            },
+            if self.driver.is_empty() {
+                String::new()
+            } else {
+                format!(", {}", self.driver)
+            }
+        )
+    }
+}
+
+const HINT: &str = "install a Vulkan driver (for a software one: apt-get install \
+    mesa-vulkan-drivers libvulkan1, then WGPU_BACKEND=vulkan), or use --backend cpu";
+
+pub(super) fn device_type_name(t: wgpu::DeviceType) -> &'static str {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => "discrete GPU",
+        wgpu::DeviceType::IntegratedGpu => "integrated GPU",
+        wgpu::DeviceType::VirtualGpu => "virtual GPU",
+        wgpu::DeviceType::Cpu => "CPU",
+        wgpu::DeviceType::Other => "other",
+    }
+}
+
+/// Hardware first, software (lavapipe, llvmpipe, WARP) last.
+fn adapter_rank(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Other => 3,
+        wgpu::DeviceType::Cpu => 4,
+    }
+}
+
+/// What [`open`] hands the evaluator.
+pub(super) struct Opened {
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+    pub(super) info: wgpu::AdapterInfo,
+    pub(super) limits: wgpu::Limits,
+    pub(super) timestamps: bool,
+    pub(super) errors: Arc<Mutex<Vec<String>>>,
+    pub(super) lost: Arc<Mutex<Option<String>>>,
+}
+
+/// Picks the best adapter (hardware before software; `WGPU_BACKEND` and the other wgpu
+/// environment variables are honoured) and requests its full limits.
+pub(super) fn open() -> Result<Opened> {
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    adapters.sort_by_key(|a| adapter_rank(a.get_info().device_type));
+    let adapter = adapters
+        .into_iter()
+        .next()
+        .ok_or_else(|| GnomonError::NoAdapter {
+            hint: HINT.to_string(),
+        })?;
+    let info = adapter.get_info();
+    let limits = adapter.limits();
+    let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+    let features = if timestamps {
+        wgpu::Features::TIMESTAMP_QUERY
+    } else {
+        wgpu::Features::empty()
+    };
+    // The defaults are lower than what adapters offer (128 MiB storage bindings on lavapipe):
+    // ask for the adapter's own limits explicitly.
+    let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+        label: Some("gnomon"),
+        required_features: features,
+        required_limits: limits.clone(),
+        experimental_features: wgpu::ExperimentalFeatures::disabled(),
+        memory_hints: wgpu::MemoryHints::Performance,
+        trace: wgpu::Trace::Off,
+    }))
+    .map_err(|e| GnomonError::DeviceRequest {
+        message: e.to_string(),
+        hint: HINT.to_string(),
+    })?;
+
+    // Errors wgpu would otherwise panic on are collected and turned into typed errors.
+    let errors = Arc::new(Mutex::new(Vec::new()));
+    let sink = errors.clone();
+    device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+        sink.lock().unwrap().push(e.to_string());
+    }));
+    let lost = Arc::new(Mutex::new(None));
+    let lost_sink = lost.clone();
+    device.set_device_lost_callback(move |reason, message| {
+        *lost_sink.lock().unwrap() = Some(format!("{reason:?}: {message}"));
+    });
+
+    Ok(Opened {
+        device,
+        queue,
+        info,
+        limits,
+        timestamps,
+        errors,
+        lost,
+    })
+}
+
+impl GpuEvaluator {
+    /// Raises errors collected from wgpu since the last check.
+    pub(super) fn check(&self, while_doing: &'static str) -> Result<()> {
+        if let Some(message) = self.lost.lock().unwrap().clone() {
+            return Err(GnomonError::DeviceLost { message });
+        }
+        let mut errors = self.errors.lock().unwrap();
+        if let Some(message) = errors.first().cloned() {
+            errors.clear();
+            if message.to_lowercase().contains("out of memory") {
+                return Err(GnomonError::GpuOutOfMemory {
+                    while_doing,
+                    hint: "lower the chunk size or the sample count".into(),
+                });
+            }
+            return Err(GnomonError::Gpu {
+                while_doing,
+                message,
+            });
+        }
+        Ok(())
+    }
+}
