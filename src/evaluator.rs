@@ -4,23 +4,37 @@
 use crate::arm::Arm;
 use crate::error::{GnomonError, Result};
 use crate::eval::{self, Sample, Summary};
+#[cfg(feature = "gpu")]
 use crate::gpu::{GpuEvaluator, GpuOptions};
 use crate::plan::Plan;
 use rayon::prelude::*;
 
 /// Which backend to use; `Auto` takes a hardware GPU if wgpu finds one, else the CPU reference
 /// (a software adapter only when asked for by `Gpu`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum BackendChoice {
+    /// The f64 reference on all cores.
     Cpu,
+    /// The GPU evaluator on the best adapter wgpu finds, software ones included.
     Gpu,
+    /// A hardware GPU if there is one, else the CPU reference.
     #[default]
     Auto,
 }
 
+/// What an [`Evaluator`] runs on.
+pub enum Backend {
+    /// The f64 reference on all cores.
+    Cpu,
+    /// The f32 GPU evaluator.
+    #[cfg(feature = "gpu")]
+    Gpu(GpuEvaluator),
+}
+
+/// Evaluates plans on one backend, chosen once: summaries per set, or dense samples.
 pub struct Evaluator {
     arm: Arm,
-    gpu: Option<GpuEvaluator>,
+    backend: Backend,
     note: String,
 }
 
@@ -29,7 +43,7 @@ impl Evaluator {
     pub fn cpu(arm: Arm) -> Self {
         Evaluator {
             arm,
-            gpu: None,
+            backend: Backend::Cpu,
             note: format!(
                 "CPU reference (f64, {} threads)",
                 rayon::current_num_threads()
@@ -38,14 +52,29 @@ impl Evaluator {
     }
 
     /// The GPU evaluator; an error (with a hint) if there is no usable adapter.
+    #[cfg(feature = "gpu")]
     pub fn gpu(arm: Arm, opts: GpuOptions) -> Result<Self> {
         let gpu = GpuEvaluator::new(opts)?;
         let note = format!("GPU (f32): {}", gpu.adapter());
         Ok(Evaluator {
             arm,
-            gpu: Some(gpu),
+            backend: Backend::Gpu(gpu),
             note,
         })
+    }
+
+    /// The GPU by choice, or why there is none in this build.
+    fn gpu_default(arm: Arm) -> Result<Self> {
+        #[cfg(feature = "gpu")]
+        return Self::gpu(arm, GpuOptions::default());
+        #[cfg(not(feature = "gpu"))]
+        {
+            let _ = arm;
+            Err(GnomonError::Gpu {
+                while_doing: "choosing a backend",
+                message: "gnomon was built without its `gpu` feature".into(),
+            })
+        }
     }
 
     /// By choice; `Auto` falls back to the CPU and says why in [`Evaluator::describe`].
@@ -53,21 +82,15 @@ impl Evaluator {
         arm.validate()?;
         match choice {
             BackendChoice::Cpu => Ok(Self::cpu(arm)),
-            BackendChoice::Gpu => Self::gpu(arm, GpuOptions::default()),
+            BackendChoice::Gpu => Self::gpu_default(arm),
             // A software adapter (lavapipe, WARP, SwiftShader) runs on the same cores as the CPU
             // reference and is several times slower than it: auto takes it only by name.
-            BackendChoice::Auto => match Self::gpu(arm, GpuOptions::default()) {
-                Ok(e) if !e.gpu.as_ref().is_some_and(|g| g.adapter().software) => {
-                    let mut e = e;
-                    e.note = format!("{} (auto: a hardware GPU)", e.note);
-                    Ok(e)
-                }
-                Ok(e) => {
-                    let name = e
-                        .gpu
-                        .as_ref()
-                        .map(|g| g.adapter().name.clone())
-                        .unwrap_or_default();
+            BackendChoice::Auto => match Self::gpu_default(arm) {
+                Ok(mut e) => {
+                    let Some(name) = e.software_adapter() else {
+                        e.note = format!("{} (auto: a hardware GPU)", e.note);
+                        return Ok(e);
+                    };
                     let mut cpu = Self::cpu(arm);
                     cpu.note = format!(
                         "{} (auto: the only GPU adapter, {name}, is a software rasterizer, slower than \
@@ -90,23 +113,45 @@ impl Evaluator {
         &self.note
     }
 
+    /// The backend this evaluator runs on.
+    pub fn backend(&self) -> &Backend {
+        &self.backend
+    }
+
+    /// Whether this evaluator runs on a GPU.
     pub fn is_gpu(&self) -> bool {
-        self.gpu.is_some()
+        !matches!(self.backend, Backend::Cpu)
     }
 
+    /// The GPU evaluator, when the backend is a GPU.
+    #[cfg(feature = "gpu")]
     pub fn gpu_evaluator(&self) -> Option<&GpuEvaluator> {
-        self.gpu.as_ref()
+        match &self.backend {
+            Backend::Gpu(g) => Some(g),
+            Backend::Cpu => None,
+        }
     }
 
+    /// The adapter's name when the backend is a software GPU (lavapipe, WARP, SwiftShader).
+    fn software_adapter(&self) -> Option<String> {
+        match &self.backend {
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(g) if g.adapter().software => Some(g.adapter().name.clone()),
+            _ => None,
+        }
+    }
+
+    /// The arm the forces are computed for.
     pub fn arm(&self) -> &Arm {
         &self.arm
     }
 
     /// One summary per set of `plan` (invalid sets carry their status).
     pub fn summaries(&self, plan: &Plan, samples: usize) -> Result<Vec<Summary>> {
-        match &self.gpu {
-            Some(g) => g.summaries(plan, &self.arm, samples),
-            None => eval::summaries(plan, &self.arm, samples),
+        match &self.backend {
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(g) => g.summaries(plan, &self.arm, samples),
+            Backend::Cpu => eval::summaries(plan, &self.arm, samples),
         }
     }
 
@@ -118,7 +163,8 @@ impl Evaluator {
         samples: usize,
         out: &mut [Sample],
     ) -> Result<Vec<Result<()>>> {
-        if let Some(g) = &self.gpu {
+        #[cfg(feature = "gpu")]
+        if let Backend::Gpu(g) = &self.backend {
             return g.samples_into(plan, sets, &self.arm, samples, out);
         }
         if samples < 2 {
@@ -148,7 +194,8 @@ impl Evaluator {
         samples: usize,
         mut f: impl FnMut(usize, usize, &[Sample], Result<()>),
     ) -> Result<()> {
-        if let Some(g) = &self.gpu {
+        #[cfg(feature = "gpu")]
+        if let Backend::Gpu(g) = &self.backend {
             return g.samples_for_each(plan, sets, &self.arm, samples, f);
         }
         if samples < 2 {

@@ -55,6 +55,7 @@ pub mod error;
 pub mod eval;
 pub mod evaluator;
 pub mod generate;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod hermite;
 pub mod io;
@@ -62,6 +63,7 @@ pub mod jet;
 #[doc = include_str!("../docs/model.md")]
 pub mod model {}
 pub mod plan;
+#[cfg(feature = "plot")]
 pub mod plot;
 pub mod real;
 pub mod sweep;
@@ -72,7 +74,7 @@ pub mod via;
 pub use arm::Arm;
 pub use error::{GnomonError, Result};
 pub use eval::{Sample, Summary};
-pub use evaluator::{BackendChoice, Evaluator};
+pub use evaluator::{Backend, BackendChoice, Evaluator};
 pub use plan::{Plan, RadialLaw, Rules};
 pub use tangent::TangentRule;
 pub use time::TimeLaw;

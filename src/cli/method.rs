@@ -80,3 +80,24 @@ impl MethodArgs {
         }
     }
 }
+
+/// `--backend`: which evaluator runs (the library's [`gnomon::BackendChoice`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BackendArg {
+    /// The f64 reference on all cores.
+    Cpu,
+    /// The GPU evaluator, software adapters included.
+    Gpu,
+    /// A hardware GPU if there is one, else the CPU reference.
+    Auto,
+}
+
+impl From<BackendArg> for gnomon::BackendChoice {
+    fn from(b: BackendArg) -> Self {
+        match b {
+            BackendArg::Cpu => gnomon::BackendChoice::Cpu,
+            BackendArg::Gpu => gnomon::BackendChoice::Gpu,
+            BackendArg::Auto => gnomon::BackendChoice::Auto,
+        }
+    }
+}

@@ -9,7 +9,8 @@ use clap::{Args, Parser, Subcommand};
 use gnomon::eval::{Accumulator, Summary};
 use gnomon::io::table::{self, Batch};
 use gnomon::io::Job;
-use gnomon::{eval, Arm, BackendChoice, Evaluator, GnomonError, Plan, Result, ViaPoints};
+use gnomon::{eval, Arm, Evaluator, GnomonError, Plan, Result, ViaPoints};
+use method::BackendArg;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -69,8 +70,8 @@ struct PaperArgs {
     method: method::MethodArgs,
     /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
     /// GPU if there is one, else the CPU.
-    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
-    backend: BackendChoice,
+    #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
+    backend: BackendArg,
     /// Draw the figures (gnomonic plane, 3D trajectory, time plots) into this directory.
     #[arg(long)]
     plots: Option<PathBuf>,
@@ -89,8 +90,8 @@ struct EvalArgs {
     summary: Option<PathBuf>,
     /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
     /// GPU if there is one, else the CPU.
-    #[arg(long, value_enum, default_value_t = BackendChoice::Cpu)]
-    backend: BackendChoice,
+    #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
+    backend: BackendArg,
 }
 
 /// Runs the CLI and returns the exit code: 0 on success, 2 on bad input or a failed write.
@@ -192,7 +193,7 @@ fn paper(a: PaperArgs) -> Result<()> {
     if let Some(p) = &a.out {
         table::Format::of(p)?;
     }
-    let evaluator = Evaluator::new(a.backend, Arm::default())?;
+    let evaluator = Evaluator::new(a.backend.into(), Arm::default())?;
     let arm = *evaluator.arm();
     let plan = Plan::single(&via, &rules, law, time)?;
     // Samples stream to the file (bounded memory for any --samples); the summary comes from
@@ -302,7 +303,7 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     if let Some(e) = (0..plan.len()).find_map(|i| plan.status(i)) {
         return Err(e.clone());
     }
-    let evaluator = Evaluator::new(a.backend, job.arm)?;
+    let evaluator = Evaluator::new(a.backend.into(), job.arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
     let n = job.samples;
     let summaries = match &a.out {

@@ -1,9 +1,10 @@
 //! `gnomon sweep`: summaries of many candidate sets, generated from a seed or read from a file.
 
+use super::method::BackendArg;
 use clap::Args;
 use gnomon::io::job::{Job, TangentsSpec};
 use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
-use gnomon::{Arm, BackendChoice, Evaluator, GnomonError, Result};
+use gnomon::{Arm, Evaluator, GnomonError, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -45,13 +46,13 @@ pub struct SweepArgs {
     method: super::method::MethodArgs,
     /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
     /// GPU if there is one, else the CPU.
-    #[arg(long, value_enum, default_value_t = BackendChoice::Auto)]
-    backend: BackendChoice,
+    #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
+    backend: BackendArg,
     /// Summary output: .csv, .parquet, .npz or .npy.
     #[arg(long)]
     out: PathBuf,
     /// Evaluate only the sets with index % N == K (K/N).
-    #[arg(long, value_parser = sweep::parse_shard, default_value = "0/1")]
+    #[arg(long, value_parser = parse_shard, default_value = "0/1")]
     shard: (u64, u64),
     /// Continue an interrupted sweep from OUT.partial.csv.
     #[arg(long)]
@@ -149,7 +150,10 @@ pub fn run(a: SweepArgs) -> Result<()> {
         Some(path) if path.extension().and_then(|e| e.to_str()) == Some("json") => {
             Some(Err(Job::read(path)?))
         }
-        Some(path) => Some(Ok(sweep::read_points(path, a.angles == "rad")?)),
+        Some(path) => Some(Ok(gnomon::io::points::read_points(
+            path,
+            a.angles == "rad",
+        )?)),
         None => None,
     };
     if input.is_none() && a.sets.is_none() {
@@ -166,7 +170,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
         Some(Err(job)) => job.arm,
         _ => arm,
     };
-    let evaluator = Evaluator::new(a.backend, job_arm)?;
+    let evaluator = Evaluator::new(a.backend.into(), job_arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
     let backend = if evaluator.is_gpu() { "gpu" } else { "cpu" };
     // A job brings its own arm and method; generated sets and via-point tables take the flags.
@@ -221,7 +225,11 @@ pub fn run(a: SweepArgs) -> Result<()> {
         .progress_chars("=> "),
     );
     let mut progress = |done: u64| bar.set_position(done);
-    let top = a.top.map(|k| (a.by.as_str(), k, a.desc));
+    let top = a.top.map(|k| sweep::TopK {
+        by: a.by.clone(),
+        k,
+        descending: a.desc,
+    });
     let (outcome, best) = sweep::run(
         &sweep,
         &evaluator,
@@ -233,7 +241,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             progress: &mut progress,
             stop_after_chunks: a.stop_after_chunks,
         },
-        top,
+        top.as_ref(),
     )?;
     bar.finish_and_clear();
     match outcome {
@@ -274,4 +282,23 @@ pub fn run(a: SweepArgs) -> Result<()> {
             std::process::exit(130);
         }
     }
+}
+
+/// Parses `K/N` with `0 <= K < N`.
+pub fn parse_shard(s: &str) -> std::result::Result<(u64, u64), String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("`{s}`: a shard is K/N, e.g. 0/8"))?;
+    let k: u64 = k
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: K is not a number"))?;
+    let n: u64 = n
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}`: N is not a number"))?;
+    if n == 0 || k >= n {
+        return Err(format!("`{s}`: need 0 <= K < N"));
+    }
+    Ok((k, n))
 }

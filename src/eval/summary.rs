@@ -236,6 +236,7 @@ macro_rules! slot_values {
 
 impl Accumulator {
     /// An accumulator holding sums and extremes computed elsewhere (the GPU's blocks).
+    #[cfg(feature = "gpu")]
     pub(crate) fn from_slots(sums: [f64; SUM_SLOTS], maxs: [f64; MAX_SLOTS]) -> Self {
         let neutral = max_neutral();
         Accumulator {

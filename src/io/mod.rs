@@ -1,6 +1,12 @@
 //! Files in and out: the job file, and CSV writers that never leave a half-written file behind.
 
+pub mod csv;
 pub mod job;
+#[cfg(feature = "npy")]
+pub mod npy;
+#[cfg(feature = "parquet")]
+pub mod parquet;
+pub mod points;
 pub mod table;
 
 pub use job::Job;
@@ -74,6 +80,7 @@ impl AtomicFile {
         })
     }
 
+    #[cfg(feature = "npy")]
     pub(crate) fn seek_inner(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
         use std::io::Seek;
         self.writer.seek(pos)
@@ -113,4 +120,10 @@ impl Write for AtomicFile {
     fn flush(&mut self) -> std::io::Result<()> {
         self.writer.flush()
     }
+}
+
+/// Maps an I/O error on `path` to the crate's error.
+#[cfg(any(feature = "npy", feature = "parquet"))]
+pub(crate) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> GnomonError + '_ {
+    move |e| GnomonError::io(path, e)
 }

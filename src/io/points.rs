@@ -1,0 +1,162 @@
+//! Via-point tables (`.csv`, `.parquet`) with columns `set`, `theta`, `phi`, `l`, one row a
+//! via-point, as `gnomon sweep --input` reads them.
+
+use crate::error::{GnomonError, Result};
+use crate::io::job::SetSpec;
+use std::path::Path;
+
+/// Reads a via-point table (`.csv` or `.parquet`) with columns `set`, `theta`, `phi`, `l`;
+/// consecutive rows with the same `set` form one set. Angles in degrees unless `radians`.
+pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>)> {
+    let bad = |message: String| GnomonError::Job {
+        path: path.to_path_buf(),
+        message,
+    };
+    // (set, (theta, phi, l), where: "line N" of a CSV or "row N" of a Parquet file).
+    let mut rows: Vec<(u64, [f64; 3], usize)> = vec![];
+    let place = if path.extension().and_then(|e| e.to_str()) == Some("csv") {
+        "line"
+    } else {
+        "row"
+    };
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("csv") => {
+            let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+            let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+            let col = |name: &str| {
+                headers
+                    .iter()
+                    .position(|h| h == name)
+                    .ok_or_else(|| bad(format!("no `{name}` column (need set, theta, phi, l)")))
+            };
+            let cols = [col("set")?, col("theta")?, col("phi")?, col("l")?];
+            for (i, rec) in r.records().enumerate() {
+                let line = i + 2;
+                let rec = rec.map_err(|e| bad(format!("line {line}: {e}")))?;
+                let get = |k: usize, name: &str| -> Result<&str> {
+                    rec.get(cols[k])
+                        .ok_or_else(|| bad(format!("line {line}: field `{name}` is missing")))
+                };
+                let set = get(0, "set")?;
+                let set: u64 = set.trim().parse().map_err(|_| {
+                    bad(format!(
+                        "line {line}, field `set`: `{set}` is not a set number"
+                    ))
+                })?;
+                let mut v = [0.0; 3];
+                for (k, name) in [(1, "theta"), (2, "phi"), (3, "l")] {
+                    let f = get(k, name)?;
+                    v[k - 1] = f.trim().parse().map_err(|_| {
+                        bad(format!(
+                            "line {line}, field `{name}`: `{f}` is not a number"
+                        ))
+                    })?;
+                }
+                rows.push((set, v, line));
+            }
+        }
+        #[cfg(feature = "parquet")]
+        Some("parquet") => {
+            use arrow_array::{cast::AsArray, Array};
+            use arrow_schema::DataType;
+            let file = std::fs::File::open(path).map_err(super::io_err(path))?;
+            let reader =
+                parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+                    .map_err(|e| bad(e.to_string()))?
+                    .build()
+                    .map_err(|e| bad(e.to_string()))?;
+            let mut row = 0usize;
+            for rb in reader {
+                let rb = rb.map_err(|e| bad(e.to_string()))?;
+                let column = |name: &str, t: &DataType| -> Result<arrow_array::ArrayRef> {
+                    let c = rb.column_by_name(name).ok_or_else(|| {
+                        bad(format!("no `{name}` column (need set, theta, phi, l)"))
+                    })?;
+                    arrow_cast(c, t).map_err(|e| bad(format!("column `{name}`: {e}")))
+                };
+                let set = column("set", &DataType::UInt64)?;
+                let set = set.as_primitive::<arrow_array::types::UInt64Type>();
+                let vals: Vec<arrow_array::ArrayRef> = ["theta", "phi", "l"]
+                    .iter()
+                    .map(|n| column(n, &DataType::Float64))
+                    .collect::<Result<_>>()?;
+                let f: Vec<_> = vals
+                    .iter()
+                    .map(|a| a.as_primitive::<arrow_array::types::Float64Type>())
+                    .collect();
+                for i in 0..rb.num_rows() {
+                    row += 1;
+                    if set.is_null(i) || f.iter().any(|a| a.is_null(i)) {
+                        return Err(bad(format!("row {row}: a value is missing")));
+                    }
+                    rows.push((
+                        set.value(i),
+                        [f[0].value(i), f[1].value(i), f[2].value(i)],
+                        row,
+                    ));
+                }
+            }
+        }
+        _ => {
+            return Err(bad(
+                "via-points must be .json (a job), .csv or .parquet".into()
+            ))
+        }
+    }
+    let mut ids = vec![];
+    let mut sets: Vec<SetSpec> = vec![];
+    let mut seen = std::collections::HashSet::new();
+    for (id, [t, p, l], at) in rows {
+        if ids.last() != Some(&id) {
+            // A set's rows must be consecutive: set 0 after set 1 is refused, not made into a
+            // second set 0 (which would silently split it).
+            if !seen.insert(id) {
+                return Err(bad(format!(
+                    "{place} {at}: set {id} appears again after set {}; the rows of one set must be consecutive",
+                    ids.last().copied().unwrap_or(id)
+                )));
+            }
+            ids.push(id);
+            sets.push(SetSpec::default());
+        }
+        let s = sets.last_mut().unwrap();
+        let conv = |x: f64| if radians { x } else { x.to_radians() };
+        s.theta.push(conv(t));
+        s.phi.push(conv(p));
+        s.l.push(l);
+    }
+    Ok((ids, sets))
+}
+
+/// Integer and float columns of any width, as the type the reader wants.
+#[cfg(feature = "parquet")]
+fn arrow_cast(
+    c: &arrow_array::ArrayRef,
+    t: &arrow_schema::DataType,
+) -> std::result::Result<arrow_array::ArrayRef, String> {
+    use arrow_array::{cast::AsArray, types::*, Array, Float64Array, UInt64Array};
+    use arrow_schema::DataType as D;
+    if c.data_type() == t {
+        return Ok(c.clone());
+    }
+    let n = c.len();
+    macro_rules! map {
+        ($ty:ty, $out:ty, $conv:expr) => {{
+            let a = c.as_primitive::<$ty>();
+            let v: Vec<Option<_>> = (0..n)
+                .map(|i| (!a.is_null(i)).then(|| $conv(a.value(i))))
+                .collect();
+            Ok(std::sync::Arc::new(<$out>::from(v)) as arrow_array::ArrayRef)
+        }};
+    }
+    match (c.data_type(), t) {
+        (D::Int64, D::UInt64) => map!(Int64Type, UInt64Array, |x: i64| x.max(0) as u64),
+        (D::Int32, D::UInt64) => map!(Int32Type, UInt64Array, |x: i32| x.max(0) as u64),
+        (D::UInt32, D::UInt64) => map!(UInt32Type, UInt64Array, |x: u32| x as u64),
+        (D::Float32, D::Float64) => map!(Float32Type, Float64Array, |x: f32| x as f64),
+        (D::Int64, D::Float64) => map!(Int64Type, Float64Array, |x: i64| x as f64),
+        (D::Int32, D::Float64) => map!(Int32Type, Float64Array, |x: i32| x as f64),
+        (D::UInt64, D::Float64) => map!(UInt64Type, Float64Array, |x: u64| x as f64),
+        (from, to) => Err(format!("{from} cannot be read as {to}")),
+    }
+}

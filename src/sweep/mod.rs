@@ -1,0 +1,214 @@
+//! Workspace sweeps: many candidate sets, one summary row each, resumable and shardable.
+//!
+//! A sweep evaluates its sets in chunks. Every finished chunk is appended to `OUT.partial.csv`
+//! and flushed to disk, next to `OUT.partial.json` (what the sweep is, so a resume can check
+//! it continues the same one). Only when every set is done does the output appear at `OUT`,
+//! converted to its format by extension; a killed or interrupted sweep leaves no `OUT`, only
+//! the partial file with complete rows, and `resume` continues after its last complete row.
+//!
+//! Sharding: shard `K/N` takes the sets whose index `i` has `i % N == K`. Rows carry the set's
+//! index (or its id from a via-point table), and every set's row depends only on the set, so
+//! the shards' rows, concatenated and ordered by `set`, equal a single run's row for row.
+
+mod partial;
+mod rank;
+mod runner;
+
+pub use partial::partial_path;
+pub use rank::{Ranked, TopK};
+pub use runner::{run, Outcome, RunOptions};
+
+use crate::arm::Arm;
+use crate::generate::Generator;
+use crate::io::job::{Job, RadialName, SetSpec, TangentsSpec, TimeSpec};
+use crate::plan::Plan;
+use serde::{Deserialize, Serialize};
+
+/// Where the sets come from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Source {
+    /// `count` sets of a seeded generator; set `i` is `generator.set(i)`.
+    Generated {
+        count: u64,
+        seed: u64,
+        via_points: usize,
+        /// Ranges in radians / metres (see [`Generator`]).
+        theta_step: (f64, f64),
+        phi: (f64, f64),
+        l: (f64, f64),
+        closed: bool,
+    },
+    /// Sets read from a file: their ids and via-points (theta, phi in radians).
+    Sets { ids: Vec<u64>, sets: Vec<SetSpec> },
+}
+
+/// Everything that determines a sweep's rows.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sweep {
+    pub source: Source,
+    pub arm: Arm,
+    pub tangents: TangentsSpec,
+    pub radial: RadialName,
+    pub time: TimeSpec,
+    pub samples: usize,
+    /// (K, N): this run takes the sets with index % N == K.
+    pub shard: (u64, u64),
+    /// "cpu" or "gpu": rows of the two differ in the last digits, so a resume must not mix them.
+    pub backend: String,
+}
+
+impl Sweep {
+    pub(crate) fn total(&self) -> u64 {
+        match &self.source {
+            Source::Generated { count, .. } => *count,
+            Source::Sets { sets, .. } => sets.len() as u64,
+        }
+    }
+
+    /// What a resume must match, as JSON: everything, with a file's via-points replaced by their
+    /// count and SHA-256 (a million sets need not be copied next to the output).
+    pub fn identity(&self) -> serde_json::Value {
+        use sha2::{Digest, Sha256};
+        let mut v = serde_json::to_value(self).expect("a sweep serializes");
+        if let Source::Sets { sets, ids } = &self.source {
+            let bytes = serde_json::to_vec(&(ids, sets)).expect("sets serialize");
+            let digest: String = Sha256::digest(&bytes)
+                .iter()
+                .map(|b| format!("{b:02x}"))
+                .collect();
+            v["source"] = serde_json::json!({ "Sets": { "count": sets.len(), "sha256": digest } });
+        }
+        v
+    }
+
+    /// Indices of this shard's sets, in order.
+    pub fn indices(&self) -> impl Iterator<Item = u64> {
+        let (k, n) = self.shard;
+        (k..self.total()).step_by(n.max(1) as usize)
+    }
+
+    pub fn len(&self) -> u64 {
+        let (k, n) = self.shard;
+        self.total().saturating_sub(k).div_ceil(n.max(1))
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The row key of set `index`.
+    pub(crate) fn id(&self, index: u64) -> u64 {
+        match &self.source {
+            Source::Generated { .. } => index,
+            Source::Sets { ids, .. } => ids[index as usize],
+        }
+    }
+
+    /// Plans the sets `indices` on all cores, in pieces joined in order (invalid sets keep
+    /// their place with their status).
+    pub(crate) fn plan(&self, indices: &[u64]) -> Plan {
+        use rayon::prelude::*;
+        let pieces: Vec<Plan> = indices
+            .par_chunks(1024)
+            .map(|ids| self.plan_serial(ids))
+            .collect();
+        let mut plan = Plan::new();
+        for p in pieces {
+            plan.append(p);
+        }
+        plan
+    }
+
+    fn plan_serial(&self, indices: &[u64]) -> Plan {
+        // The method as a job with no sets: rule names, laws and the sets' own tangent data.
+        let job = |sets: Vec<SetSpec>| Job {
+            arm: self.arm,
+            angles: crate::io::job::Angles::Rad,
+            tangents: self.tangents.clone(),
+            radial: self.radial,
+            time: self.time,
+            samples: self.samples,
+            sets,
+        };
+        match &self.source {
+            Source::Generated {
+                seed,
+                via_points,
+                theta_step,
+                phi,
+                l,
+                closed,
+                ..
+            } => {
+                let g = Generator {
+                    seed: *seed,
+                    via_points: *via_points,
+                    theta_step: *theta_step,
+                    phi: *phi,
+                    l: *l,
+                    closed: *closed,
+                };
+                let j = job(vec![SetSpec::default()]);
+                let mut plan = Plan::new();
+                for &i in indices {
+                    let label = self.id(i) as usize;
+                    match g.set(i).and_then(|v| Ok((v, j.rules(0)?))) {
+                        Ok((via, rules)) => {
+                            let _ = plan.push_as(label, &via, &rules, j.radial_law(), j.time_law());
+                        }
+                        Err(e) => plan.push_invalid_as(label, e),
+                    }
+                }
+                plan
+            }
+            Source::Sets { sets, .. } => {
+                let j = job(indices.iter().map(|&i| sets[i as usize].clone()).collect());
+                let mut plan = Plan::new();
+                for (pos, &i) in indices.iter().enumerate() {
+                    let label = self.id(i) as usize;
+                    match j.via_points(pos).and_then(|v| Ok((v, j.rules(pos)?))) {
+                        Ok((via, rules)) => {
+                            let _ = plan.push_as(label, &via, &rules, j.radial_law(), j.time_law());
+                        }
+                        Err(e) => plan.push_invalid_as(label, e),
+                    }
+                }
+                plan
+            }
+        }
+    }
+}
+
+impl Sweep {
+    /// A sweep over a job file's sets, with its arm and method.
+    pub fn from_job(job: &Job, shard: (u64, u64), backend: &str) -> Self {
+        let rad = |v: &[f64]| -> Vec<f64> {
+            match job.angles {
+                crate::io::job::Angles::Deg => v.iter().map(|d| d.to_radians()).collect(),
+                crate::io::job::Angles::Rad => v.to_vec(),
+            }
+        };
+        let sets = job
+            .sets
+            .iter()
+            .map(|s| SetSpec {
+                theta: rad(&s.theta),
+                phi: rad(&s.phi),
+                ..s.clone()
+            })
+            .collect::<Vec<_>>();
+        Sweep {
+            source: Source::Sets {
+                ids: (0..sets.len() as u64).collect(),
+                sets,
+            },
+            arm: job.arm,
+            tangents: job.tangents.clone(),
+            radial: job.radial,
+            time: job.time,
+            samples: job.samples,
+            shard,
+            backend: backend.to_string(),
+        }
+    }
+}
