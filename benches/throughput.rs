@@ -18,7 +18,7 @@ fn plan(sets: usize) -> Plan {
     let g = Generator::new(1, 8, &arm);
     let mut plan = Plan::new();
     for i in 0..sets as u64 {
-        plan.push(
+        plan.try_push(
             &g.set(i).unwrap(),
             &Rules::default(),
             RadialLaw::Phi,

@@ -25,7 +25,7 @@ fn main() -> gnomon::Result<()> {
     for i in 0..20_000 {
         let via = generator.set(i)?;
         // An invalid candidate keeps its place with its error as status.
-        let _ = plan.push(
+        plan.push(
             &via,
             &Rules::default(),
             RadialLaw::Phi,
@@ -56,7 +56,7 @@ fn main() -> gnomon::Result<()> {
     let mut rows = vec![Sample::default(); 2000];
     evaluator
         .samples_into(&plan, &[best], 2000, &mut rows)?
-        .remove(0)?;
+        .check()?;
     let peak = rows.iter().map(|r| r.force[2].abs()).fold(0.0, f64::max);
     println!(
         "dense: {} samples, peak |Q3| {peak:.3} N at 2,000 samples",

@@ -71,11 +71,9 @@ fn main() {
             let mut plan = Plan::new();
             for &i in &ids {
                 match g.set(i) {
-                    Ok(v) => {
-                        let _ = plan.push_as(i as usize, &v, &rules, law, time);
-                    }
+                    Ok(v) => plan.push_as(i as usize, &v, &rules, law, time),
                     Err(e) => plan.push_invalid_as(i as usize, e),
-                }
+                };
             }
             let c = cpu.summaries(&plan, SAMPLES).unwrap();
             let g = gpu.summaries(&plan, SAMPLES).unwrap();

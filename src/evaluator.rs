@@ -162,7 +162,7 @@ impl Evaluator {
         sets: &[usize],
         samples: usize,
         out: &mut [Sample],
-    ) -> Result<Vec<Result<()>>> {
+    ) -> Result<eval::SetOutcomes> {
         #[cfg(feature = "gpu")]
         if let Backend::Gpu(g) = &self.backend {
             return g.samples_into(plan, sets, &self.arm, samples, out);
@@ -180,7 +180,8 @@ impl Evaluator {
             .par_chunks_mut(samples)
             .zip(sets.par_iter())
             .map(|(rows, &set)| eval::samples_into(plan, set, &self.arm, rows))
-            .collect())
+            .collect::<Vec<_>>()
+            .into())
     }
 
     /// Dense samples streamed in order, with memory bounded whatever the sample count:
@@ -210,9 +211,9 @@ impl Evaluator {
             let mut rows = try_rows(block * samples)?;
             for group in sets.chunks(block) {
                 let rows = &mut rows[..group.len() * samples];
-                let results = self.samples_into(plan, group, samples, rows)?;
-                for ((&set, r), res) in group.iter().zip(rows.chunks(samples)).zip(results) {
-                    f(set, 0, r, res);
+                let outcomes = self.samples_into(plan, group, samples, rows)?;
+                for ((&set, r), e) in group.iter().zip(rows.chunks(samples)).zip(outcomes.iter()) {
+                    f(set, 0, r, e.map_or(Ok(()), |e| Err(e.clone())));
                 }
             }
             return Ok(());

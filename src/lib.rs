@@ -39,12 +39,12 @@
 //!
 //! let evaluator = Evaluator::new(BackendChoice::Cpu, Arm::default())?;
 //! let mut plan = Plan::new();
-//! plan.push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, TimeLaw::default())?;
+//! plan.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, TimeLaw::default())?;
 //! let summary = &evaluator.summaries(&plan, 1000)?[0];
 //! assert!(summary.l_in_reach && (summary.l_max - 1.3).abs() < 1e-12);
 //!
 //! let mut rows = vec![Sample::default(); 1000]; // caller-owned, reusable
-//! evaluator.samples_into(&plan, &[0], 1000, &mut rows)?.remove(0)?;
+//! evaluator.samples_into(&plan, &[0], 1000, &mut rows)?.check()?;
 //! assert_eq!(rows[0].q[2], 1.0); // starts at the first via-point, l = 1.0 m
 //! # Ok::<(), gnomon::GnomonError>(())
 //! ```

@@ -166,7 +166,7 @@ impl Plan {
     /// Plans one set with one time law and radial law.
     pub fn single(via: &ViaPoints, rules: &Rules, law: RadialLaw, time: TimeLaw) -> Result<Self> {
         let mut plan = Plan::new();
-        plan.push(via, rules, law, time)?;
+        plan.try_push(via, rules, law, time)?;
         Ok(plan)
     }
 
@@ -201,9 +201,9 @@ impl Plan {
 
     /// Records a set rejected before planning; it keeps its place and its error, labelled with
     /// its index in this plan.
-    pub fn push_invalid(&mut self, error: GnomonError) {
+    pub fn push_invalid(&mut self, error: GnomonError) -> usize {
         let set = self.len();
-        self.push_invalid_as(set, error);
+        self.push_invalid_as(set, error)
     }
 
     /// Moves the sets of `other` to the end of this plan (their errors keep their labels).
@@ -222,7 +222,8 @@ impl Plan {
     }
 
     /// As [`Plan::push_invalid`], labelling the error with `label` (a sweep's own set index).
-    pub fn push_invalid_as(&mut self, label: usize, error: GnomonError) {
+    pub fn push_invalid_as(&mut self, label: usize, error: GnomonError) -> usize {
+        let index = self.len();
         self.headers.push(SetHeader {
             first_segment: self.segments.len() as u32,
             ..SetHeader::default()
@@ -230,18 +231,35 @@ impl Plan {
         self.status.push(Some(error.in_set(label)));
         self.via_counts.push(0);
         self.labels.push(label);
+        index
     }
 
-    /// Plans a set and appends it. On error the set is kept as invalid (so batch indices stay
-    /// aligned) and the error, labelled with its index, is also returned.
-    pub fn push(
+    /// Plans a set and appends it; returns its index. A set that cannot be planned keeps its
+    /// place, with its error (labelled with its index) as its [`Plan::status`], so batch
+    /// indices stay aligned.
+    pub fn push(&mut self, via: &ViaPoints, rules: &Rules, law: RadialLaw, time: TimeLaw) -> usize {
+        self.push_with_plane(via, rules, law, time, via.plane_distance())
+    }
+
+    /// As [`Plan::push`], and the set's error if it could not be planned (it is kept either
+    /// way).
+    pub fn try_push(
         &mut self,
         via: &ViaPoints,
         rules: &Rules,
         law: RadialLaw,
         time: TimeLaw,
-    ) -> Result<()> {
-        self.push_with_plane(via, rules, law, time, via.plane_distance())
+    ) -> Result<usize> {
+        let set = self.push(via, rules, law, time);
+        self.result(set)
+    }
+
+    /// `Ok(set)` for a valid set, else a copy of its error.
+    pub fn result(&self, set: usize) -> Result<usize> {
+        match self.status(set) {
+            None => Ok(set),
+            Some(e) => Err(e.clone()),
+        }
     }
 
     /// As [`Plan::push`], labelling an error with `label` (a sweep's own set index).
@@ -252,7 +270,7 @@ impl Plan {
         rules: &Rules,
         law: RadialLaw,
         time: TimeLaw,
-    ) -> Result<()> {
+    ) -> usize {
         self.push_inner(label, via, rules, law, time, via.plane_distance())
     }
 
@@ -264,7 +282,7 @@ impl Plan {
         law: RadialLaw,
         time: TimeLaw,
         plane: f64,
-    ) -> Result<()> {
+    ) -> usize {
         self.push_inner(self.len(), via, rules, law, time, plane)
     }
 
@@ -276,7 +294,7 @@ impl Plan {
         law: RadialLaw,
         time: TimeLaw,
         plane: f64,
-    ) -> Result<()> {
+    ) -> usize {
         let span = via.theta()[via.len() - 1] - via.theta()[0];
         let duration = time.duration(span);
         let built = time
@@ -291,11 +309,7 @@ impl Plan {
             .and_then(|_| Interpolants::with_plane(via, rules, law, plane));
         let interp = match built {
             Ok(i) => i,
-            Err(e) => {
-                let e = e.in_set(set);
-                self.push_invalid_as(set, e.clone());
-                return Err(e);
-            }
+            Err(e) => return self.push_invalid_as(set, e),
         };
         let first = self.segments.len();
         let degenerate = append_segments(&mut self.segments, via, &interp, law);
@@ -304,7 +318,7 @@ impl Plan {
             .l()
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), &l| (a.min(l), b.max(l)));
-        self.headers.push(SetHeader {
+        let header = SetHeader {
             first_segment: first as u32,
             segment_count: (via.len() - 1) as u32,
             time_law: time.code(),
@@ -317,11 +331,13 @@ impl Plan {
             duration,
             l_via_min: lo,
             l_via_max: hi,
-        });
+        };
+        let index = self.len();
+        self.headers.push(header);
         self.status.push(None);
         self.via_counts.push(via.len() as u32);
         self.labels.push(set);
-        Ok(())
+        index
     }
 }
 

@@ -194,7 +194,7 @@ fn dense_parity(g: &GpuEvaluator, plan: &Plan, arm: &Arm, samples: usize, what: 
     for (i, r) in res.iter().enumerate() {
         let cpu = eval::samples(plan, i, arm, samples);
         match (r, cpu) {
-            (Ok(()), Ok(cpu)) => {
+            (None, Ok(cpu)) => {
                 let gpu = &rows[i * samples..(i + 1) * samples];
                 for (g, c) in gpu.iter().zip(&cpu) {
                     assert!((g.t - c.t).abs() <= 1e-6 * c.t.abs().max(1.0), "{what}: t");
@@ -207,7 +207,7 @@ fn dense_parity(g: &GpuEvaluator, plan: &Plan, arm: &Arm, samples: usize, what: 
                     w = worst(w, e);
                 }
             }
-            (Err(ge), Err(ce)) => assert_eq!(ge.kind(), ce.kind(), "{what}: set {i}"),
+            (Some(ge), Err(ce)) => assert_eq!(ge.kind(), ce.kind(), "{what}: set {i}"),
             (g, c) => panic!("{what}: set {i}: GPU {g:?}, CPU {:?}", c.map(|_| ())),
         }
     }
@@ -393,9 +393,10 @@ fn dense_and_summary_match_the_reference_for_every_rule_law_and_time_law() {
     for (rules, law, closed_only) in all_rules() {
         for time in [RATE, REST] {
             let mut plan = Plan::new();
-            plan.push(&ViaPoints::paper(), &rules, law, time).unwrap();
+            plan.try_push(&ViaPoints::paper(), &rules, law, time)
+                .unwrap();
             if !closed_only {
-                plan.push(&open_example(), &rules, law, time).unwrap();
+                plan.try_push(&open_example(), &rules, law, time).unwrap();
             }
             let what = format!("{rules:?} {law:?} {time:?}");
             w = worst(w, dense_parity(g, &plan, &arm, 1000, &what));
@@ -433,7 +434,7 @@ fn degenerate_segments_match() {
     .unwrap();
     let mut plan = Plan::new();
     for r in local_rules() {
-        plan.push(&via, &Rules::both(r), RadialLaw::Phi, RATE)
+        plan.try_push(&via, &Rules::both(r), RadialLaw::Phi, RATE)
             .unwrap();
     }
     assert!(plan.headers.iter().all(|h| h.degenerate == 2));
@@ -476,7 +477,7 @@ fn ragged_plan(sets: usize, seed: u64) -> Plan {
             RadialLaw::Phi
         };
         let time = if i % 5 == 0 { REST } else { RATE };
-        let _ = plan.push(&via, r, law, time);
+        plan.push(&via, r, law, time);
     }
     plan
 }
@@ -499,7 +500,7 @@ fn random_sweep_matches() {
     let gen = Generator::new(42, 8, &arm);
     let mut plan = Plan::new();
     for i in 0..300 {
-        plan.push(
+        plan.try_push(
             &gen.set(i).unwrap(),
             &Rules::default(),
             RadialLaw::Phi,
@@ -535,7 +536,7 @@ fn dispatch_larger_than_65535_workgroups_is_folded() {
     let gen = Generator::new(9, 4, &arm);
     let mut plan = Plan::new();
     for i in 0..70_000 {
-        plan.push(
+        plan.try_push(
             &gen.set(i).unwrap(),
             &Rules::default(),
             RadialLaw::Theta,
@@ -559,7 +560,7 @@ fn chosen_sets_go_into_caller_buffers_in_order() {
         .unwrap();
     for (slot, &set) in chosen.iter().enumerate() {
         let cpu = eval::samples(&plan, set, &arm, 100);
-        assert_eq!(res[slot].is_ok(), cpu.is_ok());
+        assert_eq!(res.is_ok(slot), cpu.is_ok());
         if let Ok(cpu) = cpu {
             assert_within(
                 errors(&rows[slot * 100..(slot + 1) * 100], &cpu),
@@ -826,8 +827,9 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
                     continue; // pchip does not overshoot: never taken, kept for other rules
                 }
                 let mut rows = vec![Sample::default(); 2000];
-                g.samples_into(&plan, &[0], &arm, 2000, &mut rows).unwrap()[0]
-                    .clone()
+                g.samples_into(&plan, &[0], &arm, 2000, &mut rows)
+                    .unwrap()
+                    .check()
                     .unwrap();
                 let e = errors(&rows, &cpu);
                 // The ordinary targets, widened by the set's conditioning where phi turns fast
@@ -884,8 +886,9 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
     let f = gnomon::gpu::tolerance_factor(&plan, 0);
     let cpu = eval::samples(&plan, 0, &arm, 200).unwrap();
     let mut rows = vec![Sample::default(); 200];
-    g.samples_into(&plan, &[0], &arm, 200, &mut rows).unwrap()[0]
-        .clone()
+    g.samples_into(&plan, &[0], &arm, 200, &mut rows)
+        .unwrap()
+        .check()
         .unwrap();
     assert_within_factor(
         errors(&rows, &cpu),
@@ -931,14 +934,14 @@ fn figures_beyond_f32_range_are_refused_by_both_backends() {
     ];
     let via = ViaPoints::new(theta, phi.iter().map(|p: &f64| p.to_radians()).collect(), l).unwrap();
     let mut plan = Plan::new();
-    plan.push_as(
+    let set = plan.push_as(
         10320,
         &via,
         &Rules::both(TangentRule::Makima),
         RadialLaw::Phi,
         TimeLaw::RestToRest { duration: 3.0 },
-    )
-    .unwrap();
+    );
+    plan.result(set).unwrap();
     let arm = Arm::default();
     let c = eval::summary(&plan, 0, &arm, 200);
     let g = &gpu().summaries(&plan, &arm, 200).unwrap()[0];
@@ -1001,8 +1004,10 @@ fn cancelling_forces_are_held_to_their_terms() {
     let widen = Widen::of(&plan, 0, &arm, &cpu);
     assert!(widen.force[2] > 3.0, "{widen:?}");
     let mut rows = vec![Sample::default(); n];
-    gpu().samples_into(&plan, &[0], &arm, n, &mut rows).unwrap()[0]
-        .clone()
+    gpu()
+        .samples_into(&plan, &[0], &arm, n, &mut rows)
+        .unwrap()
+        .check()
         .unwrap();
     assert_within_widened(errors(&rows, &cpu), "cancelling Q3", widen);
     let cs = eval::summary(&plan, 0, &arm, n);

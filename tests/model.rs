@@ -176,9 +176,10 @@ fn trajectory_does_not_depend_on_the_projection_plane() {
             continue; // given end slopes dR/dtheta are tied to the plane they were given for
         }
         let mut a = Plan::new();
-        a.push(&via, &rules, law, RATE).unwrap();
+        a.try_push(&via, &rules, law, RATE).unwrap();
         let mut b = Plan::new();
-        b.push_with_plane(&via, &rules, law, RATE, 3.7).unwrap();
+        let set = b.push_with_plane(&via, &rules, law, RATE, 3.7);
+        b.result(set).unwrap();
         for k in 0..=40 {
             let t = k as f64 * a.headers[0].duration / 40.0;
             let (sa, sb) = (at(&a, 0, &arm, t), at(&b, 0, &arm, t));
@@ -630,17 +631,17 @@ fn every_bad_input_class_has_its_own_error() {
 fn invalid_sets_keep_their_place_in_a_batch() {
     let arm = Arm::default();
     let mut plan = Plan::new();
-    plan.push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE)
+    plan.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE)
         .unwrap();
     plan.push_invalid(ViaPoints::new(vec![0.0], vec![0.1], vec![1.0]).unwrap_err());
-    plan.push(
+    plan.try_push(
         &ViaPoints::paper(),
         &Rules::both(TangentRule::Periodic),
         RadialLaw::Phi,
         RATE,
     )
     .unwrap_err();
-    plan.push(&paper_like_open(), &Rules::default(), RadialLaw::Phi, RATE)
+    plan.try_push(&paper_like_open(), &Rules::default(), RadialLaw::Phi, RATE)
         .unwrap();
     let sums = eval::summaries(&plan, &arm, 200).unwrap();
     let labels: Vec<&str> = sums.iter().map(|s| s.status.label()).collect();
@@ -651,7 +652,7 @@ fn invalid_sets_keep_their_place_in_a_batch() {
     assert!(plan.status(2).unwrap().to_string().contains("set 2"));
     let mut rows = vec![Sample::default(); 4 * 50];
     let res = eval::batch_samples_into(&plan, &arm, 50, &mut rows).unwrap();
-    assert!(res[0].is_ok() && res[1].is_err() && res[2].is_err() && res[3].is_ok());
+    assert!(res.is_ok(0) && !res.is_ok(1) && !res.is_ok(2) && res.is_ok(3));
     // Set 3 starts at its first via-point (theta 0, phi 30 deg, l 0.9); set 1's rows stay zero.
     assert_close(
         rows[3 * 50].q[1],
@@ -723,7 +724,7 @@ fn misuse_of_the_evaluator_is_an_error_not_a_panic() {
     let arm = Arm::default();
     let mut plan = Plan::new();
     plan.push_invalid(ViaPoints::new(vec![0.0], vec![0.1], vec![1.0]).unwrap_err());
-    plan.push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE)
+    plan.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE)
         .unwrap();
     assert!(matches!(
         eval::at(&plan, 0, &arm, 0.5),
@@ -765,8 +766,8 @@ fn plans_joined_from_pieces_equal_one_plan() {
             if i % 7 == 3 {
                 p.push_invalid_as(i, GnomonError::TooFewViaPoints { set: 0, count: 1 });
             } else {
-                p.push_as(i, &sets[i], &Rules::default(), RadialLaw::Phi, RATE)
-                    .unwrap();
+                let set = p.push_as(i, &sets[i], &Rules::default(), RadialLaw::Phi, RATE);
+                assert_eq!(p.result(set).unwrap(), set);
             }
         }
         p

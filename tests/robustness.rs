@@ -238,7 +238,7 @@ proptest! {
         let start = std::time::Instant::now();
         if let Ok(via) = ViaPoints::new(theta, phi, l) {
             let mut plan = Plan::new();
-            let _ = plan.push(&via, &Rules::both(rules), law, TimeLaw::ConstantRate { omega });
+            plan.push(&via, &Rules::both(rules), law, TimeLaw::ConstantRate { omega });
             let s = &gnomon::eval::summaries(&plan, &gnomon::Arm::default(), 64).unwrap()[0];
             if s.status == gnomon::eval::Status::Ok {
                 prop_assert!(s.energy.is_finite() && s.peak_jerk.is_finite() && s.duration > 0.0);

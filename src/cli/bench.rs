@@ -35,7 +35,7 @@ fn plan(sets: usize, via: usize, arm: &Arm) -> Plan {
     let mut plan = Plan::new();
     for i in 0..sets as u64 {
         let v = g.set(i).expect("generator ranges are valid");
-        plan.push(&v, &Rules::default(), RadialLaw::Phi, TimeLaw::default())
+        plan.try_push(&v, &Rules::default(), RadialLaw::Phi, TimeLaw::default())
             .expect("generated sets are valid");
     }
     plan

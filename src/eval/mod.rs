@@ -373,7 +373,7 @@ pub fn batch_samples_into(
     arm: &Arm,
     samples: usize,
     out: &mut [Sample],
-) -> Result<Vec<Result<()>>> {
+) -> Result<SetOutcomes> {
     check_samples(samples)?;
     let expected = plan.len() * samples;
     if out.len() != expected {
@@ -386,7 +386,54 @@ pub fn batch_samples_into(
         .par_chunks_mut(samples)
         .enumerate()
         .map(|(set, rows)| samples_into(plan, set, arm, rows))
-        .collect())
+        .collect::<Vec<_>>()
+        .into())
+}
+
+/// What a dense call did with each of its sets, in the order of the call: `None` where the
+/// set's rows were written, else the set's error (its rows are zeroed, the others unaffected).
+#[derive(Clone, Debug, Default)]
+pub struct SetOutcomes(Vec<Option<GnomonError>>);
+
+impl SetOutcomes {
+    /// The number of sets.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// No sets at all.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+
+    /// The error of the `i`-th set of the call, if it failed.
+    pub fn error(&self, i: usize) -> Option<&GnomonError> {
+        self.0[i].as_ref()
+    }
+
+    /// Whether the `i`-th set's rows were written.
+    pub fn is_ok(&self, i: usize) -> bool {
+        self.0[i].is_none()
+    }
+
+    /// `Ok` if every set's rows were written, else the first error.
+    pub fn check(&self) -> Result<()> {
+        match self.0.iter().flatten().next() {
+            None => Ok(()),
+            Some(e) => Err(e.clone()),
+        }
+    }
+
+    /// Each set's error, in order.
+    pub fn iter(&self) -> impl Iterator<Item = Option<&GnomonError>> {
+        self.0.iter().map(Option::as_ref)
+    }
+}
+
+impl From<Vec<Result<()>>> for SetOutcomes {
+    fn from(results: Vec<Result<()>>) -> Self {
+        SetOutcomes(results.into_iter().map(Result::err).collect())
+    }
 }
 
 /// The summary of set `set` over `samples` uniform samples, writing nothing per sample.

@@ -183,7 +183,7 @@ impl GpuEvaluator {
         arm: &Arm,
         samples: usize,
         out: &mut [Sample],
-    ) -> Result<Vec<Result<()>>> {
+    ) -> Result<eval::SetOutcomes> {
         let expected = sets.len() * samples;
         if out.len() != expected {
             return Err(GnomonError::BufferSize {
@@ -209,7 +209,7 @@ impl GpuEvaluator {
                 rows.fill(Sample::default());
             }
         }
-        Ok(results)
+        Ok(results.into())
     }
 
     /// Dense samples of the chosen sets, streamed: `f(set, first, rows, result)` gets the

@@ -236,12 +236,9 @@ impl Job {
         let mut plan = Plan::new();
         for i in 0..self.sets.len() {
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {
-                Ok((via, rules)) => {
-                    // On error the set is kept, invalid, with its error as its status.
-                    let _ = plan.push(&via, &rules, self.radial_law(), self.time_law());
-                }
+                Ok((via, rules)) => plan.push(&via, &rules, self.radial_law(), self.time_law()),
                 Err(e) => plan.push_invalid(e),
-            }
+            };
         }
         plan
     }

@@ -154,10 +154,10 @@ impl Sweep {
                     let label = self.id(i) as usize;
                     match g.set(i).and_then(|v| Ok((v, j.rules(0)?))) {
                         Ok((via, rules)) => {
-                            let _ = plan.push_as(label, &via, &rules, j.radial_law(), j.time_law());
+                            plan.push_as(label, &via, &rules, j.radial_law(), j.time_law())
                         }
                         Err(e) => plan.push_invalid_as(label, e),
-                    }
+                    };
                 }
                 plan
             }
@@ -168,10 +168,10 @@ impl Sweep {
                     let label = self.id(i) as usize;
                     match j.via_points(pos).and_then(|v| Ok((v, j.rules(pos)?))) {
                         Ok((via, rules)) => {
-                            let _ = plan.push_as(label, &via, &rules, j.radial_law(), j.time_law());
+                            plan.push_as(label, &via, &rules, j.radial_law(), j.time_law())
                         }
                         Err(e) => plan.push_invalid_as(label, e),
-                    }
+                    };
                 }
                 plan
             }
