@@ -1,6 +1,6 @@
 //! The R-R-P arm: geometry (docs/model.md §1) and the closed-form generalized forces (docs/model.md §7).
 
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::real::Real;
 use serde::{Deserialize, Serialize};
 
@@ -193,22 +193,22 @@ impl Arm {
             if value.is_finite() && value > 0.0 {
                 Ok(())
             } else {
-                Err(GnomonError::BadArmParameter {
+                Err(GnomonError::Input(InputError::BadArmParameter {
                     name,
                     value,
                     why: "must be finite and > 0",
-                })
+                }))
             }
         };
         let finite_non_negative = |name, value: f64| {
             if value.is_finite() && value >= 0.0 {
                 Ok(())
             } else {
-                Err(GnomonError::BadArmParameter {
+                Err(GnomonError::Input(InputError::BadArmParameter {
                     name,
                     value,
                     why: "must be finite and >= 0",
-                })
+                }))
             }
         };
         finite_non_negative("l1", self.l1)?;
@@ -222,7 +222,10 @@ impl Arm {
             ("slider", self.slider.mass),
         ] {
             if mass < 0.0 {
-                return Err(GnomonError::NegativeMass { body, value: mass });
+                return Err(GnomonError::Input(InputError::NegativeMass {
+                    body,
+                    value: mass,
+                }));
             }
             finite_non_negative("mass", mass)?;
         }
@@ -328,11 +331,13 @@ struct MassTerms<T> {
 
 fn check_inertia(body: &'static str, b: Body) -> Result<()> {
     let Body { ixx, iyy, izz, .. } = b;
-    let bad = || GnomonError::InertiaTriangle {
-        body,
-        ixx,
-        iyy,
-        izz,
+    let bad = || {
+        GnomonError::Input(InputError::InertiaTriangle {
+            body,
+            ixx,
+            iyy,
+            izz,
+        })
     };
     if !(ixx.is_finite() && iyy.is_finite() && izz.is_finite())
         || ixx < 0.0

@@ -67,10 +67,14 @@ fn phi_why(value: f64, unit: AngleUnit) -> &'static str {
     }
 }
 
-/// Everything that can go wrong in gnomon, with the offending values.
+/// Bad input: a via-point set, a method, an arm, an option or the content of an input file.
+/// The errors of one set carry the set's index in the batch (`set`, 0 for a lone set) and,
+/// where one is to blame, the via-point's index; [`InputError::in_set`] re-labels them when a
+/// batch assembles sets. [`InputError::KINDS`] is the one list of the status names a summary's
+/// `status` column can hold.
 #[derive(Clone, Debug, thiserror::Error)]
 #[non_exhaustive]
-pub enum GnomonError {
+pub enum InputError {
     #[error("set {set}, via-point {index}: {field} = {} is not a finite number", num(*value))]
     NonFinite {
         set: usize,
@@ -214,48 +218,231 @@ pub enum GnomonError {
     },
     #[error("{path}: {message}")]
     Job { path: PathBuf, message: String },
+    /// A job file that is not a valid job.
     #[error("{path}: {source}")]
-    Io {
+    JobFile {
         path: PathBuf,
         #[source]
-        source: Arc<std::io::Error>,
+        source: Arc<crate::io::job::JobError>,
     },
+    #[error("buffer of {got} samples given, {expected} needed")]
+    BufferSize { expected: usize, got: usize },
+}
+
+/// The GPU could not be set up or failed while working.
+#[derive(Clone, Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GpuError {
     #[error("no GPU adapter found ({hint})")]
     NoAdapter { hint: String },
     #[error("GPU device request failed: {message} ({hint})")]
     DeviceRequest { message: String, hint: String },
     #[error("GPU out of memory while {while_doing} ({hint})")]
-    GpuOutOfMemory {
+    OutOfMemory {
         while_doing: &'static str,
         hint: String,
     },
     #[error("GPU error while {while_doing}: {message}")]
-    Gpu {
+    Failed {
         while_doing: &'static str,
         message: String,
     },
     #[error("GPU device lost: {message}")]
     DeviceLost { message: String },
+}
+
+/// A file could not be read or written; the cause is kept as the error's source.
+#[derive(Clone, Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// The operating system refused.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: Arc<std::io::Error>,
+    },
+    /// The CSV reader or writer failed.
+    #[error("{path}: {source}")]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: Arc<csv::Error>,
+    },
+    /// The Parquet writer failed.
+    #[cfg(feature = "parquet")]
+    #[error("{path}: {source}")]
+    Parquet {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: Arc<parquet::errors::ParquetError>,
+    },
+    /// The `.npz` archive could not be written.
+    #[cfg(feature = "npy")]
+    #[error("{path}: {source}")]
+    Zip {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        #[source]
+        source: Arc<zip::result::ZipError>,
+    },
+    /// A picture could not be drawn or saved.
+    #[error("{path}: {message}")]
+    Plot {
+        /// The file.
+        path: PathBuf,
+        /// What the plotting library said (its error type is generic over the drawing backend).
+        message: String,
+    },
+}
+
+/// Everything that can go wrong in gnomon: one of three layers, each carrying its cause, or a
+/// stop the caller asked for.
+#[derive(Clone, Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum GnomonError {
+    /// Bad input.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The GPU could not be set up or failed.
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    /// A file could not be read or written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
     #[error("interrupted by a signal; nothing was written")]
     Interrupted,
     #[error("out of memory: {bytes} bytes of {what} could not be allocated")]
     OutOfMemory { bytes: usize, what: &'static str },
-    #[error("buffer of {got} samples given, {expected} needed")]
-    BufferSize { expected: usize, got: usize },
 }
 
 impl GnomonError {
     /// An I/O error on `path`.
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        GnomonError::Io {
+        OutputError::Io {
             path: path.into(),
             source: Arc::new(source),
+        }
+        .into()
+    }
+
+    /// A CSV error on `path` (an I/O error inside it is kept as such).
+    pub fn csv(path: impl Into<PathBuf>, source: csv::Error) -> Self {
+        OutputError::Csv {
+            path: path.into(),
+            source: Arc::new(source),
+        }
+        .into()
+    }
+
+    /// The same error, labelled with the batch index `set` (for errors about one set).
+    pub fn in_set(self, set_index: usize) -> Self {
+        match self {
+            GnomonError::Input(e) => GnomonError::Input(e.in_set(set_index)),
+            other => other,
+        }
+    }
+
+    /// A short machine-friendly name of the error's class: the `status` of an invalid set in
+    /// a summary (one of [`InputError::KINDS`]), and a name for every other error too.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            GnomonError::Input(e) => e.kind(),
+            GnomonError::Gpu(e) => match e {
+                GpuError::NoAdapter { .. } => "no-gpu-adapter",
+                GpuError::DeviceRequest { .. } => "gpu-device-request",
+                GpuError::OutOfMemory { .. } => "gpu-out-of-memory",
+                GpuError::Failed { .. } => "gpu-error",
+                GpuError::DeviceLost { .. } => "gpu-device-lost",
+            },
+            GnomonError::Output(e) => match e {
+                OutputError::Io { .. } => "io-error",
+                OutputError::Csv { .. } => "csv-error",
+                #[cfg(feature = "parquet")]
+                OutputError::Parquet { .. } => "parquet-error",
+                #[cfg(feature = "npy")]
+                OutputError::Zip { .. } => "zip-error",
+                OutputError::Plot { .. } => "plot-error",
+            },
+            GnomonError::Interrupted => "interrupted",
+            GnomonError::OutOfMemory { .. } => "out-of-memory",
+        }
+    }
+}
+
+impl InputError {
+    /// Every status name an invalid set can have, in the order of their stable numeric codes
+    /// (`.npz`/`.npy` status columns: 0 is `ok`, then these from 1). Names are appended, never
+    /// renumbered; `error` (code 13) stands for any error that has no name here.
+    pub const KINDS: [&'static str; 25] = [
+        "non-finite-input",
+        "too-few-via-points",
+        "length-mismatch",
+        "theta-not-increasing",
+        "phi-out-of-range",
+        "l-not-positive",
+        "periodic-on-open-set",
+        "c2-rule-under-radial-phi",
+        "tangent-count",
+        "tangent-not-finite",
+        "non-finite-result",
+        "unknown-rule",
+        "error",
+        "tangents-ignored",
+        "duration-out-of-range",
+        "singular-spline",
+        "out-of-f32-range",
+        "bad-arm-parameter",
+        "negative-mass",
+        "inertia-triangle",
+        "bad-time-law",
+        "too-few-samples",
+        "bad-option",
+        "bad-input-file",
+        "buffer-size",
+    ];
+
+    /// The status name of this error (one of [`InputError::KINDS`]).
+    pub fn kind(&self) -> &'static str {
+        use InputError::*;
+        match self {
+            NonFinite { .. } => "non-finite-input",
+            TooFewViaPoints { .. } => "too-few-via-points",
+            LengthMismatch { .. } => "length-mismatch",
+            ThetaNotIncreasing { .. } => "theta-not-increasing",
+            PhiOutOfRange { .. } => "phi-out-of-range",
+            LengthNotPositive { .. } => "l-not-positive",
+            PeriodicOnOpenSet { .. } => "periodic-on-open-set",
+            C2RuleUnderRadialPhi { .. } => "c2-rule-under-radial-phi",
+            TangentCount { .. } => "tangent-count",
+            TangentNotFinite { .. } => "tangent-not-finite",
+            TangentsIgnored { .. } => "tangents-ignored",
+            SingularSpline { .. } => "singular-spline",
+            OutOfF32Range { .. } => "out-of-f32-range",
+            DurationOutOfRange { .. } => "duration-out-of-range",
+            NonFiniteResult { .. } => "non-finite-result",
+            UnknownRule { .. } => "unknown-rule",
+            BadArmParameter { .. } => "bad-arm-parameter",
+            NegativeMass { .. } => "negative-mass",
+            InertiaTriangle { .. } => "inertia-triangle",
+            BadOmega { .. } | BadDuration { .. } => "bad-time-law",
+            TooFewSamples { .. } => "too-few-samples",
+            BadOption { .. } => "bad-option",
+            Job { .. } | JobFile { .. } => "bad-input-file",
+            BufferSize { .. } => "buffer-size",
         }
     }
 
     /// The same error, labelled with the batch index `set` (for errors about one set).
     pub fn in_set(mut self, set_index: usize) -> Self {
-        use GnomonError::*;
+        use InputError::*;
         match &mut self {
             NonFinite { set, .. }
             | TooFewViaPoints { set, .. }
@@ -276,30 +463,7 @@ impl GnomonError {
         }
         self
     }
-
-    /// A short machine-friendly name of the error class, used as the `status` column of summaries.
-    pub fn kind(&self) -> &'static str {
-        use GnomonError::*;
-        match self {
-            NonFinite { .. } => "non-finite-input",
-            TooFewViaPoints { .. } => "too-few-via-points",
-            LengthMismatch { .. } => "length-mismatch",
-            ThetaNotIncreasing { .. } => "theta-not-increasing",
-            PhiOutOfRange { .. } => "phi-out-of-range",
-            LengthNotPositive { .. } => "l-not-positive",
-            PeriodicOnOpenSet { .. } => "periodic-on-open-set",
-            C2RuleUnderRadialPhi { .. } => "c2-rule-under-radial-phi",
-            TangentCount { .. } => "tangent-count",
-            TangentNotFinite { .. } => "tangent-not-finite",
-            TangentsIgnored { .. } => "tangents-ignored",
-            SingularSpline { .. } => "singular-spline",
-            OutOfF32Range { .. } => "out-of-f32-range",
-            DurationOutOfRange { .. } => "duration-out-of-range",
-            NonFiniteResult { .. } => "non-finite-result",
-            UnknownRule { .. } => "unknown-rule",
-            _ => "error",
-        }
-    }
 }
 
+/// The crate's result type.
 pub type Result<T, E = GnomonError> = std::result::Result<T, E>;

@@ -2,7 +2,9 @@
 //! evaluator, behind the same calls, so a planner or a sweep picks a backend once.
 
 use crate::arm::Arm;
-use crate::error::{GnomonError, Result};
+#[cfg(not(feature = "gpu"))]
+use crate::error::GpuError;
+use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{self, Sample, Summary};
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuEvaluator, GpuOptions};
@@ -70,10 +72,10 @@ impl Evaluator {
         #[cfg(not(feature = "gpu"))]
         {
             let _ = arm;
-            Err(GnomonError::Gpu {
+            Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing: "choosing a backend",
                 message: "gnomon was built without its `gpu` feature".into(),
-            })
+            }))
         }
     }
 
@@ -168,13 +170,15 @@ impl Evaluator {
             return g.samples_into(plan, sets, &self.arm, samples, out);
         }
         if samples < 2 {
-            return Err(GnomonError::TooFewSamples { value: samples });
+            return Err(GnomonError::Input(InputError::TooFewSamples {
+                value: samples,
+            }));
         }
         if out.len() != sets.len() * samples {
-            return Err(GnomonError::BufferSize {
+            return Err(GnomonError::Input(InputError::BufferSize {
                 expected: sets.len() * samples,
                 got: out.len(),
-            });
+            }));
         }
         Ok(out
             .par_chunks_mut(samples)
@@ -200,7 +204,9 @@ impl Evaluator {
             return g.samples_for_each(plan, sets, &self.arm, samples, f);
         }
         if samples < 2 {
-            return Err(GnomonError::TooFewSamples { value: samples });
+            return Err(GnomonError::Input(InputError::TooFewSamples {
+                value: samples,
+            }));
         }
         // CPU: blocks of whole sets evaluated in parallel when a set is short; a long set in
         // windows of WINDOW samples, evaluated in parallel pieces. At most WINDOW rows

@@ -7,7 +7,7 @@
 //! reduced on the CPU side (sin/cos of `theta_i`), so an f32 evaluator never subtracts large angles.
 //! The GPU path uploads the same table converted field by field to f32 (`gpu::layout`).
 
-use crate::error::{GnomonError, Interpolant, Result};
+use crate::error::{GnomonError, InputError, Interpolant, Result};
 use crate::hermite::Cubic;
 use crate::tangent::{tangents, Secants, TangentRule};
 use crate::time::TimeLaw;
@@ -126,10 +126,10 @@ impl Interpolants {
         let radial = match law {
             RadialLaw::Phi => {
                 if rules.radial.is_c2() {
-                    return Err(GnomonError::C2RuleUnderRadialPhi {
+                    return Err(GnomonError::Input(InputError::C2RuleUnderRadialPhi {
                         set: 0,
                         rule: rules.radial.name(),
-                    });
+                    }));
                 }
                 Secants::new(via.phi(), via.l(), DEGENERATE_PHI)
             }
@@ -303,7 +303,10 @@ impl Plan {
                 if (crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
                     Ok(())
                 } else {
-                    Err(GnomonError::DurationOutOfRange { set, duration })
+                    Err(GnomonError::Input(InputError::DurationOutOfRange {
+                        set,
+                        duration,
+                    }))
                 }
             })
             .and_then(|_| Interpolants::with_plane(via, rules, law, plane));

@@ -8,7 +8,7 @@
 //!   via-point times marked.
 
 use crate::arm::Arm;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, OutputError, Result};
 use crate::eval::Sample;
 use crate::hermite::Cubic;
 use crate::plan::Plan;
@@ -65,9 +65,12 @@ impl<'a> Figure<'a> {
 }
 
 fn draw_err(path: &Path) -> impl Fn(String) -> GnomonError + '_ {
-    move |message| GnomonError::Job {
-        path: path.to_path_buf(),
-        message: format!("drawing failed: {message}"),
+    move |message| {
+        OutputError::Plot {
+            path: path.to_path_buf(),
+            message: format!("drawing failed: {message}"),
+        }
+        .into()
     }
 }
 

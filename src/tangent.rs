@@ -4,7 +4,7 @@
 //! The knots may run backwards (l over phi, where phi reverses along the via-points): secants use
 //! the signed step, weights use `|h|`, and a degenerate step (`|h| <= zero_step`) has secant 0.
 
-use crate::error::{GnomonError, Interpolant, Result};
+use crate::error::{GnomonError, InputError, Interpolant, Result};
 
 /// How the tangents of one interpolant are chosen.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -77,9 +77,11 @@ impl TangentRule {
             .iter()
             .find(|&&r| r == name)
             .copied()
-            .ok_or_else(|| GnomonError::UnknownRule {
-                name: name.to_string(),
-                known: RULE_NAMES.join(", "),
+            .ok_or_else(|| {
+                GnomonError::Input(InputError::UnknownRule {
+                    name: name.to_string(),
+                    known: RULE_NAMES.join(", "),
+                })
             })
     }
 
@@ -93,11 +95,11 @@ impl TangentRule {
     pub fn from_name(name: &str, values: Option<&[f64]>, which: Interpolant) -> Result<Self> {
         if values.is_some() && !matches!(name, "clamped" | "given") {
             if let Some(&rule) = RULE_NAMES.iter().find(|&&r| r == name) {
-                return Err(GnomonError::TangentsIgnored {
+                return Err(GnomonError::Input(InputError::TangentsIgnored {
                     set: 0,
                     interpolant: which,
                     rule,
-                });
+                }));
             }
         }
         Ok(match name {
@@ -111,21 +113,21 @@ impl TangentRule {
             "clamped" => match values.unwrap_or_default() {
                 &[start, end] => TangentRule::Clamped { start, end },
                 v => {
-                    return Err(GnomonError::TangentCount {
+                    return Err(GnomonError::Input(InputError::TangentCount {
                         set: 0,
                         interpolant: which,
                         rule: "clamped",
                         expected: 2,
                         got: v.len(),
-                    })
+                    }))
                 }
             },
             "given" => TangentRule::Given(values.unwrap_or_default().to_vec()),
             _ => {
-                return Err(GnomonError::UnknownRule {
+                return Err(GnomonError::Input(InputError::UnknownRule {
                     name: name.to_string(),
                     known: RULE_NAMES.join(", "),
-                })
+                }))
             }
         })
     }
@@ -169,10 +171,12 @@ fn singular(
     rule: &TangentRule,
     which: Interpolant,
 ) -> Result<Vec<f64>> {
-    m.map_err(|Singular| GnomonError::SingularSpline {
-        set: 0,
-        interpolant: which,
-        rule: rule.name(),
+    m.map_err(|Singular| {
+        GnomonError::Input(InputError::SingularSpline {
+            set: 0,
+            interpolant: which,
+            rule: rule.name(),
+        })
     })
 }
 
@@ -196,12 +200,12 @@ pub fn tangents(
         TangentRule::Clamped { start, end } => {
             for (index, value) in [(0, *start), (n - 1, *end)] {
                 if !value.is_finite() {
-                    return Err(GnomonError::TangentNotFinite {
+                    return Err(GnomonError::Input(InputError::TangentNotFinite {
                         set: 0,
                         index,
                         interpolant: which,
                         value,
-                    });
+                    }));
                 }
             }
             singular(
@@ -212,30 +216,30 @@ pub fn tangents(
         }
         TangentRule::Periodic => {
             if !closed {
-                return Err(GnomonError::PeriodicOnOpenSet {
+                return Err(GnomonError::Input(InputError::PeriodicOnOpenSet {
                     set: 0,
                     span: sec.h.iter().sum(),
-                });
+                }));
             }
             singular(periodic(sec), rule, which)?
         }
         TangentRule::Given(values) => {
             if values.len() != n {
-                return Err(GnomonError::TangentCount {
+                return Err(GnomonError::Input(InputError::TangentCount {
                     set: 0,
                     interpolant: which,
                     rule: "given",
                     expected: n,
                     got: values.len(),
-                });
+                }));
             }
             if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-                return Err(GnomonError::TangentNotFinite {
+                return Err(GnomonError::Input(InputError::TangentNotFinite {
                     set: 0,
                     index,
                     interpolant: which,
                     value,
-                });
+                }));
             }
             values.clone()
         }

@@ -1,6 +1,6 @@
 //! Time laws (docs/model.md §6): theta as a function of time, as a jet.
 
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::jet::Jet;
 
 /// How theta advances from `theta_0` to `theta_{n-1}`.
@@ -32,10 +32,12 @@ impl TimeLaw {
     pub fn validate(&self) -> Result<()> {
         match *self {
             TimeLaw::ConstantRate { omega } if !(omega.is_finite() && omega > 0.0) => {
-                Err(GnomonError::BadOmega { value: omega })
+                Err(GnomonError::Input(InputError::BadOmega { value: omega }))
             }
             TimeLaw::RestToRest { duration } if !(duration.is_finite() && duration > 0.0) => {
-                Err(GnomonError::BadDuration { value: duration })
+                Err(GnomonError::Input(InputError::BadDuration {
+                    value: duration,
+                }))
             }
             _ => Ok(()),
         }

@@ -1,6 +1,6 @@
 //! Via-points and the gnomonic projection (docs/model.md §2).
 
-use crate::error::{AngleUnit, GnomonError, Result};
+use crate::error::{AngleUnit, GnomonError, InputError, Result};
 use std::f64::consts::TAU;
 
 /// The largest phi accepted (rad): the largest f32 below pi/2 (1.5707962...). A phi above it
@@ -26,53 +26,53 @@ impl ViaPoints {
     /// Validates and takes the three coordinate lists (radians and metres).
     pub fn new(theta: Vec<f64>, phi: Vec<f64>, l: Vec<f64>) -> Result<Self> {
         if theta.len() != phi.len() || theta.len() != l.len() {
-            return Err(GnomonError::LengthMismatch {
+            return Err(GnomonError::Input(InputError::LengthMismatch {
                 set: 0,
                 theta: theta.len(),
                 phi: phi.len(),
                 l: l.len(),
-            });
+            }));
         }
         if theta.len() < 2 {
-            return Err(GnomonError::TooFewViaPoints {
+            return Err(GnomonError::Input(InputError::TooFewViaPoints {
                 set: 0,
                 count: theta.len(),
-            });
+            }));
         }
         for (index, ((&t, &p), &r)) in theta.iter().zip(&phi).zip(&l).enumerate() {
             for (field, value) in [("theta", t), ("phi", p), ("l", r)] {
                 if !value.is_finite() {
-                    return Err(GnomonError::NonFinite {
+                    return Err(GnomonError::Input(InputError::NonFinite {
                         set: 0,
                         index,
                         field,
                         value,
-                    });
+                    }));
                 }
             }
             if index > 0 && t <= theta[index - 1] {
-                return Err(GnomonError::ThetaNotIncreasing {
+                return Err(GnomonError::Input(InputError::ThetaNotIncreasing {
                     set: 0,
                     index,
                     previous: theta[index - 1],
                     value: t,
                     unit: AngleUnit::Rad,
-                });
+                }));
             }
             if !(0.0..=PHI_MAX).contains(&p) {
-                return Err(GnomonError::PhiOutOfRange {
+                return Err(GnomonError::Input(InputError::PhiOutOfRange {
                     set: 0,
                     index,
                     value: p,
                     unit: AngleUnit::Rad,
-                });
+                }));
             }
             if r <= 0.0 {
-                return Err(GnomonError::LengthNotPositive {
+                return Err(GnomonError::Input(InputError::LengthNotPositive {
                     set: 0,
                     index,
                     value: r,
-                });
+                }));
             }
         }
         Ok(ViaPoints { theta, phi, l })
@@ -83,22 +83,26 @@ impl ViaPoints {
         let rad = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect();
         // Errors quote the values as given, in degrees.
         Self::new(rad(theta_deg), rad(phi_deg), l.to_vec()).map_err(|e| match e {
-            GnomonError::ThetaNotIncreasing { set, index, .. } => GnomonError::ThetaNotIncreasing {
-                set,
-                index,
-                previous: theta_deg[index - 1],
-                value: theta_deg[index],
-                unit: AngleUnit::Deg,
-            },
-            GnomonError::PhiOutOfRange { set, index, .. } => GnomonError::PhiOutOfRange {
-                set,
-                index,
-                value: phi_deg[index],
-                unit: AngleUnit::Deg,
-            },
-            GnomonError::NonFinite {
+            GnomonError::Input(InputError::ThetaNotIncreasing { set, index, .. }) => {
+                GnomonError::Input(InputError::ThetaNotIncreasing {
+                    set,
+                    index,
+                    previous: theta_deg[index - 1],
+                    value: theta_deg[index],
+                    unit: AngleUnit::Deg,
+                })
+            }
+            GnomonError::Input(InputError::PhiOutOfRange { set, index, .. }) => {
+                GnomonError::Input(InputError::PhiOutOfRange {
+                    set,
+                    index,
+                    value: phi_deg[index],
+                    unit: AngleUnit::Deg,
+                })
+            }
+            GnomonError::Input(InputError::NonFinite {
                 set, index, field, ..
-            } if field != "l" => GnomonError::NonFinite {
+            }) if field != "l" => GnomonError::Input(InputError::NonFinite {
                 set,
                 index,
                 field,
@@ -107,7 +111,7 @@ impl ViaPoints {
                 } else {
                     phi_deg[index]
                 },
-            },
+            }),
             other => other,
         })
     }

@@ -314,9 +314,8 @@ fn every_arm_field_is_optional_and_inertias_follow_the_masses() {
     // A given inertia wins; an unknown field is still an error.
     let j = Job::parse(&job(r#""arm": {"column": {"izz": 0.5}},"#)).unwrap();
     assert_eq!(j.arm.column.izz, 0.5);
-    assert!(Job::parse(&job(r#""arm": {"guide": {"masss": 3}},"#))
-        .unwrap_err()
-        .contains("masss"));
+    let e = Job::parse(&job(r#""arm": {"guide": {"masss": 3}},"#)).unwrap_err();
+    assert!(matches!(e, gnomon::io::job::JobError::Json(_)) && e.to_string().contains("masss"));
 }
 
 #[test]

@@ -712,7 +712,12 @@ fn bad_gpu_options_are_errors_not_panics() {
             ..GpuOptions::default()
         });
         assert!(
-            matches!(e, Err(gnomon::GnomonError::Gpu { .. })),
+            matches!(
+                e,
+                Err(gnomon::GnomonError::Gpu(
+                    gnomon::error::GpuError::Failed { .. }
+                ))
+            ),
             "workgroup {wg}"
         );
     }

@@ -5,6 +5,7 @@
 mod common;
 
 use common::*;
+use gnomon::error::InputError;
 use gnomon::eval::{self, Sample};
 use gnomon::plan::{Plan, RadialLaw, Rules};
 use gnomon::{Arm, GnomonError, TangentRule, TimeLaw, ViaPoints};
@@ -484,11 +485,11 @@ fn every_bad_input_class_has_its_own_error() {
     let e = |r: gnomon::Result<ViaPoints>| r.unwrap_err();
     assert!(matches!(
         e(ViaPoints::new(vec![0.0], vec![0.5], vec![1.0])),
-        GnomonError::TooFewViaPoints { count: 1, .. }
+        GnomonError::Input(InputError::TooFewViaPoints { count: 1, .. })
     ));
     assert!(matches!(
         e(ViaPoints::new(vec![0.0, 1.0], vec![0.5], ok_l.clone())),
-        GnomonError::LengthMismatch { .. }
+        GnomonError::Input(InputError::LengthMismatch { .. })
     ));
     assert!(matches!(
         e(ViaPoints::new(
@@ -496,11 +497,11 @@ fn every_bad_input_class_has_its_own_error() {
             ok_phi.clone(),
             ok_l.clone()
         )),
-        GnomonError::NonFinite {
+        GnomonError::Input(InputError::NonFinite {
             index: 1,
             field: "theta",
             ..
-        }
+        })
     ));
     assert!(matches!(
         e(ViaPoints::new(
@@ -508,28 +509,28 @@ fn every_bad_input_class_has_its_own_error() {
             vec![0.5, f64::INFINITY],
             ok_l.clone()
         )),
-        GnomonError::NonFinite {
+        GnomonError::Input(InputError::NonFinite {
             index: 1,
             field: "phi",
             ..
-        }
+        })
     ));
     assert!(matches!(
         e(ViaPoints::new(vec![1.0, 1.0], ok_phi.clone(), ok_l.clone())),
-        GnomonError::ThetaNotIncreasing {
+        GnomonError::Input(InputError::ThetaNotIncreasing {
             index: 1,
             previous: 1.0,
             value: 1.0,
             ..
-        }
+        })
     ));
     assert!(matches!(
         e(ViaPoints::new(vec![0.0, 1.0], vec![0.5, 1.6], ok_l.clone())),
-        GnomonError::PhiOutOfRange {
+        GnomonError::Input(InputError::PhiOutOfRange {
             index: 1,
             value: 1.6,
             ..
-        }
+        })
     ));
     assert!(matches!(
         e(ViaPoints::new(
@@ -537,7 +538,7 @@ fn every_bad_input_class_has_its_own_error() {
             vec![-0.1, 0.5],
             ok_l.clone()
         )),
-        GnomonError::PhiOutOfRange { index: 0, .. }
+        GnomonError::Input(InputError::PhiOutOfRange { index: 0, .. })
     ));
     assert!(matches!(
         e(ViaPoints::new(
@@ -545,7 +546,7 @@ fn every_bad_input_class_has_its_own_error() {
             ok_phi.clone(),
             vec![1.0, 0.0]
         )),
-        GnomonError::LengthNotPositive { index: 1, .. }
+        GnomonError::Input(InputError::LengthNotPositive { index: 1, .. })
     ));
     let via = ViaPoints::new(
         vec![0.0, 1.0, 2.0],
@@ -556,7 +557,7 @@ fn every_bad_input_class_has_its_own_error() {
     let push = |rules: Rules, law, time| Plan::single(&via, &rules, law, time).unwrap_err();
     assert!(matches!(
         push(Rules::both(TangentRule::Periodic), RadialLaw::Theta, RATE),
-        GnomonError::PeriodicOnOpenSet { .. }
+        GnomonError::Input(InputError::PeriodicOnOpenSet { .. })
     ));
     assert!(matches!(
         push(
@@ -567,10 +568,10 @@ fn every_bad_input_class_has_its_own_error() {
             RadialLaw::Phi,
             RATE
         ),
-        GnomonError::C2RuleUnderRadialPhi {
+        GnomonError::Input(InputError::C2RuleUnderRadialPhi {
             rule: "natural",
             ..
-        }
+        })
     ));
     assert!(matches!(
         push(
@@ -578,7 +579,7 @@ fn every_bad_input_class_has_its_own_error() {
             RadialLaw::Phi,
             TimeLaw::ConstantRate { omega: 0.0 }
         ),
-        GnomonError::BadOmega { .. }
+        GnomonError::Input(InputError::BadOmega { .. })
     ));
     assert!(matches!(
         push(
@@ -586,39 +587,48 @@ fn every_bad_input_class_has_its_own_error() {
             RadialLaw::Phi,
             TimeLaw::RestToRest { duration: -1.0 }
         ),
-        GnomonError::BadDuration { .. }
+        GnomonError::Input(InputError::BadDuration { .. })
     ));
     let plan = Plan::single(&via, &Rules::default(), RadialLaw::Phi, RATE).unwrap();
     assert!(matches!(
         eval::samples(&plan, 0, &Arm::default(), 1),
-        Err(GnomonError::TooFewSamples { value: 1 })
+        Err(GnomonError::Input(InputError::TooFewSamples { value: 1 }))
     ));
     let mut arm = Arm::default();
     arm.guide.izz = 1.0;
     assert!(matches!(
         arm.validate(),
-        Err(GnomonError::InertiaTriangle { body: "guide", .. })
+        Err(GnomonError::Input(InputError::InertiaTriangle {
+            body: "guide",
+            ..
+        }))
     ));
     let mut arm = Arm::default();
     arm.slider.mass = -1.0;
     assert!(matches!(
         arm.validate(),
-        Err(GnomonError::NegativeMass { body: "slider", .. })
+        Err(GnomonError::Input(InputError::NegativeMass {
+            body: "slider",
+            ..
+        }))
     ));
     let mut arm = Arm::default();
     arm.l2 = 0.0;
     assert!(matches!(
         arm.validate(),
-        Err(GnomonError::BadArmParameter { name: "l2", .. })
+        Err(GnomonError::Input(InputError::BadArmParameter {
+            name: "l2",
+            ..
+        }))
     ));
     assert!(Arm::default().validate().is_ok());
     // The message names the set, the via-point and the value.
-    let msg = GnomonError::PhiOutOfRange {
+    let msg = GnomonError::Input(InputError::PhiOutOfRange {
         set: 0,
         index: 3,
         value: 1.7,
         unit: gnomon::error::AngleUnit::Rad,
-    }
+    })
     .in_set(12)
     .to_string();
     assert!(
@@ -728,30 +738,33 @@ fn misuse_of_the_evaluator_is_an_error_not_a_panic() {
         .unwrap();
     assert!(matches!(
         eval::at(&plan, 0, &arm, 0.5),
-        Err(GnomonError::TooFewViaPoints { .. })
+        Err(GnomonError::Input(InputError::TooFewViaPoints { .. }))
     ));
     assert!(
         eval::at(&plan, 1, &arm, -1.0).is_ok(),
         "outside [0, T] extrapolates"
     );
     for n in [0, 1] {
-        assert_eq!(eval::summary(&plan, 1, &arm, n).status.label(), "error");
+        assert_eq!(
+            eval::summary(&plan, 1, &arm, n).status.label(),
+            "too-few-samples"
+        );
         let rows = vec![Sample::default(); n];
         assert_eq!(
             eval::Summary::from_samples(&plan, 1, &arm, &rows)
                 .status
                 .label(),
-            "error"
+            "too-few-samples"
         );
     }
     assert!(eval::summaries(&plan, &arm, 1).is_err());
     let mut rows = vec![Sample::default(); 7];
     assert!(matches!(
         eval::batch_samples_into(&plan, &arm, 4, &mut rows),
-        Err(GnomonError::BufferSize {
+        Err(GnomonError::Input(InputError::BufferSize {
             expected: 8,
             got: 7
-        })
+        }))
     ));
 }
 
@@ -764,7 +777,10 @@ fn plans_joined_from_pieces_equal_one_plan() {
         let mut p = Plan::new();
         for i in range {
             if i % 7 == 3 {
-                p.push_invalid_as(i, GnomonError::TooFewViaPoints { set: 0, count: 1 });
+                p.push_invalid_as(
+                    i,
+                    GnomonError::Input(InputError::TooFewViaPoints { set: 0, count: 1 }),
+                );
             } else {
                 let set = p.push_as(i, &sets[i], &Rules::default(), RadialLaw::Phi, RATE);
                 assert_eq!(p.result(set).unwrap(), set);

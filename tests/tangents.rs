@@ -1,7 +1,7 @@
 //! Tangent rules against values worked out independently: SciPy 1.17.1 literals (the call that
 //! made each is in its comment) and hand-worked cases.
 
-use gnomon::error::{GnomonError, Interpolant};
+use gnomon::error::{GnomonError, InputError, Interpolant};
 use gnomon::tangent::{tangents, Secants, TangentRule};
 
 const X: [f64; 5] = [0.0, 1.0, 2.5, 3.0, 5.0];
@@ -221,7 +221,7 @@ fn periodic_on_open_data_and_bad_given_are_errors() {
     let sec = Secants::new(&X, &Y, 0.0);
     assert!(matches!(
         tangents(&TangentRule::Periodic, &sec, false, Interpolant::Polar),
-        Err(GnomonError::PeriodicOnOpenSet { .. })
+        Err(GnomonError::Input(InputError::PeriodicOnOpenSet { .. }))
     ));
     assert!(matches!(
         tangents(
@@ -230,12 +230,12 @@ fn periodic_on_open_data_and_bad_given_are_errors() {
             false,
             Interpolant::Radial
         ),
-        Err(GnomonError::TangentCount {
+        Err(GnomonError::Input(InputError::TangentCount {
             expected: 5,
             got: 3,
             interpolant: Interpolant::Radial,
             ..
-        })
+        }))
     ));
     assert!(matches!(
         tangents(
@@ -244,7 +244,10 @@ fn periodic_on_open_data_and_bad_given_are_errors() {
             false,
             Interpolant::Polar
         ),
-        Err(GnomonError::TangentNotFinite { index: 2, .. })
+        Err(GnomonError::Input(InputError::TangentNotFinite {
+            index: 2,
+            ..
+        }))
     ));
     let given = tangents(
         &TangentRule::Given(vec![1.0, 2.0, 3.0, 4.0, 5.0]),

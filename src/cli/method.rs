@@ -1,7 +1,7 @@
 //! The method flags shared by `paper` and `sweep`: tangent rule, radial law, time law, samples.
 
 use clap::Args;
-use gnomon::error::Interpolant;
+use gnomon::error::{InputError, Interpolant};
 use gnomon::io::job::{RadialName, TangentsSpec, TimeSpec};
 use gnomon::{GnomonError, RadialLaw, Result, Rules, TangentRule, TimeLaw};
 
@@ -30,13 +30,13 @@ impl MethodArgs {
     pub fn spec(&self) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
         let rule = TangentRule::check_name(&self.tangents)?;
         if matches!(rule, "clamped" | "given") {
-            return Err(GnomonError::BadOption {
+            return Err(GnomonError::Input(InputError::BadOption {
                 option: "tangents",
                 message: format!(
                     "`{rule}` needs tangent data for each set, which only a job file carries \
                      (`polar_tangents`, `radial_tangents`)"
                 ),
-            });
+            }));
         }
         let radial = if self.radial == "theta" {
             RadialName::Theta
@@ -44,13 +44,13 @@ impl MethodArgs {
             RadialName::Phi
         };
         if radial == RadialName::Phi && TangentRule::is_c2_name(rule) {
-            return Err(GnomonError::BadOption {
+            return Err(GnomonError::Input(InputError::BadOption {
                 option: "tangents",
                 message: format!(
                     "the C2 rule `{rule}` is ill-posed for l under radial law phi (phi reverses \
                      along the via-points); add --radial theta to get a C2 l"
                 ),
-            });
+            }));
         }
         let time = match self.duration {
             Some(duration) => TimeSpec::RestToRest { duration },
@@ -58,9 +58,9 @@ impl MethodArgs {
         };
         TimeLaw::from(time).validate()?;
         if self.samples < 2 {
-            return Err(GnomonError::TooFewSamples {
+            return Err(GnomonError::Input(InputError::TooFewSamples {
                 value: self.samples,
-            });
+            }));
         }
         Ok((TangentsSpec::Both(self.tangents.clone()), radial, time))
     }

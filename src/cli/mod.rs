@@ -6,6 +6,7 @@ mod report;
 mod sweep;
 
 use clap::{Args, Parser, Subcommand};
+use gnomon::error::InputError;
 use gnomon::eval::{Accumulator, Summary};
 use gnomon::io::table::{self, Batch};
 use gnomon::io::Job;
@@ -132,10 +133,10 @@ pub fn run() -> i32 {
 fn plot(a: PlotArgs) -> Result<()> {
     let job = Job::read(&a.job)?;
     if a.set >= job.sets.len() {
-        return Err(GnomonError::Job {
+        return Err(GnomonError::Input(InputError::Job {
             path: a.job.clone(),
             message: format!("--set {}: the job has {} set(s)", a.set, job.sets.len()),
-        });
+        }));
     }
     let via = job.via_points(a.set)?;
     let plan = Plan::single(&via, &job.rules(a.set)?, job.radial_law(), job.time_law())
@@ -311,10 +312,10 @@ fn eval_job(a: EvalArgs) -> Result<()> {
         None => evaluator.summaries(&plan, n)?,
     };
     if let Some(s) = summaries.iter().find(|s| s.status != eval::Status::Ok) {
-        return Err(GnomonError::Job {
+        return Err(GnomonError::Input(InputError::Job {
             path: a.job.clone(),
             message: format!("evaluation failed: {}", s.status.message()),
-        });
+        }));
     }
     if interrupted() {
         return Err(GnomonError::Interrupted);
@@ -365,13 +366,13 @@ pub(crate) fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> R
     for (i, (na, pa)) in given.iter().enumerate() {
         for (nb, pb) in &given[i + 1..] {
             if key(pa) == key(pb) {
-                return Err(GnomonError::BadOption {
+                return Err(GnomonError::Input(InputError::BadOption {
                     option: na.trim_start_matches('-'),
                     message: format!(
                         "{} is also given as {nb}: one file cannot be both",
                         pa.display()
                     ),
-                });
+                }));
             }
         }
     }

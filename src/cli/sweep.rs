@@ -2,6 +2,7 @@
 
 use super::method::BackendArg;
 use clap::Args;
+use gnomon::error::InputError;
 use gnomon::io::job::{Job, TangentsSpec};
 use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
 use gnomon::{Arm, Evaluator, GnomonError, Result};
@@ -94,8 +95,12 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
 
 /// Settings under which every generated set would be invalid are refused up front.
 fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
-    let bad =
-        |option: &'static str, message: String| Err(GnomonError::BadOption { option, message });
+    let bad = |option: &'static str, message: String| {
+        Err(GnomonError::Input(InputError::BadOption {
+            option,
+            message,
+        }))
+    };
     let min_via = if a.closed { 3 } else { 2 };
     if a.via < min_via {
         return bad(
@@ -157,10 +162,10 @@ pub fn run(a: SweepArgs) -> Result<()> {
         None => None,
     };
     if input.is_none() && a.sets.is_none() {
-        return Err(GnomonError::Job {
+        return Err(GnomonError::Input(InputError::Job {
             path: a.out.clone(),
             message: "give --sets N (generated, with --seed) or --input FILE".into(),
-        });
+        }));
     }
     let (tangents, radial, time) = a.method.spec()?;
     if input.is_none() {

@@ -8,7 +8,7 @@ mod summary;
 pub use summary::{Accumulator, Status, Summary, Value, REACH_TOL};
 
 use crate::arm::Arm;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::hermite::Cubic;
 use crate::jet::Jet;
 use crate::plan::{Plan, Segment, SetHeader};
@@ -287,7 +287,9 @@ fn for_each_sample_in(
 
 fn check_samples(samples: usize) -> Result<()> {
     if samples < 2 {
-        Err(GnomonError::TooFewSamples { value: samples })
+        Err(GnomonError::Input(InputError::TooFewSamples {
+            value: samples,
+        }))
     } else {
         Ok(())
     }
@@ -331,10 +333,10 @@ pub fn samples_window_into(
 ) -> Result<()> {
     check_samples(samples)?;
     if first % 4 != 0 || first + out.len() > samples {
-        return Err(GnomonError::BufferSize {
+        return Err(GnomonError::Input(InputError::BufferSize {
             expected: samples - first.min(samples),
             got: out.len(),
-        });
+        }));
     }
     if let Some(e) = plan.status(set) {
         out.fill(Sample::default());
@@ -352,7 +354,11 @@ pub fn reject_non_finite(set: usize, rows: &mut [Sample], what: &'static str) ->
         Some(bad) => {
             let t = bad.t;
             rows.fill(Sample::default());
-            Err(GnomonError::NonFiniteResult { set, what, t })
+            Err(GnomonError::Input(InputError::NonFiniteResult {
+                set,
+                what,
+                t,
+            }))
         }
         None => Ok(()),
     }
@@ -377,10 +383,10 @@ pub fn batch_samples_into(
     check_samples(samples)?;
     let expected = plan.len() * samples;
     if out.len() != expected {
-        return Err(GnomonError::BufferSize {
+        return Err(GnomonError::Input(InputError::BufferSize {
             expected,
             got: out.len(),
-        });
+        }));
     }
     Ok(out
         .par_chunks_mut(samples)
@@ -442,7 +448,9 @@ pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
         return Summary::invalid(e);
     }
     if samples < 2 {
-        return Summary::invalid(&GnomonError::TooFewSamples { value: samples });
+        return Summary::invalid(&GnomonError::Input(InputError::TooFewSamples {
+            value: samples,
+        }));
     }
     let header = &plan.headers[set];
     /// Summary only: lanes go straight into the accumulator's lanes.

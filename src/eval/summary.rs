@@ -5,7 +5,7 @@
 use super::{Kin, Sample};
 use crate::arm::Arm;
 use crate::contract::{max_neutral, Max, Sum, MAX_SLOTS, SUM_SLOTS};
-use crate::error::GnomonError;
+use crate::error::{GnomonError, InputError};
 use crate::plan::{Plan, FLAG_CLOSED};
 use std::f64::consts::FRAC_PI_2;
 use wide::f64x4;
@@ -113,7 +113,7 @@ impl Summary {
         }
         let n = samples.len();
         if n < 2 {
-            return Summary::invalid(&GnomonError::TooFewSamples { value: n });
+            return Summary::invalid(&GnomonError::Input(InputError::TooFewSamples { value: n }));
         }
         let dt = plan.headers[set].duration / (n - 1) as f64;
         let mut acc = Accumulator::new();
@@ -304,11 +304,11 @@ impl Accumulator {
         let label = plan.label(set);
         let (l_lo, l_hi) = (-self.max(Max::NegLMin), self.max(Max::LMax));
         if sums.is_nan() {
-            return Summary::invalid(&GnomonError::NonFiniteResult {
+            return Summary::invalid(&GnomonError::Input(InputError::NonFiniteResult {
                 set: label,
                 what: "summary",
                 t: self.last_t,
-            });
+            }));
         }
         // One verdict for both backends: figures (or the squares the summary sums) beyond the
         // f32 range overflow on the GPU, so they make the set invalid on the CPU too. Only a set
@@ -321,11 +321,11 @@ impl Accumulator {
             force_sq.iter().fold(0.0, |a, &b| a.max(b)),
         ];
         if !sums.is_finite() || squares.iter().any(|&x| x > F32_RANGE) {
-            return Summary::invalid(&GnomonError::OutOfF32Range {
+            return Summary::invalid(&GnomonError::Input(InputError::OutOfF32Range {
                 set: label,
                 l_min: l_lo,
                 l_max: l_hi,
-            });
+            }));
         }
         let l_min = l_lo.min(h.l_via_min);
         let l_max = l_hi.max(h.l_via_max);

@@ -2,7 +2,7 @@
 //! and error callbacks that turn what wgpu would panic on into typed errors.
 
 use super::GpuEvaluator;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, GpuError, Result};
 use std::sync::{Arc, Mutex};
 
 /// How to set up the evaluator.
@@ -102,12 +102,11 @@ pub(super) fn open() -> Result<Opened> {
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
     adapters.sort_by_key(|a| adapter_rank(a.get_info().device_type));
-    let adapter = adapters
-        .into_iter()
-        .next()
-        .ok_or_else(|| GnomonError::NoAdapter {
+    let adapter = adapters.into_iter().next().ok_or_else(|| {
+        GnomonError::Gpu(GpuError::NoAdapter {
             hint: HINT.to_string(),
-        })?;
+        })
+    })?;
     let info = adapter.get_info();
     let limits = adapter.limits();
     let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
@@ -126,9 +125,11 @@ pub(super) fn open() -> Result<Opened> {
         memory_hints: wgpu::MemoryHints::Performance,
         trace: wgpu::Trace::Off,
     }))
-    .map_err(|e| GnomonError::DeviceRequest {
-        message: e.to_string(),
-        hint: HINT.to_string(),
+    .map_err(|e| {
+        GnomonError::Gpu(GpuError::DeviceRequest {
+            message: e.to_string(),
+            hint: HINT.to_string(),
+        })
     })?;
 
     // Errors wgpu would otherwise panic on are collected and turned into typed errors.
@@ -158,21 +159,21 @@ impl GpuEvaluator {
     /// Raises errors collected from wgpu since the last check.
     pub(super) fn check(&self, while_doing: &'static str) -> Result<()> {
         if let Some(message) = self.lost.lock().unwrap().clone() {
-            return Err(GnomonError::DeviceLost { message });
+            return Err(GnomonError::Gpu(GpuError::DeviceLost { message }));
         }
         let mut errors = self.errors.lock().unwrap();
         if let Some(message) = errors.first().cloned() {
             errors.clear();
             if message.to_lowercase().contains("out of memory") {
-                return Err(GnomonError::GpuOutOfMemory {
+                return Err(GnomonError::Gpu(GpuError::OutOfMemory {
                     while_doing,
                     hint: "lower the chunk size or the sample count".into(),
-                });
+                }));
             }
-            return Err(GnomonError::Gpu {
+            return Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing,
                 message,
-            });
+            }));
         }
         Ok(())
     }

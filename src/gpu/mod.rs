@@ -21,7 +21,7 @@ pub use accuracy::{cancellation, tolerance_factor, u_derivatives, Cancellation, 
 
 use crate::arm::Arm;
 use crate::contract::dense::COUNT as DENSE_COLUMNS;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, GpuError, InputError, Result};
 use crate::eval::{self, Sample, Summary};
 use crate::plan::Plan;
 use layout::GpuPartial;
@@ -58,12 +58,12 @@ impl GpuEvaluator {
     pub fn new(opts: GpuOptions) -> Result<Self> {
         let wg = opts.workgroup_size;
         if !(32..=MAX_WORKGROUP).contains(&wg) || !wg.is_power_of_two() {
-            return Err(GnomonError::Gpu {
+            return Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing: "configuring",
                 message: format!(
                     "workgroup size {wg} is not a power of two in 32..={MAX_WORKGROUP}"
                 ),
-            });
+            }));
         }
         let device::Opened {
             device,
@@ -144,12 +144,12 @@ impl GpuEvaluator {
         let part = std::mem::size_of::<GpuPartial>();
         let per_set = (blocks * part) as u64;
         if per_set > self.chunk_bytes {
-            return Err(GnomonError::Gpu {
+            return Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing: "planning chunks",
                 message: format!(
                     "{samples} samples per set need {blocks} summary blocks, more than one chunk holds"
                 ),
-            });
+            }));
         }
         let all: Vec<usize> = (0..plan.len()).collect();
         let chunks = self.chunks(plan, &all, per_set, (0, block));
@@ -186,10 +186,10 @@ impl GpuEvaluator {
     ) -> Result<eval::SetOutcomes> {
         let expected = sets.len() * samples;
         if out.len() != expected {
-            return Err(GnomonError::BufferSize {
+            return Err(GnomonError::Input(InputError::BufferSize {
                 expected,
                 got: out.len(),
-            });
+            }));
         }
         let mut results: Vec<Result<()>> = Vec::with_capacity(sets.len());
         self.samples_for_each(plan, sets, arm, samples, |_, first, rows, result| {

@@ -6,7 +6,7 @@ use super::layout::{GpuParams, GpuPartial, GpuSegment, GpuSet};
 use super::GpuEvaluator;
 use crate::arm::Arm;
 use crate::contract::{dense::COUNT as DENSE_COLUMNS, MAX_SLOTS, SUM_SLOTS};
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, GpuError, InputError, Result};
 use crate::eval::{self, Accumulator, Sample};
 use crate::plan::Plan;
 use rayon::prelude::*;
@@ -117,13 +117,13 @@ impl GpuEvaluator {
             caps,
         };
         if pollster::block_on(scope.pop()).is_some() {
-            return Err(GnomonError::GpuOutOfMemory {
+            return Err(GnomonError::Gpu(GpuError::OutOfMemory {
                 while_doing: "allocating chunk buffers",
                 hint: format!(
                     "{} bytes a chunk were asked for; lower max_chunk_bytes or the sample count",
                     caps.0 + caps.1 + 2 * caps.2
                 ),
-            });
+            }));
         }
         self.check("allocating chunk buffers")?;
         if index < slots.len() {
@@ -304,8 +304,10 @@ impl GpuEvaluator {
         p: InFlight,
         consume: &mut impl FnMut(&Chunk, &[u8]),
     ) -> Result<f64> {
-        let lost = |e: &dyn std::fmt::Display| GnomonError::DeviceLost {
-            message: e.to_string(),
+        let lost = |e: &dyn std::fmt::Display| {
+            GnomonError::Gpu(GpuError::DeviceLost {
+                message: e.to_string(),
+            })
         };
         self.device
             .poll(wgpu::PollType::Wait {
@@ -355,13 +357,15 @@ struct InFlight {
 
 pub(super) fn check_samples(samples: usize) -> Result<()> {
     if samples < 2 {
-        return Err(GnomonError::TooFewSamples { value: samples });
+        return Err(GnomonError::Input(InputError::TooFewSamples {
+            value: samples,
+        }));
     }
     if samples > u32::MAX as usize / 2 {
-        return Err(GnomonError::Gpu {
+        return Err(GnomonError::Gpu(GpuError::Failed {
             while_doing: "planning chunks",
             message: format!("{samples} samples per set do not fit the GPU's 32-bit indices"),
-        });
+        }));
     }
     Ok(())
 }

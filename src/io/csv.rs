@@ -25,10 +25,7 @@ impl CsvTable {
 }
 
 fn csv_error(path: &Path, e: csv::Error) -> GnomonError {
-    match e.into_kind() {
-        csv::ErrorKind::Io(io) => GnomonError::io(path, io),
-        other => GnomonError::io(path, std::io::Error::other(format!("{other:?}"))),
-    }
+    GnomonError::csv(path, e)
 }
 
 /// Writes the rows of `batch` as CSV records.
@@ -59,7 +56,7 @@ impl TableWriter for CsvTable {
         let path = self.path;
         self.csv
             .into_inner()
-            .map_err(|e| GnomonError::io(&path, std::io::Error::other(e.to_string())))?
+            .map_err(|e| GnomonError::io(&path, e.into_error()))?
             .commit()
     }
 }

@@ -2,7 +2,7 @@
 //! is an error rather than a silently ignored option; every field but `sets` has a default.
 
 use crate::arm::Arm;
-use crate::error::{GnomonError, Interpolant, Result};
+use crate::error::{GnomonError, InputError, Interpolant, Result};
 use crate::plan::{Plan, RadialLaw, Rules};
 use crate::tangent::TangentRule;
 use crate::time::TimeLaw;
@@ -166,36 +166,37 @@ impl Job {
     /// arm or time law are errors naming the file (and line/column where serde knows it).
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| GnomonError::io(path, e))?;
-        Self::parse(&text).map_err(|message| GnomonError::Job {
-            path: path.to_path_buf(),
-            message,
+        Self::parse(&text).map_err(|e| {
+            GnomonError::Input(InputError::JobFile {
+                path: path.to_path_buf(),
+                source: std::sync::Arc::new(e),
+            })
         })
     }
 
-    /// Parses a job from JSON text (errors as one line).
-    pub fn parse(text: &str) -> std::result::Result<Self, String> {
+    /// Parses a job from JSON text and checks it.
+    pub fn parse(text: &str) -> std::result::Result<Self, JobError> {
         // serde would read a JSON array as a struct's fields in order ("expected struct Arm").
         if !text.trim_start().starts_with('{') {
-            return Err(
+            return Err(JobError::Shape(
                 "a job file is one JSON object: {\"sets\": [{\"theta\": [...], \"phi\": [...], \"l\": [...]}], \
-                 ...} with optional arm, angles, tangents, radial, time, samples"
-                    .into(),
-            );
+                 ...} with optional arm, angles, tangents, radial, time, samples",
+            ));
         }
-        let job: Job = serde_json::from_str(text).map_err(|e| e.to_string())?;
+        let job: Job = serde_json::from_str(text)?;
         let (p, r) = job.tangents.names();
         for name in [p, r] {
-            TangentRule::check_name(name).map_err(|e| e.to_string())?;
+            TangentRule::check_name(name)?;
         }
-        job.arm.validate().map_err(|e| e.to_string())?;
-        TimeLaw::from(job.time)
-            .validate()
-            .map_err(|e| e.to_string())?;
+        job.arm.validate()?;
+        TimeLaw::from(job.time).validate()?;
         if job.samples < 2 {
-            return Err(GnomonError::TooFewSamples { value: job.samples }.to_string());
+            return Err(GnomonError::from(InputError::TooFewSamples { value: job.samples }).into());
         }
         if job.sets.is_empty() {
-            return Err("`sets` is empty: a job needs at least one via-point set".into());
+            return Err(JobError::Shape(
+                "`sets` is empty: a job needs at least one via-point set",
+            ));
         }
         Ok(job)
     }
@@ -242,4 +243,18 @@ impl Job {
         }
         plan
     }
+}
+
+/// Why a job file's text is not a job.
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// Not JSON, or not this schema (serde's message names the line and column).
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// JSON of the wrong shape.
+    #[error("{0}")]
+    Shape(&'static str),
+    /// A value the schema allows but the model refuses (a rule name, the arm, the time law).
+    #[error(transparent)]
+    Invalid(#[from] GnomonError),
 }

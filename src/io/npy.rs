@@ -4,7 +4,7 @@
 use super::table::status_code;
 use super::table::{Batch, Column, Kind, TableWriter, Values};
 use super::{io_err, AtomicFile};
-use crate::error::Result;
+use crate::error::{GnomonError, OutputError, Result};
 use std::io::{BufWriter, Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
@@ -91,13 +91,10 @@ impl TableWriter for NpzTable {
                 Kind::Str => format!("{}_code.npy", col.name),
                 _ => format!("{}.npy", col.name),
             };
-            zip.start_file(name, options)
-                .map_err(|e| err(std::io::Error::other(e)))?;
+            zip.start_file(name, options).map_err(zip_err(&path))?;
             write_npy(&mut zip, col.kind, rows, &mut raw).map_err(&err)?;
         }
-        zip.finish()
-            .map_err(|e| err(std::io::Error::other(e)))?
-            .commit()
+        zip.finish().map_err(zip_err(&path))?.commit()
     }
 }
 
@@ -266,5 +263,15 @@ impl npyz::Serialize for RecordBytes {
 impl Seek for AtomicFile {
     fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
         self.seek_inner(pos)
+    }
+}
+
+fn zip_err(path: &Path) -> impl Fn(zip::result::ZipError) -> GnomonError + '_ {
+    move |e| {
+        OutputError::Zip {
+            path: path.to_path_buf(),
+            source: std::sync::Arc::new(e),
+        }
+        .into()
     }
 }

@@ -3,7 +3,7 @@
 
 use super::table::{Batch, Column, Kind, TableWriter, Values};
 use super::AtomicFile;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, OutputError, Result};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -53,8 +53,12 @@ impl ParquetTable {
     }
 }
 
-fn parquet_error(path: &Path, e: impl std::fmt::Display) -> GnomonError {
-    GnomonError::io(path, std::io::Error::other(e.to_string()))
+fn parquet_error(path: &Path, e: parquet::errors::ParquetError) -> GnomonError {
+    OutputError::Parquet {
+        path: path.to_path_buf(),
+        source: std::sync::Arc::new(e),
+    }
+    .into()
 }
 
 impl TableWriter for ParquetTable {
@@ -75,7 +79,7 @@ impl TableWriter for ParquetTable {
             })
             .collect();
         let rb = arrow_array::RecordBatch::try_new(self.schema.clone(), arrays)
-            .map_err(|e| parquet_error(&self.path, e))?;
+            .map_err(|e| parquet_error(&self.path, e.into()))?;
         self.writer
             .write(&rb)
             .map_err(|e| parquet_error(&self.path, e))

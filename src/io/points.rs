@@ -1,16 +1,18 @@
 //! Via-point tables (`.csv`, `.parquet`) with columns `set`, `theta`, `phi`, `l`, one row a
 //! via-point, as `gnomon sweep --input` reads them.
 
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::io::job::SetSpec;
 use std::path::Path;
 
 /// Reads a via-point table (`.csv` or `.parquet`) with columns `set`, `theta`, `phi`, `l`;
 /// consecutive rows with the same `set` form one set. Angles in degrees unless `radians`.
 pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>)> {
-    let bad = |message: String| GnomonError::Job {
-        path: path.to_path_buf(),
-        message,
+    let bad = |message: String| {
+        GnomonError::Input(InputError::Job {
+            path: path.to_path_buf(),
+            message,
+        })
     };
     // (set, (theta, phi, l), where: "line N" of a CSV or "row N" of a Parquet file).
     let mut rows: Vec<(u64, [f64; 3], usize)> = vec![];
@@ -21,8 +23,8 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
     };
     match path.extension().and_then(|e| e.to_str()) {
         Some("csv") => {
-            let mut r = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
-            let headers = r.headers().map_err(|e| bad(e.to_string()))?.clone();
+            let mut r = csv::Reader::from_path(path).map_err(|e| GnomonError::csv(path, e))?;
+            let headers = r.headers().map_err(|e| GnomonError::csv(path, e))?.clone();
             let col = |name: &str| {
                 headers
                     .iter()
@@ -62,12 +64,11 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
             let file = std::fs::File::open(path).map_err(super::io_err(path))?;
             let reader =
                 parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-                    .map_err(|e| bad(e.to_string()))?
-                    .build()
-                    .map_err(|e| bad(e.to_string()))?;
+                    .and_then(|b| b.build())
+                    .map_err(|e| parquet_err(path, e))?;
             let mut row = 0usize;
             for rb in reader {
-                let rb = rb.map_err(|e| bad(e.to_string()))?;
+                let rb = rb.map_err(|e| parquet_err(path, e.into()))?;
                 let column = |name: &str, t: &DataType| -> Result<arrow_array::ArrayRef> {
                     let c = rb.column_by_name(name).ok_or_else(|| {
                         bad(format!("no `{name}` column (need set, theta, phi, l)"))
@@ -159,4 +160,13 @@ fn arrow_cast(
         (D::UInt64, D::Float64) => map!(UInt64Type, Float64Array, |x: u64| x as f64),
         (from, to) => Err(format!("{from} cannot be read as {to}")),
     }
+}
+
+#[cfg(feature = "parquet")]
+fn parquet_err(path: &Path, e: parquet::errors::ParquetError) -> GnomonError {
+    crate::error::OutputError::Parquet {
+        path: path.to_path_buf(),
+        source: std::sync::Arc::new(e),
+    }
+    .into()
 }

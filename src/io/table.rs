@@ -11,7 +11,7 @@
 //! | `.npy` | one structured array, one field per column (`np.load(f)["energy"]`), the same names and types as `.npz` |
 
 use crate::contract::{dense, SAMPLE_COLUMNS};
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{Sample, Status, Summary, Value};
 use std::path::Path;
 
@@ -83,7 +83,7 @@ impl Batch {
 
 /// The summary table: `set`, `status`, the [`Summary::fields`], `message`.
 pub fn summary_schema() -> Vec<Column> {
-    let blank = Summary::invalid(&GnomonError::TooFewSamples { value: 0 });
+    let blank = Summary::invalid(&GnomonError::Input(InputError::TooFewSamples { value: 0 }));
     let mut cols = vec![
         Column {
             name: "set",
@@ -163,32 +163,20 @@ pub fn push_samples(batch: &mut Batch, set: u64, rows: &[Sample]) {
     }
 }
 
-/// Stable numeric codes of the `status` column in `.npz` output: 0 is `ok`, then the error
-/// classes of [`GnomonError::kind`] in this order.
-/// Codes are appended, never renumbered; an unknown label gets the code of `error`.
-pub const STATUS_CODES: [&str; 18] = [
-    "ok",
-    "non-finite-input",
-    "too-few-via-points",
-    "length-mismatch",
-    "theta-not-increasing",
-    "phi-out-of-range",
-    "l-not-positive",
-    "periodic-on-open-set",
-    "c2-rule-under-radial-phi",
-    "tangent-count",
-    "tangent-not-finite",
-    "non-finite-result",
-    "unknown-rule",
-    "error",
-    "tangents-ignored",
-    "duration-out-of-range",
-    "singular-spline",
-    "out-of-f32-range",
-];
-
+/// The numeric code of a status name in `.npz`/`.npy` output: 0 for `ok`, then the position in
+/// [`InputError::KINDS`] plus one; a name not there gets the code of `error`.
 pub fn status_code(label: &str) -> u8 {
-    STATUS_CODES.iter().position(|s| *s == label).unwrap_or(13) as u8
+    if label == "ok" {
+        return 0;
+    }
+    let position = |name: &str| InputError::KINDS.iter().position(|s| *s == name);
+    let code = position(label).or_else(|| position("error")).unwrap_or(0);
+    (code + 1) as u8
+}
+
+/// Whether `label` is a status a summary row can have.
+pub fn is_status(label: &str) -> bool {
+    label == "ok" || InputError::KINDS.contains(&label)
 }
 
 /// Output formats, by extension.
@@ -217,13 +205,13 @@ impl Format {
             Some("parquet") => Ok(Format::Parquet),
             Some("npz") => Ok(Format::Npz),
             Some("npy") => Ok(Format::Npy),
-            other => Err(GnomonError::Job {
+            other => Err(GnomonError::Input(InputError::Job {
                 path: path.to_path_buf(),
                 message: format!(
                     "unknown output format {:?}: use .csv, .parquet, .npz or .npy",
                     other.unwrap_or("")
                 ),
-            }),
+            })),
         }
     }
 }
@@ -247,13 +235,48 @@ pub fn create(path: &Path, schema: &[Column]) -> Result<Box<dyn TableWriter>> {
         Format::Npy => Box::new(super::npy::NpyTable::new(path, schema)?),
         #[allow(unreachable_patterns)]
         other => {
-            return Err(GnomonError::Job {
+            return Err(GnomonError::Input(InputError::Job {
                 path: path.to_path_buf(),
                 message: format!(
                     "{other:?} output needs gnomon built with its `{}` feature",
                     other.feature()
                 ),
-            })
+            }))
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn status_codes_of_earlier_releases_never_change() {
+        // The codes 0.1 wrote into .npz/.npy status columns, in order.
+        let v01 = [
+            "ok",
+            "non-finite-input",
+            "too-few-via-points",
+            "length-mismatch",
+            "theta-not-increasing",
+            "phi-out-of-range",
+            "l-not-positive",
+            "periodic-on-open-set",
+            "c2-rule-under-radial-phi",
+            "tangent-count",
+            "tangent-not-finite",
+            "non-finite-result",
+            "unknown-rule",
+            "error",
+            "tangents-ignored",
+            "duration-out-of-range",
+            "singular-spline",
+            "out-of-f32-range",
+        ];
+        for (code, name) in v01.iter().enumerate() {
+            assert_eq!(status_code(name) as usize, code, "{name}");
+        }
+        assert_eq!(status_code("no-such-status"), 13);
+        assert!(is_status("too-few-samples") && !is_status("no-such-status"));
+    }
 }

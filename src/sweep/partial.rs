@@ -2,7 +2,7 @@
 //! chunk) beside `OUT.partial.json` (the sweep's identity), and reading it back on resume.
 
 use super::Sweep;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::io::table::{self, Batch, Kind, Values};
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
@@ -27,9 +27,11 @@ pub(crate) fn identity_path(out: &Path) -> PathBuf {
 /// header and that the rows are this sweep's first rows, in order.
 pub(crate) fn recover(partial: &Path, sweep: &Sweep, schema: &[table::Column]) -> Result<u64> {
     let header = schema.iter().map(|c| c.name).collect::<Vec<_>>().join(",");
-    let bad = |message: String| GnomonError::Job {
-        path: partial.to_path_buf(),
-        message,
+    let bad = |message: String| {
+        GnomonError::Input(InputError::Job {
+            path: partial.to_path_buf(),
+            message,
+        })
     };
     let file = std::fs::File::open(partial).map_err(io(partial))?;
     let mut reader = std::io::BufReader::new(file);
@@ -108,7 +110,7 @@ fn check_row(rec: &csv::StringRecord, schema: &[table::Column]) -> std::result::
         ));
     }
     let status = &rec[1];
-    if !table::STATUS_CODES.contains(&status) {
+    if !table::is_status(status) {
         return Err(format!("status `{status}` is not a status gnomon writes"));
     }
     for (c, field) in schema.iter().zip(rec.iter()) {
@@ -138,9 +140,11 @@ pub(crate) fn push_record(
 ) -> Result<()> {
     for (i, col) in batch.columns.iter_mut().enumerate() {
         let field = &rec[i];
-        let bad = || GnomonError::Job {
-            path: path.to_path_buf(),
-            message: format!("line {}, field {}: `{field}`", line + 2, i + 1),
+        let bad = || {
+            GnomonError::Input(InputError::Job {
+                path: path.to_path_buf(),
+                message: format!("line {}, field {}: `{field}`", line + 2, i + 1),
+            })
         };
         match col {
             Values::U64(v) => v.push(field.parse().map_err(|_| bad())?),

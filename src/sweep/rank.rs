@@ -1,7 +1,7 @@
 //! Ranking a sweep's rows: the best k ok rows by one numeric summary column, with memory
 //! bounded by 2k whatever the row count.
 
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::io::table::{Column, Kind};
 use std::path::Path;
 
@@ -33,9 +33,11 @@ impl TopK {
         schema
             .iter()
             .position(|c| c.name == self.by && c.kind != Kind::Str)
-            .ok_or_else(|| GnomonError::Job {
-                path: out.to_path_buf(),
-                message: format!("--by {}: not a numeric summary column", self.by),
+            .ok_or_else(|| {
+                GnomonError::Input(InputError::Job {
+                    path: out.to_path_buf(),
+                    message: format!("--by {}: not a numeric summary column", self.by),
+                })
             })
     }
 }

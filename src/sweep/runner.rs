@@ -4,7 +4,7 @@
 use super::partial::{identity_path, io, partial_path, push_record, recover};
 use super::rank::{Ranked, Ranking, TopK};
 use super::Sweep;
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use crate::evaluator::Evaluator;
 use crate::io::table::{self, Batch};
 use crate::plan::Plan;
@@ -53,20 +53,20 @@ pub fn run(
     let me = serde_json::to_string_pretty(&sweep.identity()).expect("a sweep serializes");
     let done = if partial.exists() {
         if !opts.resume {
-            return Err(GnomonError::Job {
+            return Err(GnomonError::Input(InputError::Job {
                 path: partial.clone(),
                 message: "a partial sweep is here: add --resume to continue it, or remove it"
                     .into(),
-            });
+            }));
         }
         let theirs = std::fs::read_to_string(&identity).map_err(io(&identity))?;
         if theirs != me {
-            return Err(GnomonError::Job {
+            return Err(GnomonError::Input(InputError::Job {
                 path: partial.clone(),
                 message:
                     "it belongs to a different sweep (source, method, shard or backend differ)"
                         .into(),
-            });
+            }));
         }
         recover(&partial, sweep, &schema)?
     } else {
@@ -111,7 +111,7 @@ pub fn run(
             // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
             let mut buf = csv::Writer::from_writer(Vec::new());
             crate::io::csv::write_csv_rows(&mut buf, &batch)
-                .map_err(|e| GnomonError::io(&partial, std::io::Error::other(e.to_string())))?;
+                .map_err(|e| GnomonError::csv(&partial, e))?;
             let bytes = buf.into_inner().expect("a Vec never fails");
             file.write_all(&bytes).map_err(io(&partial))?;
             file.sync_data().map_err(io(&partial))?;
@@ -155,13 +155,15 @@ fn finish(
         None
     };
     if convert || by.is_some() {
-        let mut reader = csv::Reader::from_path(partial)
-            .map_err(|e| GnomonError::io(partial, std::io::Error::other(e.to_string())))?;
+        let mut reader =
+            csv::Reader::from_path(partial).map_err(|e| GnomonError::csv(partial, e))?;
         let mut batch = Batch::new(schema);
         for (line, rec) in reader.records().enumerate() {
-            let rec = rec.map_err(|e| GnomonError::Job {
-                path: partial.to_path_buf(),
-                message: format!("line {}: {e}", line + 2),
+            let rec = rec.map_err(|e| {
+                GnomonError::Input(InputError::Job {
+                    path: partial.to_path_buf(),
+                    message: format!("line {}: {e}", line + 2),
+                })
             })?;
             if let (Some(c), Some(r)) = (by, ranking.as_mut()) {
                 if &rec[status_col] == "ok" {
