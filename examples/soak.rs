@@ -128,7 +128,9 @@ fn main() {
                     };
                     let e = (a - b).abs()
                         / scale.max(1e-12)
-                        / (tolerance(name) * f * cancelled(name, &cancel));
+                        / (gnomon::gpu::summary_tolerance(name)
+                            * f
+                            * gnomon::gpu::summary_cancellation(name, &cancel));
                     // Sets whose l stays in reach (what the GPU targets promise) and the rest;
                     // phi leaving [0, pi/2) is reported separately.
                     let key: &'static str = if c.l_in_reach && c.phi_in_range {
@@ -165,29 +167,4 @@ fn finite(s: &Summary) -> bool {
     s.fields()
         .iter()
         .all(|(_, v)| !matches!(v, Value::Real(x) if !x.is_finite()))
-}
-
-/// The cancellation ratio that widens a field's tolerance (1 for fields not built on a or Q).
-fn cancelled(name: &str, c: &gnomon::gpu::Cancellation) -> f64 {
-    let q = |i: usize| c.force[i];
-    match name {
-        "peak_accel" => c.accel,
-        "peak_q1" | "rms_q1" => q(0),
-        "peak_q2" | "rms_q2" => q(1),
-        "peak_q3" | "rms_q3" => q(2),
-        "peak_power" | "energy" => q(0).max(q(1)).max(q(2)),
-        _ => 1.0,
-    }
-}
-
-/// The summary tolerances of the GPU tests (relative): power and energy 5e-5 (Q . q_d cancels),
-/// jerk 1e-4, lengths 2e-6, the rest 1e-5.
-fn tolerance(name: &str) -> f64 {
-    match name {
-        "peak_power" | "energy" => 5e-5,
-        "peak_jerk" => 1e-4,
-        "l_min" | "l_max" => 2e-6,
-        "duration" => 1e-6,
-        _ => 1e-5,
-    }
 }

@@ -227,6 +227,8 @@ pub enum InputError {
     },
     #[error("buffer of {got} samples given, {expected} needed")]
     BufferSize { expected: usize, got: usize },
+    #[error("set {set} asked for, the plan has {sets} set(s)")]
+    NoSuchSet { set: usize, sets: usize },
 }
 
 /// The GPU could not be set up or failed while working.
@@ -381,7 +383,7 @@ impl InputError {
     /// Every status name an invalid set can have, in the order of their stable numeric codes
     /// (`.npz`/`.npy` status columns: 0 is `ok`, then these from 1). Names are appended, never
     /// renumbered; `error` (code 13) stands for any error that has no name here.
-    pub const KINDS: [&'static str; 25] = [
+    pub const KINDS: [&'static str; 26] = [
         "non-finite-input",
         "too-few-via-points",
         "length-mismatch",
@@ -407,6 +409,7 @@ impl InputError {
         "bad-option",
         "bad-input-file",
         "buffer-size",
+        "no-such-set",
     ];
 
     /// The status name of this error (one of [`InputError::KINDS`]).
@@ -437,6 +440,7 @@ impl InputError {
             BadOption { .. } => "bad-option",
             Job { .. } | JobFile { .. } => "bad-input-file",
             BufferSize { .. } => "buffer-size",
+            NoSuchSet { .. } => "no-such-set",
         }
     }
 

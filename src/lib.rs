@@ -69,6 +69,7 @@ pub mod real;
 pub mod sweep;
 pub mod tangent;
 pub mod time;
+pub mod trajectory;
 pub mod via;
 
 pub use arm::Arm;
@@ -78,4 +79,5 @@ pub use evaluator::{Backend, BackendChoice, Evaluator};
 pub use plan::{Plan, RadialLaw, Rules};
 pub use tangent::TangentRule;
 pub use time::TimeLaw;
+pub use trajectory::Trajectory;
 pub use via::ViaPoints;

@@ -1,29 +1,15 @@
 //! The defects an adversarial user found, each kept out by a test: wrong or missing values,
 //! leftovers, inputs that must be refused, and messages that must say what is wrong.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::bin::*;
+use std::path::Path;
 use std::process::{Command, Output};
-
-fn gnomon(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gnomon"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// `gnomon eval --job job --out out --backend backend`, started (stderr captured).
 fn spawn_eval(job: &Path, out: &Path, backend: &str) -> std::process::Child {
-    Command::new(env!("CARGO_BIN_EXE_gnomon"))
+    command()
         .args([
             "eval",
             "--job",
@@ -375,6 +361,9 @@ fn eval_streams_a_long_set_in_bounded_memory_on_both_backends() {
         &format!(r#"{{"samples": 2000000, "sets": [{SET}]}}"#),
     );
     for backend in ["cpu", "gpu"] {
+        if backend == "gpu" && common::skip_without_gpu() {
+            continue;
+        }
         let out = dir.path().join(format!("d-{backend}.npy"));
         let child = spawn_eval(&j, &out, backend);
         let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });

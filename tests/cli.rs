@@ -1,19 +1,8 @@
 //! The command line as a user runs it: `paper`, `eval`, bad input (exit 2, one line, no file).
 
-use std::process::Command;
+mod common;
 
-fn gnomon(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gnomon"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
+use common::bin::*;
 
 #[test]
 fn paper_prints_the_summary_and_writes_samples() {

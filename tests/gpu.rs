@@ -9,178 +9,16 @@
 
 mod common;
 
+use common::parity::*;
 use common::*;
-use gnomon::eval::{self, Sample, Status, Summary};
+use gnomon::eval::{self, Sample, Status};
 use gnomon::generate::Generator;
 use gnomon::gpu::{GpuEvaluator, GpuOptions};
 use gnomon::{Arm, Plan, RadialLaw, Rules, TangentRule, TimeLaw, ViaPoints};
-use std::sync::OnceLock;
 
+/// The shared evaluator; every test has returned early (`skip_without_gpu`) if there is none.
 fn gpu() -> &'static GpuEvaluator {
-    static GPU: OnceLock<GpuEvaluator> = OnceLock::new();
-    GPU.get_or_init(|| match GpuEvaluator::new(GpuOptions::default()) {
-        Ok(g) => {
-            eprintln!("GPU tests run on {}", g.adapter());
-            g
-        }
-        Err(e) => panic!("GPU tests need an adapter and found none: {e}"),
-    })
-}
-
-/// Worst relative error of each output group over a set's samples.
-#[derive(Debug, Default, Clone, Copy)]
-struct Errors {
-    q: f64,
-    qd: f64,
-    qdd: f64,
-    p: f64,
-    v: f64,
-    a: f64,
-    j: f64,
-    force: f64,
-}
-
-fn vec_err(gpu: &[Sample], cpu: &[Sample], f: impl Fn(&Sample) -> [f64; 3]) -> f64 {
-    let scale = cpu.iter().map(|s| norm(f(s))).fold(1e-30, f64::max);
-    let diff = gpu
-        .iter()
-        .zip(cpu)
-        .map(|(g, c)| norm(std::array::from_fn::<f64, 3, _>(|i| f(g)[i] - f(c)[i])))
-        .fold(0.0, f64::max);
-    diff / scale
-}
-
-/// Per component (theta, phi, l are different outputs; so are Q1, Q2, Q3).
-fn comp_err(gpu: &[Sample], cpu: &[Sample], f: impl Fn(&Sample) -> [f64; 3]) -> f64 {
-    (0..3)
-        .map(|i| {
-            let scale = cpu.iter().map(|s| f(s)[i].abs()).fold(1e-30, f64::max);
-            let diff = gpu
-                .iter()
-                .zip(cpu)
-                .map(|(g, c)| (f(g)[i] - f(c)[i]).abs())
-                .fold(0.0, f64::max);
-            // Components that are identically ~0 in the reference (theta_dd at constant rate)
-            // are judged against the group's other components.
-            let e = if scale < 1e-9 { diff } else { diff / scale };
-            if std::env::var("GNOMON_DEBUG").is_ok() && e > 5e-6 {
-                eprintln!("component {i}: diff {diff:e} scale {scale:e}");
-            }
-            e
-        })
-        .fold(0.0, f64::max)
-}
-
-fn norm(v: [f64; 3]) -> f64 {
-    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
-fn errors(gpu: &[Sample], cpu: &[Sample]) -> Errors {
-    Errors {
-        q: comp_err(gpu, cpu, |s| s.q),
-        qd: comp_err(gpu, cpu, |s| s.qd),
-        qdd: comp_err(gpu, cpu, |s| s.qdd),
-        p: vec_err(gpu, cpu, |s| s.p),
-        v: vec_err(gpu, cpu, |s| s.v),
-        a: vec_err(gpu, cpu, |s| s.a),
-        j: vec_err(gpu, cpu, |s| s.j),
-        force: comp_err(gpu, cpu, |s| s.force),
-    }
-}
-
-fn worst(a: Errors, b: Errors) -> Errors {
-    Errors {
-        q: a.q.max(b.q),
-        qd: a.qd.max(b.qd),
-        qdd: a.qdd.max(b.qdd),
-        p: a.p.max(b.p),
-        v: a.v.max(b.v),
-        a: a.a.max(b.a),
-        j: a.j.max(b.j),
-        force: a.force.max(b.force),
-    }
-}
-
-/// Sets whose l overshoots its via-points far (an overshooting rule extrapolating l(phi)
-/// beyond its knot interval, docs/model.md §4) are ill-conditioned in f32: l(w) is evaluated far from
-/// w in [0, 1], where the cubic's slope multiplies the rounding of w, and forces of thousands of
-/// N m come from cancelling terms of J ~ l^2. Those sets, whose l leaves the via-points' range
-/// by more than a quarter of the slider's stroke l2, are held to `RUNAWAY_FACTOR` times the
-/// tolerances; every other set to the tolerances themselves.
-const RUNAWAY_FACTOR: f64 = 10.0;
-
-fn runaway_l(plan: &Plan, set: usize, l_min: f64, l_max: f64, arm: &Arm) -> bool {
-    let h = &plan.headers[set];
-    let margin = 0.25 * arm.l2;
-    l_min < h.l_via_min - margin || l_max > h.l_via_max + margin
-}
-
-fn runaway(plan: &Plan, set: usize, cpu: &[Sample], arm: &Arm) -> bool {
-    let (lo, hi) = cpu.iter().fold((f64::MAX, f64::MIN), |(a, b), s| {
-        (a.min(s.q[2]), b.max(s.q[2]))
-    });
-    runaway_l(plan, set, lo, hi, arm)
-}
-
-fn assert_within(e: Errors, what: &str) {
-    assert_within_factor(e, what, 1.0)
-}
-
-/// Factors on the tolerances: `all` on every output (the set's `gpu::tolerance_factor`, or the
-/// runaway factor), and on top of it the set's `gpu::cancellation` ratios for a and Q.
-#[derive(Clone, Copy, Debug)]
-struct Widen {
-    all: f64,
-    accel: f64,
-    force: [f64; 3],
-}
-
-impl Widen {
-    fn uniform(all: f64) -> Self {
-        Widen {
-            all,
-            accel: 1.0,
-            force: [1.0; 3],
-        }
-    }
-
-    /// From the set's conditioning and its reference samples.
-    fn of(plan: &Plan, set: usize, arm: &Arm, cpu: &[Sample]) -> Self {
-        let c = gnomon::gpu::cancellation(arm, cpu);
-        Widen {
-            all: gnomon::gpu::tolerance_factor(plan, set),
-            accel: c.accel,
-            force: c.force,
-        }
-    }
-
-    fn max_force(&self) -> f64 {
-        self.force.iter().fold(1.0, |a, &b| a.max(b))
-    }
-}
-
-fn assert_within_factor(e: Errors, what: &str, factor: f64) {
-    assert_within_widened(e, what, Widen::uniform(factor))
-}
-
-fn assert_within_widened(e: Errors, what: &str, w: Widen) {
-    let checks = [
-        ("q", e.q, 2e-6),
-        ("P", e.p, 2e-6),
-        ("v", e.v, 1e-5),
-        ("a", e.a, 1e-5 * w.accel),
-        ("Q", e.force, 1e-5 * w.max_force()),
-        ("q_d", e.qd, 1e-5),
-        ("q_dd", e.qdd, 1e-4),
-        ("jerk", e.j, 1e-4),
-    ];
-    for (name, got, tol) in checks {
-        let tol = tol * w.all;
-        assert!(
-            got <= tol,
-            "{what}: {name} relative error {got:e} > {tol:e} ({e:?}, {w:?})"
-        );
-    }
+    common::gpu().expect("checked by skip_without_gpu")
 }
 
 /// Dense parity of every set of `plan`; returns the worst errors.
@@ -212,10 +50,6 @@ fn dense_parity(g: &GpuEvaluator, plan: &Plan, arm: &Arm, samples: usize, what: 
         }
     }
     w
-}
-
-fn rel(a: f64, b: f64, scale: f64) -> f64 {
-    (a - b).abs() / scale.max(1e-30)
 }
 
 /// Summary parity of every set; returns the worst relative error over all numeric fields.
@@ -250,87 +84,6 @@ fn summary_parity(g: &GpuEvaluator, plan: &Plan, arm: &Arm, samples: usize, what
         );
     }
     worst_err
-}
-
-fn compare_summaries(g: &Summary, c: &Summary, ctx: &str) -> f64 {
-    compare_summaries_factor(g, c, ctx, 1.0)
-}
-
-fn compare_summaries_factor(g: &Summary, c: &Summary, ctx: &str, factor: f64) -> f64 {
-    compare_summaries_widened(g, c, ctx, Widen::uniform(factor))
-}
-
-fn compare_summaries_widened(g: &Summary, c: &Summary, ctx: &str, widen: Widen) -> f64 {
-    let factor = widen.all;
-    assert_eq!(
-        (g.via_points, g.closed, g.degenerate_segments),
-        (c.via_points, c.closed, c.degenerate_segments),
-        "{ctx}"
-    );
-    assert_eq!(
-        g.l_in_reach, c.l_in_reach,
-        "{ctx}: reach flag ({} / {})",
-        g.l_min, g.l_max
-    );
-    assert_eq!(g.phi_in_range, c.phi_in_range, "{ctx}: phi flag");
-    let mut w: f64 = 0.0;
-    let mut check = |name: &str, a: f64, b: f64, scale: f64, tol: f64| {
-        let e = rel(a, b, scale);
-        let tol = tol * factor;
-        assert!(
-            e <= tol,
-            "{ctx}: {name} {a} vs {b}: relative error {e:e} > {tol:e}"
-        );
-        w = w.max(e);
-    };
-    check("duration", g.duration, c.duration, c.duration, 1e-6);
-    check(
-        "path_length",
-        g.path_length,
-        c.path_length,
-        c.path_length,
-        1e-5,
-    );
-    let l_scale = c.l_min.abs().max(c.l_max.abs());
-    check("l_min", g.l_min, c.l_min, l_scale, 2e-6);
-    check("l_max", g.l_max, c.l_max, l_scale, 2e-6);
-    check("peak_speed", g.peak_speed, c.peak_speed, c.peak_speed, 1e-5);
-    check(
-        "peak_accel",
-        g.peak_accel,
-        c.peak_accel,
-        c.peak_accel,
-        1e-5 * widen.accel,
-    );
-    check("peak_jerk", g.peak_jerk, c.peak_jerk, c.peak_jerk, 1e-4);
-    for k in 0..3 {
-        check(
-            "peak_force",
-            g.peak_force[k],
-            c.peak_force[k],
-            c.peak_force[k],
-            1e-5 * widen.force[k],
-        );
-        check(
-            "rms_force",
-            g.rms_force[k],
-            c.rms_force[k],
-            c.rms_force[k],
-            1e-5 * widen.force[k],
-        );
-    }
-    // Power Q . q_d sums three products that can cancel (gravity's work against the motors'),
-    // so its relative error is that of Q times the cancellation: held to 5e-5.
-    let power = 5e-5 * widen.max_force();
-    check(
-        "peak_power",
-        g.peak_power,
-        c.peak_power,
-        c.peak_power,
-        power,
-    );
-    check("energy", g.energy, c.energy, c.energy, power);
-    w
 }
 
 const RATE: TimeLaw = TimeLaw::ConstantRate { omega: 1.0 };
@@ -386,6 +139,9 @@ fn open_example() -> ViaPoints {
 
 #[test]
 fn dense_and_summary_match_the_reference_for_every_rule_law_and_time_law() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let mut w = Errors::default();
@@ -408,6 +164,9 @@ fn dense_and_summary_match_the_reference_for_every_rule_law_and_time_law() {
 
 #[test]
 fn paper_example_summary_on_the_gpu() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
@@ -424,6 +183,9 @@ fn paper_example_summary_on_the_gpu() {
 
 #[test]
 fn degenerate_segments_match() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let via = ViaPoints::from_degrees(
@@ -484,6 +246,9 @@ fn ragged_plan(sets: usize, seed: u64) -> Plan {
 
 #[test]
 fn ragged_batches_with_invalid_sets_match() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let plan = ragged_plan(120, 7);
@@ -495,6 +260,9 @@ fn ragged_batches_with_invalid_sets_match() {
 
 #[test]
 fn random_sweep_matches() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let gen = Generator::new(42, 8, &arm);
@@ -515,6 +283,9 @@ fn random_sweep_matches() {
 
 #[test]
 fn batches_larger_than_one_chunk_match() {
+    if skip_without_gpu() {
+        return;
+    }
     // 64 KiB chunks: the dense output of one set of 200 samples is 20 KB, so 3 sets a chunk.
     let g = GpuEvaluator::new(GpuOptions {
         max_chunk_bytes: 64 << 10,
@@ -531,6 +302,9 @@ fn batches_larger_than_one_chunk_match() {
 
 #[test]
 fn dispatch_larger_than_65535_workgroups_is_folded() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let gen = Generator::new(9, 4, &arm);
@@ -550,6 +324,9 @@ fn dispatch_larger_than_65535_workgroups_is_folded() {
 
 #[test]
 fn chosen_sets_go_into_caller_buffers_in_order() {
+    if skip_without_gpu() {
+        return;
+    }
     let g = gpu();
     let arm = Arm::default();
     let plan = ragged_plan(30, 11);
@@ -576,6 +353,9 @@ fn chosen_sets_go_into_caller_buffers_in_order() {
 
 #[test]
 fn cli_eval_gpu_csv_matches_cpu_csv() {
+    if skip_without_gpu() {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let job = dir.path().join("job.json");
     std::fs::write(
@@ -589,7 +369,7 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
     let run = |backend: &str| {
         let out = dir.path().join(format!("{backend}.csv"));
         let sum = dir.path().join(format!("{backend}-summary.csv"));
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        let o = common::bin::command()
             .args(["eval", "--job", job.to_str().unwrap(), "--backend", backend])
             .args([
                 "--out",
@@ -618,11 +398,13 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
     assert!(note.contains("GPU"), "{note}");
     assert_eq!(cpu[0], gpu[0], "same header");
     assert_eq!(cpu.len(), 1 + 600);
-    // Each column relative to its largest magnitude in the set (the tolerances of docs/model.md §10).
-    let tol = |name: &str| match name {
-        "theta" | "phi" | "l" | "x" | "y" | "z" | "t" => 2e-6,
-        "jx" | "jy" | "jz" | "theta_dd" | "phi_dd" | "l_dd" => 1e-4,
-        _ => 1e-5,
+    // Each column relative to its largest magnitude in the set (the library's table).
+    let tol = |name: &str| {
+        let column = gnomon::contract::SAMPLE_COLUMNS
+            .iter()
+            .position(|c| c.name == name)
+            .expect("a sample column");
+        gnomon::gpu::sample_tolerance(column)
     };
     for set in ["0", "1"] {
         let rows = |t: &Vec<Vec<String>>| -> Vec<Vec<f64>> {
@@ -662,6 +444,9 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
 
 #[test]
 fn no_adapter_is_a_typed_error_and_auto_falls_back_to_the_cpu() {
+    if skip_without_gpu() {
+        return;
+    }
     // WGPU_BACKEND=metal selects a backend this Linux build does not have: no adapter at all.
     let dir = tempfile::tempdir().unwrap();
     let job = dir.path().join("job.json");
@@ -672,7 +457,7 @@ fn no_adapter_is_a_typed_error_and_auto_falls_back_to_the_cpu() {
     .unwrap();
     let sum = dir.path().join("s.csv");
     let run = |backend: &str| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        common::bin::command()
             .env("WGPU_BACKEND", "metal")
             .args([
                 "eval",
@@ -706,6 +491,9 @@ fn no_adapter_is_a_typed_error_and_auto_falls_back_to_the_cpu() {
 
 #[test]
 fn bad_gpu_options_are_errors_not_panics() {
+    if skip_without_gpu() {
+        return;
+    }
     for wg in [0, 48, 256] {
         let e = GpuEvaluator::new(GpuOptions {
             workgroup_size: wg,
@@ -730,6 +518,9 @@ fn bad_gpu_options_are_errors_not_panics() {
 /// summaries of very long sets (2e6 samples, where one workgroup per set lost samples) agree.
 #[test]
 fn long_sets_are_windowed_and_summarised_correctly() {
+    if skip_without_gpu() {
+        return;
+    }
     let small = GpuEvaluator::new(GpuOptions {
         max_chunk_bytes: 64 << 10,
         ..GpuOptions::default()
@@ -758,6 +549,9 @@ fn long_sets_are_windowed_and_summarised_correctly() {
 /// reference on the same cores).
 #[test]
 fn auto_takes_the_cpu_over_a_software_adapter() {
+    if skip_without_gpu() {
+        return;
+    }
     let software = gpu().adapter().software;
     let e = gnomon::Evaluator::new(gnomon::BackendChoice::Auto, Arm::default()).unwrap();
     assert_eq!(e.is_gpu(), !software, "{}", e.describe());
@@ -780,6 +574,9 @@ fn auto_takes_the_cpu_over_a_software_adapter() {
 /// needs a factor of about 26).
 #[test]
 fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
+    if skip_without_gpu() {
+        return;
+    }
     use rand::{Rng, SeedableRng};
     let g = gpu();
     let arm = Arm::default();
@@ -919,6 +716,9 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
 /// set by its label (the soak found it as set 10320 of its mix).
 #[test]
 fn figures_beyond_f32_range_are_refused_by_both_backends() {
+    if skip_without_gpu() {
+        return;
+    }
     let theta = vec![
         0.0,
         1.5023078895797601,
@@ -971,6 +771,9 @@ fn figures_beyond_f32_range_are_refused_by_both_backends() {
 /// a and Q scale by the set's `gpu::cancellation` ratios, and hold.
 #[test]
 fn cancelling_forces_are_held_to_their_terms() {
+    if skip_without_gpu() {
+        return;
+    }
     let theta = vec![
         4.378305399539597,
         5.617751396922062,
@@ -1022,5 +825,34 @@ fn cancelling_forces_are_held_to_their_terms() {
         &cs,
         "cancelling Q3",
         widen,
+    );
+}
+
+#[test]
+fn trajectory_view_on_the_gpu_matches_the_reference() {
+    if skip_without_gpu() {
+        return;
+    }
+    let arm = Arm::default();
+    let mut plan = Plan::new();
+    plan.push(&open_example(), &Rules::default(), RadialLaw::Phi, REST);
+    let set = plan.push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE);
+    let ev = gnomon::Evaluator::gpu(arm, GpuOptions::default()).unwrap();
+    let tr = plan.trajectory(set).unwrap();
+    let rows = tr.samples(&ev, 500).unwrap();
+    let cpu = eval::samples(&plan, set, &arm, 500).unwrap();
+    assert_parity(
+        &rows,
+        &cpu,
+        Widen::of(&plan, set, &arm, &cpu),
+        "trajectory samples",
+    );
+    let g = tr.summary(&ev, 500).unwrap();
+    let c = eval::summary(&plan, set, &arm, 500);
+    compare_summaries_widened(
+        &g,
+        &c,
+        "trajectory summary",
+        Widen::of(&plan, set, &arm, &cpu),
     );
 }

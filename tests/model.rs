@@ -805,3 +805,67 @@ fn plans_joined_from_pieces_equal_one_plan() {
         format!("{:?}", eval::summaries(&joined, &arm, 50).unwrap())
     );
 }
+
+#[test]
+fn trajectory_view_gives_duration_knots_and_state() {
+    let arm = Arm::default();
+    let via = ViaPoints::paper();
+    let mut plan = Plan::new();
+    plan.push_invalid(ViaPoints::new(vec![0.0], vec![0.1], vec![1.0]).unwrap_err());
+    let omega = 0.5;
+    let set = plan.push(
+        &via,
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::ConstantRate { omega },
+    );
+    let rest = plan.push(
+        &via,
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::RestToRest { duration: 4.0 },
+    );
+    let tr = plan.trajectory(set).unwrap();
+    // Constant rate: T = span / omega and the knots at (theta_i - theta_0) / omega, by hand.
+    let theta = via.theta();
+    let span = theta[theta.len() - 1] - theta[0];
+    assert_close(tr.duration().unwrap(), span / omega, 1e-12, "duration");
+    let knots = tr.knots().unwrap();
+    assert_eq!(knots.len(), theta.len());
+    for (k, th) in knots.iter().zip(theta) {
+        assert_close(*k, (th - theta[0]) / omega, 1e-9, "knot time");
+    }
+    assert_eq!(tr.theta_knots().unwrap(), theta.to_vec());
+    // Rest to rest: at each knot time the arm is at its via-point.
+    let tr = plan.trajectory(rest).unwrap();
+    for ((k, th), (p, l)) in tr
+        .knots()
+        .unwrap()
+        .iter()
+        .zip(theta)
+        .zip(via.phi().iter().zip(via.l()))
+    {
+        let s = tr.at(&arm, *k).unwrap();
+        assert_close(s.q[0], *th, 1e-9, "theta at knot");
+        assert_close(s.q[1], *p, 1e-9, "phi at knot");
+        assert_close(s.q[2], *l, 1e-9, "l at knot");
+    }
+    // Samples and summary on the evaluator equal the reference's.
+    let ev = gnomon::Evaluator::cpu(arm);
+    let rows = tr.samples(&ev, 50).unwrap();
+    assert_eq!(rows, eval::samples(&plan, rest, &arm, 50).unwrap());
+    assert_eq!(
+        tr.summary(&ev, 50).unwrap(),
+        eval::summary(&plan, rest, &arm, 50)
+    );
+    // An invalid set has its status; a set past the end is an error, not a panic.
+    let bad = plan.trajectory(0).unwrap();
+    assert!(bad.status().is_some() && bad.duration().is_err() && bad.knots().is_err());
+    assert!(matches!(
+        plan.trajectory(3),
+        Err(GnomonError::Input(InputError::NoSuchSet {
+            set: 3,
+            sets: 3
+        }))
+    ));
+}

@@ -2,17 +2,13 @@
 //! concatenate to the single run, an interrupted sweep resumes to the same file, formats read
 //! back, bad sets and bad files are reported, and the pictures are drawn.
 
+mod common;
+
+use common::bin::*;
 use gnomon::generate::Generator;
 use gnomon::Arm;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn gnomon(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gnomon"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 fn sweep(dir: &Path, out: &str, extra: &[&str]) -> (std::process::Output, PathBuf) {
     let path = dir.join(out);
@@ -415,7 +411,7 @@ const LONG: [&str; 11] = [
 
 /// Runs the long sweep, sends `signal` once the partial file has a chunk, returns the exit code.
 fn interrupt(out: &Path, signal: &str) -> Option<i32> {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gnomon"))
+    let mut child = command()
         .args(LONG)
         .args(["--out", out.to_str().unwrap()])
         .stderr(std::process::Stdio::null())
@@ -469,6 +465,9 @@ fn ctrl_c_and_kill_leave_a_resumable_partial_and_no_output() {
 
 #[test]
 fn gpu_shards_equal_the_single_gpu_run() {
+    if common::skip_without_gpu() {
+        return;
+    }
     let dir = tempfile::tempdir().unwrap();
     let run = |name: &str, shard: &str| {
         let out = dir.path().join(name);

@@ -181,3 +181,45 @@ pub fn cancellation(arm: &Arm, rows: &[Sample]) -> Cancellation {
         force: std::array::from_fn(|i| ratio(q_terms[i], q_peak[i])),
     }
 }
+
+/// The GPU's stated accuracy on a dense column ([`crate::contract::SAMPLE_COLUMNS`] index):
+/// the largest error relative to that column's largest magnitude in the set (docs/model.md
+/// §10), before the set's [`tolerance_factor`] and [`cancellation`] widen it.
+pub fn sample_tolerance(column: usize) -> f64 {
+    use crate::contract::dense;
+    match column {
+        c if c < dense::QD => 2e-6,                         // t, q
+        c if (dense::P..dense::V).contains(&c) => 2e-6,     // tip position
+        c if (dense::QDD..dense::P).contains(&c) => 1e-4,   // joint accelerations
+        c if (dense::J..dense::FORCE).contains(&c) => 1e-4, // jerk
+        _ => 1e-5, // rates, tip velocity and acceleration, Q
+    }
+}
+
+/// The GPU's stated accuracy on a summary field (a name of [`crate::Summary::fields`]),
+/// relative to the reference's value (for l_min and l_max: to the larger of their
+/// magnitudes), before the set's factors widen it. Peak power and energy sum the three
+/// products of `Q . q_d`, which can cancel (gravity's work against the motors'): 5e-5.
+pub fn summary_tolerance(field: &str) -> f64 {
+    match field {
+        "duration" => 1e-6,
+        "l_min" | "l_max" => 2e-6,
+        "peak_jerk" => 1e-4,
+        "peak_power" | "energy" => 5e-5,
+        _ => 1e-5,
+    }
+}
+
+/// The cancellation ratio that widens a summary field's tolerance (1 for fields not built on
+/// a or Q).
+pub fn summary_cancellation(field: &str, c: &Cancellation) -> f64 {
+    let q = |i: usize| c.force[i];
+    match field {
+        "peak_accel" => c.accel,
+        "peak_q1" | "rms_q1" => q(0),
+        "peak_q2" | "rms_q2" => q(1),
+        "peak_q3" | "rms_q3" => q(2),
+        "peak_power" | "energy" => q(0).max(q(1)).max(q(2)),
+        _ => 1.0,
+    }
+}

@@ -17,7 +17,10 @@ pub use device::{AdapterSummary, GpuOptions};
 #[cfg(test)]
 pub(crate) use pipelines::kernels;
 
-pub use accuracy::{cancellation, tolerance_factor, u_derivatives, Cancellation, UDerivatives};
+pub use accuracy::{
+    cancellation, sample_tolerance, summary_cancellation, summary_tolerance, tolerance_factor,
+    u_derivatives, Cancellation, UDerivatives,
+};
 
 use crate::arm::Arm;
 use crate::contract::dense::COUNT as DENSE_COLUMNS;
@@ -138,7 +141,26 @@ impl GpuEvaluator {
     /// nothing per sample leaves the GPU. Invalid sets get their status, the others are
     /// evaluated.
     pub fn summaries(&self, plan: &Plan, arm: &Arm, samples: usize) -> Result<Vec<Summary>> {
+        let all: Vec<usize> = (0..plan.len()).collect();
+        self.summaries_of(plan, &all, arm, samples)
+    }
+
+    /// As [`GpuEvaluator::summaries`] for the chosen sets only, in the order of `sets`.
+    pub fn summaries_of(
+        &self,
+        plan: &Plan,
+        sets: &[usize],
+        arm: &Arm,
+        samples: usize,
+    ) -> Result<Vec<Summary>> {
         check_samples(samples)?;
+        if let Some(&set) = sets.iter().find(|&&s| s >= plan.len()) {
+            return Err(InputError::NoSuchSet {
+                set,
+                sets: plan.len(),
+            }
+            .into());
+        }
         let block = self.summary_block();
         let blocks = samples.div_ceil(block);
         let part = std::mem::size_of::<GpuPartial>();
@@ -151,9 +173,8 @@ impl GpuEvaluator {
                 ),
             }));
         }
-        let all: Vec<usize> = (0..plan.len()).collect();
-        let chunks = self.chunks(plan, &all, per_set, (0, block));
-        let mut out: Vec<Summary> = Vec::with_capacity(plan.len());
+        let chunks = self.chunks(plan, sets, per_set, (0, block));
+        let mut out: Vec<Summary> = Vec::with_capacity(sets.len());
         self.run(
             plan,
             arm,

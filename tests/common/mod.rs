@@ -1,6 +1,12 @@
 //! Shared helpers for the integration tests: proptest strategies in one place, an independent
-//! rigid-body Lagrangian, and small numeric helpers.
+//! rigid-body Lagrangian, small numeric helpers, the GPU parity checks ([`parity`]) and the
+//! binary ([`bin`]).
 #![allow(dead_code)]
+
+#[cfg(feature = "cli")]
+pub mod bin;
+#[cfg(feature = "gpu")]
+pub mod parity;
 
 use gnomon::{Arm, Plan, RadialLaw, Rules, TangentRule, TimeLaw, ViaPoints};
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -164,4 +170,33 @@ pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
         "{what}: {a} vs {b} (diff {:e} > {tol:e})",
         (a - b).abs()
     );
+}
+
+/// The GPU evaluator the tests share, made once. Without an adapter: a failure when `CI` is
+/// set (CI installs lavapipe, so no GPU test may skip there), else `None` and a message, so a
+/// developer without a GPU driver can run the rest.
+#[cfg(feature = "gpu")]
+pub fn gpu() -> Option<&'static gnomon::gpu::GpuEvaluator> {
+    use gnomon::gpu::{GpuEvaluator, GpuOptions};
+    static GPU: std::sync::OnceLock<Option<GpuEvaluator>> = std::sync::OnceLock::new();
+    GPU.get_or_init(|| match GpuEvaluator::new(GpuOptions::default()) {
+        Ok(g) => {
+            eprintln!("GPU tests run on {}", g.adapter());
+            Some(g)
+        }
+        Err(e) if std::env::var_os("CI").is_some() => {
+            panic!("CI is set and the GPU tests found no adapter: {e}")
+        }
+        Err(e) => {
+            eprintln!("skipping GPU tests: no adapter ({e}); with CI=1 this is a failure");
+            None
+        }
+    })
+    .as_ref()
+}
+
+/// True when this GPU test must stop early (no adapter outside CI); see [`gpu`].
+#[cfg(feature = "gpu")]
+pub fn skip_without_gpu() -> bool {
+    gpu().is_none()
 }
