@@ -4,6 +4,7 @@
 //!
 //! `WGPU_BACKEND=vulkan cargo bench --bench throughput` (GPU rows need an adapter; kernel-only
 //! GPU times come from `gnomon bench`, which reads the timestamp queries).
+#![allow(missing_docs)] // criterion_group! defines an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use gnomon::eval::{self, Sample};
@@ -41,18 +42,18 @@ fn cpu(c: &mut Criterion) {
     g.throughput(Throughput::Elements((SETS * SAMPLES) as u64));
     g.sample_size(10);
     g.bench_function("summary/1-thread", |b| {
-        b.iter(|| one.install(|| eval::summaries(&plan, &arm, SAMPLES).unwrap()))
+        b.iter(|| one.install(|| eval::summaries(&plan, &arm, SAMPLES).unwrap()));
     });
     g.bench_function("summary/all-threads", |b| {
-        b.iter(|| eval::summaries(&plan, &arm, SAMPLES).unwrap())
+        b.iter(|| eval::summaries(&plan, &arm, SAMPLES).unwrap());
     });
     g.bench_function("dense/1-thread", |b| {
         b.iter(|| {
             one.install(|| eval::batch_samples_into(&plan, &arm, SAMPLES, &mut rows).unwrap())
-        })
+        });
     });
     g.bench_function("dense/all-threads", |b| {
-        b.iter(|| eval::batch_samples_into(&plan, &arm, SAMPLES, &mut rows).unwrap())
+        b.iter(|| eval::batch_samples_into(&plan, &arm, SAMPLES, &mut rows).unwrap());
     });
     g.finish();
 }
@@ -71,13 +72,13 @@ fn gpu(c: &mut Criterion) {
         group.throughput(Throughput::Elements((sets * SAMPLES) as u64));
         group.sample_size(10);
         group.bench_function("summary", |b| {
-            b.iter(|| g.summaries(&plan, &arm, SAMPLES).unwrap())
+            b.iter(|| g.summaries(&plan, &arm, SAMPLES).unwrap());
         });
         group.bench_function("dense", |b| {
             b.iter(|| {
                 g.samples_for_each(&plan, &all, &arm, SAMPLES, |_, _, _, _| {})
-                    .unwrap()
-            })
+                    .unwrap();
+            });
         });
         group.finish();
     }
@@ -90,7 +91,7 @@ fn cpu_large(c: &mut Criterion) {
     g.throughput(Throughput::Elements((100_000 * SAMPLES) as u64));
     g.sample_size(10);
     g.bench_function("summary/all-threads", |b| {
-        b.iter(|| eval::summaries(&plan, &arm, SAMPLES).unwrap())
+        b.iter(|| eval::summaries(&plan, &arm, SAMPLES).unwrap());
     });
     g.finish();
 }
@@ -112,7 +113,7 @@ fn c2_planning(c: &mut Criterion) {
                     TimeLaw::default(),
                 )
                 .unwrap()
-            })
+            });
         });
     }
     g.finish();

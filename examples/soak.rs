@@ -28,7 +28,7 @@ fn method(c: u64) -> (Rules, RadialLaw, TimeLaw, bool) {
     ];
     let (rule, law) = rules[(c % rules.len() as u64) as usize].clone();
     let closed = matches!(rule, TangentRule::Periodic) || c % 3 == 1;
-    let time = if c % 2 == 0 {
+    let time = if c.is_multiple_of(2) {
         TimeLaw::ConstantRate {
             omega: 0.5 + (c % 5) as f64 * 0.4,
         }
@@ -117,7 +117,7 @@ fn main() {
             let f = gnomon::gpu::tolerance_factor(&plan, k);
             let rows = gnomon::eval::samples(&plan, k, &arm, SAMPLES).expect("an ok set");
             let cancel = gnomon::gpu::cancellation(&arm, &rows);
-            widened += (f > 1.0) as u64;
+            widened += u64::from(f > 1.0);
             for ((name, cv), (_, gv)) in c.fields().iter().zip(g.fields().iter()) {
                 if let (Value::Real(a), Value::Real(b)) = (cv, gv) {
                     // l_min, l_max relative to the set's largest |l| (as the GPU tests).

@@ -31,12 +31,11 @@ impl Body {
     }
 }
 
-/// The column only turns about z0, so only its mass (for the record) and `izz` matter.
+/// The column only turns about z0, so only its `izz` enters the dynamics (its mass does not
+/// move; a job file's column mass only sets the default `izz`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Column {
-    /// kg (does not move; kept for completeness)
-    pub mass: f64,
     /// kg m^2, about z0
     pub izz: f64,
 }
@@ -61,8 +60,11 @@ pub struct Arm {
     pub gravity: f64,
     /// Point mass at the end-effector P, kg.
     pub payload: f64,
+    /// The column (link 1).
     pub column: Column,
+    /// The guide (link 2).
     pub guide: Body,
+    /// The slider (link 3).
     pub slider: Body,
 }
 
@@ -78,10 +80,7 @@ impl Default for Arm {
             l3,
             gravity: 9.81,
             payload: 0.0,
-            column: Column {
-                mass: column.mass,
-                izz: column.izz,
-            },
+            column: Column { izz: column.izz },
             guide: Body::solid_cylinder(mg, rg, l2),
             slider: Body::solid_cylinder(ms, rs, l3),
         }
@@ -98,10 +97,15 @@ pub const DEFAULT_MASSES: [f64; 3] = [2.0, 1.2, 0.9];
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BodySpec {
+    /// Mass (kg); default per body.
     pub mass: Option<f64>,
+    /// Radius (m) of the solid cylinder its defaults assume.
     pub radius: Option<f64>,
+    /// Central inertia about the body x axis (kg m^2).
     pub ixx: Option<f64>,
+    /// Central inertia about the body y axis (kg m^2).
     pub iyy: Option<f64>,
+    /// Central inertia about the body z axis (kg m^2).
     pub izz: Option<f64>,
 }
 
@@ -122,8 +126,11 @@ impl BodySpec {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ColumnSpec {
+    /// Mass (kg); default per body.
     pub mass: Option<f64>,
+    /// Radius (m) of the solid cylinder its defaults assume.
     pub radius: Option<f64>,
+    /// Central inertia about the body z axis (kg m^2).
     pub izz: Option<f64>,
 }
 
@@ -132,15 +139,23 @@ pub struct ColumnSpec {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmSpec {
+    /// Column height (m).
     pub l1: Option<f64>,
+    /// Guide length (m).
     pub l2: Option<f64>,
+    /// Slider length (m).
     pub l3: Option<f64>,
+    /// g (m/s^2).
     pub gravity: Option<f64>,
+    /// Point mass at the tip (kg).
     pub payload: Option<f64>,
+    /// The column (link 1).
     #[serde(default)]
     pub column: ColumnSpec,
+    /// The guide (link 2).
     #[serde(default)]
     pub guide: BodySpec,
+    /// The slider (link 3).
     #[serde(default)]
     pub slider: BodySpec,
 }
@@ -168,10 +183,7 @@ impl From<ArmSpec> for Arm {
             l3,
             gravity: a.gravity.unwrap_or(d.gravity),
             payload: a.payload.unwrap_or(d.payload),
-            column: Column {
-                mass: column.mass,
-                izz: column.izz,
-            },
+            column: Column { izz: column.izz },
             guide: a.guide.resolve(mg, rg, l2),
             slider: a.slider.resolve(ms, rs, l3),
         }
@@ -217,7 +229,6 @@ impl Arm {
         finite_non_negative("gravity", self.gravity)?;
         for (body, mass) in [
             ("payload", self.payload),
-            ("column", self.column.mass),
             ("guide", self.guide.mass),
             ("slider", self.slider.mass),
         ] {

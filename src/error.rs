@@ -28,8 +28,10 @@ impl std::fmt::Display for Interpolant {
 /// The unit an angle was given in (errors quote values in the input's unit).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum AngleUnit {
+    /// Radians.
     #[default]
     Rad,
+    /// Degrees.
     Deg,
 }
 
@@ -75,182 +77,336 @@ fn phi_why(value: f64, unit: AngleUnit) -> &'static str {
 #[derive(Clone, Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum InputError {
+    /// A via-point value is NaN or infinite.
     #[error("set {set}, via-point {index}: {field} = {} is not a finite number", num(*value))]
     NonFinite {
+        /// The set's index in the batch.
         set: usize,
+        /// The via-point's index in its set.
         index: usize,
+        /// Which value: `theta`, `phi` or `l`.
         field: &'static str,
+        /// The value given.
         value: f64,
     },
+    /// A set has fewer than two via-points.
     #[error("set {set}: {count} via-point(s) given, at least 2 are needed")]
-    TooFewViaPoints { set: usize, count: usize },
+    TooFewViaPoints {
+        /// The set's index in the batch.
+        set: usize,
+        /// How many were given.
+        count: usize,
+    },
+    /// theta, phi and l of a set differ in length.
     #[error("set {set}: theta, phi and l have different lengths ({theta}, {phi}, {l})")]
     LengthMismatch {
+        /// The set's index in the batch.
         set: usize,
+        /// Length of theta.
         theta: usize,
+        /// Length of phi.
         phi: usize,
+        /// Length of l.
         l: usize,
     },
+    /// theta does not increase strictly.
     #[error(
         "set {set}, via-point {index}: theta = {} {unit} is not greater than the previous {} {unit} \
          (theta must increase strictly; unwrap loops, e.g. 20, ..., 380 deg)",
         num(*value), num(*previous)
     )]
     ThetaNotIncreasing {
+        /// The set's index in the batch.
         set: usize,
+        /// The via-point's index in its set.
         index: usize,
+        /// The previous via-point's theta.
         previous: f64,
+        /// The value given.
         value: f64,
         /// The unit of `previous` and `value`: the input's.
         unit: AngleUnit,
     },
+    /// phi is outside `[0, pi/2)` (or too close to pi/2 for f32).
     #[error(
         "set {set}, via-point {index}: phi = {} {unit} is outside [0, 90) deg: {}",
         num(*value),
         phi_why(*value, *unit)
     )]
     PhiOutOfRange {
+        /// The set's index in the batch.
         set: usize,
+        /// The via-point's index in its set.
         index: usize,
+        /// The value given.
         value: f64,
         /// The unit of `value`: the input's.
         unit: AngleUnit,
     },
+    /// l is not positive.
     #[error("set {set}, via-point {index}: l = {} m is not positive", num(*value))]
     LengthNotPositive {
+        /// The set's index in the batch.
         set: usize,
+        /// The via-point's index in its set.
         index: usize,
+        /// The value given.
         value: f64,
     },
+    /// The periodic rule was asked for on a set that is not closed.
     #[error(
         "set {set}: the periodic rule needs a closed set (theta span {span} rad is not a multiple of 2 pi, \
          or phi/l differ at the ends)"
     )]
-    PeriodicOnOpenSet { set: usize, span: f64 },
+    PeriodicOnOpenSet {
+        /// The set's index in the batch.
+        set: usize,
+        /// The set's theta span (rad).
+        span: f64,
+    },
+    /// A C2 rule was asked for l under radial law phi.
     #[error(
         "set {set}: the C2 rule `{rule}` is ill-posed for l under radial law `phi` (phi reverses along the \
          via-points); use radial law `theta` to get a C2 l"
     )]
-    C2RuleUnderRadialPhi { set: usize, rule: &'static str },
+    C2RuleUnderRadialPhi {
+        /// The set's index in the batch.
+        set: usize,
+        /// The rule's name.
+        rule: &'static str,
+    },
+    /// The wrong number of given tangents.
     #[error(
         "set {set}: the {interpolant} rule `{rule}` needs {expected} tangent value(s), {got} given"
     )]
     TangentCount {
+        /// The set's index in the batch.
         set: usize,
+        /// Which interpolant.
         interpolant: Interpolant,
+        /// The rule's name.
         rule: &'static str,
+        /// How many are needed.
         expected: usize,
+        /// How many were given.
         got: usize,
     },
+    /// A tangent rule name gnomon does not know.
     #[error("unknown tangent rule `{name}` (one of: {known})")]
-    UnknownRule { name: String, known: String },
+    UnknownRule {
+        /// The name given.
+        name: String,
+        /// The names gnomon knows.
+        known: String,
+    },
+    /// A C2 spline system is singular.
     #[error(
         "set {set}: the {interpolant} C2 spline system of rule `{rule}` is singular (knot steps too \
          uneven or not finite)"
     )]
     SingularSpline {
+        /// The set's index in the batch.
         set: usize,
+        /// Which interpolant.
         interpolant: Interpolant,
+        /// The rule's name.
         rule: &'static str,
     },
+    /// Tangents were given to a rule that does not use them.
     #[error(
         "set {set}: {interpolant}_tangents are given but the {interpolant} rule `{rule}` does not use them \
          (only `clamped` and `given` do)"
     )]
     TangentsIgnored {
+        /// The set's index in the batch.
         set: usize,
+        /// Which interpolant.
         interpolant: Interpolant,
+        /// The rule's name.
         rule: &'static str,
     },
+    /// A set's duration is outside the range both backends evaluate.
     #[error(
         "set {set}: the duration {} s is outside [{}, {}] s (the f32 range of the GPU's rates and jerks; \
          check omega or the duration)",
         num(*duration), crate::time::MIN_DURATION, crate::time::MAX_DURATION
     )]
-    DurationOutOfRange { set: usize, duration: f64 },
+    DurationOutOfRange {
+        /// The set's index in the batch.
+        set: usize,
+        /// The duration (s).
+        duration: f64,
+    },
+    /// A given tangent is NaN or infinite.
     #[error("set {set}, via-point {index}: the {interpolant} tangent {} is not finite", num(*value))]
     TangentNotFinite {
+        /// The set's index in the batch.
         set: usize,
+        /// The via-point's index in its set.
         index: usize,
+        /// Which interpolant.
         interpolant: Interpolant,
+        /// The value given.
         value: f64,
     },
+    /// The evaluation of a set produced a non-finite number.
     #[error("set {set}: evaluation produced a non-finite {what} at t = {} s (input too large?)", num(*t))]
     NonFiniteResult {
+        /// The set's index in the batch.
         set: usize,
+        /// What was being computed or allocated.
         what: &'static str,
+        /// The sample time (s).
         t: f64,
     },
+    /// A set's figures pass the f32 range of the GPU.
     #[error(
         "set {set}: its figures leave the f32 range of the GPU (above 3.4e38; l runs to {} .. {} m, \
          far outside its via-points): not evaluated on either backend",
         num(*l_min), num(*l_max)
     )]
-    OutOfF32Range { set: usize, l_min: f64, l_max: f64 },
+    OutOfF32Range {
+        /// The set's index in the batch.
+        set: usize,
+        /// The lowest l reached (m).
+        l_min: f64,
+        /// The highest l reached (m).
+        l_max: f64,
+    },
+    /// An arm parameter is not finite or out of its range.
     #[error("arm: {name} = {} is invalid ({why})", num(*value))]
     BadArmParameter {
+        /// The name given.
         name: &'static str,
+        /// The value given.
         value: f64,
+        /// Why it is refused.
         why: &'static str,
     },
+    /// A body mass is negative.
     #[error("arm: {body} mass = {} kg is negative", num(*value))]
-    NegativeMass { body: &'static str, value: f64 },
+    NegativeMass {
+        /// Which body.
+        body: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A body's inertias violate the triangle inequality.
     #[error(
         "arm: the {body} inertias ({ixx}, {iyy}, {izz}) kg m^2 violate the triangle inequality \
          (each must be at most the sum of the other two, all >= 0)"
     )]
     InertiaTriangle {
+        /// Which body.
         body: &'static str,
+        /// Ixx (kg m^2).
         ixx: f64,
+        /// Iyy (kg m^2).
         iyy: f64,
+        /// Izz (kg m^2).
         izz: f64,
     },
+    /// The constant rate is not finite and positive.
     #[error("time law: omega = {} rad/s must be finite and > 0", num(*value))]
-    BadOmega { value: f64 },
+    BadOmega {
+        /// The value given.
+        value: f64,
+    },
+    /// The rest-to-rest duration is not finite and positive.
     #[error("time law: duration = {} s must be finite and > 0", num(*value))]
-    BadDuration { value: f64 },
+    BadDuration {
+        /// The value given.
+        value: f64,
+    },
+    /// Fewer than two samples per set were asked for.
     #[error("samples = {value}: at least 2 samples per set are needed (both ends are included)")]
-    TooFewSamples { value: usize },
+    TooFewSamples {
+        /// The value given.
+        value: usize,
+    },
+    /// A command-line option has a bad value.
     #[error("--{option}: {message}")]
     BadOption {
+        /// The option, without its dashes.
         option: &'static str,
+        /// What is wrong, in words.
         message: String,
     },
+    /// An input file (job or via-point table) has bad content.
     #[error("{path}: {message}")]
-    Job { path: PathBuf, message: String },
+    Job {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, in words.
+        message: String,
+    },
     /// A job file that is not a valid job.
     #[error("{path}: {source}")]
     JobFile {
+        /// The file.
         path: PathBuf,
+        /// The cause.
         #[source]
         source: Arc<crate::io::job::JobError>,
     },
+    /// A caller-owned buffer has the wrong size.
     #[error("buffer of {got} samples given, {expected} needed")]
-    BufferSize { expected: usize, got: usize },
+    BufferSize {
+        /// How many are needed.
+        expected: usize,
+        /// How many were given.
+        got: usize,
+    },
+    /// A set index past the end of the plan.
     #[error("set {set} asked for, the plan has {sets} set(s)")]
-    NoSuchSet { set: usize, sets: usize },
+    NoSuchSet {
+        /// The set's index in the batch.
+        set: usize,
+        /// How many sets the plan has.
+        sets: usize,
+    },
 }
 
 /// The GPU could not be set up or failed while working.
 #[derive(Clone, Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GpuError {
+    /// wgpu found no adapter.
     #[error("no GPU adapter found ({hint})")]
-    NoAdapter { hint: String },
-    #[error("GPU device request failed: {message} ({hint})")]
-    DeviceRequest { message: String, hint: String },
-    #[error("GPU out of memory while {while_doing} ({hint})")]
-    OutOfMemory {
-        while_doing: &'static str,
+    NoAdapter {
+        /// What to try.
         hint: String,
     },
+    /// The adapter refused the device request.
+    #[error("GPU device request failed: {message} ({hint})")]
+    DeviceRequest {
+        /// What is wrong, in words.
+        message: String,
+        /// What to try.
+        hint: String,
+    },
+    /// The device ran out of memory.
+    #[error("GPU out of memory while {while_doing} ({hint})")]
+    OutOfMemory {
+        /// What gnomon was doing.
+        while_doing: &'static str,
+        /// What to try.
+        hint: String,
+    },
+    /// wgpu reported an error.
     #[error("GPU error while {while_doing}: {message}")]
     Failed {
+        /// What gnomon was doing.
         while_doing: &'static str,
+        /// What is wrong, in words.
         message: String,
     },
+    /// The device was lost.
     #[error("GPU device lost: {message}")]
-    DeviceLost { message: String },
+    DeviceLost {
+        /// What is wrong, in words.
+        message: String,
+    },
 }
 
 /// A file could not be read or written; the cause is kept as the error's source.
@@ -319,10 +475,17 @@ pub enum GnomonError {
     /// A file could not be read or written.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// Stopped by a signal (SIGINT, SIGTERM, SIGHUP).
     #[error("interrupted by a signal; nothing was written")]
     Interrupted,
+    /// The device ran out of memory.
     #[error("out of memory: {bytes} bytes of {what} could not be allocated")]
-    OutOfMemory { bytes: usize, what: &'static str },
+    OutOfMemory {
+        /// How many bytes were asked for.
+        bytes: usize,
+        /// What was being computed or allocated.
+        what: &'static str,
+    },
 }
 
 impl GnomonError {

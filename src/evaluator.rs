@@ -28,9 +28,9 @@ pub enum BackendChoice {
 pub enum Backend {
     /// The f64 reference on all cores.
     Cpu,
-    /// The f32 GPU evaluator.
+    /// The f32 GPU evaluator (boxed: it holds the device, pipelines and buffer pool).
     #[cfg(feature = "gpu")]
-    Gpu(GpuEvaluator),
+    Gpu(Box<GpuEvaluator>),
 }
 
 /// Evaluates plans on one backend, chosen once: summaries per set, or dense samples.
@@ -60,7 +60,7 @@ impl Evaluator {
         let note = format!("GPU (f32): {}", gpu.adapter());
         Ok(Evaluator {
             arm,
-            backend: Backend::Gpu(gpu),
+            backend: Backend::Gpu(Box::new(gpu)),
             note,
         })
     }
@@ -251,7 +251,7 @@ pub(crate) fn try_rows(n: usize) -> Result<Vec<Sample>> {
     let mut v = Vec::new();
     v.try_reserve_exact(n)
         .map_err(|_| GnomonError::OutOfMemory {
-            bytes: n.saturating_mul(std::mem::size_of::<Sample>()),
+            bytes: n.saturating_mul(size_of::<Sample>()),
             what: "sample rows",
         })?;
     v.resize(n, Sample::default());

@@ -11,6 +11,7 @@ use std::f64::consts::TAU;
 /// What a generated set looks like. Angles in radians, lengths in metres.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Generator {
+    /// The seed: set i is a pure function of (seed, i).
     pub seed: u64,
     /// Via-points per set (>= 2; >= 3 for closed loops).
     pub via_points: usize,

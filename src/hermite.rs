@@ -16,11 +16,11 @@ use crate::real::Real;
 
 /// `a0 + a1 u + a2 u^2 + a3 u^3` on `u in [0, 1]`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Cubic(pub [f64; 4]);
+pub(crate) struct Cubic(pub [f64; 4]);
 
 impl Cubic {
     /// The Hermite cubic with values `y0, y1` and slopes `m0, m1` (dy/dx) over a step `h` (may be negative).
-    pub fn hermite(h: f64, y0: f64, y1: f64, m0: f64, m1: f64) -> Self {
+    pub(crate) fn hermite(h: f64, y0: f64, y1: f64, m0: f64, m1: f64) -> Self {
         let dy = y1 - y0;
         Cubic([
             y0,
@@ -32,21 +32,21 @@ impl Cubic {
 
     /// Value at `u` (Horner).
     #[inline(always)]
-    pub fn value<T: Real>(&self, u: T) -> T {
+    pub(crate) fn value<T: Real>(&self, u: T) -> T {
         let [a0, a1, a2, a3] = self.0.map(T::splat);
         a0 + u * (a1 + u * (a2 + u * a3))
     }
 
     /// `y(u) - y(0)`, computed without the cancellation of subtracting `a0` (docs/model.md §4).
     #[inline(always)]
-    pub fn rise<T: Real>(&self, u: T) -> T {
+    pub(crate) fn rise<T: Real>(&self, u: T) -> T {
         let [_, a1, a2, a3] = self.0.map(T::splat);
         u * (a1 + u * (a2 + u * a3))
     }
 
     /// First, second and third derivatives with respect to `u`.
     #[inline(always)]
-    pub fn derivatives<T: Real>(&self, u: T) -> [T; 3] {
+    pub(crate) fn derivatives<T: Real>(&self, u: T) -> [T; 3] {
         let [_, a1, a2, a3] = self.0.map(T::splat);
         let (two, three, six) = (T::splat(2.0), T::splat(3.0), T::splat(6.0));
         [
@@ -56,14 +56,9 @@ impl Cubic {
         ]
     }
 
-    /// Derivative of the cubic with respect to x at `u` (`dy/du / h`).
-    pub fn slope(&self, u: f64, h: f64) -> f64 {
-        self.derivatives(u)[0] / h
-    }
-
     /// The cubic composed with a jet of its argument `u(t)`: `y(u(t))` and its time derivatives.
     #[inline(always)]
-    pub fn compose<T: Real>(&self, u: Jet<T>) -> Jet<T> {
+    pub(crate) fn compose<T: Real>(&self, u: Jet<T>) -> Jet<T> {
         let [d1, d2, d3] = self.derivatives(u.v);
         u.compose(self.value(u.v), d1, d2, d3)
     }

@@ -83,14 +83,3 @@ impl<T: Real> std::ops::Mul for Jet<T> {
         )
     }
 }
-
-impl Jet<f64> {
-    pub const fn constant(v: f64) -> Self {
-        Jet {
-            v,
-            d1: 0.0,
-            d2: 0.0,
-            d3: 0.0,
-        }
-    }
-}

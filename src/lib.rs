@@ -57,15 +57,20 @@ pub mod evaluator;
 pub mod generate;
 #[cfg(feature = "gpu")]
 pub mod gpu;
-pub mod hermite;
+mod hermite;
 pub mod io;
-pub mod jet;
+mod jet;
 #[doc = include_str!("../docs/model.md")]
 pub mod model {}
+
+// The README's Rust snippet is compiled and run as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+mod readme {}
 pub mod plan;
 #[cfg(feature = "plot")]
 pub mod plot;
-pub mod real;
+mod real;
 pub mod sweep;
 pub mod tangent;
 pub mod time;

@@ -30,7 +30,9 @@ pub enum RadialLaw {
 /// The tangent rules of the two interpolants of one set.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Rules {
+    /// The rule for R(theta).
     pub polar: TangentRule,
+    /// The rule for l.
     pub radial: TangentRule,
 }
 
@@ -48,6 +50,7 @@ impl Rules {
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Pod, Zeroable)]
 pub struct SetHeader {
+    /// Index of its first segment in the plan's table.
     pub first_segment: u32,
     /// 0 for a set whose input was invalid (see [`Plan::status`]).
     pub segment_count: u32,
@@ -57,6 +60,7 @@ pub struct SetHeader {
     pub flags: u32,
     /// Number of degenerate segments (l fell back to a function of theta).
     pub degenerate: u32,
+    /// Padding (0).
     pub _pad: u32,
     /// Projection plane distance L = max l_i (m).
     pub plane: f64,
@@ -68,9 +72,11 @@ pub struct SetHeader {
     pub duration: f64,
     /// Lowest and highest via-point l (m), for the reach flags.
     pub l_via_min: f64,
+    /// Highest via-point l (m).
     pub l_via_max: f64,
 }
 
+/// [`SetHeader::flags`] bit: a closed set.
 pub const FLAG_CLOSED: u32 = 1;
 
 /// One segment `[theta_i, theta_{i+1}]` of both interpolants.
@@ -83,6 +89,7 @@ pub struct Segment {
     pub h_theta: f64,
     /// sin and cos of theta_i, reduced in f64 here.
     pub sin_theta: f64,
+    /// cos theta_i.
     pub cos_theta: f64,
     /// R(u) = r0 + r1 u + r2 u^2 + r3 u^3, u = (theta - theta_i) / h_theta (m).
     pub r: [f64; 4],
@@ -95,17 +102,22 @@ pub struct Segment {
     pub l: [f64; 4],
     /// 1: l is a function of theta on this segment (radial law theta, or degenerate in phi).
     pub l_in_theta: u32,
+    /// Padding (0).
     pub _pad: u32,
 }
 
 /// What the CPU stage decides for one set, shared by [`Plan::push`] and the tests.
 #[derive(Clone, Debug)]
 pub struct Interpolants {
+    /// L (m).
     pub plane: f64,
+    /// R_i = L tan(phi_i).
     pub radii: Vec<f64>,
+    /// dR/dtheta at the via-points.
     pub polar_tangents: Vec<f64>,
     /// dl/dphi under radial law phi, dl/dtheta under radial law theta.
     pub radial_tangents: Vec<f64>,
+    /// Whether the set is closed.
     pub closed: bool,
 }
 
@@ -149,7 +161,9 @@ impl Interpolants {
 /// The packed coefficients of many sets, and the status of each.
 #[derive(Debug, Default)]
 pub struct Plan {
+    /// One header per set.
     pub headers: Vec<SetHeader>,
+    /// Every set's segments, set after set.
     pub segments: Vec<Segment>,
     status: Vec<Option<GnomonError>>,
     /// Via-point count of each set (0 where its input was rejected before planning).
@@ -159,6 +173,7 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// An empty plan.
     pub fn new() -> Self {
         Self::default()
     }
@@ -170,10 +185,12 @@ impl Plan {
         Ok(plan)
     }
 
+    /// Number of sets, valid or not.
     pub fn len(&self) -> usize {
         self.headers.len()
     }
 
+    /// No sets.
     pub fn is_empty(&self) -> bool {
         self.headers.is_empty()
     }
@@ -188,6 +205,7 @@ impl Plan {
         self.labels[set]
     }
 
+    /// Via-points of set `set` (0 where it was rejected before planning).
     pub fn via_count(&self, set: usize) -> usize {
         self.via_counts[set] as usize
     }

@@ -29,10 +29,15 @@ fn register_font() {
 
 /// What the three figures need about one set.
 pub struct Figure<'a> {
+    /// The via-points.
     pub via: &'a ViaPoints,
+    /// The plan holding the set.
     pub plan: &'a Plan,
+    /// The set's index in it.
     pub set: usize,
+    /// Its dense samples.
     pub samples: &'a [Sample],
+    /// The arm.
     pub arm: &'a Arm,
     /// Times at which theta passes the via-points.
     pub knot_times: Vec<f64>,

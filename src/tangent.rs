@@ -23,7 +23,12 @@ pub enum TangentRule {
     /// C2 spline, third derivative continuous at the second and second-to-last knots (SciPy default).
     NotAKnot,
     /// C2 spline with the given first derivatives at the ends.
-    Clamped { start: f64, end: f64 },
+    Clamped {
+        /// Slope at the first knot.
+        start: f64,
+        /// Slope at the last knot.
+        end: f64,
+    },
     /// C2 periodic spline; closed sets only.
     Periodic,
     /// Tangents supplied by the caller, one per knot.
@@ -44,6 +49,7 @@ pub const RULE_NAMES: [&str; 9] = [
 ];
 
 impl TangentRule {
+    /// The rule's name in job files and on the command line.
     pub fn name(&self) -> &'static str {
         match self {
             TangentRule::Pchip => "pchip",
@@ -338,6 +344,7 @@ fn akima(sec: &Secants, closed: bool, modified: bool) -> Vec<f64> {
     let mut mm = vec![0.0; n + 3];
     mm[2..n + 1].copy_from_slice(d);
     if closed {
+        #[allow(clippy::cast_possible_wrap)] // segs is a via-point count, far below isize::MAX
         let cyc = |k: isize| d[k.rem_euclid(segs as isize) as usize];
         mm[1] = cyc(-1);
         mm[0] = cyc(-2);

@@ -7,9 +7,15 @@ use crate::jet::Jet;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TimeLaw {
     /// `theta(t) = theta_0 + omega t` (the paper's law; omega in rad/s), duration `span / omega`.
-    ConstantRate { omega: f64 },
+    ConstantRate {
+        /// Rate (rad/s).
+        omega: f64,
+    },
     /// `theta(t) = theta_0 + span s(t / T)`, `s(u) = 10u^3 - 15u^4 + 6u^5`: starts and ends at rest.
-    RestToRest { duration: f64 },
+    RestToRest {
+        /// T (s).
+        duration: f64,
+    },
 }
 
 impl Default for TimeLaw {
@@ -26,9 +32,11 @@ pub const MAX_DURATION: f64 = 1e9;
 
 /// Code of each law in the packed layout (`SetHeader::time_law`, and in the shaders).
 pub const CONSTANT_RATE: u32 = 0;
+/// [`SetHeader::time_law`](crate::plan::SetHeader) code of the rest-to-rest law.
 pub const REST_TO_REST: u32 = 1;
 
 impl TimeLaw {
+    /// Checks the law's parameter.
     pub fn validate(&self) -> Result<()> {
         match *self {
             TimeLaw::ConstantRate { omega } if !(omega.is_finite() && omega > 0.0) => {
@@ -51,6 +59,7 @@ impl TimeLaw {
         }
     }
 
+    /// The law's code in the packed layout.
     pub fn code(&self) -> u32 {
         match self {
             TimeLaw::ConstantRate { .. } => CONSTANT_RATE,

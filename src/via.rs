@@ -126,23 +126,24 @@ impl ViaPoints {
         .expect("the paper example is valid")
     }
 
+    /// Number of via-points (at least 2: a valid set is never empty, so there is no
+    /// `is_empty`).
+    #[allow(clippy::len_without_is_empty)]
     pub fn len(&self) -> usize {
         self.theta.len()
     }
 
-    /// Never true: a valid set has at least two via-points.
-    pub fn is_empty(&self) -> bool {
-        false
-    }
-
+    /// theta_i (rad).
     pub fn theta(&self) -> &[f64] {
         &self.theta
     }
 
+    /// phi_i (rad).
     pub fn phi(&self) -> &[f64] {
         &self.phi
     }
 
+    /// l_i (m).
     pub fn l(&self) -> &[f64] {
         &self.l
     }

@@ -348,8 +348,8 @@ fn messages_say_what_is_wrong_in_the_input_s_terms() {
         vec![1.0, 1.0],
     );
     assert!(via.is_ok(), "the largest accepted phi is accepted");
-    assert!(gnomon::via::PHI_MAX < std::f64::consts::FRAC_PI_2);
-    assert!(((gnomon::via::PHI_MAX as f32).next_up() as f64) > std::f64::consts::FRAC_PI_2);
+    const { assert!(gnomon::via::PHI_MAX < std::f64::consts::FRAC_PI_2) };
+    assert!(f64::from((gnomon::via::PHI_MAX as f32).next_up()) > std::f64::consts::FRAC_PI_2);
 }
 
 #[test]
@@ -365,9 +365,10 @@ fn eval_streams_a_long_set_in_bounded_memory_on_both_backends() {
             continue;
         }
         let out = dir.path().join(format!("d-{backend}.npy"));
+        #[allow(clippy::zombie_processes)] // reaped by wait4 below, which also gives its peak RSS
         let child = spawn_eval(&j, &out, backend);
         let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });
-        let pid = child.id() as libc::pid_t;
+        let pid = libc::pid_t::try_from(child.id()).expect("a pid fits pid_t");
         assert_eq!(unsafe { libc::wait4(pid, &mut status, 0, &mut usage) }, pid);
         assert_eq!(libc::WEXITSTATUS(status), 0, "{backend}");
         // 2e6 rows of 26 f64 are 416 MB of file; the process holds a bounded window of them

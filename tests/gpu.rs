@@ -369,7 +369,7 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
     let run = |backend: &str| {
         let out = dir.path().join(format!("{backend}.csv"));
         let sum = dir.path().join(format!("{backend}-summary.csv"));
-        let o = common::bin::command()
+        let o = bin::command()
             .args(["eval", "--job", job.to_str().unwrap(), "--backend", backend])
             .args([
                 "--out",
@@ -457,7 +457,7 @@ fn no_adapter_is_a_typed_error_and_auto_falls_back_to_the_cpu() {
     .unwrap();
     let sum = dir.path().join("s.csv");
     let run = |backend: &str| {
-        common::bin::command()
+        bin::command()
             .env("WGPU_BACKEND", "metal")
             .args([
                 "eval",
@@ -638,7 +638,7 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
                 // through small R (gpu::tolerance_factor: 1 for ordinary sets).
                 let f = gnomon::gpu::tolerance_factor(&plan, 0);
                 assert_within_factor(e, &format!("{name} {law:?} {time:?} (factor {f:.2})"), f);
-                widened += (f > 1.0) as usize;
+                widened += usize::from(f > 1.0);
                 checked += 1;
                 worst_case = worst(worst_case, e);
                 let gs = &g.summaries(&plan, &arm, 2000).unwrap()[0];

@@ -1,6 +1,7 @@
 //! The model from first principles: via-points hit, continuity, L invariance, finite differences
 //! of P, the Euler–Lagrange equations of an independent Lagrangian, power balance, hand-worked
 //! cases, the paper example, and property tests.
+#![allow(clippy::needless_range_loop)] // component loops index q, the reference and its tolerance together
 
 mod common;
 
@@ -182,7 +183,7 @@ fn trajectory_does_not_depend_on_the_projection_plane() {
         let set = b.push_with_plane(&via, &rules, law, RATE, 3.7);
         b.result(set).unwrap();
         for k in 0..=40 {
-            let t = k as f64 * a.headers[0].duration / 40.0;
+            let t = f64::from(k) * a.headers[0].duration / 40.0;
             let (sa, sb) = (at(&a, 0, &arm, t), at(&b, 0, &arm, t));
             for i in 0..3 {
                 assert_close(sa.p[i], sb.p[i], 1e-12, &format!("{rules:?} P{i} t={t}"));
@@ -217,9 +218,9 @@ fn velocity_acceleration_and_jerk_match_finite_differences_of_p() {
                 for _ in 0..80 {
                     let mid = 0.5 * (lo + hi);
                     if offset(mid) < target {
-                        lo = mid
+                        lo = mid;
                     } else {
-                        hi = mid
+                        hi = mid;
                     }
                 }
                 let t = 0.5 * (lo + hi);
@@ -269,7 +270,7 @@ fn forces_match_euler_lagrange_of_an_independent_lagrangian() {
                 TimeLaw::RestToRest { duration: 3.0 },
             );
             for k in 1..30 {
-                let t = k as f64 * 0.1;
+                let t = f64::from(k) * 0.1;
                 let s = at(&plan, 0, &arm, t);
                 let want = lagrange_forces(&arm, s.q, s.qd, s.qdd);
                 let scale = 1.0 + max_abs(want);
@@ -288,8 +289,10 @@ fn forces_match_euler_lagrange_of_an_independent_lagrangian() {
 
 #[test]
 fn power_balance_q_dot_qd_equals_de_dt() {
-    let mut arm = Arm::default();
-    arm.payload = 0.3;
+    let arm = Arm {
+        payload: 0.3,
+        ..Arm::default()
+    };
     let via = paper_like_open();
     for (rules, law) in combos(false) {
         let plan = plan(&via, rules.clone(), law, RATE);
@@ -612,8 +615,10 @@ fn every_bad_input_class_has_its_own_error() {
             ..
         }))
     ));
-    let mut arm = Arm::default();
-    arm.l2 = 0.0;
+    let arm = Arm {
+        l2: 0.0,
+        ..Arm::default()
+    };
     assert!(matches!(
         arm.validate(),
         Err(GnomonError::Input(InputError::BadArmParameter {
@@ -795,8 +800,8 @@ fn plans_joined_from_pieces_equal_one_plan() {
     assert_eq!(whole.segments, joined.segments);
     for i in 0..30 {
         assert_eq!(
-            whole.status(i).map(|e| e.to_string()),
-            joined.status(i).map(|e| e.to_string())
+            whole.status(i).map(ToString::to_string),
+            joined.status(i).map(ToString::to_string)
         );
     }
     // Debug text: an invalid row's NaN figures compare equal there.

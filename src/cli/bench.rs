@@ -9,7 +9,7 @@ use gnomon::{Arm, Plan, RadialLaw, Result, Rules, TimeLaw};
 use std::time::Instant;
 
 #[derive(Args)]
-pub struct BenchArgs {
+pub(super) struct BenchArgs {
     /// Batch sizes (sets), comma separated.
     #[arg(long, value_delimiter = ',', default_value = "1000,100000")]
     sets: Vec<usize>,
@@ -45,7 +45,7 @@ fn rate(samples: f64, seconds: f64) -> String {
     format!("{:>10.2} M/s", samples / seconds / 1e6)
 }
 
-pub fn run(a: BenchArgs) -> Result<()> {
+pub(super) fn run(a: BenchArgs) -> Result<()> {
     let arm = Arm::default();
     let gpu = if a.cpu_only {
         None

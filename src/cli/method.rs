@@ -6,7 +6,7 @@ use gnomon::io::job::{RadialName, TangentsSpec, TimeSpec};
 use gnomon::{GnomonError, RadialLaw, Result, Rules, TangentRule, TimeLaw};
 
 #[derive(Args)]
-pub struct MethodArgs {
+pub(super) struct MethodArgs {
     /// Tangent rule for both interpolants: pchip, catmull-rom, akima, makima, natural,
     /// not-a-knot, periodic (closed sets; the C2 rules need --radial theta).
     #[arg(long, default_value = "pchip")]
@@ -27,7 +27,7 @@ pub struct MethodArgs {
 
 impl MethodArgs {
     /// The method as a job file spells it, checked.
-    pub fn spec(&self) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
+    pub(super) fn spec(&self) -> Result<(TangentsSpec, RadialName, TimeSpec)> {
         let rule = TangentRule::check_name(&self.tangents)?;
         if matches!(rule, "clamped" | "given") {
             return Err(GnomonError::Input(InputError::BadOption {
@@ -66,14 +66,14 @@ impl MethodArgs {
     }
 
     /// The method as the library takes it (one rule for both interpolants, no tangent data).
-    pub fn method(&self) -> Result<(Rules, RadialLaw, TimeLaw)> {
+    pub(super) fn method(&self) -> Result<(Rules, RadialLaw, TimeLaw)> {
         let (_, radial, time) = self.spec()?;
         let rule = TangentRule::from_name(&self.tangents, None, Interpolant::Polar)?;
         Ok((Rules::both(rule), radial.into(), time.into()))
     }
 
     /// The time law in words.
-    pub fn describe_time(&self) -> String {
+    pub(super) fn describe_time(&self) -> String {
         match self.duration {
             Some(d) => format!("rest-to-rest in {d} s"),
             None => format!("constant rate omega = {} rad/s", self.omega),

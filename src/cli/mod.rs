@@ -96,7 +96,7 @@ struct EvalArgs {
 }
 
 /// Runs the CLI and returns the exit code: 0 on success, 2 on bad input or a failed write.
-pub fn run() -> i32 {
+pub(crate) fn run() -> i32 {
     let cli = Cli::parse();
     if !matches!(cli.command, Command::Sweep(_)) {
         // SIGINT, SIGTERM, SIGHUP: the work stops at the next window and every temporary is

@@ -3,7 +3,7 @@
 use gnomon::eval::{Status, Summary};
 use gnomon::ViaPoints;
 
-pub fn via_points(via: &ViaPoints) {
+pub(super) fn via_points(via: &ViaPoints) {
     println!("via-points (frame 02):");
     println!(
         "  {:>3}  {:>9}  {:>9}  {:>7}",
@@ -24,7 +24,7 @@ pub fn via_points(via: &ViaPoints) {
     );
 }
 
-pub fn summary(s: &Summary) {
+pub(super) fn summary(s: &Summary) {
     let yes = |b: bool| if b { "yes" } else { "NO" };
     if let Status::Invalid { message, .. } = &s.status {
         println!("status: {message}");
@@ -62,7 +62,7 @@ pub fn summary(s: &Summary) {
 }
 
 /// Many sets: one line each with the main figures.
-pub fn summary_table(sums: &[Summary]) {
+pub(super) fn summary_table(sums: &[Summary]) {
     println!(
         "{:>6}  {:<10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>6}",
         "set", "status", "T/s", "path/m", "peak|Q1|", "peak|Q2|", "peak|Q3|", "energy/J", "reach"

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 #[derive(Args)]
-pub struct SweepArgs {
+pub(super) struct SweepArgs {
     /// Number of generated sets (with --seed); set i is a pure function of (seed, i).
     #[arg(long, conflicts_with = "input")]
     sets: Option<u64>,
@@ -142,9 +142,9 @@ fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
     Ok(())
 }
 
-pub fn run(a: SweepArgs) -> Result<()> {
+pub(super) fn run(a: SweepArgs) -> Result<()> {
     let arm = Arm::default();
-    let partial = gnomon::sweep::partial_path(&a.out);
+    let partial = sweep::partial_path(&a.out);
     super::refuse_same_paths(&[
         ("--input", a.input.as_ref()),
         ("--out", Some(&a.out)),
@@ -290,7 +290,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
 }
 
 /// Parses `K/N` with `0 <= K < N`.
-pub fn parse_shard(s: &str) -> std::result::Result<(u64, u64), String> {
+pub(super) fn parse_shard(s: &str) -> std::result::Result<(u64, u64), String> {
     let (k, n) = s
         .split_once('/')
         .ok_or_else(|| format!("`{s}`: a shard is K/N, e.g. 0/8"))?;

@@ -27,12 +27,17 @@ pub struct Sample {
     pub t: f64,
     /// (theta, phi, l): rad, rad, m
     pub q: [f64; 3],
+    /// Joint rates (rad/s, rad/s, m/s).
     pub qd: [f64; 3],
+    /// Joint accelerations (rad/s^2, rad/s^2, m/s^2).
     pub qdd: [f64; 3],
     /// End-effector position, velocity, acceleration, jerk (m, m/s, m/s², m/s³).
     pub p: [f64; 3],
+    /// Tip velocity (m/s).
     pub v: [f64; 3],
+    /// Tip acceleration (m/s^2).
     pub a: [f64; 3],
+    /// Tip jerk (m/s^3).
     pub j: [f64; 3],
     /// (Q1, Q2, Q3): base torque N m, pin torque N m, axial force N.
     pub force: [f64; 3],
@@ -89,13 +94,21 @@ fn evaluate_offset(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64, offset:
 /// A sample's kinematics and forces, for one sample (`f64`) or four (`f64x4`).
 #[derive(Clone, Copy, Debug)]
 pub struct Kin<T> {
+    /// Joint coordinates.
     pub q: [T; 3],
+    /// Joint rates (rad/s, rad/s, m/s).
     pub qd: [T; 3],
+    /// Joint accelerations (rad/s^2, rad/s^2, m/s^2).
     pub qdd: [T; 3],
+    /// Tip position.
     pub p: [T; 3],
+    /// Tip velocity (m/s).
     pub v: [T; 3],
+    /// Tip acceleration (m/s^2).
     pub a: [T; 3],
+    /// Tip jerk (m/s^3).
     pub j: [T; 3],
+    /// Generalized forces.
     pub force: [T; 3],
 }
 
@@ -167,7 +180,7 @@ fn kinematics<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, offset: Jet
 /// once, then the lanes are laid out row by row.
 fn unpack(k: &Kin<f64x4>, t: [f64; 4], out: &mut [Sample]) {
     let fields = [k.q, k.qd, k.qdd, k.p, k.v, k.a, k.j, k.force];
-    let cols: [[[f64; 4]; 3]; 8] = fields.map(|f| f.map(|v| v.to_array()));
+    let cols: [[[f64; 4]; 3]; 8] = fields.map(|f| f.map(f64x4::to_array));
     for (i, row) in out.iter_mut().enumerate().take(4) {
         let flat: &mut [f64; crate::contract::dense::COUNT] = bytemuck::cast_mut(row);
         flat[0] = t[i];
@@ -332,7 +345,7 @@ pub fn samples_window_into(
     out: &mut [Sample],
 ) -> Result<()> {
     check_samples(samples)?;
-    if first % 4 != 0 || first + out.len() > samples {
+    if !first.is_multiple_of(4) || first + out.len() > samples {
         return Err(GnomonError::Input(InputError::BufferSize {
             expected: samples - first.min(samples),
             got: out.len(),
@@ -492,14 +505,6 @@ pub fn summaries(plan: &Plan, arm: &Arm, samples: usize) -> Result<Vec<Summary>>
     check_samples(samples)?;
     Ok((0..plan.len())
         .into_par_iter()
-        .map(|set| summary(plan, set, arm, samples))
-        .collect())
-}
-
-/// Summaries on the calling thread only (the one-thread baseline of the benchmarks).
-pub fn summaries_serial(plan: &Plan, arm: &Arm, samples: usize) -> Result<Vec<Summary>> {
-    check_samples(samples)?;
-    Ok((0..plan.len())
         .map(|set| summary(plan, set, arm, samples))
         .collect())
 }

@@ -15,15 +15,18 @@ use wide::f64x4;
 pub const REACH_TOL: f64 = 1e-6;
 
 /// The largest figure either backend can give (f32::MAX): the GPU evaluates in f32.
-pub const F32_RANGE: f64 = f32::MAX as f64;
+pub(super) const F32_RANGE: f64 = f32::MAX as f64;
 
 /// Whether a set was evaluated.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Status {
+    /// Evaluated.
     Ok,
     /// The input was rejected: the error's class ([`GnomonError::kind`]) and its message.
     Invalid {
+        /// The error class ([`GnomonError::kind`]).
         kind: &'static str,
+        /// The error message.
         message: String,
     },
 }
@@ -37,6 +40,7 @@ impl Status {
         }
     }
 
+    /// The status name: `ok` or the error class.
     pub fn label(&self) -> &str {
         match self {
             Status::Ok => "ok",
@@ -50,8 +54,11 @@ impl Status {
 /// Parquet, NaN in NumPy), counts are 0 and flags false, so no invalid row ranks first.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
+    /// Whether the set was evaluated.
     pub status: Status,
+    /// Number of via-points.
     pub via_points: usize,
+    /// Whether the set is a closed loop.
     pub closed: bool,
     /// Segments where l fell back to a function of theta (docs/model.md §4).
     pub degenerate_segments: u32,
@@ -61,13 +68,17 @@ pub struct Summary {
     pub path_length: f64,
     /// Lowest and highest l over the samples and the via-points (m).
     pub l_min: f64,
+    /// Highest l (m).
     pub l_max: f64,
     /// l within `[l3, l2 + l3]` (with [`REACH_TOL`]).
     pub l_in_reach: bool,
     /// phi within `[0, pi/2)` at every sample.
     pub phi_in_range: bool,
+    /// max |v| (m/s).
     pub peak_speed: f64,
+    /// max |a| (m/s^2).
     pub peak_accel: f64,
+    /// max |jerk| (m/s^3).
     pub peak_jerk: f64,
     /// max |Q1|, |Q2|, |Q3| (N m, N m, N).
     pub peak_force: [f64; 3],
@@ -80,6 +91,7 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The row of a set that was not evaluated: its status, NaN figures.
     pub fn invalid(e: &GnomonError) -> Self {
         let nan = f64::NAN;
         Summary {
@@ -157,8 +169,11 @@ impl Summary {
 /// A typed summary field, so writers keep counts as integers and flags as booleans.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Value {
+    /// A count.
     Count(u64),
+    /// A yes/no flag.
     Flag(bool),
+    /// A real number (NaN for missing).
     Real(f64),
 }
 

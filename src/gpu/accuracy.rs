@@ -11,7 +11,9 @@ use crate::plan::Plan;
 /// crosses 0 or turns).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct UDerivatives {
+    /// Peaks of |d^k phi / du^k|, k = 0..3.
     pub phi: [f64; 4],
+    /// Peaks of |d^k l / du^k|, k = 0..3.
     pub l: [f64; 4],
 }
 
@@ -149,7 +151,9 @@ pub fn tolerance_factor(plan: &Plan, set: usize) -> f64 {
 /// acceleration against the centripetal pull).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cancellation {
+    /// For |a|.
     pub accel: f64,
+    /// For Q1, Q2, Q3.
     pub force: [f64; 3],
 }
 

@@ -29,13 +29,21 @@ impl Default for GpuOptions {
 /// What the evaluator runs on.
 #[derive(Clone, Debug)]
 pub struct AdapterSummary {
+    /// Adapter name.
     pub name: String,
+    /// wgpu backend (Vulkan, Gl, Metal, Dx12).
     pub backend: String,
+    /// Discrete, integrated, virtual GPU or CPU.
     pub device_type: String,
+    /// A software rasterizer (lavapipe, llvmpipe, WARP, SwiftShader).
     pub software: bool,
+    /// Driver name and version.
     pub driver: String,
+    /// Largest storage binding (bytes).
     pub max_storage_binding: u64,
+    /// Workgroups per dispatch dimension.
     pub max_workgroups_per_dim: u32,
+    /// Whether kernel times can be measured.
     pub timestamps: bool,
 }
 

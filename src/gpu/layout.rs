@@ -15,7 +15,7 @@ use glam::Vec4;
 /// WGSL `SetHeader` (20 bytes, array stride 20: all fields are 4-byte scalars).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct GpuSet {
+pub(crate) struct GpuSet {
     pub first_segment: u32,
     pub segment_count: u32,
     pub valid: u32,
@@ -32,7 +32,7 @@ pub struct GpuSet {
 /// `d = (k - first_sample) / (S - 1)`, so f32 never forms `theta(t) - theta_i` by cancellation.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct GpuSegment {
+pub(crate) struct GpuSegment {
     /// theta_i (rad), for the q output only.
     pub theta_knot: f32,
     pub h_theta: f32,
@@ -56,7 +56,7 @@ pub struct GpuSegment {
 /// WGSL `Params` (uniform, 64 bytes): the dispatch and the arm's constant terms (docs/model.md §7).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, Pod, Zeroable)]
-pub struct GpuParams {
+pub(crate) struct GpuParams {
     pub set_count: u32,
     pub samples: u32,
     pub groups_x: u32,
@@ -82,7 +82,7 @@ pub struct GpuParams {
 /// workgroup), one f32 per slot of the contract; the host combines a set's blocks in f64.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable)]
-pub struct GpuPartial {
+pub(crate) struct GpuPartial {
     /// The [`crate::contract::Sum`] slots.
     pub sums: [f32; SUM_SLOTS],
     /// The [`crate::contract::Max`] slots.
@@ -91,7 +91,7 @@ pub struct GpuPartial {
 
 impl GpuSet {
     /// The set's segments start at `first_segment` of the chunk's own segment table.
-    pub fn new(h: &SetHeader, valid: bool, first_segment: u32) -> Self {
+    pub(crate) fn new(h: &SetHeader, valid: bool, first_segment: u32) -> Self {
         GpuSet {
             first_segment,
             segment_count: h.segment_count,
@@ -104,7 +104,7 @@ impl GpuSet {
 
 impl GpuSegment {
     /// Segment `seg` of a set with header `h`, whose first sample (of `samples`) is `first`.
-    pub fn new(h: &SetHeader, seg: &Segment, first: u32, samples: usize) -> Self {
+    pub(crate) fn new(h: &SetHeader, seg: &Segment, first: u32, samples: usize) -> Self {
         let f = |a: [f64; 4]| Vec4::from_array(a.map(|x| x as f32));
         // Time law around the segment's first sample, in f64 here (time::local_polynomial).
         let k = first as usize;
@@ -160,7 +160,7 @@ impl GpuSegment {
 }
 
 impl GpuParams {
-    pub fn new(
+    pub(crate) fn new(
         arm: &Arm,
         set_count: u32,
         samples: u32,

@@ -39,6 +39,7 @@ pub const DENSE_WINDOW: usize = 1 << 16;
 /// workgroup size).
 pub const SUMMARY_ITERATIONS: usize = 256;
 
+/// The GPU batch evaluator: device, pipelines and buffer pool, made once and reused.
 pub struct GpuEvaluator {
     device: wgpu::Device,
     queue: wgpu::Queue,
@@ -118,10 +119,12 @@ impl GpuEvaluator {
         Ok(evaluator)
     }
 
+    /// What the evaluator runs on.
     pub fn adapter(&self) -> &AdapterSummary {
         &self.adapter
     }
 
+    /// Invocations per workgroup.
     pub fn workgroup_size(&self) -> u32 {
         self.workgroup_size
     }
@@ -163,7 +166,7 @@ impl GpuEvaluator {
         }
         let block = self.summary_block();
         let blocks = samples.div_ceil(block);
-        let part = std::mem::size_of::<GpuPartial>();
+        let part = size_of::<GpuPartial>();
         let per_set = (blocks * part) as u64;
         if per_set > self.chunk_bytes {
             return Err(GnomonError::Gpu(GpuError::Failed {

@@ -42,8 +42,8 @@ impl GpuEvaluator {
         per_set: u64,
         window: (usize, usize),
     ) -> Vec<Chunk> {
-        let seg_bytes = std::mem::size_of::<GpuSegment>() as u64;
-        let set_bytes = std::mem::size_of::<GpuSet>() as u64;
+        let seg_bytes = size_of::<GpuSegment>() as u64;
+        let set_bytes = size_of::<GpuSet>() as u64;
         let empty = || Chunk {
             sets: vec![],
             window,
@@ -191,12 +191,10 @@ impl GpuEvaluator {
             let blocks = samples.div_ceil(chunk.window.1);
             let out_bytes = match kernel {
                 Kernel::Dense => (chunk.sets.len() * chunk.window.1 * DENSE_COLUMNS * 4) as u64,
-                Kernel::Summary => {
-                    (chunk.sets.len() * blocks * std::mem::size_of::<GpuPartial>()) as u64
-                }
+                Kernel::Summary => (chunk.sets.len() * blocks * size_of::<GpuPartial>()) as u64,
             };
-            let set_bytes = std::mem::size_of_val(&gsets[..]) as u64;
-            let seg_bytes = std::mem::size_of_val(&gsegs[..]) as u64;
+            let set_bytes = size_of_val(&gsets[..]) as u64;
+            let seg_bytes = size_of_val(&gsegs[..]) as u64;
             self.slot(&mut slots, index, (set_bytes, seg_bytes, out_bytes))?;
             let slot = &slots[index];
             let groups = match kernel {

@@ -7,12 +7,14 @@ use crate::error::{GnomonError, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// A CSV table being written.
 pub struct CsvTable {
     csv: csv::Writer<AtomicFile>,
     path: PathBuf,
 }
 
 impl CsvTable {
+    /// Starts the table at `path` (through a temporary file) with its header.
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
         let mut csv = csv::Writer::from_writer(AtomicFile::create(path)?);
         csv.write_record(schema.iter().map(|c| c.name))

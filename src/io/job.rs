@@ -14,8 +14,10 @@ use std::path::Path;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Angles {
+    /// Degrees (the default).
     #[default]
     Deg,
+    /// Radians.
     Rad,
 }
 
@@ -23,8 +25,15 @@ pub enum Angles {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum TangentsSpec {
+    /// One rule for both interpolants.
     Both(String),
-    Each { polar: String, radial: String },
+    /// A rule per interpolant.
+    Each {
+        /// The rule for R(theta).
+        polar: String,
+        /// The rule for l.
+        radial: String,
+    },
 }
 
 impl<'de> Deserialize<'de> for TangentsSpec {
@@ -75,11 +84,14 @@ impl TangentsSpec {
     }
 }
 
+/// The radial law by its job-file name.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RadialName {
+    /// l over phi (the paper).
     #[default]
     Phi,
+    /// l over theta.
     Theta,
 }
 
@@ -96,11 +108,15 @@ impl From<RadialName> for RadialLaw {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "law", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum TimeSpec {
+    /// theta(t) = theta_0 + omega t.
     ConstantRate {
+        /// Rate (rad/s).
         #[serde(default = "one")]
         omega: f64,
     },
+    /// The quintic rest-to-rest law.
     RestToRest {
+        /// Duration (s).
         duration: f64,
     },
 }
@@ -129,11 +145,16 @@ impl From<TimeSpec> for TimeLaw {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SetSpec {
+    /// Via-point azimuths (the job's angle unit).
     pub theta: Vec<f64>,
+    /// Via-point polar angles from the vertical (the job's angle unit).
     pub phi: Vec<f64>,
+    /// Via-point distances from the pivot (m).
     pub l: Vec<f64>,
+    /// dR/dtheta for `clamped` (2) or `given` (one per via-point).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub polar_tangents: Option<Vec<f64>>,
+    /// dl/dphi (or dl/dtheta) for `clamped` or `given`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radial_tangents: Option<Vec<f64>>,
 }
@@ -146,18 +167,25 @@ fn default_samples() -> usize {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Job {
+    /// The arm (defaults where not given).
     #[serde(default)]
     pub arm: Arm,
+    /// Unit of theta and phi.
     #[serde(default)]
     pub angles: Angles,
+    /// Tangent rule(s).
     #[serde(default)]
     pub tangents: TangentsSpec,
+    /// The radial law.
     #[serde(default)]
     pub radial: RadialName,
+    /// Time law.
     #[serde(default)]
     pub time: TimeSpec,
+    /// Samples per set.
     #[serde(default = "default_samples")]
     pub samples: usize,
+    /// The via-point sets.
     pub sets: Vec<SetSpec>,
 }
 
@@ -201,10 +229,12 @@ impl Job {
         Ok(job)
     }
 
+    /// The radial law.
     pub fn radial_law(&self) -> RadialLaw {
         self.radial.into()
     }
 
+    /// The time law.
     pub fn time_law(&self) -> TimeLaw {
         self.time.into()
     }

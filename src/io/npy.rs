@@ -22,6 +22,7 @@ pub struct NpzTable {
 }
 
 impl NpzTable {
+    /// Starts the table at `path` (through temporary files).
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
         let parent = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p,
@@ -156,6 +157,7 @@ fn npy_field(c: &Column) -> Option<(String, &'static str, usize)> {
 }
 
 impl NpyTable {
+    /// Starts the table at `path` (through temporary files).
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
         let mut descr = String::from("[");
         let mut layout = vec![];

@@ -7,6 +7,7 @@ use crate::error::{GnomonError, OutputError, Result};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// A Parquet table being written.
 pub struct ParquetTable {
     writer: parquet::arrow::ArrowWriter<AtomicFile>,
     schema: Arc<arrow_schema::Schema>,
@@ -33,6 +34,7 @@ fn arrow_schema(schema: &[Column]) -> Arc<arrow_schema::Schema> {
 }
 
 impl ParquetTable {
+    /// Starts the table at `path` (through a temporary file).
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
         let arrow = arrow_schema(schema);
         let props = parquet::file::properties::WriterProperties::builder()
@@ -56,7 +58,7 @@ impl ParquetTable {
 fn parquet_error(path: &Path, e: parquet::errors::ParquetError) -> GnomonError {
     OutputError::Parquet {
         path: path.to_path_buf(),
-        source: std::sync::Arc::new(e),
+        source: Arc::new(e),
     }
     .into()
 }

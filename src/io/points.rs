@@ -61,11 +61,11 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
         Some("parquet") => {
             use arrow_array::{cast::AsArray, Array};
             use arrow_schema::DataType;
+            use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
             let file = std::fs::File::open(path).map_err(super::io_err(path))?;
-            let reader =
-                parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
-                    .and_then(|b| b.build())
-                    .map_err(|e| parquet_err(path, e))?;
+            let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+                .and_then(ParquetRecordBatchReaderBuilder::build)
+                .map_err(|e| parquet_err(path, e))?;
             let mut row = 0usize;
             for rb in reader {
                 let rb = rb.map_err(|e| parquet_err(path, e.into()))?;
@@ -83,7 +83,7 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
                     .collect::<Result<_>>()?;
                 let f: Vec<_> = vals
                     .iter()
-                    .map(|a| a.as_primitive::<arrow_array::types::Float64Type>())
+                    .map(AsArray::as_primitive::<arrow_array::types::Float64Type>)
                     .collect();
                 for i in 0..rb.num_rows() {
                     row += 1;

@@ -18,24 +18,35 @@ use std::path::Path;
 /// The type of a column.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kind {
+    /// Unsigned integers.
     U64,
+    /// Floats (NaN: missing).
     F64,
+    /// Booleans.
     Bool,
+    /// Text.
     Str,
 }
 
+/// A column: name and type.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Column {
+    /// Its name.
     pub name: &'static str,
+    /// Its type.
     pub kind: Kind,
 }
 
 /// One column's values in a batch.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Values {
+    /// Unsigned integers.
     U64(Vec<u64>),
+    /// Floats (NaN: missing).
     F64(Vec<f64>),
+    /// Booleans.
     Bool(Vec<bool>),
+    /// Text.
     Str(Vec<String>),
 }
 
@@ -49,6 +60,7 @@ impl Values {
         }
     }
 
+    /// Number of values.
     pub fn len(&self) -> usize {
         match self {
             Values::U64(v) => v.len(),
@@ -58,6 +70,7 @@ impl Values {
         }
     }
 
+    /// No values.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -66,16 +79,19 @@ impl Values {
 /// Rows in columnar form, in the order of a schema.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Batch {
+    /// One entry per column of the schema.
     pub columns: Vec<Values>,
 }
 
 impl Batch {
+    /// An empty batch for `schema`.
     pub fn new(schema: &[Column]) -> Self {
         Batch {
             columns: schema.iter().map(|c| Values::empty(c.kind)).collect(),
         }
     }
 
+    /// Number of rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, Values::len)
     }
@@ -182,9 +198,13 @@ pub fn is_status(label: &str) -> bool {
 /// Output formats, by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
+    /// `.csv`.
     Csv,
+    /// `.parquet`.
     Parquet,
+    /// `.npz`.
     Npz,
+    /// `.npy`.
     Npy,
 }
 
@@ -218,6 +238,7 @@ impl Format {
 
 /// Writes batches of one schema to one file.
 pub trait TableWriter {
+    /// Appends a batch.
     fn write(&mut self, batch: &Batch) -> Result<()>;
     /// Completes the file and moves it into place.
     fn finish(self: Box<Self>) -> Result<()>;

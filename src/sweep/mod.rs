@@ -29,27 +29,44 @@ use serde::{Deserialize, Serialize};
 pub enum Source {
     /// `count` sets of a seeded generator; set `i` is `generator.set(i)`.
     Generated {
+        /// Number of sets.
         count: u64,
+        /// Generator seed.
         seed: u64,
+        /// Via-points per set.
         via_points: usize,
         /// Ranges in radians / metres (see [`Generator`]).
         theta_step: (f64, f64),
+        /// phi range (rad).
         phi: (f64, f64),
+        /// l range (m).
         l: (f64, f64),
+        /// Closed loops.
         closed: bool,
     },
     /// Sets read from a file: their ids and via-points (theta, phi in radians).
-    Sets { ids: Vec<u64>, sets: Vec<SetSpec> },
+    Sets {
+        /// Their ids.
+        ids: Vec<u64>,
+        /// Their via-points (radians).
+        sets: Vec<SetSpec>,
+    },
 }
 
 /// Everything that determines a sweep's rows.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sweep {
+    /// Where the sets come from.
     pub source: Source,
+    /// The arm.
     pub arm: Arm,
+    /// Tangent rule(s).
     pub tangents: TangentsSpec,
+    /// Radial law.
     pub radial: RadialName,
+    /// Time law.
     pub time: TimeSpec,
+    /// Samples per set.
     pub samples: usize,
     /// (K, N): this run takes the sets with index % N == K.
     pub shard: (u64, u64),
@@ -87,11 +104,13 @@ impl Sweep {
         (k..self.total()).step_by(n.max(1) as usize)
     }
 
+    /// Sets this shard runs.
     pub fn len(&self) -> u64 {
         let (k, n) = self.shard;
         self.total().saturating_sub(k).div_ceil(n.max(1))
     }
 
+    /// This shard runs no sets.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

@@ -11,6 +11,7 @@ pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> GnomonError + '_ {
     move |e| GnomonError::io(path, e)
 }
 
+/// `OUT.partial.csv`: the durable partial file of a sweep into `out`.
 pub fn partial_path(out: &Path) -> PathBuf {
     let mut p = out.as_os_str().to_owned();
     p.push(".partial.csv");
@@ -56,14 +57,11 @@ pub(crate) fn recover(partial: &Path, sweep: &Sweep, schema: &[table::Column]) -
             .from_reader(line.as_bytes())
             .records()
             .next();
-        let rec = match rec {
-            Some(Ok(r)) => r,
-            _ => {
-                return Err(bad(format!(
-                    "line {}: not a CSV row: remove the file to start over",
-                    rows + 2
-                )))
-            }
+        let Some(Ok(rec)) = rec else {
+            return Err(bad(format!(
+                "line {}: not a CSV row: remove the file to start over",
+                rows + 2
+            )));
         };
         check_row(&rec, schema).map_err(|m| {
             bad(format!(

@@ -16,12 +16,24 @@ use std::sync::atomic::{AtomicBool, Ordering};
 #[derive(Debug, PartialEq, Eq)]
 pub enum Outcome {
     /// All sets done; the output is in place. `resumed` of the rows came from an earlier run.
-    Complete { rows: u64, resumed: u64 },
+    Complete {
+        /// Rows written.
+        rows: u64,
+        /// Of them, rows from an earlier run.
+        resumed: u64,
+    },
     /// Stopped (Ctrl-C) after `rows` rows; the partial file holds them.
-    Interrupted { rows: u64, partial: PathBuf },
+    Interrupted {
+        /// Rows in the partial file.
+        rows: u64,
+        /// The partial file.
+        partial: PathBuf,
+    },
 }
 
+/// How to run a sweep.
 pub struct RunOptions<'a> {
+    /// Continue a partial file instead of refusing it.
     pub resume: bool,
     /// Sets per chunk (the unit of progress and of durability).
     pub chunk: usize,

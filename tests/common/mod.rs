@@ -1,7 +1,7 @@
 //! Shared helpers for the integration tests: proptest strategies in one place, an independent
 //! rigid-body Lagrangian, small numeric helpers, the GPU parity checks ([`parity`]) and the
 //! binary ([`bin`]).
-#![allow(dead_code)]
+#![allow(dead_code, unreachable_pub)] // each test crate uses a part of these helpers
 
 #[cfg(feature = "cli")]
 pub mod bin;

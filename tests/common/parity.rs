@@ -104,7 +104,7 @@ pub fn runaway(plan: &Plan, set: usize, cpu: &[Sample], arm: &Arm) -> bool {
 }
 
 pub fn assert_within(e: Errors, what: &str) {
-    assert_within_factor(e, what, 1.0)
+    assert_within_factor(e, what, 1.0);
 }
 
 /// Factors on the tolerances: `all` on every output (the set's `gpu::tolerance_factor`, or the
@@ -161,7 +161,7 @@ impl Widen {
 }
 
 pub fn assert_within_factor(e: Errors, what: &str, factor: f64) {
-    assert_within_widened(e, what, Widen::uniform(factor))
+    assert_within_widened(e, what, Widen::uniform(factor));
 }
 
 pub fn assert_within_widened(e: Errors, what: &str, w: Widen) {
