@@ -607,6 +607,43 @@ impl InputError {
         }
     }
 
+    /// The set the error is about, if it is about one.
+    pub fn set(&self) -> Option<usize> {
+        use InputError::*;
+        match self {
+            NonFinite { set, .. }
+            | TooFewViaPoints { set, .. }
+            | LengthMismatch { set, .. }
+            | ThetaNotIncreasing { set, .. }
+            | PhiOutOfRange { set, .. }
+            | LengthNotPositive { set, .. }
+            | PeriodicOnOpenSet { set, .. }
+            | C2RuleUnderRadialPhi { set, .. }
+            | TangentCount { set, .. }
+            | TangentNotFinite { set, .. }
+            | TangentsIgnored { set, .. }
+            | SingularSpline { set, .. }
+            | OutOfF32Range { set, .. }
+            | DurationOutOfRange { set, .. }
+            | NonFiniteResult { set, .. }
+            | NoSuchSet { set, .. } => Some(*set),
+            _ => None,
+        }
+    }
+
+    /// The via-point the error is about, if one is to blame.
+    pub fn via_point(&self) -> Option<usize> {
+        use InputError::*;
+        match self {
+            NonFinite { index, .. }
+            | ThetaNotIncreasing { index, .. }
+            | PhiOutOfRange { index, .. }
+            | LengthNotPositive { index, .. }
+            | TangentNotFinite { index, .. } => Some(*index),
+            _ => None,
+        }
+    }
+
     /// The same error, labelled with the batch index `set` (for errors about one set).
     pub fn in_set(mut self, set_index: usize) -> Self {
         use InputError::*;

@@ -148,6 +148,35 @@ impl Evaluator {
         &self.arm
     }
 
+    /// The summaries of the chosen sets of `plan`, in the order of `sets`.
+    pub fn summaries_of(
+        &self,
+        plan: &Plan,
+        sets: &[usize],
+        samples: usize,
+    ) -> Result<Vec<Summary>> {
+        match &self.backend {
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(g) => g.summaries_of(plan, sets, &self.arm, samples),
+            Backend::Cpu => {
+                if samples < 2 {
+                    return Err(InputError::TooFewSamples { value: samples }.into());
+                }
+                if let Some(&set) = sets.iter().find(|&&s| s >= plan.len()) {
+                    return Err(InputError::NoSuchSet {
+                        set,
+                        sets: plan.len(),
+                    }
+                    .into());
+                }
+                Ok(sets
+                    .par_iter()
+                    .map(|&s| eval::summary(plan, s, &self.arm, samples))
+                    .collect())
+            }
+        }
+    }
+
     /// One summary per set of `plan` (invalid sets carry their status).
     pub fn summaries(&self, plan: &Plan, samples: usize) -> Result<Vec<Summary>> {
         match &self.backend {

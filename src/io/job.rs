@@ -212,21 +212,31 @@ impl Job {
             ));
         }
         let job: Job = serde_json::from_str(text)?;
-        let (p, r) = job.tangents.names();
-        for name in [p, r] {
-            TangentRule::check_name(name)?;
-        }
-        job.arm.validate()?;
-        TimeLaw::from(job.time).validate()?;
-        if job.samples < 2 {
-            return Err(GnomonError::from(InputError::TooFewSamples { value: job.samples }).into());
-        }
+        job.check_method()?;
         if job.sets.is_empty() {
             return Err(JobError::Shape(
                 "`sets` is empty: a job needs at least one via-point set",
             ));
         }
         Ok(job)
+    }
+
+    /// Checks what applies to every set: the rule names, the arm, the time law, the sample
+    /// count (the sets themselves are checked one by one when planned).
+    pub fn check_method(&self) -> Result<()> {
+        let (p, r) = self.tangents.names();
+        for name in [p, r] {
+            TangentRule::check_name(name)?;
+        }
+        self.arm.validate()?;
+        TimeLaw::from(self.time).validate()?;
+        if self.samples < 2 {
+            return Err(InputError::TooFewSamples {
+                value: self.samples,
+            }
+            .into());
+        }
+        Ok(())
     }
 
     /// The radial law.
@@ -264,11 +274,19 @@ impl Job {
 
     /// Plans every set; invalid sets keep their place with their error.
     pub fn plan(&self) -> Plan {
+        self.plan_of(0..self.sets.len())
+    }
+
+    /// Plans the sets `sets` (a range of indices into [`Job::sets`]), in order; errors name
+    /// each set by its index in the job.
+    pub fn plan_of(&self, sets: std::ops::Range<usize>) -> Plan {
         let mut plan = Plan::new();
-        for i in 0..self.sets.len() {
+        for i in sets {
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {
-                Ok((via, rules)) => plan.push(&via, &rules, self.radial_law(), self.time_law()),
-                Err(e) => plan.push_invalid(e),
+                Ok((via, rules)) => {
+                    plan.push_as(i, &via, &rules, self.radial_law(), self.time_law())
+                }
+                Err(e) => plan.push_invalid_as(i, e),
             };
         }
         plan

@@ -1,0 +1,190 @@
+"""gnomon: bulk trajectory planning and evaluation for a rotating extensible (R-R-P) arm.
+
+Via-points (theta, phi, l) are spherical coordinates about the pivot on top of the column; a
+polar Hermite interpolant of their gnomonic projection gives the left/right motion, a second one
+gives l, a time law gives q(t), and Lagrange's equations give the two torques and the axial
+force. The model is docs/model.md in the repository.
+
+    import gnomon
+    out = gnomon.run(job, backend="cpu")   # job: a dict in the job-file schema, or a path
+    out.summary                            # column name -> 1-D NumPy array, one entry per set
+    out.samples                            # column name -> 1-D NumPy array, set-major
+
+    ev = gnomon.Evaluator(backend="auto")
+    plan = gnomon.Plan(theta, phi, l, angles="rad")   # 2-D arrays, or sequences of 1-D ones
+    ev.summaries(plan, samples=1000)
+    ev.samples(plan, samples=1000, sets=[0, 5])       # column -> array (len(sets), samples)
+
+Bad input raises `gnomon.InputError` (a ValueError with `kind`, `set`, `via_point`); an
+invalid set inside a batch is a row with its `status`, not an exception. GPU problems raise
+`gnomon.GpuError` (a RuntimeError). Evaluation releases the GIL and checks for Ctrl-C between
+chunks of sets.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Dict, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _gnomon
+from ._gnomon import GpuError, InputError
+
+__all__ = ["run", "Output", "Plan", "Evaluator", "InputError", "GpuError", "STATUS_NAMES"]
+__version__ = _gnomon.__version__
+
+#: Every status a summary row can have, in the order of their numeric codes in .npz/.npy files.
+STATUS_NAMES = tuple(_gnomon.status_names())
+
+_TEXT_COLUMNS = ("status", "message")
+
+
+def _arrays(columns: Dict[str, Any]) -> Dict[str, np.ndarray]:
+    """Text columns come from Rust as lists of str: make them NumPy arrays too."""
+    for name in _TEXT_COLUMNS:
+        if name in columns and not isinstance(columns[name], np.ndarray):
+            columns[name] = np.array(columns[name], dtype=str)
+    return columns
+
+
+class Output:
+    """What `run` returns: `summary` (one entry per set) and `samples` (None when not asked)."""
+
+    __slots__ = ("summary", "samples")
+
+    def __init__(self, summary: Dict[str, np.ndarray], samples: Optional[Dict[str, np.ndarray]]):
+        self.summary = summary
+        self.samples = samples
+
+    def __repr__(self) -> str:
+        n = len(self.summary["set"])
+        dense = "no samples" if self.samples is None else f"{len(self.samples['t'])} samples"
+        return f"<gnomon.Output: {n} sets, {dense}>"
+
+
+def run(job: Union[Mapping[str, Any], str, "os.PathLike[str]"], backend: str = "cpu",
+        samples: bool = True) -> Output:
+    """Evaluates a job: a dict in the job-file schema, or the path of a job file.
+
+    `samples=False` computes summaries only, with no per-sample work or memory.
+    The results equal `gnomon eval --job ... --backend ...` bit for bit on the CPU.
+    """
+    if isinstance(job, Mapping):
+        summary, dense = _gnomon.run_job(json.dumps(job), None, backend, samples)
+    elif isinstance(job, (str, os.PathLike)):
+        summary, dense = _gnomon.run_job(None, os.fspath(job), backend, samples)
+    else:
+        raise InputError(f"job: a dict or a path, not {type(job).__name__}")
+    return Output(_arrays(summary), None if dense is None else _arrays(dense))
+
+
+def _sets(name: str, values: Any) -> list:
+    """Via-point arrays as a list of contiguous float64 1-D arrays, one per set: a 2-D array
+    gives its rows (no copy when it is already contiguous float64), a sequence its items."""
+    if isinstance(values, np.ndarray) and values.ndim == 2:
+        arr = np.ascontiguousarray(values, dtype=np.float64)
+        return list(arr)
+    if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype != object:
+        raise InputError(f"{name}: one set is a 1-D array; give [array] or a 2-D array (sets x via-points)")
+    out = []
+    for i, v in enumerate(values):
+        a = np.ascontiguousarray(v, dtype=np.float64)
+        if a.ndim != 1:
+            raise InputError(f"{name}: set {i} is not 1-D (shape {a.shape})")
+        out.append(a)
+    return out
+
+
+def _tangents(name: str, values: Any, n: int) -> Optional[list]:
+    if values is None:
+        return None
+    items = list(values)
+    if len(items) != n:
+        raise InputError(f"{name}: {len(items)} sets given, theta has {n}")
+    return [None if v is None else np.ascontiguousarray(v, dtype=np.float64).ravel() for v in items]
+
+
+class Plan:
+    """Via-point sets planned with one method (the CPU stage: tangents and segment tables).
+
+    theta, phi, l: 2-D arrays (sets x via-points) or sequences of 1-D arrays (ragged sets).
+    angles: "rad" or "deg" (theta and phi only). tangents: a rule name for both interpolants or
+    {"polar": ..., "radial": ...}; radial: "phi" (the paper's) or "theta"; time: the job
+    schema's time law, e.g. {"law": "constant-rate", "omega": 1.0} or
+    {"law": "rest-to-rest", "duration": 5.0}. polar_tangents / radial_tangents: per set, the
+    slopes the `clamped` (2) and `given` (one per via-point) rules take.
+    times: per-set via-point times; this version has no via-times law, so only None is
+    accepted. An invalid set keeps its place: its summary row carries its status.
+    """
+
+    def __init__(self, theta: Any, phi: Any, l: Any, angles: str = "rad",
+                 tangents: Union[str, Mapping[str, str]] = "pchip", radial: str = "phi",
+                 time: Optional[Mapping[str, Any]] = None, times: Any = None,
+                 polar_tangents: Any = None, radial_tangents: Any = None) -> None:
+        if times is not None:
+            raise InputError("times: via-point times need the via-times law, which this version of gnomon does not have")
+        t, p, ll = _sets("theta", theta), _sets("phi", phi), _sets("l", l)
+        method = {
+            "angles": angles,
+            "tangents": dict(tangents) if isinstance(tangents, Mapping) else tangents,
+            "radial": radial,
+            "time": dict(time) if time is not None else {"law": "constant-rate", "omega": 1.0},
+            "sets": [],
+        }
+        self._plan = _gnomon.Plan(t, p, ll, json.dumps(method),
+                                  _tangents("polar_tangents", polar_tangents, len(t)),
+                                  _tangents("radial_tangents", radial_tangents, len(t)))
+
+    def __len__(self) -> int:
+        return len(self._plan)
+
+    def status(self, set: int) -> Optional[str]:
+        """None for a valid set, else its status name."""
+        return self._plan.status(set)
+
+    @property
+    def durations(self) -> np.ndarray:
+        """Each set's duration (s); NaN for an invalid set."""
+        return self._plan.durations()
+
+    def __repr__(self) -> str:
+        return f"<gnomon.Plan: {len(self)} sets>"
+
+
+class Evaluator:
+    """Evaluates plans on one backend, made once and reused.
+
+    backend: "cpu" (the f64 reference on all cores), "gpu" (any adapter, software ones
+    included) or "auto" (a hardware GPU if there is one, else the CPU). arm: the job schema's
+    arm object (lengths, masses, inertias; every field optional).
+    """
+
+    def __init__(self, backend: str = "auto", arm: Optional[Mapping[str, Any]] = None) -> None:
+        self._ev = _gnomon.Evaluator(backend, None if arm is None else json.dumps(arm))
+
+    @property
+    def is_gpu(self) -> bool:
+        """Whether this evaluator runs on a GPU."""
+        return self._ev.is_gpu
+
+    def describe(self) -> str:
+        """Which backend runs, in words (and why, for "auto")."""
+        return self._ev.describe()
+
+    def summaries(self, plan: Plan, samples: int = 1000) -> Dict[str, np.ndarray]:
+        """One summary row per set: column name -> 1-D array (status as str)."""
+        return _arrays(self._ev.summaries(plan._plan, samples))
+
+    def samples(self, plan: Plan, samples: int = 1000,
+                sets: Optional[Sequence[int]] = None) -> Dict[str, np.ndarray]:
+        """Dense samples of the chosen sets (all when None): column -> array of shape
+        (len(sets), samples), uniform in time, both ends included."""
+        chosen = None if sets is None else [int(s) for s in sets]
+        cols = self._ev.samples(plan._plan, samples, chosen)
+        n = len(plan) if chosen is None else len(chosen)
+        return {name: a.reshape(n, samples) for name, a in cols.items()}
+
+    def __repr__(self) -> str:
+        return f"<gnomon.Evaluator: {self.describe()}>"

@@ -1,0 +1,62 @@
+"""Type stubs of the gnomon package (see gnomon/__init__.py for the documentation)."""
+
+import os
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+STATUS_NAMES: Tuple[str, ...]
+
+ArrayLike = npt.ArrayLike
+Columns = Dict[str, np.ndarray]
+
+class InputError(ValueError):
+    """Bad input; `kind` is the status name, `set` and `via_point` the indices (or None)."""
+    kind: str
+    set: Optional[int]
+    via_point: Optional[int]
+
+class GpuError(RuntimeError):
+    """The GPU could not be set up or failed while working."""
+
+class Output:
+    summary: Columns
+    samples: Optional[Columns]
+    def __init__(self, summary: Columns, samples: Optional[Columns]) -> None: ...
+
+def run(
+    job: Union[Mapping[str, Any], str, "os.PathLike[str]"],
+    backend: str = "cpu",
+    samples: bool = True,
+) -> Output: ...
+
+class Plan:
+    def __init__(
+        self,
+        theta: Union[ArrayLike, Sequence[ArrayLike]],
+        phi: Union[ArrayLike, Sequence[ArrayLike]],
+        l: Union[ArrayLike, Sequence[ArrayLike]],
+        angles: str = "rad",
+        tangents: Union[str, Mapping[str, str]] = "pchip",
+        radial: str = "phi",
+        time: Optional[Mapping[str, Any]] = None,
+        times: None = None,
+        polar_tangents: Optional[Sequence[Optional[ArrayLike]]] = None,
+        radial_tangents: Optional[Sequence[Optional[ArrayLike]]] = None,
+    ) -> None: ...
+    def __len__(self) -> int: ...
+    def status(self, set: int) -> Optional[str]: ...
+    @property
+    def durations(self) -> np.ndarray: ...
+
+class Evaluator:
+    def __init__(self, backend: str = "auto", arm: Optional[Mapping[str, Any]] = None) -> None: ...
+    @property
+    def is_gpu(self) -> bool: ...
+    def describe(self) -> str: ...
+    def summaries(self, plan: Plan, samples: int = 1000) -> Columns: ...
+    def samples(
+        self, plan: Plan, samples: int = 1000, sets: Optional[Sequence[int]] = None
+    ) -> Columns: ...

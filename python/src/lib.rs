@@ -1,0 +1,438 @@
+//! `gnomon._gnomon`: thin PyO3 bindings over the gnomon library. The Python package `gnomon`
+//! (python/gnomon/__init__.py) normalizes arguments and wraps these in the documented API.
+//!
+//! Every evaluation runs with the GIL released, in chunks of sets; between chunks the GIL is
+//! taken back to check for signals, so Ctrl-C raises `KeyboardInterrupt` within one chunk.
+//! Results come out as NumPy arrays that own the Rust buffers they were filled in.
+
+use gnomon::contract::{dense, SAMPLE_COLUMNS};
+use gnomon::error::InputError as RsInputError;
+use gnomon::eval::Sample;
+use gnomon::io::job::{Job, SetSpec};
+use gnomon::io::table::{self, Batch, Values};
+use gnomon::{BackendChoice, Evaluator, GnomonError, Plan};
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::create_exception;
+use pyo3::exceptions::{
+    PyKeyboardInterrupt, PyMemoryError, PyOSError, PyRuntimeError, PyValueError,
+};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+create_exception!(
+    gnomon,
+    InputError,
+    PyValueError,
+    "Bad input: a job, an argument, an arm or a via-point set. Attributes: `kind` (the status \
+     name, as in a summary's `status` column), `set` and `via_point` (indices, or None)."
+);
+create_exception!(
+    gnomon,
+    GpuError,
+    PyRuntimeError,
+    "The GPU could not be set up (no adapter, refused device) or failed while working."
+);
+
+/// Sets evaluated between two checks for signals (about 10 ms of work on one core at 1,000
+/// samples a set for summaries).
+const CHUNK_SETS: usize = 4096;
+
+/// The Python exception for a gnomon error: `InputError` (a `ValueError`) with its kind, set
+/// and via-point, `GpuError` (a `RuntimeError`), `OSError` for files, `MemoryError`,
+/// `KeyboardInterrupt`.
+fn to_py(py: Python<'_>, e: GnomonError) -> PyErr {
+    let message = e.to_string();
+    match &e {
+        GnomonError::Input(input) => {
+            let err = InputError::new_err(message);
+            let value = err.value(py);
+            let set = |name: &str, v: Option<usize>| value.setattr(name, v);
+            let attrs = value
+                .setattr("kind", input.kind())
+                .and_then(|()| set("set", input.set()))
+                .and_then(|()| set("via_point", input.via_point()));
+            match attrs {
+                Ok(()) => err,
+                Err(e) => e,
+            }
+        }
+        GnomonError::Gpu(_) => GpuError::new_err(message),
+        GnomonError::Output(_) => PyOSError::new_err(message),
+        GnomonError::Interrupted => PyKeyboardInterrupt::new_err(message),
+        GnomonError::OutOfMemory { .. } => PyMemoryError::new_err(message),
+        _ => PyRuntimeError::new_err(message),
+    }
+}
+
+/// `InputError` raised from the bindings' own argument checks.
+fn input_error(py: Python<'_>, message: String) -> PyErr {
+    to_py(
+        py,
+        RsInputError::BadOption {
+            option: "argument",
+            message,
+        }
+        .into(),
+    )
+}
+
+fn backend_choice(py: Python<'_>, backend: &str) -> PyResult<BackendChoice> {
+    match backend {
+        "cpu" => Ok(BackendChoice::Cpu),
+        "gpu" => Ok(BackendChoice::Gpu),
+        "auto" => Ok(BackendChoice::Auto),
+        other => Err(input_error(
+            py,
+            format!("backend {other:?}: one of \"cpu\", \"gpu\", \"auto\""),
+        )),
+    }
+}
+
+/// A job from its JSON text (the job-file schema).
+fn parse_job(py: Python<'_>, text: &str) -> PyResult<Job> {
+    Job::parse(text).map_err(|e| {
+        let inner: GnomonError = match e {
+            gnomon::io::job::JobError::Invalid(g) => g,
+            other => RsInputError::Job {
+                path: "job".into(),
+                message: other.to_string(),
+            }
+            .into(),
+        };
+        to_py(py, inner)
+    })
+}
+
+/// One table's columns as a dict of NumPy arrays (text columns as lists of str, which the
+/// Python layer turns into arrays).
+fn batch_to_dict<'py>(
+    py: Python<'py>,
+    schema: &[table::Column],
+    batch: Batch,
+) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    for (col, values) in schema.iter().zip(batch.columns) {
+        match values {
+            Values::U64(v) => dict.set_item(col.name, PyArray1::from_vec(py, v))?,
+            Values::F64(v) => dict.set_item(col.name, PyArray1::from_vec(py, v))?,
+            Values::Bool(v) => dict.set_item(col.name, PyArray1::from_vec(py, v))?,
+            Values::Str(v) => dict.set_item(col.name, PyList::new(py, v)?)?,
+        }
+    }
+    Ok(dict)
+}
+
+/// Summaries of `sets` of `plan`, chunk by chunk with the GIL released, as a dict.
+fn summaries_dict<'py>(
+    py: Python<'py>,
+    evaluator: &Evaluator,
+    plan: &Plan,
+    sets: &[usize],
+    samples: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let schema = table::summary_schema();
+    let mut batch = Batch::new(&schema);
+    for chunk in sets.chunks(CHUNK_SETS) {
+        let sums = py
+            .detach(|| evaluator.summaries_of(plan, chunk, samples))
+            .map_err(|e| to_py(py, e))?;
+        for (&set, s) in chunk.iter().zip(&sums) {
+            table::push_summary(&mut batch, plan.label(set) as u64, s);
+        }
+        py.check_signals()?;
+    }
+    batch_to_dict(py, &schema, batch)
+}
+
+/// Dense samples of `sets` of `plan`, set-major, one 1-D array per column (`set` and the
+/// sample columns), filled chunk by chunk with the GIL released.
+fn samples_dict<'py>(
+    py: Python<'py>,
+    evaluator: &Evaluator,
+    plan: &Plan,
+    sets: &[usize],
+    samples: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    if samples < 2 {
+        return Err(to_py(
+            py,
+            RsInputError::TooFewSamples { value: samples }.into(),
+        ));
+    }
+    if let Some(&set) = sets.iter().find(|&&s| s >= plan.len()) {
+        return Err(to_py(
+            py,
+            RsInputError::NoSuchSet {
+                set,
+                sets: plan.len(),
+            }
+            .into(),
+        ));
+    }
+    let total = sets.len().checked_mul(samples).ok_or_else(|| {
+        to_py(
+            py,
+            GnomonError::OutOfMemory {
+                bytes: usize::MAX,
+                what: "sample columns",
+            },
+        )
+    })?;
+    let mut set_col: Vec<u64> = Vec::new();
+    let mut cols: Vec<Vec<f64>> = Vec::new();
+    let reserve = |v: &mut Vec<f64>| v.try_reserve_exact(total);
+    if set_col.try_reserve_exact(total).is_err()
+        || (0..dense::COUNT).any(|_| {
+            let mut v = Vec::new();
+            let failed = reserve(&mut v).is_err();
+            cols.push(v);
+            failed
+        })
+    {
+        return Err(PyMemoryError::new_err(format!(
+            "{total} samples of {} columns do not fit in memory",
+            dense::COUNT + 1
+        )));
+    }
+    let per_chunk = (CHUNK_SETS * 1000 / samples).clamp(1, CHUNK_SETS);
+    let mut rows = vec![Sample::default(); per_chunk.min(sets.len()) * samples];
+    for chunk in sets.chunks(per_chunk) {
+        let rows = &mut rows[..chunk.len() * samples];
+        py.detach(|| -> gnomon::Result<()> {
+            // A set that fails keeps zeroed rows; its error is its summary's status.
+            evaluator.samples_into(plan, chunk, samples, rows)?;
+            for (&set, set_rows) in chunk.iter().zip(rows.chunks(samples)) {
+                set_col.extend(std::iter::repeat_n(plan.label(set) as u64, samples));
+                for (c, col) in cols.iter_mut().enumerate() {
+                    col.extend(
+                        set_rows
+                            .iter()
+                            .map(|r| bytemuck::cast_ref::<Sample, [f64; dense::COUNT]>(r)[c]),
+                    );
+                }
+            }
+            Ok(())
+        })
+        .map_err(|e| to_py(py, e))?;
+        py.check_signals()?;
+    }
+    let dict = PyDict::new(py);
+    dict.set_item("set", PyArray1::from_vec(py, set_col))?;
+    for (col, values) in SAMPLE_COLUMNS.iter().zip(cols) {
+        dict.set_item(col.name, PyArray1::from_vec(py, values))?;
+    }
+    Ok(dict)
+}
+
+/// Evaluates a job (its JSON text, or a job file's path): `(summary, samples)`, `samples`
+/// None when not asked for.
+#[pyfunction]
+#[pyo3(signature = (job_json, job_path, backend, samples))]
+fn run_job<'py>(
+    py: Python<'py>,
+    job_json: Option<&str>,
+    job_path: Option<std::path::PathBuf>,
+    backend: &str,
+    samples: bool,
+) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
+    let job = match (job_json, job_path) {
+        (Some(text), None) => parse_job(py, text)?,
+        (None, Some(path)) => Job::read(&path).map_err(|e| to_py(py, e))?,
+        _ => return Err(input_error(py, "give a job dict or a job file path".into())),
+    };
+    let choice = backend_choice(py, backend)?;
+    let arm = job.arm;
+    let evaluator = py
+        .detach(|| Evaluator::new(choice, arm))
+        .map_err(|e| to_py(py, e))?;
+    let plan = py.detach(|| job.plan());
+    let all: Vec<usize> = (0..plan.len()).collect();
+    let summary = summaries_dict(py, &evaluator, &plan, &all, job.samples)?;
+    let dense = if samples {
+        Some(samples_dict(py, &evaluator, &plan, &all, job.samples)?)
+    } else {
+        None
+    };
+    Ok((summary, dense))
+}
+
+/// Via-point sets planned with one method: the CPU stage, done once.
+#[pyclass(name = "Plan", module = "gnomon._gnomon", frozen)]
+struct PyPlan {
+    plan: Plan,
+}
+
+#[pymethods]
+impl PyPlan {
+    /// `theta`, `phi`, `l`: one 1-D float64 array per set; `method_json`: the job schema's
+    /// `angles`, `tangents`, `radial` and `time` as a JSON object; tangents per set for the
+    /// `clamped` and `given` rules.
+    #[new]
+    #[pyo3(signature = (theta, phi, l, method_json, polar_tangents=None, radial_tangents=None))]
+    fn new(
+        py: Python<'_>,
+        theta: Vec<PyReadonlyArray1<'_, f64>>,
+        phi: Vec<PyReadonlyArray1<'_, f64>>,
+        l: Vec<PyReadonlyArray1<'_, f64>>,
+        method_json: &str,
+        polar_tangents: Option<Vec<Option<PyReadonlyArray1<'_, f64>>>>,
+        radial_tangents: Option<Vec<Option<PyReadonlyArray1<'_, f64>>>>,
+    ) -> PyResult<Self> {
+        let n = theta.len();
+        if phi.len() != n || l.len() != n {
+            return Err(input_error(
+                py,
+                format!(
+                    "theta, phi and l hold {n}, {} and {} sets",
+                    phi.len(),
+                    l.len()
+                ),
+            ));
+        }
+        for (name, t) in [
+            ("polar_tangents", &polar_tangents),
+            ("radial_tangents", &radial_tangents),
+        ] {
+            if let Some(t) = t {
+                if t.len() != n {
+                    return Err(input_error(
+                        py,
+                        format!("{name} holds {} sets, theta {n}", t.len()),
+                    ));
+                }
+            }
+        }
+        let mut job: Job = serde_json::from_str(method_json)
+            .map_err(|e| input_error(py, format!("method: {e}")))?;
+        job.check_method().map_err(|e| to_py(py, e))?;
+        let vec = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
+        let tangents = |t: &Option<Vec<Option<PyReadonlyArray1<'_, f64>>>>, i: usize| {
+            t.as_ref().and_then(|t| t[i].as_ref().map(vec))
+        };
+        job.sets = (0..n)
+            .map(|i| SetSpec {
+                theta: vec(&theta[i]),
+                phi: vec(&phi[i]),
+                l: vec(&l[i]),
+                polar_tangents: tangents(&polar_tangents, i),
+                radial_tangents: tangents(&radial_tangents, i),
+            })
+            .collect();
+        let mut plan = Plan::new();
+        for start in (0..n).step_by(CHUNK_SETS * 4) {
+            let end = (start + CHUNK_SETS * 4).min(n);
+            let part = py.detach(|| job.plan_of(start..end));
+            plan.append(part);
+            py.check_signals()?;
+        }
+        Ok(PyPlan { plan })
+    }
+
+    /// Number of sets, valid or not.
+    fn __len__(&self) -> usize {
+        self.plan.len()
+    }
+
+    /// None for a valid set, else its status name (as in a summary's `status` column).
+    fn status(&self, set: usize) -> PyResult<Option<&'static str>> {
+        if set >= self.plan.len() {
+            return Err(PyValueError::new_err(format!(
+                "set {set} of a plan of {}",
+                self.plan.len()
+            )));
+        }
+        Ok(self.plan.status(set).map(GnomonError::kind))
+    }
+
+    /// The duration (s) of each set (NaN for an invalid one), as an array.
+    fn durations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let d: Vec<f64> = (0..self.plan.len())
+            .map(|i| match self.plan.status(i) {
+                None => self.plan.headers[i].duration,
+                Some(_) => f64::NAN,
+            })
+            .collect();
+        PyArray1::from_vec(py, d)
+    }
+}
+
+/// An evaluator on one backend, made once and reused.
+#[pyclass(name = "Evaluator", module = "gnomon._gnomon", frozen)]
+struct PyEvaluator {
+    evaluator: Evaluator,
+}
+
+#[pymethods]
+impl PyEvaluator {
+    /// `backend`: "cpu", "gpu" or "auto"; `arm_json`: the job schema's arm object as JSON.
+    #[new]
+    #[pyo3(signature = (backend="auto", arm_json=None))]
+    fn new(py: Python<'_>, backend: &str, arm_json: Option<&str>) -> PyResult<Self> {
+        let choice = backend_choice(py, backend)?;
+        let arm = match arm_json {
+            None => gnomon::Arm::default(),
+            Some(text) => {
+                serde_json::from_str(text).map_err(|e| input_error(py, format!("arm: {e}")))?
+            }
+        };
+        let evaluator = py
+            .detach(|| Evaluator::new(choice, arm))
+            .map_err(|e| to_py(py, e))?;
+        Ok(PyEvaluator { evaluator })
+    }
+
+    /// Which backend runs, in words.
+    fn describe(&self) -> String {
+        self.evaluator.describe().to_string()
+    }
+
+    /// Whether the evaluator runs on a GPU.
+    #[getter]
+    fn is_gpu(&self) -> bool {
+        self.evaluator.is_gpu()
+    }
+
+    /// One summary row per set of `plan`, as a dict of arrays.
+    #[pyo3(signature = (plan, samples=1000))]
+    fn summaries<'py>(
+        &self,
+        py: Python<'py>,
+        plan: &PyPlan,
+        samples: usize,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let all: Vec<usize> = (0..plan.plan.len()).collect();
+        summaries_dict(py, &self.evaluator, &plan.plan, &all, samples)
+    }
+
+    /// Dense samples of the chosen sets (all when None), set-major 1-D arrays.
+    #[pyo3(signature = (plan, samples=1000, sets=None))]
+    fn samples<'py>(
+        &self,
+        py: Python<'py>,
+        plan: &PyPlan,
+        samples: usize,
+        sets: Option<Vec<usize>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let sets = sets.unwrap_or_else(|| (0..plan.plan.len()).collect());
+        samples_dict(py, &self.evaluator, &plan.plan, &sets, samples)
+    }
+}
+
+/// The status names a summary's `status` column can hold, in the order of their codes.
+#[pyfunction]
+fn status_names() -> Vec<&'static str> {
+    std::iter::once("ok").chain(RsInputError::KINDS).collect()
+}
+
+#[pymodule]
+fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("GpuError", py.get_type::<GpuError>())?;
+    m.add_class::<PyPlan>()?;
+    m.add_class::<PyEvaluator>()?;
+    m.add_function(wrap_pyfunction!(run_job, m)?)?;
+    m.add_function(wrap_pyfunction!(status_names, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

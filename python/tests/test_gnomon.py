@@ -1,0 +1,302 @@
+"""gnomon from Python: the same results as the CLI, errors as Python users expect, a good
+citizen (GIL released, Ctrl-C, no leaks), and tables that load into pandas and pyarrow."""
+
+import csv
+import json
+import math
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import gnomon
+
+REPO = pathlib.Path(__file__).resolve().parents[2]
+BIN = pathlib.Path(os.environ.get("GNOMON_BIN", REPO / "target" / "release" / "gnomon"))
+
+PAPER = {
+    "theta": [20, 60, 130, 170, 225, 280, 335, 380],
+    "phi": [39, 51, 37, 38, 28, 45, 36, 39],
+    "l": [1.0, 0.65, 0.9, 1.1, 1.3, 1.1, 0.8, 1.0],
+}
+OPEN = {"theta": [0, 50, 120, 150], "phi": [20, 35, 30, 10], "l": [0.7, 1.2, 0.9, 1.0]}
+BAD = {"theta": [0, 50, 40], "phi": [20, 35, 30], "l": [0.7, 1.2, 0.9]}  # theta decreases
+
+
+def job(**extra):
+    j = {"tangents": {"polar": "makima", "radial": "pchip"}, "samples": 300,
+         "time": {"law": "rest-to-rest", "duration": 4.0}, "sets": [PAPER, BAD, OPEN]}
+    j.update(extra)
+    return j
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def value(text, like):
+    """A CSV field as the type of the Python column (empty: a missing float, NaN)."""
+    if like.dtype == bool:
+        return text == "true"
+    if like.dtype.kind in "ui":
+        return int(text)
+    if like.dtype.kind == "f":
+        return math.nan if text == "" else float(text)
+    return text
+
+
+def same(a, b):
+    return (a == b) or (isinstance(a, float) and math.isnan(a) and math.isnan(b))
+
+
+def gpu_or_skip():
+    try:
+        return gnomon.Evaluator("gpu")
+    except gnomon.GpuError as e:
+        if os.environ.get("CI"):
+            raise
+        pytest.skip(f"no GPU adapter: {e}")
+
+
+def cli(tmp_path, j, *outputs):
+    path = tmp_path / "job.json"
+    path.write_text(json.dumps(j))
+    args = [str(BIN), "eval", "--job", str(path), "--backend", "cpu"]
+    for flag, name in outputs:
+        args += [flag, str(tmp_path / name)]
+    subprocess.run(args, check=True)
+    return path
+
+
+def assert_same_table(csv_path, columns):
+    header, rows = read_csv(csv_path)
+    assert header == list(columns), "same columns in the same order"
+    for name, col in columns.items():
+        want = [value(row[header.index(name)], col) for row in rows]
+        assert len(want) == len(col), name
+        for r, (w, g) in enumerate(zip(want, col.tolist())):
+            assert same(w, g), (name, r, w, g)
+
+
+@pytest.mark.skipif(not BIN.exists(), reason="the gnomon binary is not built")
+def test_cpu_results_equal_the_cli_bit_for_bit(tmp_path):
+    # (`gnomon eval` refuses a job with an invalid set outright; here both sets are valid.)
+    valid = job(sets=[PAPER, OPEN])
+    path = cli(tmp_path, valid, ("--summary", "s.csv"), ("--out", "d.csv"))
+    for out in (gnomon.run(valid, backend="cpu"), gnomon.run(path, backend="cpu")):
+        assert_same_table(tmp_path / "s.csv", out.summary)
+        assert_same_table(tmp_path / "d.csv", out.samples)
+
+
+def test_summary_only_and_the_paper_figures():
+    out = gnomon.run({"sets": [PAPER]}, samples=False)
+    assert out.samples is None
+    s = out.summary
+    # The paper example with the defaults (README): energy 16.2387 J, peak |Q2| 9.0372 N m.
+    assert s["status"].tolist() == ["ok"]
+    assert abs(s["energy"][0] - 16.2387) < 1e-4 and abs(s["peak_q2"][0] - 9.0372) < 1e-4
+    assert abs(s["duration"][0] - 2 * math.pi) < 1e-12
+
+
+def test_an_invalid_set_is_a_row_not_an_exception():
+    out = gnomon.run(job(), samples=False)
+    assert out.summary["status"].tolist() == ["ok", "theta-not-increasing", "ok"]
+    assert "via-point 2" in out.summary["message"][1]
+    assert math.isnan(out.summary["energy"][1]) and out.summary["set"].tolist() == [0, 1, 2]
+
+
+def test_ragged_and_2d_inputs_give_the_same_rows():
+    rng = np.random.default_rng(3)
+    theta = np.cumsum(rng.uniform(0.3, 1.0, (20, 6)), axis=1)
+    phi = rng.uniform(0.1, 1.2, (20, 6))
+    l = rng.uniform(0.7, 1.2, (20, 6))
+    ev = gnomon.Evaluator("cpu")
+    a = ev.summaries(gnomon.Plan(theta, phi, l), 200)
+    b = ev.summaries(gnomon.Plan(list(theta), [list(p) for p in phi], tuple(l)), 200)
+    for name in a:
+        assert np.array_equal(a[name], b[name]) or name == "message", name
+    # Ragged: sets of different lengths in one plan, each equal to itself alone.
+    sets = [(theta[i][: 3 + i % 4], phi[i][: 3 + i % 4], l[i][: 3 + i % 4]) for i in range(8)]
+    ragged = ev.summaries(gnomon.Plan(*zip(*sets)), 200)
+    for i, (t, p, ll) in enumerate(sets):
+        alone = ev.summaries(gnomon.Plan([t], [p], [ll]), 200)
+        assert ragged["energy"][i] == alone["energy"][0]
+        assert ragged["via_points"][i] == len(t)
+
+
+def test_samples_have_the_shape_asked_for_and_equal_run():
+    ev = gnomon.Evaluator("cpu")
+    plan = gnomon.Plan([np.radians(PAPER["theta"]), np.radians(OPEN["theta"])],
+                       [np.radians(PAPER["phi"]), np.radians(OPEN["phi"])],
+                       [PAPER["l"], OPEN["l"]],
+                       tangents={"polar": "makima", "radial": "pchip"},
+                       time={"law": "rest-to-rest", "duration": 4.0})
+    d = ev.samples(plan, samples=300, sets=[1, 0])
+    assert d["t"].shape == (2, 300) and d["set"][0, 0] == 1
+    out = gnomon.run(job())
+    # Set 0 of the plan is set 0 of the job (the paper loop), set 1 the job's set 2; the
+    # job's invalid set 1 has zeroed rows.
+    assert np.array_equal(d["q2"][1], out.samples["q2"][:300])
+    assert np.array_equal(d["q2"][0], out.samples["q2"][600:])
+    assert not out.samples["q2"][300:600].any()
+    assert d["t"][0, -1] == 4.0 and d["theta"][1, 0] == np.radians(20)
+
+
+def test_every_time_law_and_rule_is_reachable():
+    closed = {"theta": PAPER["theta"], "phi": PAPER["phi"], "l": PAPER["l"]}
+    for tangents in ["pchip", "catmull-rom", "akima", "makima"]:
+        assert gnomon.run({"tangents": tangents, "sets": [closed]}, samples=False).summary["status"][0] == "ok"
+    for rule in ["natural", "not-a-knot", "periodic"]:
+        s = gnomon.run({"tangents": rule, "radial": "theta", "sets": [closed]}, samples=False)
+        assert s.summary["status"][0] == "ok", rule
+    given = dict(OPEN, polar_tangents=[0.0, 0.1, 0.1, 0.0])
+    s = gnomon.run({"tangents": {"polar": "given", "radial": "pchip"}, "sets": [given]}, samples=False)
+    assert s.summary["status"][0] == "ok"
+    plan = gnomon.Plan([np.radians(OPEN["theta"])], [np.radians(OPEN["phi"])], [OPEN["l"]],
+                       tangents={"polar": "clamped", "radial": "pchip"},
+                       polar_tangents=[[0.0, 0.0]], time={"law": "rest-to-rest", "duration": 2.0})
+    assert plan.status(0) is None and plan.durations[0] == 2.0
+
+
+def test_input_errors_carry_kind_set_and_via_point():
+    with pytest.raises(gnomon.InputError) as e:
+        gnomon.run({"sets": [PAPER], "samples": 1})
+    assert isinstance(e.value, ValueError) and e.value.kind == "too-few-samples"
+    with pytest.raises(gnomon.InputError) as e:
+        gnomon.run({"sets": [PAPER], "tangents": "nope"})
+    assert e.value.kind == "unknown-rule" and "nope" in str(e.value)
+    with pytest.raises(gnomon.InputError) as e:
+        gnomon.run({"sets": [PAPER], "unknown": 1})
+    assert e.value.kind == "bad-input-file" and "unknown" in str(e.value)
+    with pytest.raises(gnomon.InputError):
+        gnomon.Evaluator("tpu")
+    with pytest.raises(gnomon.InputError):
+        gnomon.Evaluator("cpu", arm={"l2": -1.0})
+    with pytest.raises(gnomon.InputError) as e:
+        gnomon.Plan([[0, 1]], [[0.1, 0.2]], [[1, 1]], time={"law": "constant-rate", "omega": -1})
+    assert e.value.kind == "bad-time-law"
+    with pytest.raises(gnomon.InputError):
+        gnomon.Evaluator("cpu").samples(gnomon.Plan([[0, 1]], [[0.1, 0.2]], [[1, 1]]), sets=[5])
+    # A bad via-point inside a batch: the set's status names it, nothing is raised.
+    plan = gnomon.Plan([[0.0, 1.0], [0.0, 1.0]], [[0.1, 0.2], [0.1, 2.0]], [[1, 1], [1, 1]])
+    assert plan.status(0) is None and plan.status(1) == "phi-out-of-range"
+    s = gnomon.Evaluator("cpu").summaries(plan, 10)
+    assert s["status"].tolist() == ["ok", "phi-out-of-range"]
+    assert "set 1, via-point 1" in s["message"][1]
+    assert set(gnomon.STATUS_NAMES) >= set(s["status"])
+
+
+def test_no_adapter_is_a_gpu_error():
+    code = ("import gnomon\n"
+            "try:\n    gnomon.Evaluator('gpu')\nexcept gnomon.GpuError as e:\n"
+            "    assert isinstance(e, RuntimeError); print('GpuError')\n")
+    env = dict(os.environ, WGPU_BACKEND="metal")  # no Metal adapter on Linux
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.strip() == "GpuError", out.stderr
+    # auto falls back to the CPU and says why.
+    code = "import gnomon; e = gnomon.Evaluator('auto'); print(e.is_gpu, e.describe())"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.stdout.startswith("False CPU reference"), out.stdout + out.stderr
+
+
+# The stated GPU tolerances (README, docs/model.md §10), relative to the reference's value.
+GPU_TOLERANCE = {"duration": 1e-6, "l_min": 2e-6, "l_max": 2e-6, "peak_jerk": 1e-4,
+                 "peak_power": 5e-5, "energy": 5e-5}
+
+
+def test_gpu_results_within_the_stated_tolerances():
+    gpu = gpu_or_skip()
+    cpu = gnomon.Evaluator("cpu")
+    rng = np.random.default_rng(7)
+    theta = np.cumsum(rng.uniform(0.3, 1.0, (50, 8)), axis=1)
+    plan = gnomon.Plan(theta, rng.uniform(0.2, 1.0, (50, 8)), rng.uniform(0.8, 1.1, (50, 8)))
+    g, c = gpu.summaries(plan, 500), cpu.summaries(plan, 500)
+    assert g["status"].tolist() == c["status"].tolist()
+    for name, col in c.items():
+        if col.dtype.kind == "f":
+            tol = GPU_TOLERANCE.get(name, 1e-5)
+            err = np.abs(g[name] - col) / np.maximum(np.abs(col), 1e-30)
+            assert np.nanmax(err) <= tol, (name, np.nanmax(err))
+        else:
+            assert np.array_equal(g[name], col), name
+    d = gpu.samples(plan, 200, sets=[3])
+    e = cpu.samples(plan, 200, sets=[3])
+    scale = np.abs(e["q3"]).max()
+    assert np.abs(d["q3"] - e["q3"]).max() <= 1e-5 * scale
+
+
+def test_tables_load_into_pandas_and_pyarrow():
+    pd = pytest.importorskip("pandas")
+    pa = pytest.importorskip("pyarrow")
+    out = gnomon.run(job())
+    frame = pd.DataFrame(out.summary)
+    assert frame.shape == (3, len(out.summary)) and frame["status"][1] == "theta-not-increasing"
+    table = pa.table(out.summary)
+    assert table.num_rows == 3 and table.column("energy").type == pa.float64()
+    assert pd.DataFrame(out.samples).shape == (900, 26)
+
+
+def test_the_gil_is_released_while_evaluating():
+    rng = np.random.default_rng(1)
+    theta = np.cumsum(rng.uniform(0.3, 1.0, (3000, 8)), axis=1)
+    plan = gnomon.Plan(theta, rng.uniform(0.2, 1.0, (3000, 8)), rng.uniform(0.8, 1.1, (3000, 8)))
+    ev = gnomon.Evaluator("cpu")
+    done = threading.Event()
+    calls = []
+
+    def work():
+        t0 = time.perf_counter()
+        ev.summaries(plan, 2000)
+        calls.append(time.perf_counter() - t0)
+        done.set()
+
+    worker = threading.Thread(target=work)
+    ticks = 0
+    worker.start()
+    while not done.is_set():
+        ticks += 1  # pure Python: runs only while the worker does not hold the GIL
+        time.sleep(0.001)
+    worker.join()
+    # The call takes many milliseconds; the main thread kept running through it.
+    assert calls[0] > 0.05 and ticks > 0.5 * calls[0] / 0.002, (calls, ticks)
+
+
+def test_ctrl_c_raises_keyboard_interrupt_between_chunks():
+    rng = np.random.default_rng(2)
+    n = 40000
+    theta = np.cumsum(rng.uniform(0.3, 1.0, (n, 8)), axis=1)
+    plan = gnomon.Plan(theta, rng.uniform(0.2, 1.0, (n, 8)), rng.uniform(0.8, 1.1, (n, 8)))
+    ev = gnomon.Evaluator("cpu")
+    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
+    t0 = time.perf_counter()
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        ev.summaries(plan, 5000)  # about 2e8 samples: many seconds without the interrupt
+    assert time.perf_counter() - t0 < 5.0
+
+
+def rss_bytes():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs /proc")
+def test_no_memory_growth_over_repeated_calls():
+    ev = gnomon.Evaluator("cpu")
+    small = {"samples": 1000, "sets": [PAPER, OPEN]}
+    for _ in range(100):
+        gnomon.run(small)
+    before = rss_bytes()
+    for _ in range(1000):
+        gnomon.run(small)
+        ev.summaries(gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]]), 1000)
+    grown = rss_bytes() - before
+    assert grown < 8 << 20, f"RSS grew by {grown / 2**20:.1f} MiB over 1,000 calls"
