@@ -80,30 +80,41 @@ def run(job: Union[Mapping[str, Any], str, "os.PathLike[str]"], backend: str = "
     return Output(_arrays(summary), None if dense is None else _arrays(dense))
 
 
-def _sets(name: str, values: Any) -> list:
-    """Via-point arrays as a list of contiguous float64 1-D arrays, one per set: a 2-D array
-    gives its rows (no copy when it is already contiguous float64), a sequence its items."""
+def _sets(name: str, values: Any) -> tuple:
+    """Via-point values of every set end to end (float64) and where each set starts: a 2-D
+    array is used as it is when already contiguous float64 (no copy), a sequence of 1-D arrays
+    (ragged sets) is joined."""
     if isinstance(values, np.ndarray) and values.ndim == 2:
         arr = np.ascontiguousarray(values, dtype=np.float64)
-        return list(arr)
+        n, m = arr.shape
+        return arr.reshape(-1), np.arange(0, n * m + 1, m, dtype=np.uint64)
     if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype != object:
         raise InputError(f"{name}: one set is a 1-D array; give [array] or a 2-D array (sets x via-points)")
-    out = []
+    parts = []
     for i, v in enumerate(values):
-        a = np.ascontiguousarray(v, dtype=np.float64)
+        a = np.asarray(v, dtype=np.float64)
         if a.ndim != 1:
             raise InputError(f"{name}: set {i} is not 1-D (shape {a.shape})")
-        out.append(a)
-    return out
+        parts.append(a)
+    lengths = np.fromiter((len(a) for a in parts), dtype=np.uint64, count=len(parts))
+    offsets = np.concatenate([np.zeros(1, dtype=np.uint64), np.cumsum(lengths, dtype=np.uint64)])
+    flat = np.concatenate(parts) if parts else np.zeros(0)
+    return np.ascontiguousarray(flat, dtype=np.float64), offsets
 
 
-def _tangents(name: str, values: Any, n: int) -> Optional[list]:
+def _tangents(name: str, values: Any, n: int) -> Optional[tuple]:
+    """Per-set tangents (None for a set without) end to end, their offsets and a mask."""
     if values is None:
         return None
+    if isinstance(values, np.ndarray) and values.ndim == 2:
+        flat, offsets = _sets(name, values)
+        return flat, offsets, np.ones(len(offsets) - 1, dtype=bool)
     items = list(values)
     if len(items) != n:
         raise InputError(f"{name}: {len(items)} sets given, theta has {n}")
-    return [None if v is None else np.ascontiguousarray(v, dtype=np.float64).ravel() for v in items]
+    given = np.array([v is not None for v in items], dtype=bool)
+    flat, offsets = _sets(name, [np.zeros(0) if v is None else np.ravel(v) for v in items])
+    return flat, offsets, given
 
 
 class Plan:
@@ -125,7 +136,10 @@ class Plan:
                  polar_tangents: Any = None, radial_tangents: Any = None) -> None:
         if times is not None:
             raise InputError("times: via-point times need the via-times law, which this version of gnomon does not have")
-        t, p, ll = _sets("theta", theta), _sets("phi", phi), _sets("l", l)
+        (t, ot), (p, op), (ll, ol) = _sets("theta", theta), _sets("phi", phi), _sets("l", l)
+        if not (np.array_equal(ot, op) and np.array_equal(ot, ol)):
+            raise InputError("theta, phi and l: the sets differ in number or in length "
+                             f"({len(ot) - 1}, {len(op) - 1}, {len(ol) - 1} sets)")
         method = {
             "angles": angles,
             "tangents": dict(tangents) if isinstance(tangents, Mapping) else tangents,
@@ -133,9 +147,10 @@ class Plan:
             "time": dict(time) if time is not None else {"law": "constant-rate", "omega": 1.0},
             "sets": [],
         }
-        self._plan = _gnomon.Plan(t, p, ll, json.dumps(method),
-                                  _tangents("polar_tangents", polar_tangents, len(t)),
-                                  _tangents("radial_tangents", radial_tangents, len(t)))
+        n = len(ot) - 1
+        self._plan = _gnomon.Plan(t, p, ll, ot, json.dumps(method),
+                                  _tangents("polar_tangents", polar_tangents, n),
+                                  _tangents("radial_tangents", radial_tangents, n))
 
     def __len__(self) -> int:
         return len(self._plan)

@@ -256,6 +256,47 @@ fn run_job<'py>(
     Ok((summary, dense))
 }
 
+/// Per-set tangents as the Python layer passes them: values end to end, offsets, and whether
+/// each set has any.
+type Tangents<'py> = (
+    PyReadonlyArray1<'py, f64>,
+    PyReadonlyArray1<'py, u64>,
+    PyReadonlyArray1<'py, bool>,
+);
+
+/// The tangents of each of `n` sets (None where a set has none).
+fn tangent_sets(
+    py: Python<'_>,
+    name: &str,
+    (values, offsets, given): Tangents<'_>,
+    n: usize,
+) -> PyResult<Vec<Option<Vec<f64>>>> {
+    let (values, offsets, given) = (values.as_array(), offsets.as_array(), given.as_array());
+    if offsets.len() != n + 1 || given.len() != n {
+        return Err(input_error(
+            py,
+            format!("{name} holds {} sets, theta {n}", given.len()),
+        ));
+    }
+    let bad = offsets[0] != 0
+        || offsets[n] as usize != values.len()
+        || offsets.windows(2).into_iter().any(|w| w[0] > w[1]);
+    if bad {
+        return Err(input_error(py, format!("{name}: offsets out of order")));
+    }
+    Ok((0..n)
+        .map(|i| {
+            given[i].then(|| {
+                values
+                    .slice(numpy::ndarray::s![
+                        offsets[i] as usize..offsets[i + 1] as usize
+                    ])
+                    .to_vec()
+            })
+        })
+        .collect())
+}
+
 /// Via-point sets planned with one method: the CPU stage, done once.
 #[pyclass(name = "Plan", module = "gnomon._gnomon", frozen)]
 struct PyPlan {
@@ -264,58 +305,68 @@ struct PyPlan {
 
 #[pymethods]
 impl PyPlan {
-    /// `theta`, `phi`, `l`: one 1-D float64 array per set; `method_json`: the job schema's
-    /// `angles`, `tangents`, `radial` and `time` as a JSON object; tangents per set for the
-    /// `clamped` and `given` rules.
+    /// `theta`, `phi`, `l`: every set's values end to end (float64), set `i` at
+    /// `offsets[i]..offsets[i + 1]`; `method_json`: the job schema's `angles`, `tangents`,
+    /// `radial` and `time` as a JSON object; tangents per set for the `clamped` and `given`
+    /// rules.
     #[new]
-    #[pyo3(signature = (theta, phi, l, method_json, polar_tangents=None, radial_tangents=None))]
+    #[pyo3(signature = (theta, phi, l, offsets, method_json, polar_tangents=None, radial_tangents=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        theta: Vec<PyReadonlyArray1<'_, f64>>,
-        phi: Vec<PyReadonlyArray1<'_, f64>>,
-        l: Vec<PyReadonlyArray1<'_, f64>>,
+        theta: PyReadonlyArray1<'_, f64>,
+        phi: PyReadonlyArray1<'_, f64>,
+        l: PyReadonlyArray1<'_, f64>,
+        offsets: PyReadonlyArray1<'_, u64>,
         method_json: &str,
-        polar_tangents: Option<Vec<Option<PyReadonlyArray1<'_, f64>>>>,
-        radial_tangents: Option<Vec<Option<PyReadonlyArray1<'_, f64>>>>,
+        polar_tangents: Option<Tangents<'_>>,
+        radial_tangents: Option<Tangents<'_>>,
     ) -> PyResult<Self> {
-        let n = theta.len();
-        if phi.len() != n || l.len() != n {
+        let (theta, phi, l) = (theta.as_array(), phi.as_array(), l.as_array());
+        let offsets: Vec<usize> = offsets.as_array().iter().map(|&o| o as usize).collect();
+        let values = theta.len();
+        if phi.len() != values || l.len() != values {
             return Err(input_error(
                 py,
                 format!(
-                    "theta, phi and l hold {n}, {} and {} sets",
+                    "theta, phi and l hold {values}, {} and {} values",
                     phi.len(),
                     l.len()
                 ),
             ));
         }
-        for (name, t) in [
-            ("polar_tangents", &polar_tangents),
-            ("radial_tangents", &radial_tangents),
-        ] {
-            if let Some(t) = t {
-                if t.len() != n {
-                    return Err(input_error(
-                        py,
-                        format!("{name} holds {} sets, theta {n}", t.len()),
-                    ));
-                }
-            }
+        let ordered = offsets.first() == Some(&0)
+            && offsets.last() == Some(&values)
+            && offsets.windows(2).all(|w| w[0] <= w[1]);
+        if !ordered {
+            return Err(input_error(
+                py,
+                format!("offsets must rise from 0 to {values}"),
+            ));
         }
+        let n = offsets.len() - 1;
+        let polar = polar_tangents
+            .map(|t| tangent_sets(py, "polar_tangents", t, n))
+            .transpose()?;
+        let radial = radial_tangents
+            .map(|t| tangent_sets(py, "radial_tangents", t, n))
+            .transpose()?;
         let mut job: Job = serde_json::from_str(method_json)
             .map_err(|e| input_error(py, format!("method: {e}")))?;
         job.check_method().map_err(|e| to_py(py, e))?;
-        let vec = |a: &PyReadonlyArray1<'_, f64>| a.as_array().to_vec();
-        let tangents = |t: &Option<Vec<Option<PyReadonlyArray1<'_, f64>>>>, i: usize| {
-            t.as_ref().and_then(|t| t[i].as_ref().map(vec))
+        let tangents =
+            |t: &Option<Vec<Option<Vec<f64>>>>, i: usize| t.as_ref().and_then(|t| t[i].clone());
+        let part = |a: &numpy::ndarray::ArrayView1<'_, f64>, i: usize| {
+            a.slice(numpy::ndarray::s![offsets[i]..offsets[i + 1]])
+                .to_vec()
         };
         job.sets = (0..n)
             .map(|i| SetSpec {
-                theta: vec(&theta[i]),
-                phi: vec(&phi[i]),
-                l: vec(&l[i]),
-                polar_tangents: tangents(&polar_tangents, i),
-                radial_tangents: tangents(&radial_tangents, i),
+                theta: part(&theta, i),
+                phi: part(&phi, i),
+                l: part(&l, i),
+                polar_tangents: tangents(&polar, i),
+                radial_tangents: tangents(&radial, i),
             })
             .collect();
         let mut plan = Plan::new();

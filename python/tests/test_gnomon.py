@@ -300,3 +300,12 @@ def test_no_memory_growth_over_repeated_calls():
         ev.summaries(gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]]), 1000)
     grown = rss_bytes() - before
     assert grown < 8 << 20, f"RSS grew by {grown / 2**20:.1f} MiB over 1,000 calls"
+
+
+def test_the_readme_example_runs():
+    text = (REPO / "README.md").read_text()
+    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    scope = {}
+    exec(compile(block, "README.md", "exec"), scope)
+    assert scope["rows"]["t"].shape == (1, 1000)
+    assert abs(scope["out"].summary["energy"][0] - 16.2387) < 1e-4

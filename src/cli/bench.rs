@@ -8,7 +8,7 @@ use gnomon::gpu::{GpuEvaluator, GpuOptions};
 use gnomon::{Arm, Plan, RadialLaw, Result, Rules, TimeLaw};
 use std::time::Instant;
 
-#[derive(Args)]
+#[derive(Args, Clone)]
 pub(super) struct BenchArgs {
     /// Batch sizes (sets), comma separated.
     #[arg(long, value_delimiter = ',', default_value = "1000,100000")]
@@ -28,6 +28,10 @@ pub(super) struct BenchArgs {
     /// GPU workgroup size (power of two, 32..=128).
     #[arg(long, default_value_t = 64)]
     workgroup: u32,
+    /// Bench the sets, method and sample count of this job file instead of generated sets
+    /// (the default arm's forces; the job's time law and rules).
+    #[arg(long)]
+    job: Option<std::path::PathBuf>,
 }
 
 fn plan(sets: usize, via: usize, arm: &Arm) -> Plan {
@@ -67,8 +71,26 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
         .num_threads(1)
         .build()
         .expect("a thread");
-    for &sets in &a.sets {
-        let p = plan(sets, a.via, &arm);
+    let job = a
+        .job
+        .as_deref()
+        .map(gnomon::io::job::Job::read)
+        .transpose()?;
+    let batches: Vec<(usize, Plan, usize)> = match &job {
+        Some(j) => vec![(j.sets.len(), j.plan(), j.samples)],
+        None => a
+            .sets
+            .iter()
+            .map(|&sets| (sets, plan(sets, a.via, &arm), a.samples))
+            .collect(),
+    };
+    for (sets, p, samples) in batches {
+        let a = BenchArgs {
+            samples,
+            sets: vec![],
+            job: None,
+            ..a.clone()
+        };
         let total = (sets * a.samples) as f64;
         let row = |path: &str, secs: f64, kernel: Option<f64>| {
             println!(

@@ -273,6 +273,7 @@ impl Accumulator {
     }
 
     /// Adds the next sample with trapezoid weight `w` (s).
+    #[inline]
     pub fn push(&mut self, s: &Sample, w: f64) {
         let i = self.count % 4;
         self.count += 1;
@@ -287,7 +288,10 @@ impl Accumulator {
     }
 
     /// Adds the next four samples (lanes 0..3, the push count a multiple of 4) with weights
-    /// `w`; the same arithmetic as four [`Accumulator::push`] calls.
+    /// `w`; the same arithmetic as four [`Accumulator::push`] calls. Inlined across codegen
+    /// units: called once per four samples, it must not cost a call (without the hint its
+    /// inlining depended on how the crate happened to be partitioned, 10% of the summary path).
+    #[inline]
     pub(crate) fn push4(&mut self, k: &Kin<f64x4>, w: f64x4, t_last: f64) {
         debug_assert_eq!(self.count % 4, 0);
         self.count += 4;
