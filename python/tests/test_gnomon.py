@@ -304,7 +304,8 @@ def test_no_memory_growth_over_repeated_calls():
 
 def test_the_readme_example_runs():
     text = (REPO / "README.md").read_text()
-    block = text.split("```python\n", 1)[1].split("```", 1)[0]
+    section = text.split("## Python\n", 1)[1]
+    block = section.split("```python\n", 1)[1].split("```", 1)[0]
     scope = {}
     exec(compile(block, "README.md", "exec"), scope)
     assert scope["rows"]["t"].shape == (1, 1000)
