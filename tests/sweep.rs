@@ -611,3 +611,105 @@ fn top_k_equals_sorting_the_rows() {
         std::fs::remove_file(&out).unwrap();
     }
 }
+
+#[test]
+fn a_sweep_row_leads_back_to_its_trajectory_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let gen = [
+        "--sets",
+        "3000",
+        "--seed",
+        "5",
+        "--tangents",
+        "makima",
+        "--duration",
+        "4",
+        "--samples",
+        "200",
+    ];
+    let s = d.join("s.csv");
+    let mut args = vec!["sweep", "--backend", "cpu", "--out", s.to_str().unwrap()];
+    args.extend(gen);
+    assert!(gnomon(&args).status.success());
+    let by_set = |path: &Path| -> std::collections::HashMap<String, String> {
+        rows(path)
+            .into_iter()
+            .map(|r| (r.split(',').next().unwrap().to_string(), r))
+            .collect()
+    };
+    let sweep_rows = by_set(&s);
+    // A job of three of its sets, by the numbers the sweep gave them.
+    let j = d.join("j.json");
+    let mut args = vec![
+        "sets",
+        "--index",
+        "2999,17,1234",
+        "--out",
+        j.to_str().unwrap(),
+    ];
+    args.extend(gen);
+    assert!(gnomon(&args).status.success());
+    let e = d.join("e.csv");
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        j.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--summary",
+        e.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let eval_rows = rows(&e);
+    assert_eq!(eval_rows.len(), 3);
+    for r in &eval_rows {
+        let set = r.split(',').next().unwrap();
+        assert_eq!(
+            r, &sweep_rows[set],
+            "set {set}: eval of `sets` output equals the sweep row"
+        );
+    }
+    // A via-point table in radians, swept again: the same rows under the same numbers.
+    let t = d.join("t.parquet");
+    let mut args = vec![
+        "sets",
+        "--index",
+        "17,1234",
+        "--table-angles",
+        "rad",
+        "--out",
+        t.to_str().unwrap(),
+    ];
+    args.extend(gen);
+    assert!(gnomon(&args).status.success());
+    let s2 = d.join("s2.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        t.to_str().unwrap(),
+        "--angles",
+        "rad",
+        "--tangents",
+        "makima",
+        "--duration",
+        "4",
+        "--samples",
+        "200",
+        "--backend",
+        "cpu",
+        "--out",
+        s2.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for r in rows(&s2) {
+        let set = r.split(',').next().unwrap().to_string();
+        assert_eq!(r, sweep_rows[&set], "set {set} from the table");
+    }
+    // A set the sweep does not have is an error naming it.
+    let mut args = vec!["sets", "--index", "3000", "--out", j.to_str().unwrap()];
+    args.extend(gen);
+    let o = gnomon(&args);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("set 3000"), "{}", stderr(&o));
+}

@@ -367,6 +367,7 @@ impl PyPlan {
                 l: part(&l, i),
                 polar_tangents: tangents(&polar, i),
                 radial_tangents: tangents(&radial, i),
+                id: None,
             })
             .collect();
         let mut plan = Plan::new();

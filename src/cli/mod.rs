@@ -3,6 +3,7 @@
 mod bench;
 mod method;
 mod report;
+mod sets;
 mod sweep;
 
 use clap::{Args, Parser, Subcommand};
@@ -43,6 +44,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Summaries of many candidate sets (generated or from a file): resumable, shardable.
     Sweep(sweep::SweepArgs),
+    /// Via-point sets out (generated or read), as a job file or a via-point table: the sets a
+    /// sweep evaluated, by the numbers it printed (--index), for `eval`, `plot` or `sweep --input`.
+    Sets(sets::SetsArgs),
     /// Version, the GPU adapter in use and its relevant limits, and the CPU thread count.
     Info,
     /// Pictures of one set of a job: gnomonic plane, 3D trajectory, time plots (SVG and PNG).
@@ -114,6 +118,7 @@ pub(crate) fn run() -> i32 {
         Command::Eval(a) => eval_job(a),
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
+        Command::Sets(a) => sets::run(a),
         Command::Info => info(),
         Command::Plot(a) => plot(a),
     };
@@ -259,7 +264,7 @@ fn write_dense(evaluator: &Evaluator, plan: &Plan, n: usize, path: &Path) -> Res
             failure = Some(e);
             return;
         }
-        table::push_samples(&mut batch, set as u64, rows);
+        table::push_samples(&mut batch, plan.label(set) as u64, rows);
         if batch.rows() >= 65_536 {
             if let Err(e) = w.write(&batch) {
                 failure = Some(e);
@@ -326,7 +331,7 @@ fn eval_job(a: EvalArgs) -> Result<()> {
             let mut w = table::create(sp, &schema)?;
             let mut batch = Batch::new(&schema);
             for (i, s) in summaries.iter().enumerate() {
-                table::push_summary(&mut batch, i as u64, s);
+                table::push_summary(&mut batch, plan.label(i) as u64, s);
             }
             w.write(&batch)?;
             w.finish()?;

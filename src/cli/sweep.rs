@@ -12,39 +12,46 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
+/// Where the sets come from: a seeded generator, or a file (shared by `sweep` and `sets`).
 #[derive(Args)]
-pub(super) struct SweepArgs {
+pub(super) struct GeneratorArgs {
     /// Number of generated sets (with --seed); set i is a pure function of (seed, i).
     #[arg(long, conflicts_with = "input")]
-    sets: Option<u64>,
+    pub(super) sets: Option<u64>,
     /// Seed of the generated sets.
     #[arg(long, default_value_t = 1)]
-    seed: u64,
+    pub(super) seed: u64,
     /// Via-points per generated set.
     #[arg(long, default_value_t = 8)]
-    via: usize,
+    pub(super) via: usize,
     /// Range of each theta step of a generated set, degrees (MIN:MAX).
     #[arg(long, default_value = "20:70", value_parser = range)]
-    theta_step: (f64, f64),
+    pub(super) theta_step: (f64, f64),
     /// Range of phi of a generated set, degrees (MIN:MAX, inside [0, 90)).
     #[arg(long, default_value = "10:60", value_parser = range)]
-    phi: (f64, f64),
+    pub(super) phi: (f64, f64),
     /// Range of l of a generated set, metres (MIN:MAX); default the arm's reach [l3, l2 + l3].
     #[arg(long, value_parser = range)]
-    l: Option<(f64, f64)>,
+    pub(super) l: Option<(f64, f64)>,
     /// Generated sets are closed loops (one turn; the last via-point repeats the first).
     #[arg(long)]
-    closed: bool,
+    pub(super) closed: bool,
     /// Sets from a file instead: a job (.json, with its own arm and method) or a via-point
     /// table (.csv or .parquet with columns set, theta, phi, l).
     #[arg(long)]
-    input: Option<PathBuf>,
+    pub(super) input: Option<PathBuf>,
     /// Unit of theta and phi in a via-point table.
     #[arg(long, default_value = "deg", value_parser = ["deg", "rad"])]
-    angles: String,
+    pub(super) angles: String,
     /// The method of generated sets and via-point tables (a job file brings its own).
     #[command(flatten)]
-    method: super::method::MethodArgs,
+    pub(super) method: super::method::MethodArgs,
+}
+
+#[derive(Args)]
+pub(super) struct SweepArgs {
+    #[command(flatten)]
+    from: GeneratorArgs,
     /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
     /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
@@ -94,7 +101,7 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
 }
 
 /// Settings under which every generated set would be invalid are refused up front.
-fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
+fn check_generator(a: &GeneratorArgs, tangents: &TangentsSpec) -> Result<()> {
     let bad = |option: &'static str, message: String| {
         Err(GnomonError::Input(InputError::BadOption {
             option,
@@ -142,67 +149,69 @@ fn check_generator(a: &SweepArgs, tangents: &TangentsSpec) -> Result<()> {
     Ok(())
 }
 
-pub(super) fn run(a: SweepArgs) -> Result<()> {
+/// The sweep the flags describe: its sets, arm and method (`backend` is left empty; the
+/// caller fills it in once it knows which evaluator runs). Input is read and checked here,
+/// before any device work, so bad input fails fast with exit 2.
+pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
     let arm = Arm::default();
-    let partial = sweep::partial_path(&a.out);
-    super::refuse_same_paths(&[
-        ("--input", a.input.as_ref()),
-        ("--out", Some(&a.out)),
-        ("--out's partial file", Some(&partial)),
-    ])?;
-    // Check the input before any device work, so bad input fails fast with exit 2.
-    let input = match &a.input {
+    let input = match &g.input {
         Some(path) if path.extension().and_then(|e| e.to_str()) == Some("json") => {
             Some(Err(Job::read(path)?))
         }
         Some(path) => Some(Ok(gnomon::io::points::read_points(
             path,
-            a.angles == "rad",
+            g.angles == "rad",
         )?)),
         None => None,
     };
-    if input.is_none() && a.sets.is_none() {
-        return Err(GnomonError::Input(InputError::Job {
-            path: a.out.clone(),
+    if input.is_none() && g.sets.is_none() {
+        return Err(GnomonError::Input(InputError::BadOption {
+            option: "sets",
             message: "give --sets N (generated, with --seed) or --input FILE".into(),
         }));
     }
-    let (tangents, radial, time) = a.method.spec()?;
+    let (tangents, radial, time) = g.method.spec()?;
     if input.is_none() {
-        check_generator(&a, &tangents)?;
+        check_generator(g, &tangents)?;
     }
-    let job_arm = match &input {
-        Some(Err(job)) => job.arm,
-        _ => arm,
-    };
-    let evaluator = Evaluator::new(a.backend.into(), job_arm)?;
-    eprintln!("gnomon: {}", evaluator.describe());
-    let backend = if evaluator.is_gpu() { "gpu" } else { "cpu" };
     // A job brings its own arm and method; generated sets and via-point tables take the flags.
-    let sweep = match input {
-        Some(Err(job)) => Sweep::from_job(&job, a.shard, backend),
+    Ok(match input {
+        Some(Err(job)) => Sweep::from_job(&job, shard, ""),
         table => Sweep {
             source: match table {
                 Some(Ok((ids, sets))) => Source::Sets { ids, sets },
                 _ => Source::Generated {
-                    count: a.sets.unwrap_or(0),
-                    seed: a.seed,
-                    via_points: a.via,
-                    theta_step: (a.theta_step.0.to_radians(), a.theta_step.1.to_radians()),
-                    phi: (a.phi.0.to_radians(), a.phi.1.to_radians()),
-                    l: a.l.unwrap_or(arm.reach()),
-                    closed: a.closed,
+                    count: g.sets.unwrap_or(0),
+                    seed: g.seed,
+                    via_points: g.via,
+                    theta_step: (g.theta_step.0.to_radians(), g.theta_step.1.to_radians()),
+                    phi: (g.phi.0.to_radians(), g.phi.1.to_radians()),
+                    l: g.l.unwrap_or(arm.reach()),
+                    closed: g.closed,
                 },
             },
             arm,
             tangents,
             radial,
             time,
-            samples: a.method.samples,
-            shard: a.shard,
-            backend: backend.into(),
+            samples: g.method.samples,
+            shard,
+            backend: String::new(),
         },
-    };
+    })
+}
+
+pub(super) fn run(a: SweepArgs) -> Result<()> {
+    let partial = sweep::partial_path(&a.out);
+    super::refuse_same_paths(&[
+        ("--input", a.from.input.as_ref()),
+        ("--out", Some(&a.out)),
+        ("--out's partial file", Some(&partial)),
+    ])?;
+    let mut sweep = describe(&a.from, a.shard)?;
+    let evaluator = Evaluator::new(a.backend.into(), sweep.arm)?;
+    eprintln!("gnomon: {}", evaluator.describe());
+    sweep.backend = if evaluator.is_gpu() { "gpu" } else { "cpu" }.into();
 
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();

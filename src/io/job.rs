@@ -157,6 +157,10 @@ pub struct SetSpec {
     /// dl/dphi (or dl/dtheta) for `clamped` or `given`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub radial_tangents: Option<Vec<f64>>,
+    /// The set's number in outputs and errors (default: its index in the job); `gnomon sets`
+    /// writes the number the set had in its sweep, so a row can be reproduced under its name.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub id: Option<u64>,
 }
 
 fn default_samples() -> usize {
@@ -282,11 +286,12 @@ impl Job {
     pub fn plan_of(&self, sets: std::ops::Range<usize>) -> Plan {
         let mut plan = Plan::new();
         for i in sets {
+            let label = self.sets[i].id.map_or(i, |id| id as usize);
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {
                 Ok((via, rules)) => {
-                    plan.push_as(i, &via, &rules, self.radial_law(), self.time_law())
+                    plan.push_as(label, &via, &rules, self.radial_law(), self.time_law())
                 }
-                Err(e) => plan.push_invalid_as(i, e),
+                Err(e) => plan.push_invalid_as(label, e.in_set(label)),
             };
         }
         plan

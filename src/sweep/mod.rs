@@ -125,6 +125,75 @@ impl Sweep {
 
     /// Plans the sets `indices` on all cores, in pieces joined in order (invalid sets keep
     /// their place with their status).
+    /// The sweep's position of the set with key `id` (its index for generated sets, its id for
+    /// a table's), if the sweep has it.
+    pub fn index_of(&self, id: u64) -> Option<u64> {
+        match &self.source {
+            Source::Generated { count, .. } => (id < *count).then_some(id),
+            Source::Sets { ids, .. } => ids.iter().position(|&i| i == id).map(|p| p as u64),
+        }
+    }
+
+    /// The via-points of set `index` (radians), carrying its key as its `id`.
+    pub fn set_spec(&self, index: u64) -> crate::Result<SetSpec> {
+        match &self.source {
+            Source::Generated { .. } => {
+                let via = self.generator().expect("a generated source").set(index)?;
+                Ok(SetSpec {
+                    theta: via.theta().to_vec(),
+                    phi: via.phi().to_vec(),
+                    l: via.l().to_vec(),
+                    polar_tangents: None,
+                    radial_tangents: None,
+                    id: Some(index),
+                })
+            }
+            Source::Sets { ids, sets } => Ok(SetSpec {
+                id: Some(ids[index as usize]),
+                ..sets[index as usize].clone()
+            }),
+        }
+    }
+
+    /// A job (radians) with this sweep's arm and method and the sets at `indices`: `gnomon
+    /// eval` of it reproduces their sweep rows (the CPU's bit for bit), under their keys.
+    pub fn job_of(&self, indices: &[u64]) -> crate::Result<Job> {
+        Ok(Job {
+            arm: self.arm,
+            angles: crate::io::job::Angles::Rad,
+            tangents: self.tangents.clone(),
+            radial: self.radial,
+            time: self.time,
+            samples: self.samples,
+            sets: indices
+                .iter()
+                .map(|&i| self.set_spec(i))
+                .collect::<crate::Result<_>>()?,
+        })
+    }
+
+    fn generator(&self) -> Option<Generator> {
+        match &self.source {
+            Source::Generated {
+                seed,
+                via_points,
+                theta_step,
+                phi,
+                l,
+                closed,
+                ..
+            } => Some(Generator {
+                seed: *seed,
+                via_points: *via_points,
+                theta_step: *theta_step,
+                phi: *phi,
+                l: *l,
+                closed: *closed,
+            }),
+            Source::Sets { .. } => None,
+        }
+    }
+
     pub(crate) fn plan(&self, indices: &[u64]) -> Plan {
         use rayon::prelude::*;
         let pieces: Vec<Plan> = indices
@@ -150,23 +219,8 @@ impl Sweep {
             sets,
         };
         match &self.source {
-            Source::Generated {
-                seed,
-                via_points,
-                theta_step,
-                phi,
-                l,
-                closed,
-                ..
-            } => {
-                let g = Generator {
-                    seed: *seed,
-                    via_points: *via_points,
-                    theta_step: *theta_step,
-                    phi: *phi,
-                    l: *l,
-                    closed: *closed,
-                };
+            Source::Generated { .. } => {
+                let g = self.generator().expect("a generated source");
                 let j = job(vec![SetSpec::default()]);
                 let mut plan = Plan::new();
                 for &i in indices {
@@ -218,7 +272,10 @@ impl Sweep {
             .collect::<Vec<_>>();
         Sweep {
             source: Source::Sets {
-                ids: (0..sets.len() as u64).collect(),
+                ids: (0..sets.len() as u64)
+                    .zip(&sets)
+                    .map(|(i, s)| s.id.unwrap_or(i))
+                    .collect(),
                 sets,
             },
             arm: job.arm,
