@@ -713,3 +713,195 @@ fn a_sweep_row_leads_back_to_its_trajectory_bit_for_bit() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("set 3000"), "{}", stderr(&o));
 }
+
+/// `gnomon sweep` of 2,000 generated sets (seed 3, 100 samples, CPU) into `out`, with `extra`
+/// flags (which replace those defaults).
+fn small_sweep(d: &Path, out: &str, extra: &[&str]) -> std::process::Output {
+    let out = d.join(out);
+    let mut args = vec!["sweep"];
+    let defaults = [
+        ("--sets", "2000"),
+        ("--seed", "3"),
+        ("--samples", "100"),
+        ("--backend", "cpu"),
+    ];
+    for (flag, value) in defaults {
+        if !extra.contains(&flag) {
+            args.extend([flag, value]);
+        }
+    }
+    args.extend(extra);
+    args.extend(["--out", out.to_str().unwrap()]);
+    gnomon(&args)
+}
+
+#[test]
+fn merge_joins_the_shards_of_one_sweep_and_refuses_anything_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(small_sweep(d, "all.csv", &[]).status.success());
+    for (shard, out) in [("0/3", "a.csv"), ("1/3", "b.parquet"), ("2/3", "c.csv")] {
+        assert!(small_sweep(d, out, &["--shard", shard, "--chunk", "300"])
+            .status
+            .success());
+    }
+    let p = |n: &str| d.join(n).to_str().unwrap().to_string();
+    // Any order, mixed formats: the single run's file byte for byte, and its identity.
+    let o = gnomon(&[
+        "merge",
+        &p("c.csv"),
+        &p("a.csv"),
+        &p("b.parquet"),
+        "--out",
+        &p("m.csv"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(d.join("all.csv")).unwrap(),
+        std::fs::read(d.join("m.csv")).unwrap()
+    );
+    assert!(d.join("m.csv.sweep.json").exists());
+    let o = gnomon(&[
+        "merge",
+        &p("a.csv"),
+        &p("b.parquet"),
+        &p("c.csv"),
+        "--out",
+        &p("m.parquet"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A missing shard, a shard twice, a part of another sweep: errors naming them, no output.
+    let o = gnomon(&["merge", &p("a.csv"), &p("c.csv"), "--out", &p("x.csv")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("shard 1/3 is missing"),
+        "{}",
+        stderr(&o)
+    );
+    let o = gnomon(&[
+        "merge",
+        &p("a.csv"),
+        &p("a.csv"),
+        &p("c.csv"),
+        "--out",
+        &p("x.csv"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        small_sweep(d, "other.csv", &["--shard", "1/3", "--seed", "4"])
+            .status
+            .success()
+    );
+    let o = gnomon(&[
+        "merge",
+        &p("a.csv"),
+        &p("other.csv"),
+        &p("c.csv"),
+        "--out",
+        &p("x.csv"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("seed"), "{}", stderr(&o));
+    assert!(!d.join("x.csv").exists());
+    // A part cut short (a row lost) is found by the count.
+    let cut: Vec<String> = std::fs::read_to_string(d.join("c.csv"))
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    std::fs::write(d.join("short.csv"), cut[..cut.len() - 1].join("\n") + "\n").unwrap();
+    std::fs::copy(d.join("c.csv.sweep.json"), d.join("short.csv.sweep.json")).unwrap();
+    let o = gnomon(&[
+        "merge",
+        &p("a.csv"),
+        &p("b.parquet"),
+        &p("short.csv"),
+        "--out",
+        &p("x.csv"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("1999 rows"), "{}", stderr(&o));
+}
+
+#[test]
+fn sweeps_take_arm_and_method_from_files_and_resume_names_what_differs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let job = write(
+        d,
+        "m.json",
+        r#"{"arm": {"l2": 0.7, "payload": 0.2}, "tangents": "makima",
+        "time": {"law": "rest-to-rest", "duration": 3}, "samples": 80,
+        "sets": [{"theta": [0, 1], "phi": [10, 20], "l": [1, 1]}]}"#,
+    );
+    let arm = write(d, "arm.json", r#"{"l2": 0.7, "payload": 0.2}"#);
+    assert!(small_sweep(d, "j.csv", &["--job", job.to_str().unwrap()])
+        .status
+        .success());
+    let flags = [
+        "--arm",
+        arm.to_str().unwrap(),
+        "--tangents",
+        "makima",
+        "--duration",
+        "3",
+        "--samples",
+        "80",
+    ];
+    let o = small_sweep(d, "f.csv", &flags);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The job's method and arm are the flags' (its sets are not swept).
+    assert_eq!(rows(&d.join("j.csv")), rows(&d.join("f.csv")));
+    assert_eq!(rows(&d.join("j.csv")).len(), 2000);
+    let id: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("j.csv.sweep.json")).unwrap())
+            .unwrap();
+    assert_eq!(id["arm"]["payload"], 0.2);
+    assert_eq!(id["samples"], 80);
+    // An interrupted sweep resumed with another arm: refused, naming the field.
+    let o = small_sweep(
+        d,
+        "r.csv",
+        &[
+            "--arm",
+            arm.to_str().unwrap(),
+            "--stop-after-chunks",
+            "1",
+            "--chunk",
+            "500",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(130));
+    let o = small_sweep(d, "r.csv", &["--resume"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("its `arm."), "{}", stderr(&o));
+    let bad = write(d, "bad.json", r#"{"l2": -1}"#);
+    assert_eq!(
+        small_sweep(d, "b.csv", &["--arm", bad.to_str().unwrap()])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn a_sweep_logs_progress_lines_when_stderr_is_not_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let o = small_sweep(d, "p.csv", &["--chunk", "500", "--progress-every", "0"]);
+    let err = stderr(&o);
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("gnomon: progress"))
+        .collect();
+    assert_eq!(lines.len(), 4, "{err}");
+    assert!(
+        lines[0].starts_with("gnomon: progress 500/2000 sets (25.0%)") && lines[0].contains("ETA")
+    );
+    let o = small_sweep(
+        d,
+        "q.csv",
+        &["--chunk", "500", "--progress-every", "0", "--quiet"],
+    );
+    assert!(!stderr(&o).contains("progress"));
+}

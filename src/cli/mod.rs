@@ -34,6 +34,16 @@ struct Cli {
     command: Command,
 }
 
+#[derive(clap::Args)]
+struct MergeArgs {
+    /// The shards' outputs, in any order.
+    #[arg(required = true)]
+    parts: Vec<PathBuf>,
+    /// The merged output (.csv, .parquet, .npz or .npy).
+    #[arg(long)]
+    out: PathBuf,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// The paper example (docs/model.md §9.2) with the defaults: via-points, options and summary.
@@ -47,6 +57,10 @@ enum Command {
     /// Via-point sets out (generated or read), as a job file or a via-point table: the sets a
     /// sweep evaluated, by the numbers it printed (--index), for `eval`, `plot` or `sweep --input`.
     Sets(sets::SetsArgs),
+    /// Merges the outputs of a sharded sweep (shards 0/N .. N-1/N, .csv or .parquet, each with
+    /// its OUT.sweep.json) into one file ordered by set, streaming; checks they are the shards
+    /// of one sweep, each once, none missing.
+    Merge(MergeArgs),
     /// Version, the GPU adapter in use and its relevant limits, and the CPU thread count.
     Info,
     /// Pictures of one set of a job: gnomonic plane, 3D trajectory, time plots (SVG and PNG).
@@ -119,6 +133,7 @@ pub(crate) fn run() -> i32 {
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Sets(a) => sets::run(a),
+        Command::Merge(a) => merge(a),
         Command::Info => info(),
         Command::Plot(a) => plot(a),
     };
@@ -151,6 +166,24 @@ fn plot(a: PlotArgs) -> Result<()> {
     for f in gnomon::plot::write_all(&fig, &a.out)? {
         println!("{}", f.display());
     }
+    Ok(())
+}
+
+fn merge(a: MergeArgs) -> Result<()> {
+    let named: Vec<(&str, Option<&PathBuf>)> = a
+        .parts
+        .iter()
+        .map(|p| ("a part", Some(p)))
+        .chain([("--out", Some(&a.out))])
+        .collect();
+    refuse_same_paths(&named)?;
+    let m = gnomon::sweep::merge(&a.parts, &a.out)?;
+    eprintln!(
+        "gnomon: {} rows of {} shards -> {}",
+        m.rows,
+        m.shards,
+        a.out.display()
+    );
     Ok(())
 }
 

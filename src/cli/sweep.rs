@@ -43,6 +43,14 @@ pub(super) struct GeneratorArgs {
     /// Unit of theta and phi in a via-point table.
     #[arg(long, default_value = "deg", value_parser = ["deg", "rad"])]
     pub(super) angles: String,
+    /// The arm, method (tangents, radial law, time law) and sample count from this job file,
+    /// instead of the method flags and the default arm; its sets are ignored (sweep a job's
+    /// own sets with --input JOB.json).
+    #[arg(long, conflicts_with = "input")]
+    pub(super) job: Option<PathBuf>,
+    /// The arm from this JSON file (the job file's `arm` object: lengths, masses, inertias).
+    #[arg(long, conflicts_with = "job")]
+    pub(super) arm: Option<PathBuf>,
     /// The method of generated sets and via-point tables (a job file brings its own).
     #[command(flatten)]
     pub(super) method: super::method::MethodArgs,
@@ -77,6 +85,13 @@ pub(super) struct SweepArgs {
     /// Sets per chunk (the unit of progress and of what an interruption keeps).
     #[arg(long, default_value_t = 16384)]
     chunk: usize,
+    /// No progress at all (no bar on a terminal, no progress lines in a log).
+    #[arg(long)]
+    quiet: bool,
+    /// When stderr is not a terminal (a Slurm or Ray log), a progress line at most this often
+    /// (seconds; at the end of a chunk).
+    #[arg(long, default_value_t = 10.0)]
+    progress_every: f64,
     /// Stop after N chunks as if interrupted (for tests of --resume).
     #[arg(long, hide = true)]
     stop_after_chunks: Option<usize>,
@@ -153,7 +168,12 @@ fn check_generator(a: &GeneratorArgs, tangents: &TangentsSpec) -> Result<()> {
 /// caller fills it in once it knows which evaluator runs). Input is read and checked here,
 /// before any device work, so bad input fails fast with exit 2.
 pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
-    let arm = Arm::default();
+    let method_job = g.job.as_deref().map(Job::read).transpose()?;
+    let arm = match (&method_job, &g.arm) {
+        (Some(job), _) => job.arm,
+        (None, Some(path)) => read_arm(path)?,
+        (None, None) => Arm::default(),
+    };
     let input = match &g.input {
         Some(path) if path.extension().and_then(|e| e.to_str()) == Some("json") => {
             Some(Err(Job::read(path)?))
@@ -170,7 +190,13 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
             message: "give --sets N (generated, with --seed) or --input FILE".into(),
         }));
     }
-    let (tangents, radial, time) = g.method.spec()?;
+    let (tangents, radial, time, samples) = match &method_job {
+        Some(job) => (job.tangents.clone(), job.radial, job.time, job.samples),
+        None => {
+            let (t, r, time) = g.method.spec()?;
+            (t, r, time, g.method.samples)
+        }
+    };
     if input.is_none() {
         check_generator(g, &tangents)?;
     }
@@ -194,7 +220,7 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
             tangents,
             radial,
             time,
-            samples: g.method.samples,
+            samples,
             shard,
             backend: String::new(),
         },
@@ -219,12 +245,17 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     let bar = ProgressBar::with_draw_target(
         Some(sweep.len()),
-        if std::io::stderr().is_terminal() {
+        if std::io::stderr().is_terminal() && !a.quiet {
             ProgressDrawTarget::stderr()
         } else {
             ProgressDrawTarget::hidden()
         },
     );
+    let log_lines = !std::io::stderr().is_terminal() && !a.quiet;
+    let total = sweep.len();
+    let started = std::time::Instant::now();
+    let mut last_line: Option<std::time::Instant> = None;
+    let mut first_done: Option<u64> = None;
     bar.set_style(
         ProgressStyle::with_template(
             "{elapsed_precise} [{bar:40}] {human_pos}/{human_len} sets  {rate} sets/s  ETA {eta}",
@@ -238,7 +269,18 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         )
         .progress_chars("=> "),
     );
-    let mut progress = |done: u64| bar.set_position(done);
+    let mut progress = |done: u64| {
+        bar.set_position(done);
+        let resumed = *first_done.get_or_insert(done);
+        let due = last_line.is_none_or(|t| t.elapsed().as_secs_f64() >= a.progress_every);
+        if log_lines && done > resumed && due {
+            last_line = Some(std::time::Instant::now());
+            eprintln!(
+                "{}",
+                progress_line(done, resumed, total, started.elapsed().as_secs_f64())
+            );
+        }
+    };
     let top = a.top.map(|k| sweep::TopK {
         by: a.by.clone(),
         k,
@@ -296,6 +338,41 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
             std::process::exit(130);
         }
     }
+}
+
+/// One line of progress for a log: sets done of the total, the rate of this run, the ETA.
+fn progress_line(done: u64, resumed: u64, total: u64, secs: f64) -> String {
+    let rate = (done - resumed) as f64 / secs.max(1e-9);
+    let left = total.saturating_sub(done) as f64 / rate.max(1e-9);
+    format!(
+        "gnomon: progress {done}/{total} sets ({:.1}%), {rate:.0} sets/s, ETA {}",
+        100.0 * done as f64 / total.max(1) as f64,
+        clock(left)
+    )
+}
+
+/// Seconds as `1h02m03s`, `2m03s` or `3s`.
+fn clock(secs: f64) -> String {
+    let s = secs.round() as u64;
+    match (s / 3600, s % 3600 / 60, s % 60) {
+        (0, 0, s) => format!("{s}s"),
+        (0, m, s) => format!("{m}m{s:02}s"),
+        (h, m, s) => format!("{h}h{m:02}m{s:02}s"),
+    }
+}
+
+/// An arm from a JSON file holding the job schema's `arm` object.
+fn read_arm(path: &std::path::Path) -> Result<Arm> {
+    let text = std::fs::read_to_string(path).map_err(|e| GnomonError::io(path, e))?;
+    let spec: gnomon::arm::ArmSpec = serde_json::from_str(&text).map_err(|e| {
+        GnomonError::Input(InputError::Job {
+            path: path.to_path_buf(),
+            message: format!("not an arm: {e}"),
+        })
+    })?;
+    let arm = Arm::from(spec);
+    arm.validate()?;
+    Ok(arm)
 }
 
 /// Parses `K/N` with `0 <= K < N`.

@@ -95,3 +95,70 @@ impl TableWriter for ParquetTable {
             .commit()
     }
 }
+
+/// The rows of a Parquet table with columns `names` (in that order), each as the strings a
+/// CSV table of the same rows holds (floats in their shortest round-trip form, a null float
+/// empty), batch by batch.
+pub(crate) fn read_rows(
+    path: &Path,
+    names: &[&str],
+) -> Result<Box<dyn Iterator<Item = Result<csv::StringRecord>>>> {
+    use arrow_array::{cast::AsArray, Array};
+    use arrow_schema::DataType;
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let file = std::fs::File::open(path).map_err(|e| GnomonError::io(path, e))?;
+    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
+        .and_then(ParquetRecordBatchReaderBuilder::build)
+        .map_err(|e| parquet_error(path, e))?;
+    let names: Vec<String> = names.iter().map(|s| (*s).to_string()).collect();
+    let path = path.to_path_buf();
+    let batches = reader.map(move |rb| -> Result<Vec<csv::StringRecord>> {
+        let rb = rb.map_err(|e| parquet_error(&path, e.into()))?;
+        let cols = names
+            .iter()
+            .map(|n| {
+                rb.column_by_name(n).cloned().ok_or_else(|| {
+                    GnomonError::from(crate::error::InputError::Job {
+                        path: path.clone(),
+                        message: format!("no `{n}` column: not a sweep summary"),
+                    })
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let mut buf = ryu::Buffer::new();
+        let mut rows = Vec::with_capacity(rb.num_rows());
+        for r in 0..rb.num_rows() {
+            let mut rec = csv::StringRecord::new();
+            for c in &cols {
+                match c.data_type() {
+                    DataType::UInt64 => {
+                        rec.push_field(
+                            &c.as_primitive::<arrow_array::types::UInt64Type>()
+                                .value(r)
+                                .to_string(),
+                        );
+                    }
+                    DataType::Float64 if c.is_null(r) => rec.push_field(""),
+                    DataType::Float64 => {
+                        let v = c.as_primitive::<arrow_array::types::Float64Type>().value(r);
+                        rec.push_field(buf.format(v));
+                    }
+                    DataType::Boolean => {
+                        rec.push_field(if c.as_boolean().value(r) {
+                            "true"
+                        } else {
+                            "false"
+                        });
+                    }
+                    _ => rec.push_field(c.as_string::<i32>().value(r)),
+                }
+            }
+            rows.push(rec);
+        }
+        Ok(rows)
+    });
+    Ok(Box::new(batches.flat_map(|b| match b {
+        Ok(rows) => rows.into_iter().map(Ok).collect::<Vec<_>>(),
+        Err(e) => vec![Err(e)],
+    })))
+}

@@ -10,11 +10,13 @@
 //! index (or its id from a via-point table), and every set's row depends only on the set, so
 //! the shards' rows, concatenated and ordered by `set`, equal a single run's row for row.
 
+mod merge;
 mod partial;
 mod rank;
 mod runner;
 
-pub use partial::partial_path;
+pub use merge::{merge, Merged};
+pub use partial::{first_difference, partial_path, sweep_identity_path};
 pub use rank::{Ranked, TopK};
 pub use runner::{run, Outcome, RunOptions};
 

@@ -18,6 +18,45 @@ pub fn partial_path(out: &Path) -> PathBuf {
     PathBuf::from(p)
 }
 
+/// `OUT.sweep.json`: the identity of the finished sweep whose rows are in `out` (what `gnomon
+/// merge` checks shards by).
+pub fn sweep_identity_path(out: &Path) -> PathBuf {
+    let mut p = out.as_os_str().to_owned();
+    p.push(".sweep.json");
+    PathBuf::from(p)
+}
+
+/// The first field (`source`, `arm`, `tangents`, ..., or a nested `arm.l2`) in which two
+/// sweep identities differ, named for an error message.
+pub fn first_difference(a: &str, b: &str) -> String {
+    fn walk(a: &serde_json::Value, b: &serde_json::Value, path: &str) -> Option<String> {
+        use serde_json::Value::Object;
+        match (a, b) {
+            (Object(x), Object(y)) => {
+                let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
+                keys.dedup();
+                keys.into_iter().find_map(|k| {
+                    let sub = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    match (x.get(k), y.get(k)) {
+                        (Some(u), Some(v)) => walk(u, v, &sub),
+                        _ => Some(sub),
+                    }
+                })
+            }
+            _ if a == b => None,
+            _ => Some(path.to_string()),
+        }
+    }
+    match (serde_json::from_str(a), serde_json::from_str(b)) {
+        (Ok(x), Ok(y)) => walk(&x, &y, "").map_or("identity".into(), |f| format!("`{f}`")),
+        _ => "identity file".into(),
+    }
+}
+
 pub(crate) fn identity_path(out: &Path) -> PathBuf {
     let mut p = out.as_os_str().to_owned();
     p.push(".partial.json");
@@ -99,7 +138,10 @@ pub(crate) fn recover(partial: &Path, sweep: &Sweep, schema: &[table::Column]) -
 /// Checks one summary row as read back from a partial file: the schema's column count, a known
 /// status, integers and booleans where the schema has them, and for an `ok` row every float
 /// present and finite (an invalid row's floats are empty).
-fn check_row(rec: &csv::StringRecord, schema: &[table::Column]) -> std::result::Result<(), String> {
+pub(crate) fn check_row(
+    rec: &csv::StringRecord,
+    schema: &[table::Column],
+) -> std::result::Result<(), String> {
     if rec.len() != schema.len() {
         return Err(format!(
             "{} fields, a summary row has {}",

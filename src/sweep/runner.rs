@@ -73,11 +73,13 @@ pub fn run(
         }
         let theirs = std::fs::read_to_string(&identity).map_err(io(&identity))?;
         if theirs != me {
+            let field = super::partial::first_difference(&theirs, &me);
             return Err(GnomonError::Input(InputError::Job {
                 path: partial.clone(),
-                message:
-                    "it belongs to a different sweep (source, method, shard or backend differ)"
-                        .into(),
+                message: format!(
+                    "it belongs to a different sweep: its {field} differs from this run's \
+                     (remove it to start over, or run the sweep it belongs to)"
+                ),
             }));
         }
         recover(&partial, sweep, &schema)?
@@ -137,7 +139,8 @@ pub fn run(
     }
     drop(file);
     let best = finish(&partial, out, &schema, top)?;
-    let _ = std::fs::remove_file(&identity);
+    // The identity stays beside the output (OUT.sweep.json): `gnomon merge` checks shards by it.
+    std::fs::rename(&identity, super::partial::sweep_identity_path(out)).map_err(io(&identity))?;
     Ok((
         Outcome::Complete {
             rows,

@@ -1,0 +1,199 @@
+//! Merging the outputs of a sharded sweep into one file ordered by set: the parts are checked
+//! to be the shards of one sweep (the same identity but for the shard, shard `K/N` each once,
+//! none missing), then streamed through a k-way merge on `set`, so memory stays bounded by one
+//! row a part and one output batch, whatever the row count.
+
+use super::partial::{check_row, first_difference, push_record, sweep_identity_path};
+use crate::error::{GnomonError, InputError, Result};
+use crate::io::table::{self, Batch, Column};
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+use std::path::{Path, PathBuf};
+
+/// What a merge wrote.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Merged {
+    /// Rows written (one per set of the sweep).
+    pub rows: u64,
+    /// Shards merged (N of `K/N`).
+    pub shards: u64,
+}
+
+fn bad(path: &Path, message: String) -> GnomonError {
+    InputError::Job {
+        path: path.to_path_buf(),
+        message,
+    }
+    .into()
+}
+
+/// A part's identity without its shard, and the shard.
+fn identity(part: &Path) -> Result<(serde_json::Value, (u64, u64))> {
+    let side = sweep_identity_path(part);
+    let text = std::fs::read_to_string(&side).map_err(|_| {
+        bad(
+            part,
+            format!(
+                "no {} beside it: not the output of a finished gnomon sweep",
+                side.display()
+            ),
+        )
+    })?;
+    let mut v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| bad(&side, format!("not a sweep identity: {e}")))?;
+    let shard = v
+        .get("shard")
+        .and_then(|s| Some((s.get(0)?.as_u64()?, s.get(1)?.as_u64()?)))
+        .ok_or_else(|| bad(&side, "no shard in the sweep identity".into()))?;
+    if let Some(o) = v.as_object_mut() {
+        o.remove("shard");
+    }
+    Ok((v, shard))
+}
+
+/// The number of sets of the sweep an identity describes.
+fn set_count(v: &serde_json::Value) -> Option<u64> {
+    let source = v.get("source")?;
+    source
+        .get("Generated")
+        .or_else(|| source.get("Sets"))?
+        .get("count")?
+        .as_u64()
+}
+
+/// Rows of one part, as the strings a CSV partial file holds (so every format reads alike).
+type Rows = Box<dyn Iterator<Item = Result<csv::StringRecord>>>;
+
+fn rows_of(part: &Path, schema: &[Column]) -> Result<Rows> {
+    let names: Vec<&str> = schema.iter().map(|c| c.name).collect();
+    match table::Format::of(part)? {
+        table::Format::Csv => {
+            let mut r = csv::Reader::from_path(part).map_err(|e| GnomonError::csv(part, e))?;
+            let header = r.headers().map_err(|e| GnomonError::csv(part, e))?.clone();
+            if header.iter().collect::<Vec<_>>() != names {
+                return Err(bad(part, "its columns are not a sweep summary's".into()));
+            }
+            let path = part.to_path_buf();
+            Ok(Box::new(r.into_records().map(move |rec| {
+                rec.map_err(|e| GnomonError::csv(&path, e))
+            })))
+        }
+        #[cfg(feature = "parquet")]
+        table::Format::Parquet => crate::io::parquet::read_rows(part, &names),
+        other => Err(bad(
+            part,
+            format!("{other:?} parts cannot be merged: write the shards as .csv or .parquet"),
+        )),
+    }
+}
+
+/// Merges the parts (the outputs of shards `0/N .. N-1/N` of one sweep, in any order) into
+/// `out` (any table format), ordered by set, and writes `OUT.sweep.json` for the whole sweep.
+pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
+    let first = parts
+        .first()
+        .ok_or_else(|| bad(out, "no parts given".into()))?;
+    table::Format::of(out)?;
+    let (base, (_, n)) = identity(first)?;
+    let mut seen: Vec<Option<&Path>> = vec![None; n as usize];
+    for part in parts {
+        let (v, (k, m)) = identity(part)?;
+        if v != base {
+            let field = first_difference(&v.to_string(), &base.to_string());
+            return Err(bad(
+                part,
+                format!(
+                    "not a shard of the same sweep as {}: its {field} differs",
+                    first.display()
+                ),
+            ));
+        }
+        if m != n || k >= n {
+            return Err(bad(
+                part,
+                format!("it is shard {k}/{m}, {} is shard of {n}", first.display()),
+            ));
+        }
+        if let Some(other) = seen[k as usize].replace(part) {
+            return Err(bad(
+                part,
+                format!("shard {k}/{n} twice (also {})", other.display()),
+            ));
+        }
+    }
+    if let Some(k) = seen.iter().position(Option::is_none) {
+        return Err(bad(
+            out,
+            format!("shard {k}/{n} is missing (give all {n} parts)"),
+        ));
+    }
+    let total =
+        set_count(&base).ok_or_else(|| bad(first, "no set count in its identity".into()))?;
+    let schema = table::summary_schema();
+    let mut readers: Vec<Rows> = parts
+        .iter()
+        .map(|p| rows_of(p, &schema))
+        .collect::<Result<_>>()?;
+    let next = |r: &mut Rows, part: &Path| -> Result<Option<(u64, csv::StringRecord)>> {
+        match r.next().transpose()? {
+            None => Ok(None),
+            Some(rec) => {
+                check_row(&rec, &schema).map_err(|m| bad(part, m))?;
+                let key = rec[0].parse().expect("checked by check_row");
+                Ok(Some((key, rec)))
+            }
+        }
+    };
+    let mut heads: Vec<Option<csv::StringRecord>> = vec![None; parts.len()];
+    let mut heap = BinaryHeap::new();
+    for (i, r) in readers.iter_mut().enumerate() {
+        if let Some((key, rec)) = next(r, &parts[i])? {
+            heap.push(Reverse((key, i)));
+            heads[i] = Some(rec);
+        }
+    }
+    let mut w = table::create(out, &schema)?;
+    let mut batch = Batch::new(&schema);
+    let (mut rows, mut last): (u64, Option<(u64, usize)>) = (0, None);
+    while let Some(Reverse((key, i))) = heap.pop() {
+        if let Some((prev, j)) = last {
+            if key <= prev {
+                return Err(bad(
+                    &parts[i],
+                    format!(
+                        "set {key} comes again (or out of order) after set {prev} of {}",
+                        parts[j].display()
+                    ),
+                ));
+            }
+        }
+        last = Some((key, i));
+        let rec = heads[i].take().expect("a head per heap entry");
+        push_record(&mut batch, &rec, &parts[i], rows as usize)?;
+        rows += 1;
+        if batch.rows() == 65_536 {
+            w.write(&batch)?;
+            batch = Batch::new(&schema);
+        }
+        if let Some((key, rec)) = next(&mut readers[i], &parts[i])? {
+            heap.push(Reverse((key, i)));
+            heads[i] = Some(rec);
+        }
+    }
+    if rows != total {
+        return Err(bad(
+            out,
+            format!("the parts hold {rows} rows, the sweep has {total} sets: a part is incomplete"),
+        ));
+    }
+    if batch.rows() > 0 {
+        w.write(&batch)?;
+    }
+    w.finish()?;
+    let mut whole = base;
+    whole["shard"] = serde_json::json!([0, 1]);
+    let side = sweep_identity_path(out);
+    std::fs::write(&side, serde_json::to_string_pretty(&whole).expect("JSON"))
+        .map_err(|e| GnomonError::io(&side, e))?;
+    Ok(Merged { rows, shards: n })
+}
