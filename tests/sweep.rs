@@ -143,7 +143,8 @@ fn parquet_and_npz_outputs_hold_the_same_rows() {
     for rb in reader {
         let rb = rb.unwrap();
         assert_eq!(rb.schema().field(0).name(), "set");
-        assert_eq!(rb.num_columns(), 23);
+        // The summary's 23 columns, then the via-point lists theta, phi, l.
+        assert_eq!(rb.num_columns(), 26);
         energy_pq.extend(
             rb.column_by_name("energy")
                 .unwrap()
@@ -741,9 +742,9 @@ fn merge_joins_the_shards_of_one_sweep_and_refuses_anything_else() {
     let d = dir.path();
     assert!(small_sweep(d, "all.csv", &[]).status.success());
     for (shard, out) in [("0/3", "a.csv"), ("1/3", "b.parquet"), ("2/3", "c.csv")] {
-        assert!(small_sweep(d, out, &["--shard", shard, "--chunk", "300"])
-            .status
-            .success());
+        // Points off in the Parquet part, as in the CSV ones (the identity records it).
+        let flags = ["--shard", shard, "--chunk", "300", "--no-points"];
+        assert!(small_sweep(d, out, &flags).status.success());
     }
     let p = |n: &str| d.join(n).to_str().unwrap().to_string();
     // Any order, mixed formats: the single run's file byte for byte, and its identity.
@@ -904,4 +905,86 @@ fn a_sweep_logs_progress_lines_when_stderr_is_not_a_terminal() {
         &["--chunk", "500", "--progress-every", "0", "--quiet"],
     );
     assert!(!stderr(&o).contains("progress"));
+}
+
+#[test]
+fn parquet_rows_carry_their_points_and_plot_draws_a_set_from_a_sweep() {
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(small_sweep(d, "s.parquet", &["--sets", "300"])
+        .status
+        .success());
+    let file = std::fs::File::open(d.join("s.parquet")).unwrap();
+    let batches: Vec<_> = ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .build()
+        .unwrap()
+        .map(Result::unwrap)
+        .collect();
+    let rb = &batches[0];
+    let theta = rb.column_by_name("theta").expect("a theta list column");
+    let theta = theta
+        .as_any()
+        .downcast_ref::<arrow_array::ListArray>()
+        .unwrap();
+    // Row 42's via-points are the ones `gnomon sets` gives for set 42.
+    let j = d.join("j.json");
+    let o = gnomon(&[
+        "sets",
+        "--sets",
+        "2000",
+        "--seed",
+        "3",
+        "--index",
+        "42",
+        "--out",
+        j.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let job: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let want: Vec<f64> = job["sets"][0]["theta"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let row = theta.value(42);
+    let got = row
+        .as_any()
+        .downcast_ref::<arrow_array::Float64Array>()
+        .unwrap();
+    assert_eq!(got.values().to_vec(), want);
+    // CSV rows have no points unless asked; NumPy outputs refuse them up front.
+    assert!(small_sweep(d, "s.csv", &["--sets", "300"]).status.success());
+    assert!(!rows(&d.join("s.csv"))[0].contains(';'));
+    let o = small_sweep(d, "s.npz", &["--sets", "300", "--points"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!d.join("s.npz").exists());
+    // plot --sweep draws a set straight from a sweep file (points or regenerated).
+    for file in ["s.parquet", "s.csv"] {
+        let out = d.join(format!("pics-{file}"));
+        let o = gnomon(&[
+            "plot",
+            "--sweep",
+            d.join(file).to_str().unwrap(),
+            "--set",
+            "42",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(out.join("time.svg").exists() && out.join("gnomonic.png").exists());
+    }
+    let o = gnomon(&[
+        "plot",
+        "--sweep",
+        d.join("s.csv").to_str().unwrap(),
+        "--set",
+        "300",
+        "--out",
+        d.join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
 }

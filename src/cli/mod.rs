@@ -70,9 +70,12 @@ enum Command {
 #[derive(Args)]
 struct PlotArgs {
     /// The job file (JSON).
+    #[arg(long, required_unless_present = "sweep", conflicts_with = "sweep")]
+    job: Option<PathBuf>,
+    /// A sweep's output instead (with its OUT.sweep.json): draws the set numbered --set.
     #[arg(long)]
-    job: PathBuf,
-    /// Which set of the job.
+    sweep: Option<PathBuf>,
+    /// Which set: its index in the job, or its number in the sweep.
     #[arg(long, default_value_t = 0)]
     set: usize,
     /// Directory for the pictures.
@@ -151,16 +154,24 @@ pub(crate) fn run() -> i32 {
 }
 
 fn plot(a: PlotArgs) -> Result<()> {
-    let job = Job::read(&a.job)?;
-    if a.set >= job.sets.len() {
-        return Err(GnomonError::Input(InputError::Job {
-            path: a.job.clone(),
-            message: format!("--set {}: the job has {} set(s)", a.set, job.sets.len()),
-        }));
-    }
-    let via = job.via_points(a.set)?;
-    let plan = Plan::single(&via, &job.rules(a.set)?, job.radial_law(), job.time_law())
-        .map_err(|e| e.in_set(a.set))?;
+    let (job, index) = match (&a.job, &a.sweep) {
+        (Some(path), _) => {
+            let job = Job::read(path)?;
+            if a.set >= job.sets.len() {
+                return Err(GnomonError::Input(InputError::Job {
+                    path: path.clone(),
+                    message: format!("--set {}: the job has {} set(s)", a.set, job.sets.len()),
+                }));
+            }
+            (job, a.set)
+        }
+        (None, Some(sweep)) => (gnomon::sweep::job_for_set(sweep, a.set as u64)?, 0),
+        (None, None) => unreachable!("clap requires --job or --sweep"),
+    };
+    let label = job.sets[index].id.map_or(index, |id| id as usize);
+    let via = job.via_points(index)?;
+    let plan = Plan::single(&via, &job.rules(index)?, job.radial_law(), job.time_law())
+        .map_err(|e| e.in_set(label))?;
     let samples = eval::samples(&plan, 0, &job.arm, job.samples.max(200))?;
     let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &job.arm);
     for f in gnomon::plot::write_all(&fig, &a.out)? {

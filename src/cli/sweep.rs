@@ -85,6 +85,12 @@ pub(super) struct SweepArgs {
     /// Sets per chunk (the unit of progress and of what an interruption keeps).
     #[arg(long, default_value_t = 16384)]
     chunk: usize,
+    /// Rows carry their via-points (`theta`, `phi`, `l` list columns; the default for .parquet).
+    #[arg(long, conflicts_with = "no_points")]
+    points: bool,
+    /// Rows without their via-points.
+    #[arg(long)]
+    no_points: bool,
     /// No progress at all (no bar on a terminal, no progress lines in a log).
     #[arg(long)]
     quiet: bool,
@@ -223,6 +229,7 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
             samples,
             shard,
             backend: String::new(),
+            points: false,
         },
     })
 }
@@ -238,6 +245,20 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     let evaluator = Evaluator::new(a.backend.into(), sweep.arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
     sweep.backend = if evaluator.is_gpu() { "gpu" } else { "cpu" }.into();
+    // Points on by default where the format has list columns (Parquet), off for CSV (where
+    // they are `;`-joined if asked for); NumPy tables cannot hold them.
+    let parquet = a.out.extension().and_then(|e| e.to_str()) == Some("parquet");
+    sweep.points = a.points || (parquet && !a.no_points);
+    let numpy = matches!(
+        a.out.extension().and_then(|e| e.to_str()),
+        Some("npz" | "npy")
+    );
+    if sweep.points && numpy {
+        return Err(GnomonError::Input(InputError::BadOption {
+            option: "points",
+            message: "NumPy tables cannot hold the via-point lists: use .parquet or .csv".into(),
+        }));
+    }
 
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();

@@ -42,6 +42,14 @@ pub fn write_csv_rows<W: Write>(csv: &mut csv::Writer<W>, batch: &Batch) -> csv:
                 Values::F64(v) => csv.write_field(buf.format(v[r]))?,
                 Values::Bool(v) => csv.write_field(if v[r] { "true" } else { "false" })?,
                 Values::Str(v) => csv.write_field(&v[r])?,
+                Values::F64List(v) => {
+                    let joined = v[r]
+                        .iter()
+                        .map(|&x| buf.format(x).to_string())
+                        .collect::<Vec<_>>()
+                        .join(";");
+                    csv.write_field(joined)?;
+                }
             }
         }
         csv.write_record(None::<&[u8]>)?;

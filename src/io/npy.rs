@@ -24,6 +24,7 @@ pub struct NpzTable {
 impl NpzTable {
     /// Starts the table at `path` (through temporary files).
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
+        refuse_lists(path, schema)?;
         let parent = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p,
             _ => Path::new("."),
@@ -55,6 +56,7 @@ impl TableWriter for NpzTable {
                 Values::F64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
                 Values::Bool(v) => v.iter().try_for_each(|x| w.write_all(&[*x as u8])),
                 Values::Str(v) => v.iter().try_for_each(|x| w.write_all(&[status_code(x)])),
+                Values::F64List(_) => unreachable!("refused by NpzTable::new"),
             };
             r.map_err(io_err(&self.path))?;
         }
@@ -128,6 +130,7 @@ fn write_npy<W: Write, R: Read>(
         Kind::F64 => column!(f64, 8, f64::from_le_bytes),
         Kind::Bool => column!(bool, 1, |b: [u8; 1]| b[0] != 0),
         Kind::Str => column!(u8, 1, |b: [u8; 1]| b[0]),
+        Kind::F64List => unreachable!("refused by NpzTable::new"),
     }
 }
 
@@ -153,12 +156,14 @@ fn npy_field(c: &Column) -> Option<(String, &'static str, usize)> {
         Kind::Bool => Some((c.name.to_string(), "|b1", 1)),
         Kind::Str if c.name == "message" => None,
         Kind::Str => Some((format!("{}_code", c.name), "|u1", 1)),
+        Kind::F64List => None, // refused by NpyTable::new
     }
 }
 
 impl NpyTable {
     /// Starts the table at `path` (through temporary files).
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
+        refuse_lists(path, schema)?;
         let mut descr = String::from("[");
         let mut layout = vec![];
         for (i, c) in schema.iter().enumerate() {
@@ -199,6 +204,7 @@ impl TableWriter for NpyTable {
                     Values::F64(v) => w.write_all(&v[r].to_le_bytes()),
                     Values::Bool(v) => w.write_all(&[v[r] as u8]),
                     Values::Str(v) => w.write_all(&[status_code(&v[r])]),
+                    Values::F64List(_) => unreachable!("refused by NpyTable::new"),
                 }
                 .map_err(&err)?;
             }
@@ -275,5 +281,20 @@ fn zip_err(path: &Path) -> impl Fn(zip::result::ZipError) -> GnomonError + '_ {
             source: std::sync::Arc::new(e),
         }
         .into()
+    }
+}
+
+/// NumPy tables hold fixed-size fields: list columns (via-points) are refused up front.
+fn refuse_lists(path: &Path, schema: &[Column]) -> Result<()> {
+    match schema.iter().find(|c| c.kind == Kind::F64List) {
+        Some(c) => Err(crate::error::InputError::Job {
+            path: path.to_path_buf(),
+            message: format!(
+                "column `{}` holds lists (the via-points), which .npy/.npz cannot: use .parquet or .csv, or leave the points out",
+                c.name
+            ),
+        }
+        .into()),
+        None => Ok(()),
     }
 }

@@ -25,6 +25,7 @@ fn arrow_schema(schema: &[Column]) -> Arc<arrow_schema::Schema> {
                     Kind::F64 => DataType::Float64,
                     Kind::Bool => DataType::Boolean,
                     Kind::Str => DataType::Utf8,
+                    Kind::F64List => DataType::new_list(DataType::Float64, true),
                 };
                 // Floats are nullable: an invalid set's figures are null, not 0.
                 Field::new(c.name, t, c.kind == Kind::F64)
@@ -77,6 +78,13 @@ impl TableWriter for ParquetTable {
                     )),
                     Values::Bool(v) => Arc::new(BooleanArray::from(v.clone())),
                     Values::Str(v) => Arc::new(StringArray::from(v.clone())),
+                    Values::F64List(v) => Arc::new(arrow_array::ListArray::from_iter_primitive::<
+                        arrow_array::types::Float64Type,
+                        _,
+                        _,
+                    >(
+                        v.iter().map(|l| Some(l.iter().map(|&x| Some(x)))),
+                    )),
                 }
             })
             .collect();
@@ -107,9 +115,22 @@ pub(crate) fn read_rows(
     use arrow_schema::DataType;
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     let file = std::fs::File::open(path).map_err(|e| GnomonError::io(path, e))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .and_then(ParquetRecordBatchReaderBuilder::build)
-        .map_err(|e| parquet_error(path, e))?;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| parquet_error(path, e))?;
+    let columns: Vec<&str> = builder
+        .schema()
+        .fields()
+        .iter()
+        .map(|f| f.name().as_str())
+        .collect();
+    if columns != names {
+        return Err(crate::error::InputError::Job {
+            path: path.to_path_buf(),
+            message: format!("its columns are not {}", names.join(", ")),
+        }
+        .into());
+    }
+    let reader = builder.build().map_err(|e| parquet_error(path, e))?;
     let names: Vec<String> = names.iter().map(|s| (*s).to_string()).collect();
     let path = path.to_path_buf();
     let batches = reader.map(move |rb| -> Result<Vec<csv::StringRecord>> {
@@ -149,6 +170,16 @@ pub(crate) fn read_rows(
                         } else {
                             "false"
                         });
+                    }
+                    DataType::List(_) => {
+                        let list = c.as_list::<i32>().value(r);
+                        let values = list.as_primitive::<arrow_array::types::Float64Type>();
+                        let joined: Vec<String> = values
+                            .values()
+                            .iter()
+                            .map(|&x| buf.format(x).to_string())
+                            .collect();
+                        rec.push_field(&joined.join(";"));
                     }
                     _ => rec.push_field(c.as_string::<i32>().value(r)),
                 }

@@ -26,6 +26,9 @@ pub enum Kind {
     Bool,
     /// Text.
     Str,
+    /// A list of floats per row (a set's via-points): list<float64> in Parquet, `;`-joined in
+    /// CSV; not representable in NumPy tables.
+    F64List,
 }
 
 /// A column: name and type.
@@ -48,6 +51,8 @@ pub enum Values {
     Bool(Vec<bool>),
     /// Text.
     Str(Vec<String>),
+    /// Lists of floats.
+    F64List(Vec<Vec<f64>>),
 }
 
 impl Values {
@@ -57,6 +62,7 @@ impl Values {
             Kind::F64 => Values::F64(vec![]),
             Kind::Bool => Values::Bool(vec![]),
             Kind::Str => Values::Str(vec![]),
+            Kind::F64List => Values::F64List(vec![]),
         }
     }
 
@@ -67,6 +73,7 @@ impl Values {
             Values::F64(v) => v.len(),
             Values::Bool(v) => v.len(),
             Values::Str(v) => v.len(),
+            Values::F64List(v) => v.len(),
         }
     }
 
@@ -123,6 +130,29 @@ pub fn summary_schema() -> Vec<Column> {
         kind: Kind::Str,
     });
     cols
+}
+
+/// The via-point columns a sweep's summary rows can carry: `theta`, `phi`, `l` (radians, m).
+pub const POINT_COLUMNS: [&str; 3] = ["theta", "phi", "l"];
+
+/// The summary table with the via-points of each set as list columns at the end.
+pub fn summary_schema_with_points() -> Vec<Column> {
+    let mut cols = summary_schema();
+    cols.extend(POINT_COLUMNS.iter().map(|&name| Column {
+        name,
+        kind: Kind::F64List,
+    }));
+    cols
+}
+
+/// Appends one row's via-points to the list columns of a [`summary_schema_with_points`] batch.
+pub fn push_points(batch: &mut Batch, points: [&[f64]; 3]) {
+    let n = batch.columns.len();
+    for (col, values) in batch.columns[n - 3..].iter_mut().zip(points) {
+        if let Values::F64List(v) = col {
+            v.push(values.to_vec());
+        }
+    }
 }
 
 /// The sample table: `set` and the columns of [`crate::contract::SAMPLE_COLUMNS`].

@@ -71,7 +71,10 @@ fn rows_of(part: &Path, schema: &[Column]) -> Result<Rows> {
             let mut r = csv::Reader::from_path(part).map_err(|e| GnomonError::csv(part, e))?;
             let header = r.headers().map_err(|e| GnomonError::csv(part, e))?.clone();
             if header.iter().collect::<Vec<_>>() != names {
-                return Err(bad(part, "its columns are not a sweep summary's".into()));
+                return Err(bad(
+                    part,
+                    "its columns are not those of the other parts (a sweep summary's, with or without points)".into(),
+                ));
             }
             let path = part.to_path_buf();
             Ok(Box::new(r.into_records().map(move |rec| {
@@ -129,7 +132,11 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
     }
     let total =
         set_count(&base).ok_or_else(|| bad(first, "no set count in its identity".into()))?;
-    let schema = table::summary_schema();
+    // The first part says whether rows carry their via-points; every part must agree.
+    let schema = [table::summary_schema(), table::summary_schema_with_points()]
+        .into_iter()
+        .find(|s| rows_of(first, s).is_ok())
+        .ok_or_else(|| bad(first, "its columns are not a sweep summary's".into()))?;
     let mut readers: Vec<Rows> = parts
         .iter()
         .map(|p| rows_of(p, &schema))
@@ -196,4 +203,73 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
     std::fs::write(&side, serde_json::to_string_pretty(&whole).expect("JSON"))
         .map_err(|e| GnomonError::io(&side, e))?;
     Ok(Merged { rows, shards: n })
+}
+
+/// A job (radians) that reproduces the row of set `set` in the sweep output `file`: the
+/// sweep's arm and method from `FILE.sweep.json`, the set's via-points from the row's point
+/// columns, or regenerated from the identity of a generated sweep.
+pub fn job_for_set(file: &Path, set: u64) -> Result<crate::io::job::Job> {
+    let side = sweep_identity_path(file);
+    let text = std::fs::read_to_string(&side).map_err(|_| {
+        bad(
+            file,
+            format!(
+                "no {} beside it: not the output of a finished gnomon sweep",
+                side.display()
+            ),
+        )
+    })?;
+    let identity: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| bad(&side, format!("not a sweep identity: {e}")))?;
+    let generated = identity["source"].get("Generated").is_some();
+    let mut method = identity.clone();
+    // A file's sets are in the identity only as a count and a digest: take them from the row.
+    if !generated {
+        method["source"] = serde_json::json!({"Sets": {"ids": [], "sets": []}});
+    }
+    let sweep: super::Sweep = serde_json::from_value(method)
+        .map_err(|e| bad(&side, format!("not a sweep identity: {e}")))?;
+    let with_points = table::summary_schema_with_points();
+    let points = rows_of(file, &with_points).ok();
+    if let Some(rows) = points {
+        for rec in rows {
+            let rec = rec?;
+            if rec[0].parse::<u64>().ok() != Some(set) {
+                continue;
+            }
+            let n = with_points.len();
+            let list = |k: usize| -> Result<Vec<f64>> {
+                rec[n - 3 + k]
+                    .split(';')
+                    .map(|x| {
+                        x.parse()
+                            .map_err(|_| bad(file, format!("set {set}: bad via-points")))
+                    })
+                    .collect()
+            };
+            let spec = crate::io::job::SetSpec {
+                theta: list(0)?,
+                phi: list(1)?,
+                l: list(2)?,
+                polar_tangents: None,
+                radial_tangents: None,
+                id: Some(set),
+            };
+            let mut job = sweep.job_of(&[])?;
+            job.sets = vec![spec];
+            return Ok(job);
+        }
+        return Err(bad(file, format!("no row for set {set}")));
+    }
+    if !generated {
+        return Err(bad(
+            file,
+            "its rows carry no via-points and its sets came from a file: sweep with --points"
+                .into(),
+        ));
+    }
+    let index = sweep
+        .index_of(set)
+        .ok_or_else(|| bad(file, format!("set {set} is not one of this sweep's sets")))?;
+    sweep.job_of(&[index])
 }

@@ -15,7 +15,7 @@ mod partial;
 mod rank;
 mod runner;
 
-pub use merge::{merge, Merged};
+pub use merge::{job_for_set, merge, Merged};
 pub use partial::{first_difference, partial_path, sweep_identity_path};
 pub use rank::{Ranked, TopK};
 pub use runner::{run, Outcome, RunOptions};
@@ -74,6 +74,9 @@ pub struct Sweep {
     pub shard: (u64, u64),
     /// "cpu" or "gpu": rows of the two differ in the last digits, so a resume must not mix them.
     pub backend: String,
+    /// Rows carry their via-points (list columns `theta`, `phi`, `l`, radians and m).
+    #[serde(default)]
+    pub points: bool,
 }
 
 impl Sweep {
@@ -287,6 +290,7 @@ impl Sweep {
             samples: job.samples,
             shard,
             backend: backend.to_string(),
+            points: false,
         }
     }
 }

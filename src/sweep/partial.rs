@@ -160,6 +160,7 @@ pub(crate) fn check_row(
             Kind::F64 if status == "ok" => field.parse::<f64>().is_ok_and(f64::is_finite),
             Kind::F64 => field.is_empty() || field.parse::<f64>().is_ok(),
             Kind::Str => true,
+            Kind::F64List => field.is_empty() || field.split(';').all(|x| x.parse::<f64>().is_ok()),
         };
         if !ok {
             return Err(format!(
@@ -192,6 +193,14 @@ pub(crate) fn push_record(
             Values::F64(v) => v.push(field.parse().map_err(|_| bad())?),
             Values::Bool(v) => v.push(field == "true"),
             Values::Str(v) => v.push(field.to_string()),
+            Values::F64List(v) => v.push(if field.is_empty() {
+                vec![]
+            } else {
+                field
+                    .split(';')
+                    .map(|x| x.parse().map_err(|_| bad()))
+                    .collect::<Result<_>>()?
+            }),
         }
     }
     Ok(())

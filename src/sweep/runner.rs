@@ -55,7 +55,11 @@ pub fn run(
     top: Option<&TopK>,
 ) -> Result<(Outcome, Vec<Ranked>)> {
     table::Format::of(out)?;
-    let schema = table::summary_schema();
+    let schema = if sweep.points {
+        table::summary_schema_with_points()
+    } else {
+        table::summary_schema()
+    };
     let header = schema.iter().map(|c| c.name).collect::<Vec<_>>().join(",");
     if let Some(top) = top {
         top.column(&schema, out)?;
@@ -121,6 +125,10 @@ pub fn run(
             let mut batch = Batch::new(&schema);
             for (&i, s) in ids.iter().zip(&sums) {
                 table::push_summary(&mut batch, sweep.id(i), s);
+                if sweep.points {
+                    let p = sweep.set_spec(i)?;
+                    table::push_points(&mut batch, [&p.theta, &p.phi, &p.l]);
+                }
             }
             // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
             let mut buf = csv::Writer::from_writer(Vec::new());
