@@ -32,7 +32,8 @@ import numpy as np
 from . import _gnomon
 from ._gnomon import GpuError, InputError
 
-__all__ = ["run", "Output", "Plan", "Evaluator", "InputError", "GpuError", "STATUS_NAMES"]
+__all__ = ["run", "Output", "Plan", "Evaluator", "sweep", "sweep_done", "merge", "SweepResult", "InputError",
+           "GpuError", "STATUS_NAMES"]
 __version__ = _gnomon.__version__
 
 #: Every status a summary row can have, in the order of their numeric codes in .npz/.npy files.
@@ -203,3 +204,68 @@ class Evaluator:
 
     def __repr__(self) -> str:
         return f"<gnomon.Evaluator: {self.describe()}>"
+
+
+class SweepResult:
+    """What `sweep` did: `complete` (False when interrupted), `rows` in the output or the
+    partial file, `resumed` of them kept from an earlier run, and the output `path`."""
+
+    __slots__ = ("complete", "rows", "resumed", "path")
+
+    def __init__(self, complete: bool, rows: int, resumed: int, path: str) -> None:
+        self.complete, self.rows, self.resumed, self.path = complete, rows, resumed, path
+
+    def __repr__(self) -> str:
+        state = "complete" if self.complete else "interrupted"
+        return f"<gnomon.SweepResult {state}: {self.rows} rows ({self.resumed} resumed) -> {self.path}>"
+
+
+def sweep(out: Union[str, "os.PathLike[str]"], sets: Optional[int] = None, seed: int = 1,
+          via: int = 8, theta_step: Sequence[float] = (20.0, 70.0), phi: Sequence[float] = (10.0, 60.0),
+          l: Optional[Sequence[float]] = None, closed: bool = False,
+          input: Optional[Union[str, "os.PathLike[str]"]] = None, angles: str = "deg",
+          arm: Optional[Mapping[str, Any]] = None, tangents: Union[str, Mapping[str, str]] = "pchip",
+          radial: str = "phi", time: Optional[Mapping[str, Any]] = None, samples: int = 1000,
+          backend: str = "auto", shard: Sequence[int] = (0, 1), resume: bool = False,
+          chunk: int = 16384, points: Optional[bool] = None, _stop_after_chunks: Optional[int] = None,
+          ) -> SweepResult:
+    """Runs (or, with `resume=True`, continues) a sweep into `out`, exactly as `gnomon sweep`
+    with the same settings: the same rows, the same `OUT.sweep.json` identity, so shards run
+    from Python and from the CLI merge together (`merge`). Generated sets: `sets`, `seed`,
+    `via`, `theta_step` and `phi` ranges in degrees, `l` in metres (default the arm's reach),
+    `closed`. Or `input`: a job (.json, its own arm and method) or a via-point table (.csv,
+    .parquet; `angles` its unit). `shard=(K, N)` takes the sets with index % N == K. A finished
+    chunk is durable: a killed run resumes from its partial file (`resume=True`)."""
+    if input is not None:
+        source = {"Input": os.fspath(input), "angles": angles}
+    elif sets is not None:
+        rad = lambda r: [float(np.radians(r[0])), float(np.radians(r[1]))]  # noqa: E731
+        source = {"Generated": {"count": int(sets), "seed": int(seed), "via_points": int(via),
+                                "theta_step": rad(theta_step), "phi": rad(phi),
+                                "l": None if l is None else [float(l[0]), float(l[1])],
+                                "closed": bool(closed)}}
+    else:
+        raise InputError("give sets=N (generated, with seed) or input=FILE")
+    method = {"tangents": dict(tangents) if isinstance(tangents, Mapping) else tangents,
+              "radial": radial, "samples": int(samples), "sets": [],
+              "time": dict(time) if time is not None else {"law": "constant-rate", "omega": 1.0}}
+    if arm is not None:
+        method["arm"] = dict(arm)
+    complete, rows, resumed = _gnomon.run_sweep(
+        os.fspath(out), json.dumps(source), json.dumps(method), backend,
+        (int(shard[0]), int(shard[1])), bool(resume), int(chunk), points, _stop_after_chunks)
+    return SweepResult(complete, rows, resumed, os.fspath(out))
+
+
+def sweep_done(out: Union[str, "os.PathLike[str]"]) -> bool:
+    """Whether `out` holds a finished sweep (the output and its `OUT.sweep.json` are there and
+    no partial file is left)."""
+    out = os.fspath(out)
+    return (os.path.exists(out) and os.path.exists(out + ".sweep.json")
+            and not os.path.exists(out + ".partial.csv"))
+
+
+def merge(parts: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"]) -> int:
+    """Merges the outputs of shards 0/N .. N-1/N of one sweep into `out`, ordered by set (the
+    same checks as `gnomon merge`); returns the rows written."""
+    return _gnomon.merge([os.fspath(p) for p in parts], os.fspath(out))

@@ -60,3 +60,35 @@ class Evaluator:
     def samples(
         self, plan: Plan, samples: int = 1000, sets: Optional[Sequence[int]] = None
     ) -> Columns: ...
+
+class SweepResult:
+    complete: bool
+    rows: int
+    resumed: int
+    path: str
+
+def sweep(
+    out: Union[str, "os.PathLike[str]"],
+    sets: Optional[int] = None,
+    seed: int = 1,
+    via: int = 8,
+    theta_step: Sequence[float] = (20.0, 70.0),
+    phi: Sequence[float] = (10.0, 60.0),
+    l: Optional[Sequence[float]] = None,
+    closed: bool = False,
+    input: Optional[Union[str, "os.PathLike[str]"]] = None,
+    angles: str = "deg",
+    arm: Optional[Mapping[str, Any]] = None,
+    tangents: Union[str, Mapping[str, str]] = "pchip",
+    radial: str = "phi",
+    time: Optional[Mapping[str, Any]] = None,
+    samples: int = 1000,
+    backend: str = "auto",
+    shard: Sequence[int] = (0, 1),
+    resume: bool = False,
+    chunk: int = 16384,
+    points: Optional[bool] = None,
+    _stop_after_chunks: Optional[int] = None,
+) -> SweepResult: ...
+def merge(parts: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"]) -> int: ...
+def sweep_done(out: Union[str, "os.PathLike[str]"]) -> bool: ...

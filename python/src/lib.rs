@@ -474,6 +474,119 @@ impl PyEvaluator {
     }
 }
 
+/// Runs (or resumes) a sweep into `out`, exactly as `gnomon sweep` with the same settings
+/// would (the same rows and identity, so CLI and Python shards merge together).
+/// `source_json`: `{"Generated": {...}}` (ranges in radians and metres) or `{"Input": path,
+/// "angles": "deg"|"rad"}`; `method_json`: a job object (arm, tangents, radial, time, samples;
+/// its sets ignored). Returns `(complete, rows, resumed)`.
+#[pyfunction]
+#[pyo3(signature = (out, source_json, method_json, backend, shard, resume, chunk, points, stop_after_chunks=None))]
+#[allow(clippy::too_many_arguments)]
+fn run_sweep(
+    py: Python<'_>,
+    out: std::path::PathBuf,
+    source_json: &str,
+    method_json: &str,
+    backend: &str,
+    shard: (u64, u64),
+    resume: bool,
+    chunk: usize,
+    points: Option<bool>,
+    stop_after_chunks: Option<usize>,
+) -> PyResult<(bool, u64, u64)> {
+    use gnomon::sweep::{Outcome, RunOptions, Source, Sweep};
+    use std::sync::atomic::{AtomicBool, Ordering};
+    if shard.1 == 0 || shard.0 >= shard.1 {
+        return Err(input_error(py, format!("shard {shard:?}: need 0 <= K < N")));
+    }
+    let method: Job =
+        serde_json::from_str(method_json).map_err(|e| input_error(py, format!("method: {e}")))?;
+    method.check_method().map_err(|e| to_py(py, e))?;
+    let source: serde_json::Value =
+        serde_json::from_str(source_json).map_err(|e| input_error(py, format!("source: {e}")))?;
+    let mut sweep = if let Some(path) = source.get("Input").and_then(|p| p.as_str()) {
+        let path = std::path::Path::new(path);
+        if path.extension().and_then(|e| e.to_str()) == Some("json") {
+            let job = Job::read(path).map_err(|e| to_py(py, e))?;
+            Sweep::from_job(&job, shard, "")
+        } else {
+            let radians = source.get("angles").and_then(|a| a.as_str()) == Some("rad");
+            let (ids, sets) =
+                gnomon::io::points::read_points(path, radians).map_err(|e| to_py(py, e))?;
+            Sweep {
+                source: Source::Sets { ids, sets },
+                ..Sweep::from_job(&method, shard, "")
+            }
+        }
+    } else {
+        let mut source = source;
+        // Like the CLI: l ranges over the arm's reach unless given.
+        if source["Generated"]["l"].is_null() {
+            let (lo, hi) = method.arm.reach();
+            source["Generated"]["l"] = serde_json::json!([lo, hi]);
+        }
+        let generated: Source =
+            serde_json::from_value(source).map_err(|e| input_error(py, format!("source: {e}")))?;
+        Sweep {
+            source: generated,
+            ..Sweep::from_job(&method, shard, "")
+        }
+    };
+    let choice = backend_choice(py, backend)?;
+    let arm = sweep.arm;
+    let evaluator = py
+        .detach(|| Evaluator::new(choice, arm))
+        .map_err(|e| to_py(py, e))?;
+    sweep.backend = if evaluator.is_gpu() { "gpu" } else { "cpu" }.into();
+    let parquet = out.extension().and_then(|e| e.to_str()) == Some("parquet");
+    sweep.points = points.unwrap_or(parquet);
+    // The sweep runs on its own thread; this one checks for signals, and a Ctrl-C stops the
+    // sweep after its chunk in hand (the partial file keeps every finished chunk).
+    let interrupted = AtomicBool::new(false);
+    let mut signal = None;
+    let outcome = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| {
+            let mut progress = |_: u64| {};
+            gnomon::sweep::run(
+                &sweep,
+                &evaluator,
+                &out,
+                RunOptions {
+                    resume,
+                    chunk,
+                    interrupted: &interrupted,
+                    progress: &mut progress,
+                    stop_after_chunks,
+                },
+                None,
+            )
+        });
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+            if let Err(e) = py.check_signals() {
+                interrupted.store(true, Ordering::SeqCst);
+                signal.get_or_insert(e);
+            }
+        }
+        worker.join().expect("the sweep thread does not panic")
+    });
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    match outcome.map_err(|e| to_py(py, e))?.0 {
+        Outcome::Complete { rows, resumed } => Ok((true, rows, resumed)),
+        Outcome::Interrupted { rows, .. } => Ok((false, rows, 0)),
+    }
+}
+
+/// Merges the outputs of a sharded sweep into `out` (see `gnomon merge`); returns the rows.
+#[pyfunction]
+fn merge(py: Python<'_>, parts: Vec<std::path::PathBuf>, out: std::path::PathBuf) -> PyResult<u64> {
+    py.detach(|| gnomon::sweep::merge(&parts, &out))
+        .map(|m| m.rows)
+        .map_err(|e| to_py(py, e))
+}
+
 /// The status names a summary's `status` column can hold, in the order of their codes.
 #[pyfunction]
 fn status_names() -> Vec<&'static str> {
@@ -489,6 +602,8 @@ fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEvaluator>()?;
     m.add_function(wrap_pyfunction!(run_job, m)?)?;
     m.add_function(wrap_pyfunction!(status_names, m)?)?;
+    m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

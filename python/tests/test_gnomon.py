@@ -310,3 +310,26 @@ def test_the_readme_example_runs():
     exec(compile(block, "README.md", "exec"), scope)
     assert scope["rows"]["t"].shape == (1, 1000)
     assert abs(scope["out"].summary["energy"][0] - 16.2387) < 1e-4
+
+
+@pytest.mark.skipif(not BIN.exists(), reason="the gnomon binary is not built")
+def test_a_python_sweep_equals_the_cli_sweep_and_merges_with_it(tmp_path):
+    cli_out, py_out = tmp_path / "cli.csv", tmp_path / "py.csv"
+    subprocess.run([str(BIN), "sweep", "--sets", "1500", "--seed", "9", "--samples", "100",
+                    "--tangents", "makima", "--backend", "cpu", "--out", str(cli_out)],
+                   check=True, capture_output=True)
+    r = gnomon.sweep(py_out, sets=1500, seed=9, samples=100, tangents="makima", backend="cpu")
+    assert r.complete and r.rows == 1500 and gnomon.sweep_done(py_out)
+    assert py_out.read_bytes() == cli_out.read_bytes()
+    assert (tmp_path / "py.csv.sweep.json").read_text() == (tmp_path / "cli.csv.sweep.json").read_text()
+    # Shard 0/2 from Python, 1/2 from the CLI: one sweep, merged to the single run.
+    gnomon.sweep(tmp_path / "a.csv", sets=1500, seed=9, samples=100, tangents="makima",
+                 backend="cpu", shard=(0, 2))
+    subprocess.run([str(BIN), "sweep", "--sets", "1500", "--seed", "9", "--samples", "100",
+                    "--tangents", "makima", "--backend", "cpu", "--shard", "1/2",
+                    "--out", str(tmp_path / "b.csv")], check=True, capture_output=True)
+    assert gnomon.merge([tmp_path / "b.csv", tmp_path / "a.csv"], tmp_path / "m.csv") == 1500
+    assert (tmp_path / "m.csv").read_bytes() == cli_out.read_bytes()
+    with pytest.raises(gnomon.InputError) as e:
+        gnomon.merge([tmp_path / "a.csv"], tmp_path / "x.csv")
+    assert "shard 1/2 is missing" in str(e.value)
