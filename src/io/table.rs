@@ -26,7 +26,7 @@ pub enum Kind {
     Bool,
     /// Text.
     Str,
-    /// A list of floats per row (a set's via-points): list<float64> in Parquet, `;`-joined in
+    /// A list of floats per row (a set's via-points): `list<float64>` in Parquet, `;`-joined in
     /// CSV; not representable in NumPy tables.
     F64List,
 }
