@@ -247,13 +247,8 @@ impl Arm {
         Ok(())
     }
 
-    /// The closed-form generalized forces of docs/model.md §7 at (q, q_d, q_dd), q = (theta, phi, l).
-    pub fn forces(&self, q: [f64; 3], qd: [f64; 3], qdd: [f64; 3]) -> Forces {
-        let (s, c) = q[1].sin_cos();
-        self.forces_sc(s, c, q[2], qd, qdd)
-    }
-
-    /// [`Arm::forces`] given `sin(phi)`, `cos(phi)` and l (the evaluator has them already);
+    /// The closed-form generalized forces of docs/model.md §7 given `sin(phi)`, `cos(phi)`, l
+    /// and the joint rates and accelerations (the evaluator has sin and cos already);
     /// for one sample or four.
     #[inline(always)]
     pub fn forces_sc<T: Real>(&self, s: T, c: T, l: T, qd: [T; 3], qdd: [T; 3]) -> [T; 3] {

@@ -333,3 +333,8 @@ def test_a_python_sweep_equals_the_cli_sweep_and_merges_with_it(tmp_path):
     with pytest.raises(gnomon.InputError) as e:
         gnomon.merge([tmp_path / "a.csv"], tmp_path / "x.csv")
     assert "shard 1/2 is missing" in str(e.value)
+
+
+def test_a_missing_file_is_an_os_error():
+    with pytest.raises(OSError):
+        gnomon.run("/nonexistent/job.json")
