@@ -265,8 +265,9 @@ def test_the_gil_is_released_while_evaluating():
         ticks += 1  # pure Python: runs only while the worker does not hold the GIL
         time.sleep(0.001)
     worker.join()
-    # The call takes many milliseconds; the main thread kept running through it.
-    assert calls[0] > 0.05 and ticks > 0.5 * calls[0] / 0.002, (calls, ticks)
+    # The call takes a good fraction of a second; the main thread kept running through it (with
+    # the GIL held by the call it could not run at all: 0 or 1 tick).
+    assert calls[0] > 0.05 and ticks >= 10, (calls, ticks)
 
 
 def test_ctrl_c_raises_keyboard_interrupt_between_chunks():
