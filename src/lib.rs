@@ -32,6 +32,12 @@
 //!    one packed table; invalid sets keep their place with their error.
 //! 3. [`Evaluator`] evaluates a plan on the CPU reference ([`eval`], all cores) or the GPU
 //!    ([`gpu`], WGSL in `shaders/`): dense [`Sample`]s for chosen sets, or one [`Summary`] per set.
+//! 4. [`Plan::trajectory`] gives one set as a [`Trajectory`]: duration, knots, the state at any
+//!    time, samples and summary on either backend.
+//!
+//! The CPU/GPU contract (sample columns, summary slots, the generated WGSL constants) is
+//! [`contract`]; errors come in layers ([`error::InputError`], [`error::GpuError`],
+//! [`error::OutputError`]) under [`GnomonError`]; [`sweep`] runs, resumes and merges sweeps.
 //!
 //! ```
 //! use gnomon::{Arm, BackendChoice, Evaluator, Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
