@@ -217,3 +217,35 @@ fn unwritable_output_is_a_clear_error() {
         "{err}"
     );
 }
+
+#[test]
+fn bench_prints_every_row_as_json() {
+    let o = gnomon(&[
+        "bench",
+        "--sets",
+        "20",
+        "--samples",
+        "50",
+        "--cpu-only",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is JSON");
+    let rows = rows.as_array().unwrap();
+    let paths: Vec<&str> = rows.iter().map(|r| r["path"].as_str().unwrap()).collect();
+    assert_eq!(
+        paths,
+        [
+            "cpu summary, 1 thread",
+            "cpu summary, all threads",
+            "cpu dense, all threads"
+        ]
+    );
+    for r in rows {
+        assert_eq!(
+            (r["sets"].as_u64(), r["samples"].as_u64()),
+            (Some(20), Some(50))
+        );
+        assert!(r["samples_per_s"].as_f64().unwrap() > 0.0 && r["backend"] == "cpu");
+    }
+}

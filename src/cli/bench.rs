@@ -32,6 +32,10 @@ pub(super) struct BenchArgs {
     /// (the default arm's forces; the job's time law and rules).
     #[arg(long)]
     job: Option<std::path::PathBuf>,
+    /// Print every row as JSON (an array of objects: path, sets, samples, samples/s end to end
+    /// and kernel-only, backend, adapter, driver, software) instead of the table.
+    #[arg(long)]
+    json: bool,
 }
 
 fn plan(sets: usize, via: usize, arm: &Arm) -> Plan {
@@ -59,14 +63,17 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
             ..GpuOptions::default()
         })?)
     };
-    println!("CPU threads: {}", rayon::current_num_threads());
-    if let Some(g) = &gpu {
-        println!("GPU: {} (workgroup {})", g.adapter(), g.workgroup_size());
+    if !a.json {
+        println!("CPU threads: {}", rayon::current_num_threads());
+        if let Some(g) = &gpu {
+            println!("GPU: {} (workgroup {})", g.adapter(), g.workgroup_size());
+        }
+        println!(
+            "{:<12} {:<28} {:>14} {:>14}",
+            "sets", "path", "end-to-end", "kernel-only"
+        );
     }
-    println!(
-        "{:<12} {:<28} {:>14} {:>14}",
-        "sets", "path", "end-to-end", "kernel-only"
-    );
+    let mut json_rows: Vec<serde_json::Value> = vec![];
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -92,7 +99,28 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
             ..a.clone()
         };
         let total = (sets * a.samples) as f64;
-        let row = |path: &str, secs: f64, kernel: Option<f64>| {
+        let mut row = |path: &str, secs: f64, kernel: Option<f64>| {
+            if a.json {
+                let on_gpu = path.starts_with("gpu");
+                let adapter = gpu
+                    .as_ref()
+                    .filter(|_| on_gpu)
+                    .map(gnomon::gpu::GpuEvaluator::adapter);
+                json_rows.push(serde_json::json!({
+                    "path": path,
+                    "sets": sets,
+                    "samples": a.samples,
+                    "samples_per_s": total / secs,
+                    "kernel_samples_per_s": kernel.map(|k| total / k),
+                    "backend": if on_gpu { "gpu" } else { "cpu" },
+                    "threads": if path.contains("1 thread") { 1 } else { rayon::current_num_threads() },
+                    "adapter": adapter.map(|d| d.name.clone()),
+                    "adapter_backend": adapter.map(|d| d.backend.clone()),
+                    "driver": adapter.map(|d| d.driver.clone()),
+                    "software": adapter.map(|d| d.software),
+                }));
+                return;
+            }
             println!(
                 "{:<12} {:<28} {:>14} {:>14}",
                 sets,
@@ -139,6 +167,12 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
             });
             row("gpu dense (readback to f64)", s, g.last_kernel_seconds());
         }
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&json_rows).expect("rows serialize")
+        );
     }
     Ok(())
 }

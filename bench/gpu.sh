@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# One short command that measures a real GPU: builds gnomon, runs `gnomon bench --json` (CPU
+# and GPU rows, dense and summary, end to end and kernel-only) on the adapter wgpu ranks first
+# (hardware before software), prints the rows, and exits non-zero when that adapter is a
+# software rasterizer (lavapipe, llvmpipe, WARP, SwiftShader) or there is none, so a figure
+# from a software adapter is never taken for a GPU's.
+#
+#   bash bench/gpu.sh [--sets 1000,100000] [--samples 1000]   (extra flags go to gnomon bench)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --locked --bin gnomon >&2
+out="$(./target/release/gnomon bench --json --no-single-thread "$@")"
+printf '%s\n' "$out"
+printf '%s' "$out" | python3 -c '
+import json, sys
+rows = [r for r in json.load(sys.stdin) if r["backend"] == "gpu"]
+if not rows:
+    sys.exit("bench/gpu.sh: no GPU rows: no adapter")
+soft = [r["adapter"] for r in rows if r["software"]]
+if soft:
+    sys.exit(f"bench/gpu.sh: the adapter is a software one ({soft[0]}): not a GPU measurement")
+r = rows[0]
+print("bench/gpu.sh: measured on %s (%s, %s)" % (r["adapter"], r["adapter_backend"], r["driver"]), file=sys.stderr)
+'
