@@ -102,10 +102,7 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
         let mut row = |path: &str, secs: f64, kernel: Option<f64>| {
             if a.json {
                 let on_gpu = path.starts_with("gpu");
-                let adapter = gpu
-                    .as_ref()
-                    .filter(|_| on_gpu)
-                    .map(gnomon::gpu::GpuEvaluator::adapter);
+                let adapter = gpu.as_ref().filter(|_| on_gpu).map(GpuEvaluator::adapter);
                 json_rows.push(serde_json::json!({
                     "path": path,
                     "sets": sets,
