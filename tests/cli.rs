@@ -249,3 +249,47 @@ fn bench_prints_every_row_as_json() {
         assert!(r["samples_per_s"].as_f64().unwrap() > 0.0 && r["backend"] == "cpu");
     }
 }
+
+#[test]
+fn dense_output_in_f32_is_the_f64_output_rounded() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(
+        dir.path(),
+        "j.json",
+        r#"{"samples": 300, "sets": [{"theta": [20, 60, 130, 170], "phi": [39, 51, 37, 38], "l": [1.0, 0.65, 0.9, 1.1]}]}"#,
+    );
+    let run = |name: &str, precision: &str| {
+        let out = dir.path().join(name);
+        let o = gnomon(&[
+            "eval",
+            "--job",
+            job.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--precision",
+            precision,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        out
+    };
+    let read = |p: &std::path::Path| -> Vec<Vec<String>> {
+        std::fs::read_to_string(p)
+            .unwrap()
+            .lines()
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect()
+    };
+    let (wide, narrow) = (read(&run("d64.csv", "f64")), read(&run("d32.csv", "f32")));
+    assert_eq!(wide[0], narrow[0]);
+    for (w, n) in wide[1..].iter().zip(&narrow[1..]) {
+        assert_eq!(w[0], n[0]);
+        for (a, b) in w[1..].iter().zip(&n[1..]) {
+            let want = a.parse::<f64>().unwrap() as f32;
+            assert_eq!(b.parse::<f32>().unwrap(), want, "{a} -> {b}");
+        }
+    }
+    // A .npy row is 8 + 25 x 4 bytes instead of 8 + 25 x 8 (plus the same header).
+    let size = |p: std::path::PathBuf| std::fs::metadata(p).unwrap().len();
+    let (s64, s32) = (size(run("d64.npy", "f64")), size(run("d32.npy", "f32")));
+    assert_eq!(s64 - s32, 300 * 25 * 4);
+}

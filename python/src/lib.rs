@@ -117,6 +117,7 @@ fn batch_to_dict<'py>(
             Values::F64(v) => dict.set_item(col.name, PyArray1::from_vec(py, v))?,
             Values::Bool(v) => dict.set_item(col.name, PyArray1::from_vec(py, v))?,
             Values::Str(v) => dict.set_item(col.name, PyList::new(py, v)?)?,
+            Values::F32(v) => dict.set_item(col.name, PyArray1::from_vec(py, v))?,
             Values::F64List(v) => {
                 let arrays: Vec<_> = v.into_iter().map(|l| PyArray1::from_vec(py, l)).collect();
                 dict.set_item(col.name, PyList::new(py, arrays)?)?;

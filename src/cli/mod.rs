@@ -114,6 +114,10 @@ struct EvalArgs {
     /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
     backend: BackendArg,
+    /// Precision of the per-sample output's floats: f64, or f32 (half the size; the GPU
+    /// computes in f32, so its samples lose nothing). Summaries stay f64.
+    #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
+    precision: String,
 }
 
 /// Runs the CLI and returns the exit code: 0 on success, 2 on bad input or a failed write.
@@ -249,7 +253,7 @@ fn paper(a: PaperArgs) -> Result<()> {
     // Samples stream to the file (bounded memory for any --samples); the summary comes from
     // the same samples.
     let summary = match &a.out {
-        Some(path) => write_dense(&evaluator, &plan, n, path)?.remove(0),
+        Some(path) => write_dense(&evaluator, &plan, n, path, false)?.remove(0),
         None => evaluator.summaries(&plan, n)?.remove(0),
     };
     report::via_points(&via);
@@ -291,9 +295,19 @@ const PLOT_SAMPLES: usize = 20_000;
 /// Streams the dense samples of every set of `plan` into `path` (by extension) and returns
 /// the summaries of the same samples. Memory is bounded whatever the sample count; on any
 /// error nothing is left at `path` (the temporary file is removed).
-fn write_dense(evaluator: &Evaluator, plan: &Plan, n: usize, path: &Path) -> Result<Vec<Summary>> {
+fn write_dense(
+    evaluator: &Evaluator,
+    plan: &Plan,
+    n: usize,
+    path: &Path,
+    f32_output: bool,
+) -> Result<Vec<Summary>> {
     let arm = *evaluator.arm();
-    let schema = table::sample_schema();
+    let schema = if f32_output {
+        table::sample_schema_f32()
+    } else {
+        table::sample_schema()
+    };
     let mut w = table::create(path, &schema)?;
     let mut batch = Batch::new(&schema);
     let mut sums = Vec::with_capacity(plan.len());
@@ -357,7 +371,7 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     eprintln!("gnomon: {}", evaluator.describe());
     let n = job.samples;
     let summaries = match &a.out {
-        Some(path) => write_dense(&evaluator, &plan, n, path)?,
+        Some(path) => write_dense(&evaluator, &plan, n, path, a.precision == "f32")?,
         None => evaluator.summaries(&plan, n)?,
     };
     if let Some(s) = summaries.iter().find(|s| s.status != eval::Status::Ok) {

@@ -42,6 +42,8 @@ pub fn write_csv_rows<W: Write>(csv: &mut csv::Writer<W>, batch: &Batch) -> csv:
                 Values::F64(v) => csv.write_field(buf.format(v[r]))?,
                 Values::Bool(v) => csv.write_field(if v[r] { "true" } else { "false" })?,
                 Values::Str(v) => csv.write_field(&v[r])?,
+                Values::F32(v) if v[r].is_nan() => csv.write_field("")?,
+                Values::F32(v) => csv.write_field(buf.format(v[r]))?,
                 Values::F64List(v) => {
                     let joined = v[r]
                         .iter()

@@ -56,6 +56,7 @@ impl TableWriter for NpzTable {
                 Values::F64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
                 Values::Bool(v) => v.iter().try_for_each(|x| w.write_all(&[*x as u8])),
                 Values::Str(v) => v.iter().try_for_each(|x| w.write_all(&[status_code(x)])),
+                Values::F32(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
                 Values::F64List(_) => unreachable!("refused by NpzTable::new"),
             };
             r.map_err(io_err(&self.path))?;
@@ -130,6 +131,7 @@ fn write_npy<W: Write, R: Read>(
         Kind::F64 => column!(f64, 8, f64::from_le_bytes),
         Kind::Bool => column!(bool, 1, |b: [u8; 1]| b[0] != 0),
         Kind::Str => column!(u8, 1, |b: [u8; 1]| b[0]),
+        Kind::F32 => column!(f32, 4, f32::from_le_bytes),
         Kind::F64List => unreachable!("refused by NpzTable::new"),
     }
 }
@@ -156,6 +158,7 @@ fn npy_field(c: &Column) -> Option<(String, &'static str, usize)> {
         Kind::Bool => Some((c.name.to_string(), "|b1", 1)),
         Kind::Str if c.name == "message" => None,
         Kind::Str => Some((format!("{}_code", c.name), "|u1", 1)),
+        Kind::F32 => Some((c.name.to_string(), "<f4", 4)),
         Kind::F64List => None, // refused by NpyTable::new
     }
 }
@@ -204,6 +207,7 @@ impl TableWriter for NpyTable {
                     Values::F64(v) => w.write_all(&v[r].to_le_bytes()),
                     Values::Bool(v) => w.write_all(&[v[r] as u8]),
                     Values::Str(v) => w.write_all(&[status_code(&v[r])]),
+                    Values::F32(v) => w.write_all(&v[r].to_le_bytes()),
                     Values::F64List(_) => unreachable!("refused by NpyTable::new"),
                 }
                 .map_err(&err)?;

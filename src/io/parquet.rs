@@ -25,10 +25,11 @@ fn arrow_schema(schema: &[Column]) -> Arc<arrow_schema::Schema> {
                     Kind::F64 => DataType::Float64,
                     Kind::Bool => DataType::Boolean,
                     Kind::Str => DataType::Utf8,
+                    Kind::F32 => DataType::Float32,
                     Kind::F64List => DataType::new_list(DataType::Float64, true),
                 };
                 // Floats are nullable: an invalid set's figures are null, not 0.
-                Field::new(c.name, t, c.kind == Kind::F64)
+                Field::new(c.name, t, matches!(c.kind, Kind::F64 | Kind::F32))
             })
             .collect::<Vec<_>>(),
     ))
@@ -78,6 +79,9 @@ impl TableWriter for ParquetTable {
                     )),
                     Values::Bool(v) => Arc::new(BooleanArray::from(v.clone())),
                     Values::Str(v) => Arc::new(StringArray::from(v.clone())),
+                    Values::F32(v) => Arc::new(arrow_array::Float32Array::from_iter(
+                        v.iter().map(|&x| (!x.is_nan()).then_some(x)),
+                    )),
                     Values::F64List(v) => Arc::new(arrow_array::ListArray::from_iter_primitive::<
                         arrow_array::types::Float64Type,
                         _,

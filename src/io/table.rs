@@ -26,6 +26,8 @@ pub enum Kind {
     Bool,
     /// Text.
     Str,
+    /// Single-precision floats (dense samples written with `--precision f32`).
+    F32,
     /// A list of floats per row (a set's via-points): `list<float64>` in Parquet, `;`-joined in
     /// CSV; not representable in NumPy tables.
     F64List,
@@ -51,6 +53,8 @@ pub enum Values {
     Bool(Vec<bool>),
     /// Text.
     Str(Vec<String>),
+    /// Single-precision floats.
+    F32(Vec<f32>),
     /// Lists of floats.
     F64List(Vec<Vec<f64>>),
 }
@@ -62,6 +66,7 @@ impl Values {
             Kind::F64 => Values::F64(vec![]),
             Kind::Bool => Values::Bool(vec![]),
             Kind::Str => Values::Str(vec![]),
+            Kind::F32 => Values::F32(vec![]),
             Kind::F64List => Values::F64List(vec![]),
         }
     }
@@ -73,6 +78,7 @@ impl Values {
             Values::F64(v) => v.len(),
             Values::Bool(v) => v.len(),
             Values::Str(v) => v.len(),
+            Values::F32(v) => v.len(),
             Values::F64List(v) => v.len(),
         }
     }
@@ -155,6 +161,15 @@ pub fn push_points(batch: &mut Batch, points: [&[f64]; 3]) {
     }
 }
 
+/// The sample table with its floats in f32 (half the size; the GPU computes in f32 anyway).
+pub fn sample_schema_f32() -> Vec<Column> {
+    let mut cols = sample_schema();
+    for c in &mut cols[1..] {
+        c.kind = Kind::F32;
+    }
+    cols
+}
+
 /// The sample table: `set` and the columns of [`crate::contract::SAMPLE_COLUMNS`].
 pub fn sample_schema() -> Vec<Column> {
     let set = Column {
@@ -199,12 +214,13 @@ pub fn push_samples(batch: &mut Batch, set: u64, rows: &[Sample]) {
     if let Values::U64(v) = &mut batch.columns[0] {
         v.extend(std::iter::repeat_n(set, rows.len()));
     }
+    let field = |r: &Sample, c: usize| bytemuck::cast_ref::<Sample, [f64; dense::COUNT]>(r)[c];
     for (c, col) in batch.columns[1..].iter_mut().enumerate() {
-        if let Values::F64(v) = col {
-            v.extend(
-                rows.iter()
-                    .map(|r| bytemuck::cast_ref::<Sample, [f64; dense::COUNT]>(r)[c]),
-            );
+        match col {
+            Values::F64(v) => v.extend(rows.iter().map(|r| field(r, c))),
+            // Rounded to the nearest f32 (the schema of `sample_schema_f32`).
+            Values::F32(v) => v.extend(rows.iter().map(|r| field(r, c) as f32)),
+            _ => {}
         }
     }
 }

@@ -160,6 +160,7 @@ pub(crate) fn check_row(
             Kind::F64 if status == "ok" => field.parse::<f64>().is_ok_and(f64::is_finite),
             Kind::F64 => field.is_empty() || field.parse::<f64>().is_ok(),
             Kind::Str => true,
+            Kind::F32 => field.is_empty() || field.parse::<f32>().is_ok(),
             Kind::F64List => field.is_empty() || field.split(';').all(|x| x.parse::<f64>().is_ok()),
         };
         if !ok {
@@ -193,6 +194,8 @@ pub(crate) fn push_record(
             Values::F64(v) => v.push(field.parse().map_err(|_| bad())?),
             Values::Bool(v) => v.push(field == "true"),
             Values::Str(v) => v.push(field.to_string()),
+            Values::F32(v) if field.is_empty() => v.push(f32::NAN),
+            Values::F32(v) => v.push(field.parse().map_err(|_| bad())?),
             Values::F64List(v) => v.push(if field.is_empty() {
                 vec![]
             } else {
