@@ -18,6 +18,7 @@ use pyo3::exceptions::{
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
 
 create_exception!(
     gnomon,
@@ -378,8 +379,18 @@ impl PyPlan {
         let mut plan = Plan::new();
         for start in (0..n).step_by(CHUNK_SETS * 4) {
             let end = (start + CHUNK_SETS * 4).min(n);
-            let part = py.detach(|| job.plan_of(start..end));
-            plan.append(part);
+            // Planned on all cores, 1,024 sets a piece, joined in order.
+            let pieces: Vec<Plan> = py.detach(|| {
+                (start..end)
+                    .step_by(1024)
+                    .collect::<Vec<_>>()
+                    .into_par_iter()
+                    .map(|s| job.plan_of(s..(s + 1024).min(end)))
+                    .collect()
+            });
+            for part in pieces {
+                plan.append(part);
+            }
             py.check_signals()?;
         }
         Ok(PyPlan { plan })
