@@ -542,6 +542,32 @@ impl GnomonError {
     }
 }
 
+/// Matches the variants about one set, binding their `set` field: `$some` for those, `$none`
+/// for the others (one list for [`InputError::set`] and [`InputError::in_set`]).
+macro_rules! with_set {
+    ($e:expr, $set:ident => $some:expr, $none:expr) => {{
+        use InputError::*;
+        match $e {
+            NonFinite { $set, .. }
+            | TooFewViaPoints { $set, .. }
+            | LengthMismatch { $set, .. }
+            | ThetaNotIncreasing { $set, .. }
+            | PhiOutOfRange { $set, .. }
+            | LengthNotPositive { $set, .. }
+            | PeriodicOnOpenSet { $set, .. }
+            | C2RuleUnderRadialPhi { $set, .. }
+            | TangentCount { $set, .. }
+            | TangentNotFinite { $set, .. }
+            | TangentsIgnored { $set, .. }
+            | SingularSpline { $set, .. }
+            | OutOfF32Range { $set, .. }
+            | DurationOutOfRange { $set, .. }
+            | NonFiniteResult { $set, .. } => $some,
+            _ => $none,
+        }
+    }};
+}
+
 impl InputError {
     /// Every status name an invalid set can have, in the order of their stable numeric codes
     /// (`.npz`/`.npy` status columns: 0 is `ok`, then these from 1). Names are appended, never
@@ -609,25 +635,9 @@ impl InputError {
 
     /// The set the error is about, if it is about one.
     pub fn set(&self) -> Option<usize> {
-        use InputError::*;
         match self {
-            NonFinite { set, .. }
-            | TooFewViaPoints { set, .. }
-            | LengthMismatch { set, .. }
-            | ThetaNotIncreasing { set, .. }
-            | PhiOutOfRange { set, .. }
-            | LengthNotPositive { set, .. }
-            | PeriodicOnOpenSet { set, .. }
-            | C2RuleUnderRadialPhi { set, .. }
-            | TangentCount { set, .. }
-            | TangentNotFinite { set, .. }
-            | TangentsIgnored { set, .. }
-            | SingularSpline { set, .. }
-            | OutOfF32Range { set, .. }
-            | DurationOutOfRange { set, .. }
-            | NonFiniteResult { set, .. }
-            | NoSuchSet { set, .. } => Some(*set),
-            _ => None,
+            InputError::NoSuchSet { set, .. } => Some(*set),
+            _ => with_set!(self, set => Some(*set), None),
         }
     }
 
@@ -646,25 +656,7 @@ impl InputError {
 
     /// The same error, labelled with the batch index `set` (for errors about one set).
     pub fn in_set(mut self, set_index: usize) -> Self {
-        use InputError::*;
-        match &mut self {
-            NonFinite { set, .. }
-            | TooFewViaPoints { set, .. }
-            | LengthMismatch { set, .. }
-            | ThetaNotIncreasing { set, .. }
-            | PhiOutOfRange { set, .. }
-            | LengthNotPositive { set, .. }
-            | PeriodicOnOpenSet { set, .. }
-            | C2RuleUnderRadialPhi { set, .. }
-            | TangentCount { set, .. }
-            | TangentNotFinite { set, .. }
-            | TangentsIgnored { set, .. }
-            | SingularSpline { set, .. }
-            | OutOfF32Range { set, .. }
-            | DurationOutOfRange { set, .. }
-            | NonFiniteResult { set, .. } => *set = set_index,
-            _ => {}
-        }
+        with_set!(&mut self, set => *set = set_index, ());
         self
     }
 }
