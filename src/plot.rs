@@ -313,3 +313,101 @@ fn time_panels<DB: DrawingBackend>(
     }
     Ok(())
 }
+
+/// One line of a [`line_chart`]: its label and its (x, y) points.
+pub type Series<'a> = (&'a str, Vec<(f64, f64)>);
+
+/// A log-log line chart of `series` (throughput curves and the like) as `stem.svg` and
+/// `stem.png`; returns the files written.
+pub fn line_chart(
+    stem: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series<'_>],
+) -> Result<Vec<PathBuf>> {
+    register_font();
+    let points = series.iter().flat_map(|(_, p)| p.iter());
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in points {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    if !(x0 > 0.0 && y0 > 0.0 && x1 >= x0 && y1 >= y0) {
+        return Err(OutputError::Plot {
+            path: stem.to_path_buf(),
+            message: "a log-log chart needs positive, finite points".into(),
+        }
+        .into());
+    }
+    let range = (x0, x1, y0, y1);
+    let mut files = vec![];
+    for ext in ["svg", "png"] {
+        let path = stem.with_extension(ext);
+        let labels = (title, x_label, y_label);
+        let result = if ext == "svg" {
+            draw_chart(
+                &SVGBackend::new(&path, (900, 600)).into_drawing_area(),
+                labels,
+                range,
+                series,
+            )
+        } else {
+            draw_chart(
+                &BitMapBackend::new(&path, (900, 600)).into_drawing_area(),
+                labels,
+                range,
+                series,
+            )
+        };
+        result.map_err(draw_err(&path))?;
+        files.push(path);
+    }
+    Ok(files)
+}
+
+/// The chart of [`line_chart`] on one backend.
+fn draw_chart<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    (title, x_label, y_label): (&str, &str, &str),
+    (x0, x1, y0, y1): (f64, f64, f64, f64),
+    series: &[Series<'_>],
+) -> std::result::Result<(), String> {
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(
+            (x0 / 1.5..x1 * 1.5).log_scale(),
+            (y0 / 1.5..y1 * 1.5).log_scale(),
+        )
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc(y_label)
+        .label_style(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (i, (label, pts)) in series.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+            .map_err(|e| e.to_string())?
+            .label(*label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(|e| e.to_string())?;
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerLeft)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    root.present().map_err(|e| e.to_string())
+}
