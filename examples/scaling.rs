@@ -62,7 +62,7 @@ fn main() -> gnomon::Result<()> {
             let all: Vec<usize> = (0..sets).collect();
             let summary = rate(n, || drop(eval::summaries(&p, &arm, samples)));
             let dense = rate(n, || {
-                drop(cpu.samples_for_each(&p, &all, samples, |_, _, _, _| {}))
+                drop(cpu.samples_for_each(&p, &all, samples, |_, _, _, _| {}));
             });
             points.push(Point {
                 curve,
@@ -86,10 +86,7 @@ fn main() -> gnomon::Result<()> {
                     rate: r,
                 });
             }
-            eprintln!(
-                "{curve}: x = {x}, {} sets x {samples} samples, {via} via-points",
-                sets
-            );
+            eprintln!("{curve}: x = {x}, {sets} sets x {samples} samples, {via} via-points");
         };
     let top_sets = if quick { 100_000 } else { 1_000_000 };
     let mut sets = 100;
