@@ -162,13 +162,7 @@ impl Evaluator {
                 if samples < 2 {
                     return Err(InputError::TooFewSamples { value: samples }.into());
                 }
-                if let Some(&set) = sets.iter().find(|&&s| s >= plan.len()) {
-                    return Err(InputError::NoSuchSet {
-                        set,
-                        sets: plan.len(),
-                    }
-                    .into());
-                }
+                plan.check_sets(sets)?;
                 Ok(sets
                     .par_iter()
                     .map(|&s| eval::summary(plan, s, &self.arm, samples))
@@ -194,6 +188,7 @@ impl Evaluator {
         samples: usize,
         out: &mut [Sample],
     ) -> Result<eval::SetOutcomes> {
+        plan.check_sets(sets)?;
         #[cfg(feature = "gpu")]
         if let Backend::Gpu(g) = &self.backend {
             return g.samples_into(plan, sets, &self.arm, samples, out);
@@ -228,6 +223,7 @@ impl Evaluator {
         samples: usize,
         mut f: impl FnMut(usize, usize, &[Sample], Result<()>),
     ) -> Result<()> {
+        plan.check_sets(sets)?;
         #[cfg(feature = "gpu")]
         if let Backend::Gpu(g) = &self.backend {
             return g.samples_for_each(plan, sets, &self.arm, samples, f);

@@ -195,6 +195,18 @@ impl Plan {
         self.headers.is_empty()
     }
 
+    /// `Ok` when every index of `sets` is a set of this plan, else the first that is not.
+    pub fn check_sets(&self, sets: &[usize]) -> Result<()> {
+        match sets.iter().find(|&&s| s >= self.len()) {
+            None => Ok(()),
+            Some(&set) => Err(InputError::NoSuchSet {
+                set,
+                sets: self.len(),
+            }
+            .into()),
+        }
+    }
+
     /// `None` for a valid set, else the error that stopped it.
     pub fn status(&self, set: usize) -> Option<&GnomonError> {
         self.status[set].as_ref()

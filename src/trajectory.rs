@@ -3,7 +3,7 @@
 //! SciPy's `PPoly` and Drake's `PiecewisePolynomial`.
 
 use crate::arm::Arm;
-use crate::error::{GnomonError, InputError, Result};
+use crate::error::{GnomonError, Result};
 use crate::eval::{self, Sample, Summary};
 use crate::evaluator::Evaluator;
 use crate::plan::Plan;
@@ -105,13 +105,7 @@ impl Plan {
     /// A view of set `set`: duration, knots, the state at any time, samples and summary on
     /// either backend. An error if the plan has no set `set`.
     pub fn trajectory(&self, set: usize) -> Result<Trajectory<'_>> {
-        if set >= self.len() {
-            return Err(InputError::NoSuchSet {
-                set,
-                sets: self.len(),
-            }
-            .into());
-        }
+        self.check_sets(&[set])?;
         Ok(Trajectory::new(self, set))
     }
 }

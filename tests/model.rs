@@ -771,6 +771,28 @@ fn misuse_of_the_evaluator_is_an_error_not_a_panic() {
             got: 7
         }))
     ));
+    // A set the plan does not have: an error naming it, from every dense and summary call.
+    let ev = gnomon::Evaluator::cpu(arm);
+    let no_such = |r: gnomon::Result<()>| {
+        matches!(
+            r,
+            Err(GnomonError::Input(InputError::NoSuchSet {
+                set: 5,
+                sets: 2
+            }))
+        )
+    };
+    let mut rows = vec![Sample::default(); 4];
+    assert!(no_such(
+        ev.samples_into(&plan, &[5], 4, &mut rows).map(drop)
+    ));
+    assert!(no_such(ev.samples_for_each(
+        &plan,
+        &[1, 5],
+        4,
+        |_, _, _, _| {}
+    )));
+    assert!(no_such(ev.summaries_of(&plan, &[5], 4).map(drop)));
 }
 
 #[test]

@@ -165,16 +165,7 @@ fn samples_dict<'py>(
             RsInputError::TooFewSamples { value: samples }.into(),
         ));
     }
-    if let Some(&set) = sets.iter().find(|&&s| s >= plan.len()) {
-        return Err(to_py(
-            py,
-            RsInputError::NoSuchSet {
-                set,
-                sets: plan.len(),
-            }
-            .into(),
-        ));
-    }
+    plan.check_sets(sets).map_err(|e| to_py(py, e))?;
     let total = sets.len().checked_mul(samples).ok_or_else(|| {
         to_py(
             py,
@@ -185,16 +176,10 @@ fn samples_dict<'py>(
         )
     })?;
     let mut set_col: Vec<u64> = Vec::new();
-    let mut cols: Vec<Vec<f64>> = Vec::new();
-    let reserve = |v: &mut Vec<f64>| v.try_reserve_exact(total);
-    if set_col.try_reserve_exact(total).is_err()
-        || (0..dense::COUNT).any(|_| {
-            let mut v = Vec::new();
-            let failed = reserve(&mut v).is_err();
-            cols.push(v);
-            failed
-        })
-    {
+    let mut cols: Vec<Vec<f64>> = (0..dense::COUNT).map(|_| Vec::new()).collect();
+    let reserved = set_col.try_reserve_exact(total).is_ok()
+        && cols.iter_mut().all(|c| c.try_reserve_exact(total).is_ok());
+    if !reserved {
         return Err(PyMemoryError::new_err(format!(
             "{total} samples of {} columns do not fit in memory",
             dense::COUNT + 1

@@ -157,13 +157,7 @@ impl GpuEvaluator {
         samples: usize,
     ) -> Result<Vec<Summary>> {
         check_samples(samples)?;
-        if let Some(&set) = sets.iter().find(|&&s| s >= plan.len()) {
-            return Err(InputError::NoSuchSet {
-                set,
-                sets: plan.len(),
-            }
-            .into());
-        }
+        plan.check_sets(sets)?;
         let block = self.summary_block();
         let blocks = samples.div_ceil(block);
         let part = size_of::<GpuPartial>();

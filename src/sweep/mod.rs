@@ -163,18 +163,24 @@ impl Sweep {
     /// A job (radians) with this sweep's arm and method and the sets at `indices`: `gnomon
     /// eval` of it reproduces their sweep rows (the CPU's bit for bit), under their keys.
     pub fn job_of(&self, indices: &[u64]) -> crate::Result<Job> {
-        Ok(Job {
+        let sets = indices
+            .iter()
+            .map(|&i| self.set_spec(i))
+            .collect::<crate::Result<_>>()?;
+        Ok(self.method_job(sets))
+    }
+
+    /// This sweep's arm and method as a job (radians) holding `sets`.
+    fn method_job(&self, sets: Vec<SetSpec>) -> Job {
+        Job {
             arm: self.arm,
             angles: crate::io::job::Angles::Rad,
             tangents: self.tangents.clone(),
             radial: self.radial,
             time: self.time,
             samples: self.samples,
-            sets: indices
-                .iter()
-                .map(|&i| self.set_spec(i))
-                .collect::<crate::Result<_>>()?,
-        })
+            sets,
+        }
     }
 
     fn generator(&self) -> Option<Generator> {
@@ -213,16 +219,8 @@ impl Sweep {
     }
 
     fn plan_serial(&self, indices: &[u64]) -> Plan {
-        // The method as a job with no sets: rule names, laws and the sets' own tangent data.
-        let job = |sets: Vec<SetSpec>| Job {
-            arm: self.arm,
-            angles: crate::io::job::Angles::Rad,
-            tangents: self.tangents.clone(),
-            radial: self.radial,
-            time: self.time,
-            samples: self.samples,
-            sets,
-        };
+        // The method as a job: rule names, laws and the sets' own tangent data.
+        let job = |sets: Vec<SetSpec>| self.method_job(sets);
         match &self.source {
             Source::Generated { .. } => {
                 let g = self.generator().expect("a generated source");
