@@ -6,7 +6,7 @@
 // (at most window / WG terms an invocation) however many samples a set has.
 
 override WG: u32 = 64u;
-// MAX_WG (the prelude): 17 floats x 128 = 8.7 KB of workgroup memory (16 KB is the floor).
+// MAX_WG (the prelude): 23 floats x 128 = 11.8 KB of workgroup memory (16 KB is the floor).
 
 // The accumulator: one f32 per slot of src/contract.rs (Sum: added; Max: maximum), the slot
 // constants SUM_* and MAX_* from the generated prelude (GpuPartial in src/gpu/layout.rs).
@@ -67,6 +67,12 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             maxs[MAX_L_MAX] = max(maxs[MAX_L_MAX], s.q.z);
             maxs[MAX_NEG_PHI_MIN] = max(maxs[MAX_NEG_PHI_MIN], -s.q.y);
             maxs[MAX_PHI_MAX] = max(maxs[MAX_PHI_MAX], s.q.y);
+            maxs[MAX_THETA_D] = max(maxs[MAX_THETA_D], abs(s.qd.x));
+            maxs[MAX_PHI_D] = max(maxs[MAX_PHI_D], abs(s.qd.y));
+            maxs[MAX_L_D] = max(maxs[MAX_L_D], abs(s.qd.z));
+            maxs[MAX_THETA_DD] = max(maxs[MAX_THETA_DD], abs(s.qdd.x));
+            maxs[MAX_PHI_DD] = max(maxs[MAX_PHI_DD], abs(s.qdd.y));
+            maxs[MAX_L_DD] = max(maxs[MAX_L_DD], abs(s.qdd.z));
         }
     }
     shared_sums[lid] = sums;

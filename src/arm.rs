@@ -1,6 +1,7 @@
 //! The R-R-P arm: geometry (docs/model.md §1) and the closed-form generalized forces (docs/model.md §7).
 
 use crate::error::{GnomonError, InputError, Result};
+use crate::limits::Limits;
 use crate::real::Real;
 use serde::{Deserialize, Serialize};
 
@@ -66,6 +67,13 @@ pub struct Arm {
     pub guide: Body,
     /// The slider (link 3).
     pub slider: Body,
+    /// Actuator limits (docs/model.md §11); none by default.
+    #[serde(default, skip_serializing_if = "is_unlimited")]
+    pub limits: Limits,
+}
+
+fn is_unlimited(l: &Limits) -> bool {
+    !l.any()
 }
 
 impl Default for Arm {
@@ -83,6 +91,7 @@ impl Default for Arm {
             column: Column { izz: column.izz },
             guide: Body::solid_cylinder(mg, rg, l2),
             slider: Body::solid_cylinder(ms, rs, l3),
+            limits: Limits::none(),
         }
     }
 }
@@ -158,6 +167,9 @@ pub struct ArmSpec {
     /// The slider (link 3).
     #[serde(default)]
     pub slider: BodySpec,
+    /// Actuator limits.
+    #[serde(default)]
+    pub limits: Limits,
 }
 
 impl From<ArmSpec> for Arm {
@@ -186,6 +198,7 @@ impl From<ArmSpec> for Arm {
             column: Column { izz: column.izz },
             guide: a.guide.resolve(mg, rg, l2),
             slider: a.slider.resolve(ms, rs, l3),
+            limits: a.limits,
         }
     }
 }
@@ -244,7 +257,7 @@ impl Arm {
         for (name, b) in [("guide", self.guide), ("slider", self.slider)] {
             check_inertia(name, b)?;
         }
-        Ok(())
+        self.limits.validate()
     }
 
     /// The closed-form generalized forces of docs/model.md §7 given `sin(phi)`, `cos(phi)`, l

@@ -176,6 +176,19 @@ slots! {
         NegPhiMin = ("MAX_NEG_PHI_MIN", "-min phi", f64::NEG_INFINITY),
         /// max phi.
         PhiMax = ("MAX_PHI_MAX", "max phi", f64::NEG_INFINITY),
+        /// max |theta_d| (rad/s): this and the five below are the joint peaks that the
+        /// limits are held to (docs/model.md §11).
+        ThetaD = ("MAX_THETA_D", "max |theta_d|", 0.0),
+        /// max |phi_d| (rad/s).
+        PhiD = ("MAX_PHI_D", "max |phi_d|", 0.0),
+        /// max |l_d| (m/s).
+        LD = ("MAX_L_D", "max |l_d|", 0.0),
+        /// max |theta_dd| (rad/s^2).
+        ThetaDd = ("MAX_THETA_DD", "max |theta_dd|", 0.0),
+        /// max |phi_dd| (rad/s^2).
+        PhiDd = ("MAX_PHI_DD", "max |phi_dd|", 0.0),
+        /// max |l_dd| (m/s^2).
+        LDd = ("MAX_L_DD", "max |l_dd|", 0.0),
     }
 }
 

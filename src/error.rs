@@ -318,6 +318,49 @@ pub enum InputError {
         /// The value given.
         value: f64,
     },
+    /// An actuator limit is zero, negative, not finite, or its list has the wrong length.
+    #[error("arm: limits.{name}[{joint}] = {} is invalid ({why})", num(*value))]
+    BadLimit {
+        /// Which list: `velocity`, `acceleration` or `force`.
+        name: &'static str,
+        /// The entry (0: theta / Q1, 1: phi / Q2, 2: l / Q3; the length for a wrong length).
+        joint: usize,
+        /// The value given (the list's length for a wrong length).
+        value: f64,
+        /// Why it is refused.
+        why: &'static str,
+    },
+    /// A via-times set lacks its times, or they are not `0 = t_0 < t_1 < ...`, one per via-point.
+    #[error("set {set}, via-point {index}: times: {why} (value {})", num(*value))]
+    BadTimes {
+        /// The set's index in the batch.
+        set: usize,
+        /// The via-point whose time is wrong (0 when the list is missing or of the wrong length).
+        index: usize,
+        /// The value given (the list's length for a wrong length, NaN when missing).
+        value: f64,
+        /// What is wrong.
+        why: &'static str,
+    },
+    /// The time-optimal law's parameters are out of range, or the arm has no velocity limit on theta.
+    #[error("time law time-optimal: {why}")]
+    BadTimeOptimal {
+        /// What is wrong.
+        why: String,
+    },
+    /// No timing of the path keeps the arm's limits (docs/model.md §12).
+    #[error(
+        "set {set}: infeasible: no timing keeps the limits at theta = {} rad ({} deg){}",
+        num(*theta), num(theta.to_degrees()), if *at_start { " (the start rate is too high)" } else { "" }
+    )]
+    Infeasible {
+        /// The set's index in the batch.
+        set: usize,
+        /// Where it failed (rad).
+        theta: f64,
+        /// Whether it is the given start rate that cannot be kept.
+        at_start: bool,
+    },
     /// Fewer than two samples per set were asked for.
     #[error("samples = {value}: at least 2 samples per set are needed (both ends are included)")]
     TooFewSamples {
@@ -562,6 +605,8 @@ macro_rules! with_set {
             | SingularSpline { $set, .. }
             | OutOfF32Range { $set, .. }
             | DurationOutOfRange { $set, .. }
+            | BadTimes { $set, .. }
+            | Infeasible { $set, .. }
             | NonFiniteResult { $set, .. } => $some,
             _ => $none,
         }
@@ -572,7 +617,7 @@ impl InputError {
     /// Every status name an invalid set can have, in the order of their stable numeric codes
     /// (`.npz`/`.npy` status columns: 0 is `ok`, then these from 1). Names are appended, never
     /// renumbered; `error` (code 13) stands for any error that has no name here.
-    pub const KINDS: [&'static str; 26] = [
+    pub const KINDS: [&'static str; 29] = [
         "non-finite-input",
         "too-few-via-points",
         "length-mismatch",
@@ -599,6 +644,9 @@ impl InputError {
         "bad-input-file",
         "buffer-size",
         "no-such-set",
+        "bad-limit",
+        "bad-times",
+        "infeasible",
     ];
 
     /// The status name of this error (one of [`InputError::KINDS`]).
@@ -630,6 +678,10 @@ impl InputError {
             Job { .. } | JobFile { .. } => "bad-input-file",
             BufferSize { .. } => "buffer-size",
             NoSuchSet { .. } => "no-such-set",
+            BadLimit { .. } => "bad-limit",
+            BadTimes { .. } => "bad-times",
+            BadTimeOptimal { .. } => "bad-time-law",
+            Infeasible { .. } => "infeasible",
         }
     }
 
@@ -649,7 +701,8 @@ impl InputError {
             | ThetaNotIncreasing { index, .. }
             | PhiOutOfRange { index, .. }
             | LengthNotPositive { index, .. }
-            | TangentNotFinite { index, .. } => Some(*index),
+            | TangentNotFinite { index, .. }
+            | BadTimes { index, .. } => Some(*index),
             _ => None,
         }
     }

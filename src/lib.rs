@@ -66,6 +66,7 @@ pub mod gpu;
 mod hermite;
 pub mod io;
 mod jet;
+pub mod limits;
 #[doc = include_str!("../docs/model.md")]
 pub mod model {}
 
@@ -80,6 +81,7 @@ mod real;
 pub mod sweep;
 pub mod tangent;
 pub mod time;
+pub mod topp;
 pub mod trajectory;
 pub mod via;
 
@@ -87,6 +89,7 @@ pub use arm::Arm;
 pub use error::{GnomonError, Result};
 pub use eval::{Sample, Summary};
 pub use evaluator::{Backend, BackendChoice, Evaluator};
+pub use limits::Limits;
 pub use plan::{Plan, RadialLaw, Rules};
 pub use tangent::TangentRule;
 pub use time::TimeLaw;

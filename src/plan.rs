@@ -7,10 +7,11 @@
 //! reduced on the CPU side (sin/cos of `theta_i`), so an f32 evaluator never subtracts large angles.
 //! The GPU path uploads the same table converted field by field to f32 (`gpu::layout`).
 
+use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Interpolant, Result};
 use crate::hermite::Cubic;
 use crate::tangent::{tangents, Secants, TangentRule};
-use crate::time::TimeLaw;
+use crate::time::{TimeLaw, TimePiece, Timing};
 use crate::via::ViaPoints;
 use bytemuck::{Pod, Zeroable};
 
@@ -54,12 +55,17 @@ pub struct SetHeader {
     pub first_segment: u32,
     /// 0 for a set whose input was invalid (see [`Plan::status`]).
     pub segment_count: u32,
-    /// [`crate::time::CONSTANT_RATE`] or [`crate::time::REST_TO_REST`].
+    /// [`crate::time::CONSTANT_RATE`], [`crate::time::REST_TO_REST`], [`crate::time::VIA_TIMES`]
+    /// or [`crate::time::TIME_OPTIMAL`].
     pub time_law: u32,
     /// Bit 0: closed set.
     pub flags: u32,
     /// Number of degenerate segments (l fell back to a function of theta).
     pub degenerate: u32,
+    /// Pieces of its tabulated theta(t) (0 for the formula laws; [`Plan::pieces_of`]).
+    pub piece_count: u32,
+    /// Index of its first piece in the plan's piece table.
+    pub first_piece: u32,
     /// Padding (0).
     pub _pad: u32,
     /// Projection plane distance L = max l_i (m).
@@ -165,6 +171,10 @@ pub struct Plan {
     pub headers: Vec<SetHeader>,
     /// Every set's segments, set after set.
     pub segments: Vec<Segment>,
+    /// Every tabulated set's theta(t) pieces, set after set.
+    pub pieces: Vec<TimePiece>,
+    /// The arm the time-optimal law plans for ([`Plan::with_arm`]).
+    arm: Option<Arm>,
     status: Vec<Option<GnomonError>>,
     /// Via-point count of each set (0 where its input was rejected before planning).
     via_counts: Vec<u32>,
@@ -176,6 +186,44 @@ impl Plan {
     /// An empty plan.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// An empty plan for `arm`, whose limits and masses the time-optimal law needs (the other
+    /// laws plan without an arm; evaluate with the same arm).
+    pub fn with_arm(arm: &Arm) -> Self {
+        Plan {
+            arm: Some(*arm),
+            ..Self::default()
+        }
+    }
+
+    /// The arm given to [`Plan::with_arm`].
+    pub fn arm(&self) -> Option<&Arm> {
+        self.arm.as_ref()
+    }
+
+    /// The theta(t) pieces of set `set` (empty for the formula laws).
+    pub fn pieces_of(&self, set: usize) -> &[TimePiece] {
+        let h = &self.headers[set];
+        let first = h.first_piece as usize;
+        &self.pieces[first..first + h.piece_count as usize]
+    }
+
+    /// How set `set`'s theta advances with time.
+    pub fn timing(&self, set: usize) -> Timing<'_> {
+        let h = &self.headers[set];
+        if h.piece_count > 0 {
+            Timing::Table {
+                pieces: self.pieces_of(set),
+                duration: h.duration,
+            }
+        } else {
+            Timing::Formula {
+                code: h.time_law,
+                span: h.span,
+                duration: h.duration,
+            }
+        }
     }
 
     /// Plans one set with one time law and radial law.
@@ -240,12 +288,15 @@ impl Plan {
     /// With it, a large batch can be planned in parallel pieces and joined.
     pub fn append(&mut self, other: Plan) {
         let base = self.segments.len() as u32;
+        let piece_base = self.pieces.len() as u32;
         self.headers
             .extend(other.headers.into_iter().map(|h| SetHeader {
                 first_segment: h.first_segment + base,
+                first_piece: h.first_piece + piece_base,
                 ..h
             }));
         self.segments.extend(other.segments);
+        self.pieces.extend(other.pieces);
         self.status.extend(other.status);
         self.via_counts.extend(other.via_counts);
         self.labels.extend(other.labels);
@@ -256,6 +307,7 @@ impl Plan {
         let index = self.len();
         self.headers.push(SetHeader {
             first_segment: self.segments.len() as u32,
+            first_piece: self.pieces.len() as u32,
             ..SetHeader::default()
         });
         self.status.push(Some(error.in_set(label)));
@@ -325,46 +377,58 @@ impl Plan {
         time: TimeLaw,
         plane: f64,
     ) -> usize {
-        let span = via.theta()[via.len() - 1] - via.theta()[0];
-        let duration = time.duration(span);
-        let built = time
-            .validate()
-            .and_then(|_| {
-                if (crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
-                    Ok(())
-                } else {
-                    Err(GnomonError::Input(InputError::DurationOutOfRange {
-                        set,
-                        duration,
-                    }))
-                }
-            })
-            .and_then(|_| Interpolants::with_plane(via, rules, law, plane));
-        let interp = match built {
+        let interp = match self
+            .check_time_law(set, via, time)
+            .and_then(|_| Interpolants::with_plane(via, rules, law, plane))
+        {
             Ok(i) => i,
             Err(e) => return self.push_invalid_as(set, e),
         };
-        let first = self.segments.len();
-        let degenerate = append_segments(&mut self.segments, via, &interp, law);
         let theta = via.theta();
+        let span = theta[via.len() - 1] - theta[0];
+        let mut segments = Vec::with_capacity(via.len() - 1);
+        let degenerate = append_segments(&mut segments, via, &interp, law);
         let (lo, hi) = via
             .l()
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), &l| (a.min(l), b.max(l)));
-        let header = SetHeader {
-            first_segment: first as u32,
+        let mut header = SetHeader {
+            first_segment: self.segments.len() as u32,
             segment_count: (via.len() - 1) as u32,
             time_law: time.code(),
             flags: if interp.closed { FLAG_CLOSED } else { 0 },
             degenerate,
+            piece_count: 0,
+            first_piece: self.pieces.len() as u32,
             _pad: 0,
             plane: interp.plane,
             theta0: theta[0],
             span,
-            duration,
+            duration: time.duration(span).unwrap_or(0.0),
             l_via_min: lo,
             l_via_max: hi,
         };
+        let pieces = match time {
+            TimeLaw::ViaTimes => via_time_pieces(via),
+            TimeLaw::TimeOptimal(o) => {
+                let arm = self.arm.as_ref().expect("checked by check_time_law");
+                match crate::topp::profile(&header, &segments, arm, &o) {
+                    Ok(p) => (p.pieces, p.duration),
+                    Err(e) => return self.push_invalid_as(set, e.in_set(set)),
+                }
+            }
+            TimeLaw::ConstantRate { .. } | TimeLaw::RestToRest { .. } => (vec![], header.duration),
+        };
+        let (pieces, duration) = pieces;
+        header.duration = duration;
+        header.piece_count = pieces.len() as u32;
+        let duration = header.duration;
+        if !(crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
+            let e = InputError::DurationOutOfRange { set, duration };
+            return self.push_invalid_as(set, e.into());
+        }
+        self.segments.extend(segments);
+        self.pieces.extend(pieces);
         let index = self.len();
         self.headers.push(header);
         self.status.push(None);
@@ -372,6 +436,59 @@ impl Plan {
         self.labels.push(set);
         index
     }
+
+    /// What a law needs besides the via-points: valid parameters, the set's times, an arm
+    /// with a velocity limit on theta.
+    fn check_time_law(&self, set: usize, via: &ViaPoints, time: TimeLaw) -> Result<()> {
+        time.validate()?;
+        match time {
+            TimeLaw::ViaTimes if via.times().is_none() => {
+                Err(GnomonError::Input(InputError::BadTimes {
+                    set,
+                    index: 0,
+                    value: f64::NAN,
+                    why: "the via-times law needs `times` in every set",
+                }))
+            }
+            TimeLaw::TimeOptimal(_) => match &self.arm {
+                None => Err(GnomonError::Input(InputError::BadTimeOptimal {
+                    why: "the plan has no arm to take the limits from (Plan::with_arm)".into(),
+                })),
+                Some(arm) if arm.limits.velocity[0].is_none() => {
+                    Err(GnomonError::Input(InputError::BadTimeOptimal {
+                        why: "the arm needs a velocity limit on theta (limits.velocity[0]): \
+                              without it the fastest timing is unbounded"
+                            .into(),
+                    }))
+                }
+                Some(_) => Ok(()),
+            },
+            _ => Ok(()),
+        }
+    }
+}
+
+/// theta(t) of the via-times law: the PCHIP interpolant through `(t_i, theta_i)`, one cubic
+/// piece per path segment (docs/model.md §12); and its duration.
+fn via_time_pieces(via: &ViaPoints) -> (Vec<TimePiece>, f64) {
+    let times = via.times().expect("checked by check_time_law");
+    let theta: Vec<f64> = via.theta().iter().map(|t| t - via.theta()[0]).collect();
+    let secants = Secants::new(times, &theta, 0.0);
+    let slopes = tangents(&TangentRule::Pchip, &secants, false, Interpolant::Polar)
+        .expect("pchip needs no data and accepts any increasing knots");
+    let pieces = (0..via.len() - 1)
+        .map(|i| {
+            let h = times[i + 1] - times[i];
+            let [c0, c1, c2, c3] =
+                Cubic::hermite(h, theta[i], theta[i + 1], slopes[i], slopes[i + 1]).0;
+            TimePiece {
+                t_start: times[i],
+                theta: [c0, c1 / h, c2 / (h * h), c3 / (h * h * h)],
+                segment: i as u32,
+            }
+        })
+        .collect();
+    (pieces, times[via.len() - 1])
 }
 
 /// Builds the Hermite segments of one set (docs/model.md §3, §4); returns the degenerate count.

@@ -53,10 +53,11 @@ impl<'a> Figure<'a> {
         arm: &'a Arm,
     ) -> Self {
         let h = &plan.headers[set];
+        let timing = plan.timing(set);
         let knot_times = via
             .theta()
             .iter()
-            .map(|t| crate::time::time_at_offset(h.time_law, h.span, h.duration, t - h.theta0))
+            .map(|t| timing.time_at_offset(t - h.theta0))
             .collect();
         Figure {
             via,

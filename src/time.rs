@@ -16,6 +16,138 @@ pub enum TimeLaw {
         /// T (s).
         duration: f64,
     },
+    /// theta(t) is the PCHIP interpolant through `(t_i, theta_i)`, the times the set carries
+    /// ([`crate::ViaPoints::with_times`]); duration `t_{n-1}` (docs/model.md §12).
+    ViaTimes,
+    /// The fastest timing that keeps the arm's limits (TOPP-RA, docs/model.md §12; [`crate::topp`]).
+    TimeOptimal(TimeOptimal),
+}
+
+/// Parameters of the time-optimal law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TimeOptimal {
+    /// Uniform intervals of the theta grid (every via-point's theta is added to them).
+    pub grid: usize,
+    /// theta_d at the start (rad/s, >= 0).
+    pub start_rate: f64,
+    /// theta_d at the end (rad/s, >= 0).
+    pub end_rate: f64,
+}
+
+impl Default for TimeOptimal {
+    fn default() -> Self {
+        TimeOptimal {
+            grid: DEFAULT_GRID,
+            start_rate: 0.0,
+            end_rate: 0.0,
+        }
+    }
+}
+
+/// The time-optimal law's default grid.
+pub const DEFAULT_GRID: usize = 1000;
+/// The largest grid accepted (the profile of one set is a few hundred bytes a grid point).
+pub const MAX_GRID: usize = 1 << 20;
+
+/// One piece of a tabulated theta(t) (the via-times and time-optimal laws): from `t_start`
+/// to the next piece's start, `theta - theta_0 = c0 + c1 tau + c2 tau^2 + c3 tau^3` with
+/// `tau = t - t_start`, on the path segment `segment` (pieces never straddle a knot).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TimePiece {
+    /// Start time (s).
+    pub t_start: f64,
+    /// `[c0, c1, c2, c3]` (rad, rad/s, rad/s^2, rad/s^3).
+    pub theta: [f64; 4],
+    /// The path segment it lies on (index within its set).
+    pub segment: u32,
+}
+
+impl TimePiece {
+    /// `theta - theta_0` and its time derivatives at `t`.
+    pub fn offset(&self, t: f64) -> Jet {
+        let tau = t - self.t_start;
+        let [c0, c1, c2, c3] = self.theta;
+        Jet::new(
+            c0 + tau * (c1 + tau * (c2 + tau * c3)),
+            c1 + tau * (2.0 * c2 + 3.0 * c3 * tau),
+            2.0 * c2 + 6.0 * c3 * tau,
+            6.0 * c3,
+        )
+    }
+}
+
+/// How one set's theta(t) is given: by a formula (constant rate, rest-to-rest) or by a table
+/// of pieces (via-times, time-optimal).
+#[derive(Clone, Copy, Debug)]
+pub enum Timing<'a> {
+    /// A law of [`theta_offset`]: its code, the theta span and the duration.
+    Formula {
+        /// [`CONSTANT_RATE`] or [`REST_TO_REST`].
+        code: u32,
+        /// theta_{n-1} - theta_0 (rad).
+        span: f64,
+        /// T (s).
+        duration: f64,
+    },
+    /// Pieces in time order, the first starting at 0.
+    Table {
+        /// The pieces.
+        pieces: &'a [TimePiece],
+        /// T (s), where the last piece reaches the end of the path.
+        duration: f64,
+    },
+}
+
+impl Timing<'_> {
+    /// `theta(t) - theta_0` as a jet.
+    pub fn offset(&self, t: f64) -> Jet {
+        match *self {
+            Timing::Formula {
+                code,
+                span,
+                duration,
+            } => theta_offset(code, span, duration, t),
+            Timing::Table { pieces, .. } => pieces[piece_at(pieces, t)].offset(t),
+        }
+    }
+
+    /// T (s).
+    pub fn duration(&self) -> f64 {
+        match *self {
+            Timing::Formula { duration, .. } | Timing::Table { duration, .. } => duration,
+        }
+    }
+
+    /// `theta(t_k) - theta_0` of sample `k` of `samples` (uniform in time, both ends): the
+    /// one expression every path uses to place a sample (docs/model.md §6, §10).
+    pub fn sample_offset(&self, k: usize, samples: usize) -> Jet {
+        self.offset(sample_time(k, samples, self.duration()))
+    }
+
+    /// The time at which `theta - theta_0` reaches `offset` (in `[0, span]`): every law is
+    /// monotone, so bisection finds it to the last bit.
+    pub fn time_at_offset(&self, offset: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0, self.duration());
+        for _ in 0..80 {
+            let mid = 0.5 * (lo + hi);
+            if self.offset(mid).v < offset {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+/// Index of the piece that holds time `t`: the last one starting at or before it (a time on a
+/// piece boundary takes the piece that starts there, so a sample on a knot takes the segment
+/// that starts there, as for the formula laws).
+pub fn piece_at(pieces: &[TimePiece], t: f64) -> usize {
+    pieces
+        .partition_point(|p| p.t_start <= t)
+        .clamp(1, pieces.len())
+        - 1
 }
 
 impl Default for TimeLaw {
@@ -34,6 +166,10 @@ pub const MAX_DURATION: f64 = 1e9;
 pub const CONSTANT_RATE: u32 = 0;
 /// [`SetHeader::time_law`](crate::plan::SetHeader) code of the rest-to-rest law.
 pub const REST_TO_REST: u32 = 1;
+/// Code of the via-times law (a table of pieces).
+pub const VIA_TIMES: u32 = 2;
+/// Code of the time-optimal law (a table of pieces).
+pub const TIME_OPTIMAL: u32 = 3;
 
 impl TimeLaw {
     /// Checks the law's parameter.
@@ -47,15 +183,18 @@ impl TimeLaw {
                     value: duration,
                 }))
             }
+            TimeLaw::TimeOptimal(o) => o.validate(),
             _ => Ok(()),
         }
     }
 
-    /// Duration of a trajectory whose theta spans `span` rad.
-    pub fn duration(&self, span: f64) -> f64 {
+    /// Duration of a trajectory whose theta spans `span` rad, for the formula laws (`None`
+    /// for the tabulated ones, whose duration comes from their table).
+    pub fn duration(&self, span: f64) -> Option<f64> {
         match *self {
-            TimeLaw::ConstantRate { omega } => span / omega,
-            TimeLaw::RestToRest { duration } => duration,
+            TimeLaw::ConstantRate { omega } => Some(span / omega),
+            TimeLaw::RestToRest { duration } => Some(duration),
+            TimeLaw::ViaTimes | TimeLaw::TimeOptimal(_) => None,
         }
     }
 
@@ -64,7 +203,35 @@ impl TimeLaw {
         match self {
             TimeLaw::ConstantRate { .. } => CONSTANT_RATE,
             TimeLaw::RestToRest { .. } => REST_TO_REST,
+            TimeLaw::ViaTimes => VIA_TIMES,
+            TimeLaw::TimeOptimal(_) => TIME_OPTIMAL,
         }
+    }
+
+    /// Its name in job files and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            TimeLaw::ConstantRate { .. } => "constant-rate",
+            TimeLaw::RestToRest { .. } => "rest-to-rest",
+            TimeLaw::ViaTimes => "via-times",
+            TimeLaw::TimeOptimal(_) => "time-optimal",
+        }
+    }
+}
+
+impl TimeOptimal {
+    /// Checks the grid and the rates.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |why: String| Err(GnomonError::Input(InputError::BadTimeOptimal { why }));
+        if !(1..=MAX_GRID).contains(&self.grid) {
+            return bad(format!("grid = {} must be in [1, {MAX_GRID}]", self.grid));
+        }
+        for (name, rate) in [("start_rate", self.start_rate), ("end_rate", self.end_rate)] {
+            if !(rate.is_finite() && rate >= 0.0) {
+                return bad(format!("{name} = {rate} rad/s must be finite and >= 0"));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -110,21 +277,6 @@ pub fn local_polynomial(code: u32, span: f64, u0: f64) -> [f64; 5] {
     } else {
         [span, 0.0, 0.0, 0.0, 0.0]
     }
-}
-
-/// The time at which `theta - theta_0` reaches `offset` (in `[0, span]`): both laws are
-/// monotone, so bisection on [`theta_offset`] finds it to the last bit.
-pub fn time_at_offset(code: u32, span: f64, duration: f64, offset: f64) -> f64 {
-    let (mut lo, mut hi) = (0.0, duration);
-    for _ in 0..80 {
-        let mid = 0.5 * (lo + hi);
-        if theta_offset(code, span, duration, mid).v < offset {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
 }
 
 /// Time of sample `k` of `samples` (both ends included), from the integer index (docs/model.md §10).

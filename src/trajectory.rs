@@ -7,7 +7,6 @@ use crate::error::{GnomonError, Result};
 use crate::eval::{self, Sample, Summary};
 use crate::evaluator::Evaluator;
 use crate::plan::Plan;
-use crate::time;
 
 /// A view of set `index` of a [`Plan`] ([`Plan::trajectory`]).
 #[derive(Clone, Copy, Debug)]
@@ -57,11 +56,12 @@ impl<'p> Trajectory<'p> {
         self.check()?;
         let h = &self.plan.headers[self.index];
         let segs = self.plan.segments_of(self.index);
+        let timing = self.plan.timing(self.index);
         let mut knots = vec![0.0];
         knots.extend(
             segs[1..]
                 .iter()
-                .map(|s| time::time_at_offset(h.time_law, h.span, h.duration, s.theta_start)),
+                .map(|s| timing.time_at_offset(s.theta_start)),
         );
         knots.push(h.duration);
         Ok(knots)

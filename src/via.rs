@@ -20,6 +20,8 @@ pub struct ViaPoints {
     theta: Vec<f64>,
     phi: Vec<f64>,
     l: Vec<f64>,
+    /// Times at the via-points for the via-times law (s), if given.
+    times: Option<Vec<f64>>,
 }
 
 impl ViaPoints {
@@ -75,7 +77,12 @@ impl ViaPoints {
                 }));
             }
         }
-        Ok(ViaPoints { theta, phi, l })
+        Ok(ViaPoints {
+            theta,
+            phi,
+            l,
+            times: None,
+        })
     }
 
     /// As [`ViaPoints::new`], with theta and phi in degrees.
@@ -146,6 +153,40 @@ impl ViaPoints {
     /// l_i (m).
     pub fn l(&self) -> &[f64] {
         &self.l
+    }
+
+    /// The same via-points with times `0 = t_0 < t_1 < ... < t_{n-1}` (s), one per via-point,
+    /// for the via-times law (docs/model.md §12).
+    pub fn with_times(mut self, times: Vec<f64>) -> Result<Self> {
+        let bad = |index: usize, value: f64, why: &'static str| {
+            Err(GnomonError::Input(InputError::BadTimes {
+                set: 0,
+                index,
+                value,
+                why,
+            }))
+        };
+        if times.len() != self.len() {
+            return bad(0, times.len() as f64, "one time per via-point is needed");
+        }
+        for (i, &t) in times.iter().enumerate() {
+            if !t.is_finite() {
+                return bad(i, t, "not finite");
+            }
+            if i == 0 && t != 0.0 {
+                return bad(0, t, "the first time must be 0");
+            }
+            if i > 0 && t <= times[i - 1] {
+                return bad(i, t, "times must be strictly increasing");
+            }
+        }
+        self.times = Some(times);
+        Ok(self)
+    }
+
+    /// The via-point times, if given.
+    pub fn times(&self) -> Option<&[f64]> {
+        self.times.as_deref()
     }
 
     /// Distance `L = max l_i` of the projection plane above the pivot.

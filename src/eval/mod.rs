@@ -13,7 +13,7 @@ use crate::hermite::Cubic;
 use crate::jet::Jet;
 use crate::plan::{Plan, Segment, SetHeader};
 use crate::real::Real;
-use crate::time::{sample_time, theta_offset};
+use crate::time::{sample_time, theta_offset, Timing};
 use rayon::prelude::*;
 use wide::f64x4;
 
@@ -115,7 +115,12 @@ pub struct Kin<T> {
 /// docs/model.md §4, §6, §7 on one segment, given `theta(t) - theta_0` as a jet.
 /// `shaders/common.wgsl` (`evaluate`) is the same, line by line, in f32.
 #[inline(always)]
-fn kinematics<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, offset: Jet<T>) -> Kin<T> {
+pub(crate) fn kinematics<T: Real>(
+    header: &SetHeader,
+    seg: &Segment,
+    arm: &Arm,
+    offset: Jet<T>,
+) -> Kin<T> {
     let c = T::splat;
     // Relative to the segment's knot: s = theta - theta_i, u = s / h.
     let s = Jet {
@@ -193,51 +198,114 @@ fn unpack(k: &Kin<f64x4>, t: [f64; 4], out: &mut [Sample]) {
 }
 
 /// Set `set` at any time `t` (in `[0, T]`; outside it the end segments are extrapolated);
-/// an invalid set gives its error.
+/// an invalid set gives its error. At a knot (or a piece boundary of a tabulated law) it takes
+/// what starts there, the right limit; [`at_left`] takes what ends there.
 pub fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Result<Sample> {
+    at_side(plan, set, arm, t, false)
+}
+
+/// As [`at`], with the piece and segment that end at `t` where accelerations and forces jump
+/// (the left limit).
+pub fn at_left(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Result<Sample> {
+    at_side(plan, set, arm, t, true)
+}
+
+fn at_side(plan: &Plan, set: usize, arm: &Arm, t: f64, left: bool) -> Result<Sample> {
     if let Some(e) = plan.status(set) {
         return Err(e.clone());
     }
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
-    let x = theta_offset(header.time_law, header.span, header.duration, t).v;
-    let mut row = [evaluate(header, &segments[locate(segments, x)], arm, t)];
+    // The last of `n` items whose start is before `t` (left) or at or before it (right).
+    let last = |n: usize, before: &dyn Fn(usize) -> bool| {
+        let (mut lo, mut hi) = (0, n);
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            if before(mid) {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        lo.clamp(1, n) - 1
+    };
+    let (offset, seg) = match plan.timing(set) {
+        Timing::Table { pieces, .. } => {
+            let p = last(pieces.len(), &|i| {
+                let s = pieces[i].t_start;
+                if left {
+                    s < t
+                } else {
+                    s <= t
+                }
+            });
+            (pieces[p].offset(t), pieces[p].segment as usize)
+        }
+        timing @ Timing::Formula { .. } => {
+            let o = timing.offset(t);
+            let seg = last(segments.len(), &|i| {
+                let s = segments[i].theta_start;
+                if left {
+                    s < o.v
+                } else {
+                    s <= o.v
+                }
+            });
+            (o, seg)
+        }
+    };
+    let mut row = [evaluate_offset(header, &segments[seg], arm, t, offset)];
     reject_non_finite(plan.label(set), &mut row, "sample")?;
     Ok(row[0])
 }
 
-/// `theta(t_k) - theta_0` of sample `k` of `samples`: the one expression every path uses to
-/// place a sample (docs/model.md §6, §10).
-pub fn sample_offset(header: &SetHeader, k: usize, samples: usize) -> Jet {
-    let t = sample_time(k, samples, header.duration);
-    theta_offset(header.time_law, header.span, header.duration, t)
-}
-
 /// For each segment, the first sample index whose theta offset is at or past the segment's
-/// knot (the right limit of docs/model.md §3). Sample `k` belongs to the last segment whose start is
-/// `<= k`. The CPU and GPU both take a sample's segment from this table, so they agree on it
-/// even for a sample that lands within rounding of a knot, where a and Q jump.
-pub fn segment_starts(
-    header: &SetHeader,
-    segments: &[Segment],
-    samples: usize,
-    out: &mut Vec<u32>,
-) {
+/// knot (the right limit of docs/model.md §3); for a tabulated law, the first sample at or
+/// past the start time of the segment's first piece (the same thing, decided in time, as the
+/// pieces decide it). Sample `k` belongs to the last segment whose start is `<= k`. The CPU
+/// and GPU both take a sample's segment from this table, so they agree on it even for a
+/// sample that lands within rounding of a knot, where a and Q jump.
+pub fn segment_starts(plan: &Plan, set: usize, samples: usize, out: &mut Vec<u32>) {
+    let segments = plan.segments_of(set);
+    let timing = plan.timing(set);
     out.clear();
     out.push(0);
-    for seg in &segments[1..] {
-        // Binary search on the monotone sample offsets: first k with offset >= theta_start.
-        let (mut lo, mut hi) = (0usize, samples);
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            if sample_offset(header, mid, samples).v >= seg.theta_start {
-                hi = mid;
-            } else {
-                lo = mid + 1;
+    match timing {
+        Timing::Formula { .. } => {
+            for seg in &segments[1..] {
+                out.push(first_sample(samples, |k| {
+                    timing.sample_offset(k, samples).v >= seg.theta_start
+                }));
             }
         }
-        out.push(lo as u32);
+        Timing::Table { pieces, duration } => {
+            let mut p = 0;
+            for j in 1..segments.len() as u32 {
+                while pieces[p].segment < j {
+                    p += 1;
+                }
+                let t0 = pieces[p].t_start;
+                out.push(first_sample(samples, |k| {
+                    sample_time(k, samples, duration) >= t0
+                }));
+            }
+        }
     }
+}
+
+/// The first sample index `k` in `0..samples` for which the monotone `reached(k)` holds
+/// (`samples` if none), by bisection.
+pub fn first_sample(samples: usize, reached: impl Fn(usize) -> bool) -> u32 {
+    let (mut lo, mut hi) = (0usize, samples);
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if reached(mid) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    lo as u32
 }
 
 /// Visits the `samples` uniform samples of set `set` in order: four at a time (`four(k0,
@@ -265,10 +333,11 @@ fn for_each_sample_in(
 ) {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
+    let timing = plan.timing(set);
     let mut starts = Vec::with_capacity(segments.len());
-    segment_starts(header, segments, samples, &mut starts);
+    segment_starts(plan, set, samples, &mut starts);
     let next_start = |seg: usize| starts.get(seg + 1).map_or(usize::MAX, |&k| k as usize);
-    let offset = |k: usize| sample_offset(header, k, samples);
+    let offset = |k: usize| timing.sample_offset(k, samples);
     let (mut seg, mut k) = (0, range.start);
     let end = range.end.min(samples);
     while k < end {

@@ -88,6 +88,18 @@ pub struct Summary {
     pub peak_power: f64,
     /// integral |Q . q_d| dt (J).
     pub energy: f64,
+    /// max |theta_d|, |phi_d|, |l_d| (rad/s, rad/s, m/s).
+    pub peak_rate: [f64; 3],
+    /// max |theta_dd|, |phi_dd|, |l_dd| (rad/s^2, rad/s^2, m/s^2).
+    pub peak_joint_accel: [f64; 3],
+    /// Every given limit kept at every sample (`limit_ratio <= 1`; true when the arm has no
+    /// limits, false for an invalid set).
+    pub within_limits: bool,
+    /// max over samples and given limits of |value| / limit (NaN without limits).
+    pub limit_ratio: f64,
+    /// The limit that attains `limit_ratio` (a name of [`crate::limits::LIMIT_NAMES`]; empty
+    /// without limits).
+    pub binding: &'static str,
 }
 
 impl Summary {
@@ -115,6 +127,11 @@ impl Summary {
             rms_force: [nan; 3],
             peak_power: nan,
             energy: nan,
+            peak_rate: [nan; 3],
+            peak_joint_accel: [nan; 3],
+            within_limits: false,
+            limit_ratio: nan,
+            binding: "",
         }
     }
 
@@ -136,8 +153,8 @@ impl Summary {
     }
 
     /// The fields by name, in the order of the summary outputs (after `set, status`).
-    pub fn fields(&self) -> [(&'static str, Value); 20] {
-        use Value::{Count, Flag, Real};
+    pub fn fields(&self) -> [(&'static str, Value); 29] {
+        use Value::{Count, Flag, Real, Text};
         [
             ("via_points", Count(self.via_points as u64)),
             ("closed", Flag(self.closed)),
@@ -162,6 +179,15 @@ impl Summary {
             ("rms_q3", Real(self.rms_force[2])),
             ("peak_power", Real(self.peak_power)),
             ("energy", Real(self.energy)),
+            ("peak_theta_d", Real(self.peak_rate[0])),
+            ("peak_phi_d", Real(self.peak_rate[1])),
+            ("peak_l_d", Real(self.peak_rate[2])),
+            ("peak_theta_dd", Real(self.peak_joint_accel[0])),
+            ("peak_phi_dd", Real(self.peak_joint_accel[1])),
+            ("peak_l_dd", Real(self.peak_joint_accel[2])),
+            ("within_limits", Flag(self.within_limits)),
+            ("limit_ratio", Real(self.limit_ratio)),
+            ("binding", Text(self.binding)),
         ]
     }
 }
@@ -175,6 +201,8 @@ pub enum Value {
     Flag(bool),
     /// A real number (NaN for missing).
     Real(f64),
+    /// A name from a fixed list (empty for none).
+    Text(&'static str),
 }
 
 /// Running peaks, extremes and weighted sums over a set's samples, one per slot of the
@@ -220,7 +248,7 @@ struct SlotValues<T> {
 /// The slot values of a sample (or four, in lanes), from its figures: one formula for both
 /// widths, each value stored under its slot's name.
 macro_rules! slot_values {
-    ($zero:expr, $w:expr, $q:expr, $qd:expr, $a:expr, $j:expr, $v:expr, $f:expr, $norm_sq:ident) => {{
+    ($zero:expr, $w:expr, $q:expr, $qd:expr, $qdd:expr, $a:expr, $j:expr, $v:expr, $f:expr, $norm_sq:ident) => {{
         let speed = $norm_sq($v).sqrt();
         let power = (($f[0] * $qd[0] + $f[1] * $qd[1]) + $f[2] * $qd[2]).abs();
         let (a2, j2) = ($norm_sq($a), $norm_sq($j));
@@ -245,6 +273,12 @@ macro_rules! slot_values {
         x.maxs[Max::LMax as usize] = $q[2];
         x.maxs[Max::NegPhiMin as usize] = -$q[1];
         x.maxs[Max::PhiMax as usize] = $q[1];
+        x.maxs[Max::ThetaD as usize] = $qd[0].abs();
+        x.maxs[Max::PhiD as usize] = $qd[1].abs();
+        x.maxs[Max::LD as usize] = $qd[2].abs();
+        x.maxs[Max::ThetaDd as usize] = $qdd[0].abs();
+        x.maxs[Max::PhiDd as usize] = $qdd[1].abs();
+        x.maxs[Max::LDd as usize] = $qdd[2].abs();
         x
     }};
 }
@@ -277,7 +311,7 @@ impl Accumulator {
     pub fn push(&mut self, s: &Sample, w: f64) {
         let i = self.count % 4;
         self.count += 1;
-        let x = slot_values!(0.0, w, s.q, s.qd, s.a, s.j, s.v, s.force, norm_sq);
+        let x = slot_values!(0.0, w, s.q, s.qd, s.qdd, s.a, s.j, s.v, s.force, norm_sq);
         for (acc, x) in self.sums.iter_mut().zip(x.sums) {
             acc[i] += x;
         }
@@ -295,7 +329,18 @@ impl Accumulator {
     pub(crate) fn push4(&mut self, k: &Kin<f64x4>, w: f64x4, t_last: f64) {
         debug_assert_eq!(self.count % 4, 0);
         self.count += 4;
-        let x = slot_values!(f64x4::ZERO, w, k.q, k.qd, k.a, k.j, k.v, k.force, norm_sq4);
+        let x = slot_values!(
+            f64x4::ZERO,
+            w,
+            k.q,
+            k.qd,
+            k.qdd,
+            k.a,
+            k.j,
+            k.v,
+            k.force,
+            norm_sq4
+        );
         for (acc, x) in self.sums.iter_mut().zip(x.sums) {
             *acc = (f64x4::from(*acc) + x).to_array();
         }
@@ -350,6 +395,13 @@ impl Accumulator {
         let l_max = l_hi.max(h.l_via_max);
         let (lo, hi) = arm.reach();
         let rms = |sq: f64| (sq / h.duration).sqrt();
+        let peak_rate = [Max::ThetaD, Max::PhiD, Max::LD].map(|c| self.max(c));
+        let peak_joint_accel = [Max::ThetaDd, Max::PhiDd, Max::LDd].map(|c| self.max(c));
+        let peak_force = [Max::Q1, Max::Q2, Max::Q3].map(|c| self.max(c));
+        let [r0, r1, r2] = peak_rate;
+        let [a0, a1, a2] = peak_joint_accel;
+        let [f0, f1, f2] = peak_force;
+        let verdict = arm.limits.verdict([r0, r1, r2, a0, a1, a2, f0, f1, f2]);
         Summary {
             status: Status::Ok,
             via_points: plan.via_count(set),
@@ -364,10 +416,15 @@ impl Accumulator {
             peak_speed: self.max(Max::Speed),
             peak_accel: self.max(Max::AccelSq).sqrt(),
             peak_jerk: self.max(Max::JerkSq).sqrt(),
-            peak_force: [Max::Q1, Max::Q2, Max::Q3].map(|c| self.max(c)),
+            peak_force,
             rms_force: force_sq.map(rms),
             peak_power: self.max(Max::Power),
             energy,
+            peak_rate,
+            peak_joint_accel,
+            within_limits: verdict.is_none_or(|(r, _)| r <= 1.0),
+            limit_ratio: verdict.map_or(f64::NAN, |(r, _)| r),
+            binding: verdict.map_or("", |(_, i)| crate::limits::LIMIT_NAMES[i]),
         }
     }
 }

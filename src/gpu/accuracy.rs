@@ -208,7 +208,9 @@ pub fn summary_tolerance(field: &str) -> f64 {
     match field {
         "duration" => 1e-6,
         "l_min" | "l_max" => 2e-6,
-        "peak_jerk" => 1e-4,
+        "peak_jerk" | "peak_theta_dd" | "peak_phi_dd" | "peak_l_dd" => 1e-4,
+        // The worst of the limited peaks over its limit: the widest of their tolerances.
+        "limit_ratio" => 1e-4,
         "peak_power" | "energy" => 5e-5,
         _ => 1e-5,
     }
@@ -220,6 +222,7 @@ pub fn summary_cancellation(field: &str, c: &Cancellation) -> f64 {
     let q = |i: usize| c.force[i];
     match field {
         "peak_accel" => c.accel,
+        "limit_ratio" => q(0).max(q(1)).max(q(2)),
         "peak_q1" | "rms_q1" => q(0),
         "peak_q2" | "rms_q2" => q(1),
         "peak_q3" | "rms_q3" => q(2),

@@ -7,8 +7,9 @@
 use crate::arm::Arm;
 use crate::contract::{MAX_SLOTS, SUM_SLOTS};
 use crate::eval;
-use crate::plan::{Segment, SetHeader};
+use crate::plan::{Plan, Segment, SetHeader};
 use crate::time;
+use crate::time::Timing;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec4;
 
@@ -90,12 +91,12 @@ pub(crate) struct GpuPartial {
 }
 
 impl GpuSet {
-    /// The set's segments start at `first_segment` of the chunk's own segment table.
-    pub(crate) fn new(h: &SetHeader, valid: bool, first_segment: u32) -> Self {
+    /// The set's `count` f32 segments start at `first_segment` of the chunk's own table.
+    pub(crate) fn new(h: &SetHeader, valid: bool, first_segment: u32, count: u32) -> Self {
         GpuSet {
             first_segment,
-            segment_count: h.segment_count,
-            valid: (valid && h.segment_count > 0) as u32,
+            segment_count: count,
+            valid: (valid && count > 0) as u32,
             plane: h.plane as f32,
             duration: h.duration as f32,
         }
@@ -103,14 +104,83 @@ impl GpuSet {
 }
 
 impl GpuSegment {
-    /// Segment `seg` of a set with header `h`, whose first sample (of `samples`) is `first`.
-    pub(crate) fn new(h: &SetHeader, seg: &Segment, first: u32, samples: usize) -> Self {
+    /// The f32 segments of set `set` for a call of `samples` samples: one per path segment
+    /// for a formula law, one per piece for a tabulated law (each piece carrying its segment's
+    /// path), every one with the time law as a polynomial local to its first sample.
+    pub(crate) fn of_set(
+        plan: &Plan,
+        set: usize,
+        samples: usize,
+        starts: &mut Vec<u32>,
+    ) -> Vec<Self> {
+        let h = &plan.headers[set];
+        let segs = plan.segments_of(set);
+        match plan.timing(set) {
+            timing @ Timing::Formula {
+                code,
+                span,
+                duration,
+            } => {
+                eval::segment_starts(plan, set, samples, starts);
+                segs.iter()
+                    .zip(starts.iter())
+                    .map(|(g, &first)| {
+                        // time::local_polynomial around the segment's first sample, in f64.
+                        let k = first as usize;
+                        let c0 = timing.sample_offset(k, samples).v - g.theta_start;
+                        let u0 = time::sample_time(k, samples, duration) / duration;
+                        let [c1, c2, c3, c4, c5] = time::local_polynomial(code, span, u0);
+                        GpuSegment::path(h, g).with_time(first, [c0, c1, c2, c3, c4, c5])
+                    })
+                    .collect()
+            }
+            Timing::Table { pieces, duration } => {
+                let paths: Vec<GpuSegment> = segs.iter().map(|g| GpuSegment::path(h, g)).collect();
+                pieces
+                    .iter()
+                    .enumerate()
+                    .map(|(p, piece)| {
+                        let first = if p == 0 {
+                            0
+                        } else {
+                            eval::first_sample(samples, |k| {
+                                time::sample_time(k, samples, duration) >= piece.t_start
+                            })
+                        };
+                        // The piece's cubic in d = (k - first) / (S - 1) around its first
+                        // sample (t = t_first + T d): the Taylor coefficients there, in f64.
+                        let t0 = time::sample_time(first as usize, samples, duration);
+                        let jet = piece.offset(t0);
+                        let big_t = duration;
+                        let coeffs = [
+                            jet.v - segs[piece.segment as usize].theta_start,
+                            big_t * jet.d1,
+                            big_t * big_t * jet.d2 / 2.0,
+                            big_t * big_t * big_t * jet.d3 / 6.0,
+                            0.0,
+                            0.0,
+                        ];
+                        paths[piece.segment as usize].with_time(first, coeffs)
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    /// The time law's local polynomial `[c0 .. c5]` from sample `first` on.
+    fn with_time(self, first: u32, c: [f64; 6]) -> Self {
         let f = |a: [f64; 4]| Vec4::from_array(a.map(|x| x as f32));
-        // Time law around the segment's first sample, in f64 here (time::local_polynomial).
-        let k = first as usize;
-        let c0 = eval::sample_offset(h, k, samples).v - seg.theta_start;
-        let u0 = time::sample_time(k, samples, h.duration) / h.duration;
-        let [c1, c2, c3, c4, c5] = time::local_polynomial(h.time_law, h.span, u0);
+        GpuSegment {
+            first_sample: first,
+            time_lo: f([c[0], c[1], c[2], c[3]]),
+            time_hi: f([c[4], c[5], self.time_hi.z as f64, self.time_hi.w as f64]),
+            ..self
+        }
+    }
+
+    /// The path part of segment `seg` of a set with header `h` (the time law zero).
+    fn path(h: &SetHeader, seg: &Segment) -> Self {
+        let f = |a: [f64; 4]| Vec4::from_array(a.map(|x| x as f32));
         // f32 anchoring of the direction (docs/model.md §10): R and phi are taken relative to
         // the point of the segment where |R| is smallest (one of 17 points of u), where phi is
         // most sensitive to an error in R (dphi/dR = L / (L^2 + R^2)). There R comes out with
@@ -151,10 +221,10 @@ impl GpuSegment {
             phi_anchor: phi_anchor as f32,
             h_phi: seg.h_phi as f32,
             l_in_theta: seg.l_in_theta,
-            first_sample: first,
+            first_sample: 0,
             l: f(seg.l),
-            time_lo: f([c0, c1, c2, c3]),
-            time_hi: f([c4, c5, anchor, w_anchor]),
+            time_lo: Vec4::ZERO,
+            time_hi: f([0.0, 0.0, anchor, w_anchor]),
         }
     }
 }

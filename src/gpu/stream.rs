@@ -7,11 +7,21 @@ use super::GpuEvaluator;
 use crate::arm::Arm;
 use crate::contract::{dense::COUNT as DENSE_COLUMNS, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, GpuError, InputError, Result};
-use crate::eval::{self, Accumulator, Sample};
+use crate::eval::{Accumulator, Sample};
 use crate::plan::Plan;
 use rayon::prelude::*;
 use std::sync::mpsc;
 use std::time::Duration;
+
+/// The f32 segments a set takes on the GPU: a tabulated law's pieces, else its segments.
+fn gpu_segment_count(plan: &Plan, set: usize) -> u32 {
+    let h = &plan.headers[set];
+    if h.piece_count > 0 {
+        h.piece_count
+    } else {
+        h.segment_count
+    }
+}
 
 /// Buffers of one in-flight chunk.
 pub(super) struct Slot {
@@ -52,7 +62,7 @@ impl GpuEvaluator {
         let mut cur = empty();
         let (mut out_b, mut seg_b) = (0u64, 0u64);
         for &s in sets {
-            let segs = plan.headers[s].segment_count as u64 * seg_bytes;
+            let segs = gpu_segment_count(plan, s) as u64 * seg_bytes;
             let full = out_b + per_set > self.chunk_bytes
                 || seg_b + segs > self.chunk_bytes
                 || (cur.sets.len() as u64 + 1) * set_bytes > self.chunk_bytes;
@@ -169,20 +179,20 @@ impl GpuEvaluator {
                     if plan.status(s).is_some() {
                         return vec![];
                     }
-                    let h = &plan.headers[s];
-                    let segs = plan.segments_of(s);
-                    eval::segment_starts(h, segs, samples, starts);
-                    segs.iter()
-                        .zip(starts.iter())
-                        .map(|(g, &k)| GpuSegment::new(h, g, k, samples))
-                        .collect()
+                    GpuSegment::of_set(plan, s, samples, starts)
                 })
                 .collect();
             let mut gsets = Vec::with_capacity(chunk.sets.len());
             let mut gsegs = Vec::with_capacity(per_set.iter().map(Vec::len).sum());
             for (&s, segs) in chunk.sets.iter().zip(per_set) {
                 let h = &plan.headers[s];
-                gsets.push(GpuSet::new(h, plan.status(s).is_none(), gsegs.len() as u32));
+                let first = gsegs.len() as u32;
+                gsets.push(GpuSet::new(
+                    h,
+                    plan.status(s).is_none(),
+                    first,
+                    segs.len() as u32,
+                ));
                 gsegs.extend(segs);
             }
             if gsegs.is_empty() {

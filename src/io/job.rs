@@ -104,7 +104,9 @@ impl From<RadialName> for RadialLaw {
     }
 }
 
-/// `{"law": "constant-rate", "omega": W}` or `{"law": "rest-to-rest", "duration": T}`.
+/// `{"law": "constant-rate", "omega": W}`, `{"law": "rest-to-rest", "duration": T}`,
+/// `{"law": "via-times"}` (each set carries `times`) or
+/// `{"law": "time-optimal", "grid": 1000, "start_rate": 0, "end_rate": 0}` (the arm's limits).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "law", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum TimeSpec {
@@ -119,10 +121,28 @@ pub enum TimeSpec {
         /// Duration (s).
         duration: f64,
     },
+    /// theta(t) through the sets' own via-point times.
+    ViaTimes,
+    /// The fastest timing under the arm's limits.
+    TimeOptimal {
+        /// Uniform grid intervals.
+        #[serde(default = "default_grid")]
+        grid: usize,
+        /// theta_d at the start (rad/s).
+        #[serde(default)]
+        start_rate: f64,
+        /// theta_d at the end (rad/s).
+        #[serde(default)]
+        end_rate: f64,
+    },
 }
 
 fn one() -> f64 {
     1.0
+}
+
+fn default_grid() -> usize {
+    crate::time::DEFAULT_GRID
 }
 
 impl Default for TimeSpec {
@@ -136,6 +156,16 @@ impl From<TimeSpec> for TimeLaw {
         match t {
             TimeSpec::ConstantRate { omega } => TimeLaw::ConstantRate { omega },
             TimeSpec::RestToRest { duration } => TimeLaw::RestToRest { duration },
+            TimeSpec::ViaTimes => TimeLaw::ViaTimes,
+            TimeSpec::TimeOptimal {
+                grid,
+                start_rate,
+                end_rate,
+            } => TimeLaw::TimeOptimal(crate::time::TimeOptimal {
+                grid,
+                start_rate,
+                end_rate,
+            }),
         }
     }
 }
@@ -161,6 +191,9 @@ pub struct SetSpec {
     /// writes the number the set had in its sweep, so a row can be reproduced under its name.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub id: Option<u64>,
+    /// Times at the via-points (s, from 0, strictly increasing) for the via-times law.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub times: Option<Vec<f64>>,
 }
 
 fn default_samples() -> usize {
@@ -233,7 +266,16 @@ impl Job {
             TangentRule::check_name(name)?;
         }
         self.arm.validate()?;
-        TimeLaw::from(self.time).validate()?;
+        let law = TimeLaw::from(self.time);
+        law.validate()?;
+        if matches!(law, TimeLaw::TimeOptimal(_)) && self.arm.limits.velocity[0].is_none() {
+            return Err(InputError::BadTimeOptimal {
+                why: "the arm needs a velocity limit on theta (arm.limits.velocity[0]): \
+                      without it the fastest timing is unbounded"
+                    .into(),
+            }
+            .into());
+        }
         if self.samples < 2 {
             return Err(InputError::TooFewSamples {
                 value: self.samples,
@@ -253,12 +295,23 @@ impl Job {
         self.time.into()
     }
 
-    /// The via-points of set `i` in radians, validated.
+    /// The via-points of set `i` in radians, validated, with its times under the via-times
+    /// law (times given under another law are an error, not silently ignored).
     pub fn via_points(&self, i: usize) -> Result<ViaPoints> {
         let s = &self.sets[i];
         let via = match self.angles {
             Angles::Deg => ViaPoints::from_degrees(&s.theta, &s.phi, &s.l),
             Angles::Rad => ViaPoints::new(s.theta.clone(), s.phi.clone(), s.l.clone()),
+        };
+        let via = match (&s.times, self.time) {
+            (Some(times), TimeSpec::ViaTimes) => via.and_then(|v| v.with_times(times.clone())),
+            (Some(_), _) => Err(GnomonError::Input(InputError::BadTimes {
+                set: i,
+                index: 0,
+                value: f64::NAN,
+                why: "`times` are given but the time law is not via-times",
+            })),
+            (None, _) => via,
         };
         via.map_err(|e| e.in_set(i))
     }
@@ -284,7 +337,7 @@ impl Job {
     /// Plans the sets `sets` (a range of indices into [`Job::sets`]), in order; errors name
     /// each set by its index in the job.
     pub fn plan_of(&self, sets: std::ops::Range<usize>) -> Plan {
-        let mut plan = Plan::new();
+        let mut plan = Plan::with_arm(&self.arm);
         for i in sets {
             let label = self.sets[i].id.map_or(i, |id| id as usize);
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {

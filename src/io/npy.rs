@@ -1,7 +1,7 @@
 //! NumPy tables: `.npz` (one `.npy` a column) and `.npy` (one structured array). Columns are
 //! spilled to temporary files while rows arrive, since a `.npy` header needs the row count.
 
-use super::table::status_code;
+use super::table::text_code;
 use super::table::{Batch, Column, Kind, TableWriter, Values};
 use super::{io_err, AtomicFile};
 use crate::error::{GnomonError, OutputError, Result};
@@ -50,12 +50,14 @@ impl NpzTable {
 
 impl TableWriter for NpzTable {
     fn write(&mut self, batch: &Batch) -> Result<()> {
-        for (col, w) in batch.columns.iter().zip(&mut self.spills) {
+        for ((col, w), column) in batch.columns.iter().zip(&mut self.spills).zip(&self.schema) {
             let r = match col {
                 Values::U64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
                 Values::F64(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
                 Values::Bool(v) => v.iter().try_for_each(|x| w.write_all(&[*x as u8])),
-                Values::Str(v) => v.iter().try_for_each(|x| w.write_all(&[status_code(x)])),
+                Values::Str(v) => v
+                    .iter()
+                    .try_for_each(|x| w.write_all(&[text_code(column.name, x)])),
                 Values::F32(v) => v.iter().try_for_each(|x| w.write_all(&x.to_le_bytes())),
                 Values::F64List(_) => unreachable!("refused by NpzTable::new"),
             };
@@ -144,7 +146,7 @@ pub struct NpyTable {
     path: PathBuf,
     dtype: npyz::DType,
     /// (column index, byte width) of the stored columns; `message` is not stored.
-    layout: Vec<(usize, usize)>,
+    layout: Vec<(usize, usize, &'static str)>,
     spill: BufWriter<tempfile::NamedTempFile>,
     _registered: super::Registered,
     rows: u64,
@@ -172,7 +174,7 @@ impl NpyTable {
         for (i, c) in schema.iter().enumerate() {
             if let Some((name, ty, width)) = npy_field(c) {
                 descr.push_str(&format!("('{name}', '{ty}'), "));
-                layout.push((i, width));
+                layout.push((i, width, c.name));
             }
         }
         descr.push(']');
@@ -200,13 +202,13 @@ impl TableWriter for NpyTable {
     fn write(&mut self, batch: &Batch) -> Result<()> {
         let err = io_err(&self.path);
         for r in 0..batch.rows() {
-            for &(c, _) in &self.layout {
+            for &(c, _, name) in &self.layout {
                 let w = &mut self.spill;
                 match &batch.columns[c] {
                     Values::U64(v) => w.write_all(&v[r].to_le_bytes()),
                     Values::F64(v) => w.write_all(&v[r].to_le_bytes()),
                     Values::Bool(v) => w.write_all(&[v[r] as u8]),
-                    Values::Str(v) => w.write_all(&[status_code(&v[r])]),
+                    Values::Str(v) => w.write_all(&[text_code(name, &v[r])]),
                     Values::F32(v) => w.write_all(&v[r].to_le_bytes()),
                     Values::F64List(_) => unreachable!("refused by NpyTable::new"),
                 }
@@ -230,7 +232,7 @@ impl TableWriter for NpyTable {
         let err = io_err(&path);
         let spill = spill.into_inner().map_err(|e| err(e.into_error()))?;
         let mut raw = std::io::BufReader::new(spill.reopen().map_err(&err)?);
-        let width: usize = layout.iter().map(|&(_, w)| w).sum();
+        let width: usize = layout.iter().map(|&(_, w, _)| w).sum();
         let mut out = AtomicFile::create(&path)?;
         {
             let mut w = npyz::WriteOptions::<RecordBytes>::new()

@@ -129,6 +129,7 @@ pub fn summary_schema() -> Vec<Column> {
             Value::Count(_) => Kind::U64,
             Value::Flag(_) => Kind::Bool,
             Value::Real(_) => Kind::F64,
+            Value::Text(_) => Kind::Str,
         },
     }));
     cols.push(Column {
@@ -198,6 +199,7 @@ pub fn push_summary(batch: &mut Batch, set: u64, s: &Summary) {
             (Value::Count(c), Values::U64(v)) => v.push(*c),
             (Value::Flag(b), Values::Bool(v)) => v.push(*b),
             (Value::Real(x), Values::F64(v)) => v.push(*x),
+            (Value::Text(t), Values::Str(v)) => v.push((*t).to_string()),
             _ => unreachable!("summary_schema matches Summary::fields"),
         }
     }
@@ -234,6 +236,16 @@ pub fn status_code(label: &str) -> u8 {
     let position = |name: &str| InputError::KINDS.iter().position(|s| *s == name);
     let code = position(label).or_else(|| position("error")).unwrap_or(0);
     (code + 1) as u8
+}
+
+/// The numeric code of a text column's value in `.npz`/`.npy` output: [`status_code`] for
+/// `status`, the position in [`crate::limits::LIMIT_NAMES`] plus one for `binding` (0: none).
+pub fn text_code(column: &str, label: &str) -> u8 {
+    if column == "binding" {
+        let position = crate::limits::LIMIT_NAMES.iter().position(|n| *n == label);
+        return position.map_or(0, |p| p as u8 + 1);
+    }
+    status_code(label)
 }
 
 /// Whether `label` is a status a summary row can have.

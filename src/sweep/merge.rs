@@ -254,6 +254,7 @@ pub fn job_for_set(file: &Path, set: u64) -> Result<crate::io::job::Job> {
                 polar_tangents: None,
                 radial_tangents: None,
                 id: Some(set),
+                times: None,
             };
             let mut job = sweep.job_of(&[])?;
             job.sets = vec![spec];

@@ -151,6 +151,7 @@ impl Sweep {
                     polar_tangents: None,
                     radial_tangents: None,
                     id: Some(index),
+                    times: None,
                 })
             }
             Source::Sets { ids, sets } => Ok(SetSpec {
@@ -211,7 +212,7 @@ impl Sweep {
             .par_chunks(1024)
             .map(|ids| self.plan_serial(ids))
             .collect();
-        let mut plan = Plan::new();
+        let mut plan = Plan::with_arm(&self.arm);
         for p in pieces {
             plan.append(p);
         }
@@ -225,7 +226,7 @@ impl Sweep {
             Source::Generated { .. } => {
                 let g = self.generator().expect("a generated source");
                 let j = job(vec![SetSpec::default()]);
-                let mut plan = Plan::new();
+                let mut plan = Plan::with_arm(&self.arm);
                 for &i in indices {
                     let label = self.id(i) as usize;
                     match g.set(i).and_then(|v| Ok((v, j.rules(0)?))) {
@@ -239,7 +240,7 @@ impl Sweep {
             }
             Source::Sets { sets, .. } => {
                 let j = job(indices.iter().map(|&i| sets[i as usize].clone()).collect());
-                let mut plan = Plan::new();
+                let mut plan = Plan::with_arm(&self.arm);
                 for (pos, &i) in indices.iter().enumerate() {
                     let label = self.id(i) as usize;
                     match j.via_points(pos).and_then(|v| Ok((v, j.rules(pos)?))) {

@@ -219,6 +219,15 @@ pub fn compare_summaries_widened(g: &Summary, c: &Summary, ctx: &str, widen: Wid
                 );
                 worst = worst.max(e);
             }
+            // Two limits can tie to within the f32 tolerance; then either may bind (the
+            // ratio itself is compared above).
+            (Value::Text(a), Value::Text(b)) if *name == "binding" && *a != b => {
+                let tol = summary_tolerance("limit_ratio") * widen.all * 10.0;
+                assert!(
+                    rel(g.limit_ratio, c.limit_ratio, c.limit_ratio.abs()) <= tol,
+                    "{ctx}: binding {a} vs {b}"
+                );
+            }
             (a, b) => assert_eq!(*a, b, "{ctx}: {name} ({} / {})", c.l_min, c.l_max),
         }
     }
