@@ -88,6 +88,18 @@ impl Limits {
         Self::default()
     }
 
+    /// The limits `gnomon paper --time-optimal` uses for the paper's arm (gnomon's own choice;
+    /// the paper gives none): velocity 1.5 rad/s, 2 rad/s, 1 m/s; acceleration 3 rad/s^2,
+    /// 8 rad/s^2, 4 m/s^2; force 3 N m, 8 N m, 15 N. Chosen so that several different limits
+    /// bind along the loop (theta_d on the long arcs, theta_dd, l_d, l_dd and Q2 elsewhere).
+    pub fn paper_example() -> Self {
+        Limits {
+            velocity: [Some(1.5), Some(2.0), Some(1.0)],
+            acceleration: [Some(3.0), Some(8.0), Some(4.0)],
+            force: [Some(3.0), Some(8.0), Some(15.0)],
+        }
+    }
+
     /// The nine bounds in the order of [`LIMIT_NAMES`].
     pub fn all(&self) -> [Option<f64>; 9] {
         let [v, a, f] = [self.velocity, self.acceleration, self.force];

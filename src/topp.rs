@@ -73,6 +73,14 @@ impl PathPoint {
         x
     }
 
+    /// Whether some `(u, x >= 0)` keeps the limits at this point alone.
+    fn keepable(&self, arm: &Arm) -> bool {
+        let mut rows = Vec::new();
+        self.rows(arm, &mut rows);
+        let (mut lo, mut hi) = (0.0, self.x_max(arm));
+        fold_pure_x(&mut rows, &mut lo, &mut hi) && x_range(&rows, lo, hi).is_some()
+    }
+
     /// The acceleration and force limits as rows in `(u, x)`.
     fn rows(&self, arm: &Arm, out: &mut Vec<Row>) {
         for i in 0..3 {
@@ -340,11 +348,16 @@ pub fn profile(
             hi: khi.min(xn_max),
         });
         let (mut lo, mut hi) = (0.0, xk_max);
-        if !fold_pure_x(&mut rows, &mut lo, &mut hi) {
-            return Err(infeasible(k, false));
-        }
-        match x_range(&rows, lo, hi) {
+        let range = if fold_pure_x(&mut rows, &mut lo, &mut hi) {
+            x_range(&rows, lo, hi)
+        } else {
+            None
+        };
+        match range {
             Some(r) => controllable[k] = r,
+            // Name the end of the interval whose own limits cannot be kept, if one is to
+            // blame; else it is the way between them (the start).
+            None if !end[k].keepable(arm) => return Err(infeasible(k + 1, false)),
             None => return Err(infeasible(k, false)),
         }
     }

@@ -1,31 +1,577 @@
 //! The via-times and time-optimal laws (docs/model.md §12) and the limits verdict (§11),
-//! checked from first principles: hand-worked profiles, scaling laws, grid convergence, and a
-//! brute-force constant-rate search that must not beat the optimum.
+//! checked from first principles: hand-worked profiles, scaling laws, grid convergence, a
+//! brute-force constant-rate search that must not beat the optimum, SciPy's PCHIP.
 
-use gnomon::eval::{self, Status};
+use gnomon::error::InputError;
+use gnomon::eval::{self, Sample, Status};
 use gnomon::limits::Limits;
 use gnomon::time::TimeOptimal;
-use gnomon::{Arm, Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
+use gnomon::topp::{self, Profile};
+use gnomon::{Arm, GnomonError, Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
 
-fn paper_limits() -> Limits {
-    Limits {
-        velocity: [Some(1.5), Some(2.0), Some(1.0)],
-        acceleration: [Some(3.0), Some(8.0), Some(4.0)],
-        force: [Some(3.0), Some(8.0), Some(15.0)],
+fn arm_with(limits: Limits) -> Arm {
+    Arm {
+        limits,
+        ..Arm::default()
+    }
+}
+
+fn optimal(grid: usize, start: f64, end: f64) -> TimeLaw {
+    TimeLaw::TimeOptimal(TimeOptimal {
+        grid,
+        start_rate: start,
+        end_rate: end,
+    })
+}
+
+/// Plans `via` under `law` for `arm`, and the TOPP profile of the time-optimal law.
+fn plan(via: &ViaPoints, radial: RadialLaw, arm: &Arm, law: TimeLaw) -> (Plan, Option<Profile>) {
+    let mut plan = Plan::with_arm(arm);
+    plan.try_push(via, &Rules::default(), radial, law).unwrap();
+    let profile = match law {
+        TimeLaw::TimeOptimal(o) => {
+            Some(topp::profile(&plan.headers[0], plan.segments_of(0), arm, &o).unwrap())
+        }
+        _ => None,
+    };
+    (plan, profile)
+}
+
+/// The nine limited quantities of a sample, in `LIMIT_NAMES` order.
+fn limited(s: &Sample) -> [f64; 9] {
+    let (v, a, f) = (s.qd, s.qdd, s.force);
+    [v[0], v[1], v[2], a[0], a[1], a[2], f[0], f[1], f[2]].map(f64::abs)
+}
+
+/// The worst `|value| / limit` of a sample.
+fn ratio(s: &Sample, limits: &Limits) -> f64 {
+    limits
+        .all()
+        .iter()
+        .zip(limited(s))
+        .filter_map(|(l, v)| l.map(|l| v / l))
+        .fold(0.0, f64::max)
+}
+
+fn open_path() -> ViaPoints {
+    ViaPoints::from_degrees(
+        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
+        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
+        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
+    )
+    .unwrap()
+}
+
+#[test]
+fn every_limit_holds_at_both_ends_of_every_interval_to_1e_9() {
+    for (name, via) in [("paper", ViaPoints::paper()), ("open", open_path())] {
+        let arm = arm_with(Limits::paper_example());
+        let (plan, profile) = plan(&via, RadialLaw::Phi, &arm, optimal(1000, 0.0, 0.0));
+        let p = profile.unwrap();
+        let mut worst: f64 = 0.0;
+        let mut binds = std::collections::BTreeSet::new();
+        for k in 0..p.grid.len() - 1 {
+            // The evaluator's own samples at the interval's two ends, on its piece: the
+            // right limit at t_k, the left limit at t_{k+1}.
+            let start = eval::at(&plan, 0, &arm, p.t[k]).unwrap();
+            let end = eval::at_left(&plan, 0, &arm, p.t[k + 1]).unwrap();
+            for s in [start, end] {
+                worst = worst.max(ratio(&s, &arm.limits));
+                for (i, (l, v)) in arm.limits.all().iter().zip(limited(&s)).enumerate() {
+                    if v >= l.unwrap() * (1.0 - 1e-9) {
+                        binds.insert(gnomon::limits::LIMIT_NAMES[i]);
+                    }
+                }
+            }
+            // theta(t_{k+1}) on piece k is the next grid point.
+            let theta = end.q[0] - plan.headers[0].theta0;
+            assert!((theta - p.grid[k + 1]).abs() <= 1e-12, "{name}: k {k}");
+        }
+        eprintln!("{name}: worst ratio at the grid {worst}, binding {binds:?}");
+        assert!(worst <= 1.0 + 1e-9, "{name}: {worst}");
+        // The paper's default limits are chosen so that different limits bind.
+        assert!(binds.len() >= 2, "{name}: {binds:?}");
+        assert!(binds.contains("theta_d"), "{name}: {binds:?}");
     }
 }
 
 #[test]
-fn smoke() {
-    let arm = Arm {
-        limits: paper_limits(),
-        ..Arm::default()
+fn between_grid_points_the_limits_are_exceeded_by_second_order_only() {
+    let arm = arm_with(Limits::paper_example());
+    let excess = |grid: usize| {
+        let (plan, _) = plan(
+            &ViaPoints::paper(),
+            RadialLaw::Phi,
+            &arm,
+            optimal(grid, 0.0, 0.0),
+        );
+        let s = eval::summary(&plan, 0, &arm, 40_000);
+        assert_eq!(s.status, Status::Ok);
+        (s.limit_ratio - 1.0).max(0.0)
     };
-    let mut plan = Plan::with_arm(&arm);
-    let law = TimeLaw::TimeOptimal(TimeOptimal::default());
-    let r = plan.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, law);
-    eprintln!("{r:?}");
+    let (e250, e1000, e4000) = (excess(250), excess(1000), excess(4000));
+    eprintln!(
+        "limit_ratio - 1 on 40,000 samples: grid 250 {e250:e}, 1000 {e1000:e}, 4000 {e4000:e}"
+    );
+    assert!(e1000 < 0.01, "{e1000}");
+    // Second order: a 4x finer grid cuts the excess by about 16 (at least 6 here).
+    assert!(
+        e1000 * 6.0 < e250 && e4000 * 6.0 < e1000,
+        "{e250} {e1000} {e4000}"
+    );
+}
+
+#[test]
+fn a_lone_velocity_limit_gives_the_constant_rate_at_that_limit() {
+    let v = 0.8;
+    let arm = arm_with(Limits {
+        velocity: [Some(v), None, None],
+        ..Limits::none()
+    });
+    let via = ViaPoints::paper();
+    let span = via.theta()[7] - via.theta()[0];
+    let (plan, _) = plan(&via, RadialLaw::Phi, &arm, optimal(1000, v, v));
     let s = eval::summary(&plan, 0, &arm, 1000);
-    eprintln!("{s:#?}");
-    assert_eq!(s.status, Status::Ok);
+    assert!(
+        (s.duration - span / v).abs() <= 1e-12 * s.duration,
+        "{}",
+        s.duration
+    );
+    for r in eval::samples(&plan, 0, &arm, 500).unwrap() {
+        assert!(
+            (r.qd[0] - v).abs() <= 1e-12 && r.qdd[0].abs() <= 1e-9,
+            "{r:?}"
+        );
+    }
+    assert_eq!(
+        (s.limit_ratio, s.binding, s.within_limits),
+        (1.0, "theta_d", true)
+    );
+}
+
+#[test]
+fn rest_to_rest_with_theta_limits_is_the_trapezoid_worked_by_hand() {
+    // |theta_d| <= v, |theta_dd| <= a, from rest to rest over span S >= v^2 / a: accelerate
+    // at a to v (time v / a, angle v^2 / 2a), cruise, brake symmetrically: T = S / v + v / a.
+    let (v, a) = (1.2, 0.9);
+    let arm = arm_with(Limits {
+        velocity: [Some(v), None, None],
+        acceleration: [Some(a), None, None],
+        ..Limits::none()
+    });
+    let via = open_path();
+    let span = via.theta()[7] - via.theta()[0];
+    let want = span / v + v / a;
+    for grid in [1000, 4000] {
+        let (plan, p) = plan(&via, RadialLaw::Phi, &arm, optimal(grid, 0.0, 0.0));
+        let t = plan.headers[0].duration;
+        // The ramps end between grid points: the discrete optimum is slower by less than
+        // the time of two grid steps at cruise.
+        let step = span / grid as f64;
+        assert!(
+            t >= want - 1e-9 && t - want <= 2.0 * step / v,
+            "grid {grid}: {t} vs {want}"
+        );
+        let p = p.unwrap();
+        // On the ramps x = 2 a s exactly (u = a), at cruise x = v^2.
+        let k = grid / 20;
+        assert!(
+            (p.x[k] - 2.0 * a * p.grid[k]).abs() <= 1e-12,
+            "{} {}",
+            p.x[k],
+            p.grid[k]
+        );
+        let mid = p.grid.len() / 2;
+        assert!((p.x[mid] - v * v).abs() <= 1e-12 && p.u[mid].abs() <= 1e-9);
+    }
+}
+
+#[test]
+fn scaling_a_limit_scales_the_time_as_it_should() {
+    let via = open_path();
+    let zero_g = |limits: Limits| Arm {
+        gravity: 0.0,
+        ..arm_with(limits)
+    };
+    let duration =
+        |arm: &Arm, law: TimeLaw| plan(&via, RadialLaw::Phi, arm, law).0.headers[0].duration;
+    let far = Some(1e6); // a theta rate limit that never binds
+    let k = 2.7;
+    // Forces only, no gravity: Q = a u + b x scales with x, so T scales as 1 / sqrt(k).
+    let force = |f: f64| Limits {
+        velocity: [far, None, None],
+        force: [Some(0.5 * f), Some(1.0 * f), Some(2.0 * f)],
+        ..Limits::none()
+    };
+    let law = optimal(500, 0.0, 0.0);
+    let (t1, tk) = (
+        duration(&zero_g(force(1.0)), law),
+        duration(&zero_g(force(k)), law),
+    );
+    assert!((tk * k.sqrt() / t1 - 1.0).abs() <= 1e-9, "{t1} {tk}");
+    // Accelerations only: the same, 1 / sqrt(k).
+    let accel = |f: f64| Limits {
+        velocity: [far, None, None],
+        acceleration: [Some(f), Some(2.0 * f), Some(0.5 * f)],
+        ..Limits::none()
+    };
+    let (t1, tk) = (
+        duration(&zero_g(accel(1.0)), law),
+        duration(&zero_g(accel(k)), law),
+    );
+    assert!((tk * k.sqrt() / t1 - 1.0).abs() <= 1e-9, "{t1} {tk}");
+    // Velocities only (rest to rest; u is free, so x jumps to the velocity bound): 1 / k.
+    let vel = |f: f64| Limits {
+        velocity: [Some(f), Some(0.6 * f), Some(0.3 * f)],
+        ..Limits::none()
+    };
+    let (t1, tk) = (
+        duration(&zero_g(vel(1.0)), law),
+        duration(&zero_g(vel(k)), law),
+    );
+    assert!((tk * k / t1 - 1.0).abs() <= 1e-9, "{t1} {tk}");
+}
+
+#[test]
+fn the_duration_converges_as_the_grid_is_refined() {
+    let arm = arm_with(Limits::paper_example());
+    let t = |grid| {
+        plan(
+            &ViaPoints::paper(),
+            RadialLaw::Phi,
+            &arm,
+            optimal(grid, 0.0, 0.0),
+        )
+        .0
+        .headers[0]
+            .duration
+    };
+    let (t250, t1000, t4000) = (t(250), t(1000), t(4000));
+    eprintln!("durations: grid 250 {t250}, 1000 {t1000}, 4000 {t4000}");
+    let (d1, d2) = ((t250 - t1000).abs(), (t1000 - t4000).abs());
+    assert!(d2 < 0.5 * d1 && d2 < 2e-3 * t4000, "{d1} {d2}");
+}
+
+/// Whether the constant rate `omega` keeps every limit at the grid points of `p` (at both
+/// sides of every knot), evaluated by a constant-rate plan of the same path.
+fn constant_rate_keeps_limits(via: &ViaPoints, arm: &Arm, p: &Profile, omega: f64) -> bool {
+    let (plan, _) = plan(via, RadialLaw::Phi, arm, TimeLaw::ConstantRate { omega });
+    p.grid.iter().all(|&s| {
+        let t = s / omega;
+        let right = eval::at(&plan, 0, arm, t).unwrap();
+        let left = eval::at_left(&plan, 0, arm, t).unwrap();
+        ratio(&right, &arm.limits) <= 1.0 && ratio(&left, &arm.limits) <= 1.0
+    })
+}
+
+#[test]
+fn no_constant_rate_that_keeps_the_limits_is_faster() {
+    let arm = arm_with(Limits::paper_example());
+    let via = ViaPoints::paper();
+    let span = via.theta()[7] - via.theta()[0];
+    let (_, p) = plan(&via, RadialLaw::Phi, &arm, optimal(1000, 0.0, 0.0));
+    let p = p.unwrap();
+    // Bisection for the fastest constant rate that keeps the limits at the grid points.
+    let (mut lo, mut hi) = (1e-3, 10.0);
+    assert!(constant_rate_keeps_limits(&via, &arm, &p, lo));
+    assert!(!constant_rate_keeps_limits(&via, &arm, &p, hi));
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if constant_rate_keeps_limits(&via, &arm, &p, mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    // That constant rate is a candidate of the problem started and ended at it; the optimum
+    // of that problem is at least as fast.
+    let (fast, _) = plan(&via, RadialLaw::Phi, &arm, optimal(1000, lo, lo));
+    let t_opt = fast.headers[0].duration;
+    eprintln!(
+        "best constant rate {lo} rad/s: {} s; time-optimal at that rate {t_opt} s",
+        span / lo
+    );
+    assert!(
+        t_opt <= span / lo * (1.0 + 1e-9),
+        "{t_opt} vs {}",
+        span / lo
+    );
+    // And from rest it still beats the constant rate by a margin on this loop.
+    assert!(
+        plan(&via, RadialLaw::Phi, &arm, optimal(1000, 0.0, 0.0))
+            .0
+            .headers[0]
+            .duration
+            < span / lo
+    );
+}
+
+#[test]
+fn a_force_limit_below_the_gravity_torque_is_infeasible_where_the_torque_exceeds_it() {
+    // phi constant: phi' = 0, so Q2 = -(K s c x + G s) with no u in it and |Q2| >= G s,
+    // G = g (m2 l2 / 2 + m3 (l - l3 / 2)): every timing breaks a limit Q2max < G(l) sin(phi)
+    // wherever l > l* = (Q2max / (g sin phi) - m2 l2 / 2) / m3 + l3 / 2.
+    let phi = 40f64.to_radians();
+    let via = ViaPoints::new(
+        vec![0.0, 1.0, 2.0, 3.0, 4.0],
+        vec![phi; 5],
+        vec![0.8, 0.9, 1.25, 0.9, 0.8],
+    )
+    .unwrap();
+    let base = Arm::default();
+    let (g, m2, m3, l2, l3) = (
+        base.gravity,
+        base.guide.mass,
+        base.slider.mass,
+        base.l2,
+        base.l3,
+    );
+    let l_star = 1.2;
+    let q2max = g * (m2 * l2 / 2.0 + m3 * (l_star - l3 / 2.0)) * phi.sin();
+    let arm = arm_with(Limits {
+        velocity: [Some(1.0), None, None],
+        force: [None, Some(q2max), None],
+        ..Limits::none()
+    });
+    // Where l falls back through l* after the peak (bisection on a constant-rate plan's l).
+    let (cr, _) = plan(
+        &via,
+        RadialLaw::Theta,
+        &arm,
+        TimeLaw::ConstantRate { omega: 1.0 },
+    );
+    let l_at = |theta: f64| eval::at(&cr, 0, &arm, theta).unwrap().q[2];
+    let (mut lo, mut hi) = (2.0, 3.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if l_at(mid) > l_star {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let grid = 400;
+    let mut p = Plan::with_arm(&arm);
+    let e = p
+        .try_push(
+            &via,
+            &Rules::default(),
+            RadialLaw::Theta,
+            optimal(grid, 0.0, 0.0),
+        )
+        .unwrap_err();
+    let GnomonError::Input(InputError::Infeasible {
+        theta, at_start, ..
+    }) = e
+    else {
+        panic!("{e:?}")
+    };
+    assert!(!at_start);
+    // The last grid point where l > l*: at most one grid step before the crossing.
+    let step = 4.0 / grid as f64;
+    assert!(
+        theta <= lo + 1e-12 && lo - theta <= step,
+        "{theta} vs crossing {lo}"
+    );
+    let s = eval::summary(&p, 0, &arm, 100);
+    assert_eq!(s.status.label(), "infeasible");
+    // A start rate beyond the theta limit is refused at the start.
+    let loose = arm_with(Limits {
+        velocity: [Some(1.0), None, None],
+        ..Limits::none()
+    });
+    let mut p = Plan::with_arm(&loose);
+    let e = p
+        .try_push(
+            &via,
+            &Rules::default(),
+            RadialLaw::Theta,
+            optimal(grid, 1.5, 0.0),
+        )
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            GnomonError::Input(InputError::Infeasible { at_start: true, .. })
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_time_optimal_law_needs_an_arm_with_a_theta_rate_limit() {
+    let law = optimal(100, 0.0, 0.0);
+    let mut p = Plan::new();
+    let e = p.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, law);
+    assert!(matches!(
+        e,
+        Err(GnomonError::Input(InputError::BadTimeOptimal { .. }))
+    ));
+    let mut p = Plan::with_arm(&Arm::default());
+    let e = p.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, law);
+    assert!(e
+        .unwrap_err()
+        .to_string()
+        .contains("velocity limit on theta"));
+    for bad in [
+        optimal(0, 0.0, 0.0),
+        optimal(10, -1.0, 0.0),
+        optimal(10, 0.0, f64::NAN),
+    ] {
+        assert!(bad.validate().is_err(), "{bad:?}");
+    }
+}
+
+fn scipy_via() -> ViaPoints {
+    let theta0 = 0.3;
+    let offsets = [0.0, 0.5, 2.5, 2.6, 4.0];
+    ViaPoints::new(
+        offsets.iter().map(|o| theta0 + o).collect(),
+        vec![0.5, 0.7, 0.4, 0.6, 0.5],
+        vec![1.0, 0.8, 1.1, 0.9, 1.0],
+    )
+    .unwrap()
+}
+
+#[test]
+fn via_times_follow_scipy_pchip_through_the_times() {
+    // scipy 1.x: PchipInterpolator([0, 1, 3, 3.5, 6], [0, 0.5, 2.5, 2.6, 4.0]); p(x), p(x, 1),
+    // p(x, 2) at x = 0.5, 2.0, 3.2, 5.0.
+    let want = [
+        (
+            0.5,
+            0.2113095238095238,
+            0.5059523809523809,
+            0.3095238095238094,
+        ),
+        (
+            2.0,
+            1.5871848739495797,
+            1.2657563025210083,
+            -0.1743697478991595,
+        ),
+        (
+            3.2,
+            2.5435764705882353,
+            0.16737254901960796,
+            -0.24784313725490137,
+        ),
+        (
+            5.0,
+            3.2616000000000005,
+            0.6178666666666666,
+            0.2389333333333331,
+        ),
+    ];
+    let via = scipy_via()
+        .with_times(vec![0.0, 1.0, 3.0, 3.5, 6.0])
+        .unwrap();
+    let arm = Arm::default();
+    let (plan, _) = plan(&via, RadialLaw::Phi, &arm, TimeLaw::ViaTimes);
+    assert_eq!(plan.headers[0].duration, 6.0);
+    for (t, th, td, tdd) in want {
+        let s = eval::at(&plan, 0, &arm, t).unwrap();
+        assert!(
+            (s.q[0] - 0.3 - th).abs() <= 1e-14,
+            "{t}: {} vs {th}",
+            s.q[0] - 0.3
+        );
+        assert!(
+            (s.qd[0] - td).abs() <= 1e-13 && (s.qdd[0] - tdd).abs() <= 1e-12,
+            "{t}"
+        );
+    }
+    // Through the via-points at their times.
+    for (i, &t) in [0.0, 1.0, 3.0, 3.5, 6.0].iter().enumerate() {
+        let s = eval::at(&plan, 0, &arm, t).unwrap();
+        assert!((s.q[0] - via.theta()[i]).abs() <= 1e-14);
+    }
+}
+
+#[test]
+fn via_times_proportional_to_theta_are_the_constant_rate() {
+    let via = open_path();
+    let omega = 0.7;
+    let times: Vec<f64> = via
+        .theta()
+        .iter()
+        .map(|t| (t - via.theta()[0]) / omega)
+        .collect();
+    let arm = Arm::default();
+    let (a, _) = plan(
+        &via.clone().with_times(times).unwrap(),
+        RadialLaw::Phi,
+        &arm,
+        TimeLaw::ViaTimes,
+    );
+    let (b, _) = plan(&via, RadialLaw::Phi, &arm, TimeLaw::ConstantRate { omega });
+    let (sa, sb) = (
+        eval::samples(&a, 0, &arm, 777).unwrap(),
+        eval::samples(&b, 0, &arm, 777).unwrap(),
+    );
+    for (x, y) in sa.iter().zip(&sb) {
+        let fx: &[f64; 25] = bytemuck::cast_ref(x);
+        let fy: &[f64; 25] = bytemuck::cast_ref(y);
+        for (p, q) in fx.iter().zip(fy) {
+            assert!((p - q).abs() <= 1e-9 * (1.0 + q.abs()), "{x:?}\n{y:?}");
+        }
+    }
+}
+
+#[test]
+fn bad_or_missing_times_are_typed_errors() {
+    let via = scipy_via();
+    for (times, index, why) in [
+        (vec![0.0, 1.0, 2.0], 0, "one time per via-point"),
+        (vec![0.5, 1.0, 2.0, 3.0, 4.0], 0, "first time must be 0"),
+        (vec![0.0, 1.0, 1.0, 3.0, 4.0], 2, "strictly increasing"),
+        (vec![0.0, 1.0, f64::NAN, 3.0, 4.0], 2, "not finite"),
+    ] {
+        let e = via.clone().with_times(times).unwrap_err();
+        let GnomonError::Input(InputError::BadTimes { index: i, .. }) = &e else {
+            panic!("{e:?}")
+        };
+        assert_eq!(*i, index);
+        assert!(e.to_string().contains(why), "{e}");
+    }
+    let mut p = Plan::new();
+    let e = p
+        .try_push(&via, &Rules::default(), RadialLaw::Phi, TimeLaw::ViaTimes)
+        .unwrap_err();
+    assert!(e.to_string().contains("needs `times`"), "{e}");
+    assert_eq!(
+        eval::summary(&p, 0, &Arm::default(), 10).status.label(),
+        "bad-times"
+    );
+}
+
+#[test]
+fn the_verdict_of_a_formula_law_is_its_worst_sample_over_its_limits() {
+    // The paper's loop at 1 rad/s: theta_d = 1 everywhere; with a theta rate limit of 0.5 the
+    // ratio is exactly 2, bound by theta_d.
+    let arm = arm_with(Limits {
+        velocity: [Some(0.5), None, None],
+        force: [None, None, Some(1e3)],
+        ..Limits::none()
+    });
+    let (plan, _) = plan(
+        &ViaPoints::paper(),
+        RadialLaw::Phi,
+        &arm,
+        TimeLaw::default(),
+    );
+    let s = eval::summary(&plan, 0, &arm, 1000);
+    assert_eq!(
+        (s.limit_ratio, s.binding, s.within_limits),
+        (2.0, "theta_d", false)
+    );
+    assert_eq!(s.peak_rate[0], 1.0);
+    // The peaks are those of the dense samples.
+    let rows = eval::samples(&plan, 0, &arm, 1000).unwrap();
+    let peak = |f: fn(&Sample) -> f64| rows.iter().map(f).fold(0.0, f64::max);
+    assert_eq!(s.peak_rate[1], peak(|r| r.qd[1].abs()));
+    assert_eq!(s.peak_joint_accel[2], peak(|r| r.qdd[2].abs()));
+    // Without limits: within, no ratio, no binding.
+    let free = eval::summary(&plan, 0, &Arm::default(), 1000);
+    assert!(free.within_limits && free.limit_ratio.is_nan() && free.binding.is_empty());
 }
