@@ -163,6 +163,56 @@ fn dense_and_summary_match_the_reference_for_every_rule_law_and_time_law() {
 }
 
 #[test]
+fn via_times_and_time_optimal_laws_match_the_reference() {
+    if skip_without_gpu() {
+        return;
+    }
+    let g = gpu();
+    let arm = Arm {
+        limits: gnomon::Limits::paper_example(),
+        ..Arm::default()
+    };
+    let optimal = |grid, start_rate, end_rate| {
+        TimeLaw::TimeOptimal(gnomon::time::TimeOptimal {
+            grid,
+            start_rate,
+            end_rate,
+        })
+    };
+    let mut plan = Plan::with_arm(&arm);
+    for via in [ViaPoints::paper(), open_example()] {
+        // Uneven times: slow and fast pieces, theta_dd jumping at every knot.
+        let times: Vec<f64> = (0..via.len())
+            .map(|i| (0..i).map(|j| 0.6 + 0.5 * (j % 3) as f64).sum())
+            .collect();
+        let timed = via.clone().with_times(times).unwrap();
+        let rules = Rules::default();
+        plan.try_push(&timed, &rules, RadialLaw::Phi, TimeLaw::ViaTimes)
+            .unwrap();
+        plan.try_push(&via, &rules, RadialLaw::Phi, optimal(1000, 0.0, 0.0))
+            .unwrap();
+        plan.try_push(&via, &rules, RadialLaw::Theta, optimal(300, 0.4, 0.0))
+            .unwrap();
+    }
+    for samples in [1000, 4099] {
+        let what = format!("via-times and time-optimal, {samples} samples");
+        let e = dense_parity(g, &plan, &arm, samples, &what);
+        let s = summary_parity(g, &plan, &arm, samples, &what);
+        eprintln!("{what}: dense {e:?}, summary {s:e}");
+    }
+    // The verdict agrees: the optimum keeps its limits at the grid and exceeds them between
+    // grid points by a fraction of a percent, on both backends.
+    for (i, s) in g.summaries(&plan, &arm, 4099).unwrap().iter().enumerate() {
+        if i % 3 != 0 {
+            assert!(
+                s.limit_ratio > 0.99 && s.limit_ratio < 1.01,
+                "set {i}: {s:?}"
+            );
+        }
+    }
+}
+
+#[test]
 fn paper_example_summary_on_the_gpu() {
     if skip_without_gpu() {
         return;

@@ -205,6 +205,8 @@ pub fn compare_summaries_widened(g: &Summary, c: &Summary, ctx: &str, widen: Wid
     let mut worst: f64 = 0.0;
     for ((name, gv), (_, cv)) in g.fields().iter().zip(c.fields()) {
         match (gv, cv) {
+            // Missing on both (limit_ratio without limits).
+            (Value::Real(a), Value::Real(b)) if a.is_nan() && b.is_nan() => {}
             (Value::Real(a), Value::Real(b)) => {
                 let scale = if name.starts_with("l_") {
                     l_scale
