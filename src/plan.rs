@@ -15,6 +15,10 @@ use crate::time::{TimeLaw, TimePiece, Timing};
 use crate::via::ViaPoints;
 use bytemuck::{Pod, Zeroable};
 
+/// Sets per piece of [`Plan::build_parallel`]: small enough to balance time-optimal sets
+/// (~0.2 ms each) over the cores, large enough that joining costs nothing.
+const PLAN_PIECE: usize = 64;
+
 /// `|phi_{i+1} - phi_i|` at or below this makes a segment degenerate (docs/model.md §4).
 pub const DEGENERATE_PHI: f64 = 1e-9;
 
@@ -195,6 +199,29 @@ impl Plan {
             arm: Some(*arm),
             ..Self::default()
         }
+    }
+
+    /// Plans `count` sets for `arm` on all cores: `push(plan, i)` pushes set `i` (valid or not,
+    /// exactly one) onto a piece of the plan; pieces of consecutive sets are planned in
+    /// parallel and joined in order, so set `i` is set `i` of the result. This is the batched
+    /// CPU stage: the time-optimal law's profiles are computed here, on every core.
+    pub fn build_parallel(arm: &Arm, count: usize, push: impl Fn(&mut Plan, usize) + Sync) -> Self {
+        use rayon::prelude::*;
+        let pieces: Vec<Plan> = (0..count.div_ceil(PLAN_PIECE))
+            .into_par_iter()
+            .map(|p| {
+                let mut plan = Plan::with_arm(arm);
+                for i in p * PLAN_PIECE..((p + 1) * PLAN_PIECE).min(count) {
+                    push(&mut plan, i);
+                }
+                plan
+            })
+            .collect();
+        let mut plan = Plan::with_arm(arm);
+        for p in pieces {
+            plan.append(p);
+        }
+        plan
     }
 
     /// The arm given to [`Plan::with_arm`].

@@ -206,11 +206,26 @@ fn u_bounds(rows: &[Row], x: f64) -> (f64, usize, f64, usize) {
     (lo, lo_i, hi, hi_i)
 }
 
-/// Slack allowed between the bounds on u (relative): rounding of the crossing points.
+/// Slack allowed between two bounds (relative to the terms that form them): rounding of
+/// the crossing points.
 const SLACK: f64 = 1e-12;
 
 fn feasible(lo: f64, hi: f64) -> bool {
     lo <= hi + SLACK * (1.0 + lo.abs().max(hi.abs()))
+}
+
+/// Whether the highest lower bound on u at x (row j) is below the lowest upper one (row i),
+/// up to the rounding of lines that can be steep: a row whose alpha nearly cancels (at the
+/// right end of an interval, `alpha + 2 d beta`) has a slope of 1e5 and more, and its value
+/// at a crossing point computed in f64 is off by slope * x * eps.
+fn meets(rows: &[Row], x: f64, (lo, j, hi, i): (f64, usize, f64, usize)) -> bool {
+    if lo <= hi {
+        return true;
+    }
+    let (pi, _, qh) = lines(&rows[i]);
+    let (pj, ql, _) = lines(&rows[j]);
+    let scale = 1.0 + (pi * x).abs() + (pj * x).abs() + qh.abs() + ql.abs();
+    lo <= hi + SLACK * scale
 }
 
 /// From `x` (an end of the allowed range) towards the other end (`dir` -1: down, +1: up), the
@@ -218,7 +233,7 @@ fn feasible(lo: f64, hi: f64) -> bool {
 fn walk(rows: &[Row], mut x: f64, dir: f64) -> Option<f64> {
     for _ in 0..2 * rows.len() + 2 {
         let (lo, j, hi, i) = u_bounds(rows, x);
-        if feasible(lo, hi) {
+        if meets(rows, x, (lo, j, hi, i)) {
             return Some(x);
         }
         // The pair (upper i, lower j) is violated: p_j x + ql_j > p_i x + qh_i. It holds where
@@ -383,8 +398,9 @@ pub fn profile(
         });
         // Rows with alpha = 0 only bound x_k, which K_k already keeps.
         rows.retain(|r| r.alpha != 0.0);
-        let (ulo, _, uhi, _) = u_bounds(&rows, x[k]);
-        if !feasible(ulo, uhi) {
+        let bounds = u_bounds(&rows, x[k]);
+        let (_, _, uhi, _) = bounds;
+        if !meets(&rows, x[k], bounds) {
             return Err(infeasible(k, false));
         }
         u[k] = uhi;

@@ -575,3 +575,29 @@ fn the_verdict_of_a_formula_law_is_its_worst_sample_over_its_limits() {
     let free = eval::summary(&plan, 0, &Arm::default(), 1000);
     assert!(free.within_limits && free.limit_ratio.is_nan() && free.binding.is_empty());
 }
+
+#[test]
+fn with_forces_above_the_static_load_every_set_is_feasible() {
+    // If gravity alone is strictly within the force limits everywhere, then at rest (x = 0)
+    // every limit holds with slack and some u > 0 keeps them: every path has a timing. 1000
+    // generated sets: at rest Q1 = 0, |Q2| = G sin(phi) <= g (m2 l2 / 2 + m3 (1.3 - l3 / 2))
+    // = 12.4 N m and Q3 = g m3 cos(phi) <= 8.9 N for l within reach, all below 15. None may
+    // come out infeasible (the two-variable LPs' rounding once made 3% of them so).
+    let arm = arm_with(Limits {
+        force: [Some(3.0), Some(15.0), Some(15.0)],
+        ..Limits::paper_example()
+    });
+    let g = gnomon::generate::Generator::new(7, 8, &arm);
+    let law = optimal(1000, 0.0, 0.0);
+    let plan = Plan::build_parallel(&arm, 1000, |p, i| {
+        p.push(
+            &g.set(i as u64).unwrap(),
+            &Rules::default(),
+            RadialLaw::Phi,
+            law,
+        );
+    });
+    for i in 0..plan.len() {
+        assert!(plan.status(i).is_none(), "set {i}: {:?}", plan.status(i));
+    }
+}

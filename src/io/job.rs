@@ -337,8 +337,8 @@ impl Job {
     /// Plans the sets `sets` (a range of indices into [`Job::sets`]), in order; errors name
     /// each set by its index in the job.
     pub fn plan_of(&self, sets: std::ops::Range<usize>) -> Plan {
-        let mut plan = Plan::with_arm(&self.arm);
-        for i in sets {
+        Plan::build_parallel(&self.arm, sets.len(), |plan, j| {
+            let i = sets.start + j;
             let label = self.sets[i].id.map_or(i, |id| id as usize);
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {
                 Ok((via, rules)) => {
@@ -346,8 +346,7 @@ impl Job {
                 }
                 Err(e) => plan.push_invalid_as(label, e.in_set(label)),
             };
-        }
-        plan
+        })
     }
 }
 

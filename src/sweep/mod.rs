@@ -208,8 +208,14 @@ impl Sweep {
 
     pub(crate) fn plan(&self, indices: &[u64]) -> Plan {
         use rayon::prelude::*;
+        // Pieces small enough to balance time-optimal sets (~0.2 ms each) over the cores.
+        let piece = if matches!(self.time, TimeSpec::TimeOptimal { .. }) {
+            64
+        } else {
+            1024
+        };
         let pieces: Vec<Plan> = indices
-            .par_chunks(1024)
+            .par_chunks(piece)
             .map(|ids| self.plan_serial(ids))
             .collect();
         let mut plan = Plan::with_arm(&self.arm);
