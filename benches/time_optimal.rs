@@ -42,7 +42,8 @@ fn time_optimal(c: &mut Criterion) {
         limits: limits(),
         ..Arm::default()
     };
-    assert!((0..1000).all(|i| plan(&arm, &sets(1000, &arm), 1000).status(i).is_none()));
+    let check = plan(&arm, &sets(1000, &arm), 1000);
+    assert!((0..check.len()).all(|i| check.status(i).is_none()));
     let one = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()

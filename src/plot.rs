@@ -13,6 +13,7 @@ use crate::eval::Sample;
 use crate::hermite::Cubic;
 use crate::plan::Plan;
 use crate::via::ViaPoints;
+use plotters::coord::ranged1d::{Ranged, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -327,20 +328,42 @@ pub fn line_chart(
     y_label: &str,
     series: &[Series<'_>],
 ) -> Result<Vec<PathBuf>> {
+    chart(stem, (title, x_label, y_label), series, true)
+}
+
+/// A line chart of `series` on linear axes (the TOPP phase plane: theta_d against theta), as
+/// `stem.svg` and `stem.png`; returns the files written.
+pub fn linear_chart(
+    stem: &Path,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series<'_>],
+) -> Result<Vec<PathBuf>> {
+    chart(stem, (title, x_label, y_label), series, false)
+}
+
+fn chart(
+    stem: &Path,
+    (title, x_label, y_label): (&str, &str, &str),
+    series: &[Series<'_>],
+    log: bool,
+) -> Result<Vec<PathBuf>> {
     register_font();
     let points = series.iter().flat_map(|(_, p)| p.iter());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in points {
         (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
     }
-    if !(x0 > 0.0 && y0 > 0.0 && x1 >= x0 && y1 >= y0) {
+    let finite = x0.is_finite() && x1 >= x0 && y0.is_finite() && y1 >= y0;
+    if !finite || (log && !(x0 > 0.0 && y0 > 0.0)) {
         return Err(OutputError::Plot {
             path: stem.to_path_buf(),
-            message: "a log-log chart needs positive, finite points".into(),
+            message: "a chart needs finite points (positive on log axes)".into(),
         }
         .into());
     }
-    let range = (x0, x1, y0, y1);
+    let range = (x0, x1, y0, y1, log);
     let mut files = vec![];
     for ext in ["svg", "png"] {
         let path = stem.with_extension(ext);
@@ -369,21 +392,48 @@ pub fn line_chart(
 /// The chart of [`line_chart`] on one backend.
 fn draw_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    (title, x_label, y_label): (&str, &str, &str),
-    (x0, x1, y0, y1): (f64, f64, f64, f64),
+    labels: (&str, &str, &str),
+    (x0, x1, y0, y1, log): (f64, f64, f64, f64, bool),
     series: &[Series<'_>],
 ) -> std::result::Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let mut chart = ChartBuilder::on(root)
-        .caption(title, ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(44)
-        .y_label_area_size(64)
-        .build_cartesian_2d(
-            (x0 / 1.5..x1 * 1.5).log_scale(),
-            (y0 / 1.5..y1 * 1.5).log_scale(),
-        )
-        .map_err(|e| e.to_string())?;
+    let builder = || {
+        let mut b = ChartBuilder::on(root);
+        b.caption(labels.0, ("sans-serif", 22))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(64);
+        b
+    };
+    if log {
+        let chart = builder()
+            .build_cartesian_2d(
+                (x0 / 1.5..x1 * 1.5).log_scale(),
+                (y0 / 1.5..y1 * 1.5).log_scale(),
+            )
+            .map_err(|e| e.to_string())?;
+        draw_lines(root, chart, labels, series, true)
+    } else {
+        let pad = 0.05 * (y1 - y0).max(1e-9);
+        let chart = builder()
+            .build_cartesian_2d(x0..x1, (y0 - pad).min(0.0)..y1 + pad)
+            .map_err(|e| e.to_string())?;
+        draw_lines(root, chart, labels, series, false)
+    }
+}
+
+/// The mesh, the series (with point markers when `markers`) and the legend of a chart.
+fn draw_lines<'a, DB: DrawingBackend + 'a, X, Y>(
+    root: &DrawingArea<DB, Shift>,
+    mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    (_, x_label, y_label): (&str, &str, &str),
+    series: &[Series<'_>],
+    markers: bool,
+) -> std::result::Result<(), String>
+where
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
     chart
         .configure_mesh()
         .x_desc(x_label)
@@ -398,9 +448,11 @@ fn draw_chart<DB: DrawingBackend>(
             .map_err(|e| e.to_string())?
             .label(*label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
-        chart
-            .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
-            .map_err(|e| e.to_string())?;
+        if markers {
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                .map_err(|e| e.to_string())?;
+        }
     }
     chart
         .configure_series_labels()
