@@ -316,6 +316,42 @@ fn time_panels<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The TOPP phase plane of a time-optimal set (`stem.svg`, `stem.png`): theta_d against theta
+/// for the optimal profile, the maximum velocity curve (the fastest each point's limits allow
+/// with any theta_dd), the upper bound of the controllable sets (the fastest from which the end
+/// can still be reached) and the theta rate limit.
+pub fn phase_plane(
+    stem: &Path,
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    profile: &crate::topp::Profile,
+) -> Result<Vec<PathBuf>> {
+    let h = &plan.headers[set];
+    let deg = |s: f64| (h.theta0 + s).to_degrees();
+    let curve = |y: &[f64]| -> Vec<(f64, f64)> {
+        profile
+            .grid
+            .iter()
+            .zip(y)
+            .map(|(&s, &x)| (deg(s), x.max(0.0).sqrt()))
+            .collect()
+    };
+    let mvc = crate::topp::max_x_curve(h, plan.segments_of(set), arm, &profile.grid);
+    let upper: Vec<f64> = profile.controllable.iter().map(|k| k[1]).collect();
+    let mut series = vec![
+        ("theta_d, time-optimal", curve(&profile.x)),
+        ("maximum velocity curve", curve(&mvc)),
+        ("controllable: fastest that can still stop", curve(&upper)),
+    ];
+    if let Some(v) = arm.limits.velocity[0] {
+        let ends = [profile.grid[0], profile.grid[profile.grid.len() - 1]];
+        series.push(("theta_d limit", ends.iter().map(|&s| (deg(s), v)).collect()));
+    }
+    let title = format!("TOPP phase plane: T = {:.4} s", profile.duration);
+    linear_chart(stem, &title, "theta (deg)", "theta_d (rad/s)", &series)
+}
+
 /// One line of a [`line_chart`]: its label and its (x, y) points.
 pub type Series<'a> = (&'a str, Vec<(f64, f64)>);
 

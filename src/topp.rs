@@ -73,28 +73,34 @@ impl PathPoint {
         x
     }
 
-    /// Whether some `(u, x >= 0)` keeps the limits at this point alone.
-    fn keepable(&self, arm: &Arm) -> bool {
-        let mut rows = Vec::new();
-        self.rows(arm, &mut rows);
-        let (mut lo, mut hi) = (0.0, self.x_max(arm));
-        fold_pure_x(&mut rows, &mut lo, &mut hi) && x_range(&rows, lo, hi).is_some()
+    /// The limits at this point alone, on `(u, x)`.
+    fn alone(&self, arm: &Arm) -> Stage {
+        let mut st = Stage::new(0.0, self.x_max(arm));
+        self.add_to(arm, &mut st, 0.0);
+        st
     }
 
-    /// The acceleration and force limits as rows in `(u, x)`.
-    fn rows(&self, arm: &Arm, out: &mut Vec<Row>) {
+    /// Whether some `(u, x >= 0)` keeps the limits at this point alone.
+    fn keepable(&self, arm: &Arm) -> bool {
+        self.alone(arm).x_range().is_some()
+    }
+
+    /// The acceleration and force limits into `st`, on `(u, x)`, or with `shift = 2 d` on
+    /// `(u, x + 2 d u)` (the right end of an interval of length d, in the start's x).
+    #[inline]
+    fn add_to(&self, arm: &Arm, st: &mut Stage, shift: f64) {
         for i in 0..3 {
             if let Some(amax) = arm.limits.acceleration[i] {
-                out.push(Row {
-                    alpha: self.qp[i],
+                st.push(&Row {
+                    alpha: self.qp[i] + shift * self.qpp[i],
                     beta: self.qpp[i],
                     lo: -amax,
                     hi: amax,
                 });
             }
             if let Some(qmax) = arm.limits.force[i] {
-                out.push(Row {
-                    alpha: self.a[i],
+                st.push(&Row {
+                    alpha: self.a[i] + shift * self.b[i],
                     beta: self.b[i],
                     lo: -qmax - self.c[i],
                     hi: qmax - self.c[i],
@@ -153,53 +159,108 @@ fn build_grid(segments: &[Segment], span: f64, grid: usize) -> (Vec<f64>, Vec<u3
             _ => s.push(p),
         }
     }
-    for k in 0..s.len() - 1 {
-        seg_of.push(locate(segments, s[k]) as u32);
-    }
+    seg_of.extend(s[..s.len() - 1].iter().map(|&x| locate(segments, x) as u32));
     (s, seg_of)
 }
 
-/// The range of x for which some u satisfies every row, within `[x_lo, x_hi]`; `None` if
-/// empty. Rows with `alpha = 0` must have been folded into the bounds.
-///
-/// Each row bounds u between two lines in x of the same slope; the feasible x are those where
-/// the highest lower line is below the lowest upper line, a concave condition, so from each end
-/// the walk jumps to where the violating pair of lines cross, until no pair is violated (a few
-/// steps: each lands on a breakpoint of the polygon's boundary).
-fn x_range(rows: &[Row], x_lo: f64, x_hi: f64) -> Option<[f64; 2]> {
-    if x_lo > x_hi {
-        return None;
-    }
-    let hi = walk(rows, x_hi, -1.0)?;
-    let lo = walk(rows, x_lo, 1.0)?;
-    (lo <= hi).then_some([lo, hi])
+/// The most lines a stage holds: acceleration and force rows at both ends (2 x 6) and the
+/// controllable set of the next grid point.
+const MAX_LINES: usize = 13;
+
+/// A row solved for u: `p x + lo <= u <= p x + hi` (both bounds share the slope).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Line {
+    p: f64,
+    lo: f64,
+    hi: f64,
 }
 
-/// Lines of row r: u between `p x + q_lo` and `p x + q_hi`.
-#[inline]
-fn lines(r: &Row) -> (f64, f64, f64) {
-    let p = -r.beta / r.alpha;
-    let (a, b) = (r.lo / r.alpha, r.hi / r.alpha);
-    if r.alpha > 0.0 {
-        (p, a, b)
-    } else {
-        (p, b, a)
+impl Line {
+    /// Row `lo <= alpha u + beta x <= hi` with `alpha != 0`.
+    fn of(r: &Row) -> Self {
+        let inv = 1.0 / r.alpha;
+        let (a, b) = (r.lo * inv, r.hi * inv);
+        let p = -r.beta * inv;
+        if r.alpha > 0.0 {
+            Line { p, lo: a, hi: b }
+        } else {
+            Line { p, lo: b, hi: a }
+        }
     }
 }
 
-/// `(max lower, its row, min upper, its row)` of u at x.
+/// One interval's limits on `(u, x_k)`: lines for u, and bounds on x alone.
+#[derive(Clone, Copy, Debug, Default)]
+struct Stage {
+    lines: [Line; MAX_LINES],
+    count: usize,
+    x_lo: f64,
+    x_hi: f64,
+    /// False if a row without u can never be met (`0 * u + 0 * x` outside its bounds).
+    ok: bool,
+}
+
+impl Stage {
+    /// No lines yet, x within `[x_lo, x_hi]`.
+    fn new(x_lo: f64, x_hi: f64) -> Self {
+        Stage {
+            x_lo,
+            x_hi,
+            ok: true,
+            ..Stage::default()
+        }
+    }
+
+    /// Adds a row: a line for u, or (`alpha = 0`) bounds on x.
+    #[inline]
+    fn push(&mut self, r: &Row) {
+        if r.alpha != 0.0 {
+            self.lines[self.count] = Line::of(r);
+            self.count += 1;
+        } else if r.beta > 0.0 {
+            self.x_lo = self.x_lo.max(r.lo / r.beta);
+            self.x_hi = self.x_hi.min(r.hi / r.beta);
+        } else if r.beta < 0.0 {
+            self.x_lo = self.x_lo.max(r.hi / r.beta);
+            self.x_hi = self.x_hi.min(r.lo / r.beta);
+        } else if !(r.lo <= 0.0 && 0.0 <= r.hi) {
+            self.ok = false;
+        }
+    }
+
+    fn lines(&self) -> &[Line] {
+        &self.lines[..self.count]
+    }
+
+    /// The range of x for which some u satisfies every line, within the x bounds; `None` if
+    /// empty.
+    ///
+    /// Each line bounds u from both sides with one slope; the feasible x are those where the
+    /// highest lower bound is below the lowest upper one, a concave condition, so from each
+    /// end the walk jumps to where the violating pair of lines cross, until no pair is
+    /// violated (a few steps: each lands on a breakpoint of the polygon's boundary).
+    fn x_range(&self) -> Option<[f64; 2]> {
+        if !self.ok || self.x_lo > self.x_hi {
+            return None;
+        }
+        let hi = walk(self.lines(), self.x_hi, -1.0)?;
+        let lo = walk(self.lines(), self.x_lo, 1.0)?;
+        (lo <= hi).then_some([lo, hi])
+    }
+}
+
+/// `(max lower, its line, min upper, its line)` of u at x.
 #[inline]
-fn u_bounds(rows: &[Row], x: f64) -> (f64, usize, f64, usize) {
+fn u_bounds(lines: &[Line], x: f64) -> (f64, usize, f64, usize) {
     let (mut lo, mut lo_i, mut hi, mut hi_i) = (f64::NEG_INFINITY, 0, f64::INFINITY, 0);
-    for (i, r) in rows.iter().enumerate() {
-        let (p, ql, qh) = lines(r);
-        let (l, h) = (p * x + ql, p * x + qh);
-        if l > lo {
-            lo = l;
+    for (i, l) in lines.iter().enumerate() {
+        let (a, b) = (l.p * x + l.lo, l.p * x + l.hi);
+        if a > lo {
+            lo = a;
             lo_i = i;
         }
-        if h < hi {
-            hi = h;
+        if b < hi {
+            hi = b;
             hi_i = i;
         }
     }
@@ -214,37 +275,35 @@ fn feasible(lo: f64, hi: f64) -> bool {
     lo <= hi + SLACK * (1.0 + lo.abs().max(hi.abs()))
 }
 
-/// Whether the highest lower bound on u at x (row j) is below the lowest upper one (row i),
+/// Whether the highest lower bound on u at x (line j) is below the lowest upper one (line i),
 /// up to the rounding of lines that can be steep: a row whose alpha nearly cancels (at the
 /// right end of an interval, `alpha + 2 d beta`) has a slope of 1e5 and more, and its value
 /// at a crossing point computed in f64 is off by slope * x * eps.
-fn meets(rows: &[Row], x: f64, (lo, j, hi, i): (f64, usize, f64, usize)) -> bool {
+fn meets(lines: &[Line], x: f64, (lo, j, hi, i): (f64, usize, f64, usize)) -> bool {
     if lo <= hi {
         return true;
     }
-    let (pi, _, qh) = lines(&rows[i]);
-    let (pj, ql, _) = lines(&rows[j]);
-    let scale = 1.0 + (pi * x).abs() + (pj * x).abs() + qh.abs() + ql.abs();
+    let (li, lj) = (&lines[i], &lines[j]);
+    let scale = 1.0 + (li.p * x).abs() + (lj.p * x).abs() + li.hi.abs() + lj.lo.abs();
     lo <= hi + SLACK * scale
 }
 
 /// From `x` (an end of the allowed range) towards the other end (`dir` -1: down, +1: up), the
-/// first x where the rows can be met.
-fn walk(rows: &[Row], mut x: f64, dir: f64) -> Option<f64> {
-    for _ in 0..2 * rows.len() + 2 {
-        let (lo, j, hi, i) = u_bounds(rows, x);
-        if meets(rows, x, (lo, j, hi, i)) {
+/// first x where the lines can be met.
+fn walk(lines: &[Line], mut x: f64, dir: f64) -> Option<f64> {
+    for _ in 0..2 * lines.len() + 2 {
+        let bounds = u_bounds(lines, x);
+        if meets(lines, x, bounds) {
             return Some(x);
         }
-        // The pair (upper i, lower j) is violated: p_j x + ql_j > p_i x + qh_i. It holds where
-        // (p_j - p_i) x <= qh_i - ql_j, which lies towards `dir` only if the slopes allow.
-        let (pi, _, qh) = lines(&rows[i]);
-        let (pj, ql, _) = lines(&rows[j]);
-        let dp = pj - pi;
+        // The pair (upper i, lower j) is violated: p_j x + lo_j > p_i x + hi_i. It holds where
+        // (p_j - p_i) x <= hi_i - lo_j, which lies towards `dir` only if the slopes allow.
+        let (_, j, _, i) = bounds;
+        let dp = lines[j].p - lines[i].p;
         if dp * dir >= 0.0 {
             return None;
         }
-        let next = (qh - ql) / dp;
+        let next = (lines[i].hi - lines[j].lo) / dp;
         if (next - x) * dir <= 0.0 || !next.is_finite() {
             return None;
         }
@@ -253,40 +312,20 @@ fn walk(rows: &[Row], mut x: f64, dir: f64) -> Option<f64> {
     None
 }
 
-/// Splits rows into those with `alpha != 0` (kept) and bounds on x (folded into `[lo, hi]`);
-/// false if a row with `alpha = 0` cannot be met at all.
-fn fold_pure_x(rows: &mut Vec<Row>, lo: &mut f64, hi: &mut f64) -> bool {
-    let mut ok = true;
-    rows.retain(|r| {
-        if r.alpha != 0.0 {
-            return true;
-        }
-        if r.beta > 0.0 {
-            *lo = lo.max(r.lo / r.beta);
-            *hi = hi.min(r.hi / r.beta);
-        } else if r.beta < 0.0 {
-            *lo = lo.max(r.hi / r.beta);
-            *hi = hi.min(r.lo / r.beta);
-        } else if !(r.lo <= 0.0 && 0.0 <= r.hi) {
-            ok = false;
-        }
-        false
-    });
-    ok
-}
-
-/// The path data at both ends of every interval: `start[k]` at s_k on interval k's segment,
-/// `end[k]` at s_{k+1} on the same segment (its left limit there).
+/// The path data at every grid point: `start[k]` at s_k on interval k's segment, `end[k]` at
+/// s_{k+1} on the same segment (its left limit there; the same point as `start[k + 1]` but
+/// at a knot).
 fn path_data(
     header: &SetHeader,
     segments: &[Segment],
     arm: &Arm,
     s: &[f64],
     seg_of: &[u32],
-) -> (Vec<PathPoint>, Vec<PathPoint>) {
+    (start, end): (&mut Vec<PathPoint>, &mut Vec<PathPoint>),
+) {
     let n = seg_of.len();
-    let mut start = Vec::with_capacity(n);
-    let mut end = Vec::with_capacity(n);
+    start.clear();
+    end.clear();
     for k in 0..n {
         let seg = &segments[seg_of[k] as usize];
         let p = if k > 0 && seg_of[k - 1] == seg_of[k] {
@@ -297,26 +336,32 @@ fn path_data(
         start.push(p);
         end.push(PathPoint::at(header, seg, arm, s[k + 1]));
     }
-    (start, end)
 }
 
-/// The rows of interval k on `(u, x_k)`: the limits at s_k, and at s_{k+1} on
-/// `(u, x_k + 2 d u)`; the velocity limits as bounds on x_k, and on x_{k+1} into `next`.
-fn interval_rows(
-    arm: &Arm,
-    start: &PathPoint,
-    end: &PathPoint,
-    d: f64,
-    rows: &mut Vec<Row>,
-) -> (f64, f64) {
-    rows.clear();
-    start.rows(arm, rows);
-    let first_end = rows.len();
-    end.rows(arm, rows);
-    for r in &mut rows[first_end..] {
-        r.alpha += 2.0 * d * r.beta;
-    }
-    (start.x_max(arm), end.x_max(arm))
+/// A thread's working memory for [`profile`], kept between sets: a set at grid 1000 needs
+/// about 600 KB, which fresh allocations would map and fault in page by page every time.
+#[derive(Default)]
+struct Scratch {
+    start: Vec<PathPoint>,
+    end: Vec<PathPoint>,
+    stages: Vec<Stage>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
+}
+
+/// Interval k's limits on `(u, x_k)` into `st`: those at s_k, and those at s_{k+1} on
+/// `(u, x_k + 2 d u)`, with the velocity limits at s_k as bounds on x_k; returns the velocity
+/// bound at s_{k+1} (for the controllable-set line).
+fn stage(arm: &Arm, start: &PathPoint, end: &PathPoint, d: f64, st: &mut Stage) -> f64 {
+    st.count = 0;
+    st.ok = true;
+    st.x_lo = 0.0;
+    st.x_hi = start.x_max(arm);
+    start.add_to(arm, st, 0.0);
+    end.add_to(arm, st, 2.0 * d);
+    end.x_max(arm)
 }
 
 /// The fastest timing of the path of one set (its header and segments, as planned) under the
@@ -327,8 +372,19 @@ pub fn profile(
     arm: &Arm,
     law: &TimeOptimal,
 ) -> Result<Profile> {
+    SCRATCH.with_borrow_mut(|scratch| profile_in(header, segments, arm, law, scratch))
+}
+
+fn profile_in(
+    header: &SetHeader,
+    segments: &[Segment],
+    arm: &Arm,
+    law: &TimeOptimal,
+    scratch: &mut Scratch,
+) -> Result<Profile> {
     let (s, seg_of) = build_grid(segments, header.span, law.grid);
-    let (start, end) = path_data(header, segments, arm, &s, &seg_of);
+    let Scratch { start, end, stages } = scratch;
+    path_data(header, segments, arm, &s, &seg_of, (start, end));
     let n = seg_of.len();
     let infeasible = |k: usize, at_start: bool| {
         GnomonError::Input(InputError::Infeasible {
@@ -337,38 +393,32 @@ pub fn profile(
             at_start,
         })
     };
-    let mut rows = Vec::with_capacity(16);
-
     // K_N: x_end, if the limits at the end allow it with some u.
     let x_end = law.end_rate * law.end_rate;
-    end[n - 1].rows(arm, &mut rows);
-    let (mut lo, mut hi) = (0.0, end[n - 1].x_max(arm));
-    let ok = fold_pure_x(&mut rows, &mut lo, &mut hi);
-    let last = if ok { x_range(&rows, lo, hi) } else { None };
+    let last = end[n - 1].alone(arm).x_range();
     let mut controllable = vec![[0.0; 2]; n + 1];
     match last {
         Some([a, b]) if feasible(a, x_end) && feasible(x_end, b) => controllable[n] = [x_end; 2],
         _ => return Err(infeasible(n, false)),
     }
 
-    // Backward pass: K_k from K_{k+1}.
+    // Backward pass: K_k from K_{k+1}. Each interval's stage is kept for the forward pass.
+    // Every stage is written whole by `stage` before it is read.
+    if stages.len() < n {
+        stages.resize(n, Stage::default());
+    }
     for k in (0..n).rev() {
         let d = s[k + 1] - s[k];
-        let (xk_max, xn_max) = interval_rows(arm, &start[k], &end[k], d, &mut rows);
+        let st = &mut stages[k];
+        let xn_max = stage(arm, &start[k], &end[k], d, st);
         let [klo, khi] = controllable[k + 1];
-        rows.push(Row {
+        st.push(&Row {
             alpha: 2.0 * d,
             beta: 1.0,
             lo: klo,
             hi: khi.min(xn_max),
         });
-        let (mut lo, mut hi) = (0.0, xk_max);
-        let range = if fold_pure_x(&mut rows, &mut lo, &mut hi) {
-            x_range(&rows, lo, hi)
-        } else {
-            None
-        };
-        match range {
+        match st.x_range() {
             Some(r) => controllable[k] = r,
             // Name the end of the interval whose own limits cannot be kept, if one is to
             // blame; else it is the way between them (the start).
@@ -388,24 +438,15 @@ pub fn profile(
     x[0] = x_start.clamp(k0lo, k0hi);
     for k in 0..n {
         let d = s[k + 1] - s[k];
-        let (_, xn_max) = interval_rows(arm, &start[k], &end[k], d, &mut rows);
         let [klo, khi] = controllable[k + 1];
-        rows.push(Row {
-            alpha: 2.0 * d,
-            beta: 1.0,
-            lo: klo,
-            hi: khi.min(xn_max),
-        });
-        // Rows with alpha = 0 only bound x_k, which K_k already keeps.
-        rows.retain(|r| r.alpha != 0.0);
-        let bounds = u_bounds(&rows, x[k]);
-        let (_, _, uhi, _) = bounds;
-        if !meets(&rows, x[k], bounds) {
+        // Lines without u only bound x_k, which K_k already keeps.
+        let lines = stages[k].lines();
+        let bounds = u_bounds(lines, x[k]);
+        if !meets(lines, x[k], bounds) {
             return Err(infeasible(k, false));
         }
-        u[k] = uhi;
-        x[k + 1] = (x[k] + 2.0 * d * uhi).clamp(klo, khi.max(klo));
-        // Keep u consistent with the clamped x_{k+1} (a rounding-size change).
+        x[k + 1] = (x[k] + 2.0 * d * bounds.2).clamp(klo, khi.max(klo));
+        // u consistent with the clamped x_{k+1} (a rounding-size change).
         u[k] = (x[k + 1] - x[k]) / (2.0 * d);
     }
 
@@ -438,18 +479,41 @@ pub fn profile(
 /// The maximum velocity curve: at each grid point of `profile`, the largest x that the limits
 /// there allow with some u (right limit; 0 where none), the boundary of the TOPP phase plane.
 pub fn max_x_curve(header: &SetHeader, segments: &[Segment], arm: &Arm, grid: &[f64]) -> Vec<f64> {
-    let mut rows = Vec::new();
     grid.iter()
         .map(|&s| {
             let seg = &segments[locate(segments, s)];
             let p = PathPoint::at(header, seg, arm, s);
-            rows.clear();
-            p.rows(arm, &mut rows);
-            let (mut lo, mut hi) = (0.0, p.x_max(arm));
-            if !fold_pure_x(&mut rows, &mut lo, &mut hi) {
-                return 0.0;
-            }
-            x_range(&rows, lo, hi).map_or(0.0, |r| r[1])
+            p.alone(arm).x_range().map_or(0.0, |r| r[1])
         })
         .collect()
+}
+
+/// For each limit (in [`crate::limits::LIMIT_NAMES`] order), the share of the profile's
+/// interval ends at which it binds (`|value| >= (1 - tol) limit`), from the evaluator's own
+/// samples of set `set` of `plan` at the grid times: the right limit at the start of each
+/// interval, the left limit at its end.
+pub fn binding_share(
+    plan: &crate::Plan,
+    set: usize,
+    arm: &Arm,
+    profile: &Profile,
+    tol: f64,
+) -> Result<[f64; 9]> {
+    let mut count = [0usize; 9];
+    let limits = arm.limits.all();
+    let n = profile.t.len() - 1;
+    for k in 0..n {
+        for s in [
+            crate::eval::at(plan, set, arm, profile.t[k])?,
+            crate::eval::at_left(plan, set, arm, profile.t[k + 1])?,
+        ] {
+            let values = [s.qd, s.qdd, s.force].concat();
+            for (i, (l, v)) in limits.iter().zip(values).enumerate() {
+                if l.is_some_and(|l| v.abs() >= (1.0 - tol) * l) {
+                    count[i] += 1;
+                }
+            }
+        }
+    }
+    Ok(count.map(|c| c as f64 / (2 * n) as f64))
 }

@@ -20,6 +20,20 @@ pub(super) struct MethodArgs {
     /// Rest-to-rest quintic time law of this duration (s) instead of the constant rate.
     #[arg(long)]
     pub duration: Option<f64>,
+    /// The time law: constant-rate (the default, --omega), rest-to-rest (--duration) or
+    /// time-optimal (the fastest under the arm's limits, which need a theta rate limit;
+    /// --grid, --start-rate, --end-rate). via-times takes per-set times: job files only.
+    #[arg(long, value_parser = ["constant-rate", "rest-to-rest", "time-optimal"])]
+    pub law: Option<String>,
+    /// time-optimal: uniform intervals of the theta grid (the via-points are added).
+    #[arg(long, default_value_t = gnomon::time::DEFAULT_GRID)]
+    pub grid: usize,
+    /// time-optimal: theta_d at the start, rad/s.
+    #[arg(long, default_value_t = 0.0)]
+    pub start_rate: f64,
+    /// time-optimal: theta_d at the end, rad/s.
+    #[arg(long, default_value_t = 0.0)]
+    pub end_rate: f64,
     /// Samples per set, uniform in time, both ends included.
     #[arg(long, default_value_t = 1000)]
     pub samples: usize,
@@ -52,10 +66,7 @@ impl MethodArgs {
                 ),
             }));
         }
-        let time = match self.duration {
-            Some(duration) => TimeSpec::RestToRest { duration },
-            None => TimeSpec::ConstantRate { omega: self.omega },
-        };
+        let time = self.time_spec()?;
         TimeLaw::from(time).validate()?;
         if self.samples < 2 {
             return Err(GnomonError::Input(InputError::TooFewSamples {
@@ -72,11 +83,48 @@ impl MethodArgs {
         Ok((Rules::both(rule), radial.into(), time.into()))
     }
 
+    /// The time law the flags name.
+    fn time_spec(&self) -> Result<TimeSpec> {
+        let bad = |message: String| {
+            Err(GnomonError::Input(InputError::BadOption {
+                option: "law",
+                message,
+            }))
+        };
+        match (self.law.as_deref(), self.duration) {
+            (Some("time-optimal"), None) => Ok(TimeSpec::TimeOptimal {
+                grid: self.grid,
+                start_rate: self.start_rate,
+                end_rate: self.end_rate,
+            }),
+            (Some("rest-to-rest") | None, Some(duration)) => Ok(TimeSpec::RestToRest { duration }),
+            (Some("rest-to-rest"), None) => bad("rest-to-rest needs --duration".into()),
+            (Some("constant-rate") | None, None) => {
+                Ok(TimeSpec::ConstantRate { omega: self.omega })
+            }
+            (Some(law), Some(_)) => bad(format!("--duration belongs to rest-to-rest, not {law}")),
+            (Some(law), None) => bad(format!("unknown law {law}")),
+        }
+    }
+
+    /// Whether the flags ask for the time-optimal law.
+    pub(super) fn is_time_optimal(&self) -> bool {
+        self.law.as_deref() == Some("time-optimal")
+    }
+
     /// The time law in words.
     pub(super) fn describe_time(&self) -> String {
-        match self.duration {
-            Some(d) => format!("rest-to-rest in {d} s"),
-            None => format!("constant rate omega = {} rad/s", self.omega),
+        match self.time_spec() {
+            Ok(TimeSpec::RestToRest { duration }) => format!("rest-to-rest in {duration} s"),
+            Ok(TimeSpec::TimeOptimal {
+                grid,
+                start_rate,
+                end_rate,
+            }) => format!(
+                "time-optimal under the arm's limits (grid {grid}, start rate {start_rate}, \
+                 end rate {end_rate} rad/s)"
+            ),
+            _ => format!("constant rate omega = {} rad/s", self.omega),
         }
     }
 }

@@ -97,6 +97,11 @@ struct PaperArgs {
     /// Draw the figures (gnomonic plane, 3D trajectory, time plots) into this directory.
     #[arg(long)]
     plots: Option<PathBuf>,
+    /// The fastest timing under the paper arm's default limits (gnomon::Limits::paper_example):
+    /// prints the minimal duration and the limits that bind; with --plots also the TOPP phase
+    /// plane (theta_d against theta with the limit curves). Same as --law time-optimal.
+    #[arg(long)]
+    time_optimal: bool,
 }
 
 #[derive(Args)]
@@ -174,11 +179,18 @@ fn plot(a: PlotArgs) -> Result<()> {
     };
     let label = job.sets[index].id.map_or(index, |id| id as usize);
     let via = job.via_points(index)?;
-    let plan = Plan::single(&via, &job.rules(index)?, job.radial_law(), job.time_law())
+    let mut plan = Plan::with_arm(&job.arm);
+    plan.try_push(&via, &job.rules(index)?, job.radial_law(), job.time_law())
         .map_err(|e| e.in_set(label))?;
     let samples = eval::samples(&plan, 0, &job.arm, job.samples.max(200))?;
     let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &job.arm);
-    for f in gnomon::plot::write_all(&fig, &a.out)? {
+    let mut files = gnomon::plot::write_all(&fig, &a.out)?;
+    if let gnomon::TimeLaw::TimeOptimal(o) = job.time_law() {
+        let p = gnomon::topp::profile(&plan.headers[0], plan.segments_of(0), &job.arm, &o)?;
+        let stem = a.out.join("phase_plane");
+        files.extend(gnomon::plot::phase_plane(&stem, &plan, 0, &job.arm, &p)?);
+    }
+    for f in files {
         println!("{}", f.display());
     }
     Ok(())
@@ -240,16 +252,32 @@ fn info() -> Result<()> {
     Ok(())
 }
 
-fn paper(a: PaperArgs) -> Result<()> {
+fn paper(mut a: PaperArgs) -> Result<()> {
     let via = ViaPoints::paper();
+    if a.time_optimal {
+        a.method.law = Some("time-optimal".into());
+    }
     let (rules, law, time) = a.method.method()?;
     let n = a.method.samples;
     if let Some(p) = &a.out {
         table::Format::of(p)?;
     }
-    let evaluator = Evaluator::new(a.backend.into(), Arm::default())?;
+    let optimal = a.method.is_time_optimal();
+    let limits = if optimal {
+        gnomon::Limits::paper_example()
+    } else {
+        gnomon::Limits::none()
+    };
+    let evaluator = Evaluator::new(
+        a.backend.into(),
+        Arm {
+            limits,
+            ..Arm::default()
+        },
+    )?;
     let arm = *evaluator.arm();
-    let plan = Plan::single(&via, &rules, law, time)?;
+    let mut plan = Plan::with_arm(&arm);
+    plan.try_push(&via, &rules, law, time)?;
     // Samples stream to the file (bounded memory for any --samples); the summary comes from
     // the same samples.
     let summary = match &a.out {
@@ -273,8 +301,22 @@ fn paper(a: PaperArgs) -> Result<()> {
         arm.reach().0,
         arm.reach().1
     );
+    if optimal {
+        println!(
+            "limits: {} (gnomon's defaults for the paper's arm)",
+            report::limits(&arm.limits)
+        );
+    }
     println!("backend: {}\n", evaluator.describe());
     report::summary(&summary);
+    let profile = match time {
+        gnomon::TimeLaw::TimeOptimal(o) => {
+            let p = gnomon::topp::profile(&plan.headers[0], plan.segments_of(0), &arm, &o)?;
+            report::time_optimal(&plan, &arm, &p)?;
+            Some(p)
+        }
+        _ => None,
+    };
     if let Some(path) = &a.out {
         println!("\nsamples written to {}", path.display());
     }
@@ -282,7 +324,17 @@ fn paper(a: PaperArgs) -> Result<()> {
         // Pictures need the samples in memory: at most PLOT_SAMPLES of them.
         let samples = eval::samples(&plan, 0, &arm, n.clamp(200, PLOT_SAMPLES))?;
         let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &arm);
-        for f in gnomon::plot::write_all(&fig, &dir)? {
+        let mut files = gnomon::plot::write_all(&fig, &dir)?;
+        if let Some(p) = &profile {
+            files.extend(gnomon::plot::phase_plane(
+                &dir.join("phase_plane"),
+                &plan,
+                0,
+                &arm,
+                p,
+            )?);
+        }
+        for f in files {
             println!("picture: {}", f.display());
         }
     }
@@ -363,8 +415,11 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     ])?;
     let job = Job::read(&a.job)?;
     let plan = job.plan();
-    // Bad input stops `eval` before anything is written (a sweep records it instead).
-    if let Some(e) = (0..plan.len()).find_map(|i| plan.status(i)) {
+    // Bad input stops `eval` before anything is written (a sweep records it instead). A set
+    // that no timing can run within the limits is an answer, not bad input: its summary row
+    // says `infeasible` (it has no samples to write).
+    let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
+    if let Some(e) = (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e))) {
         return Err(e.clone());
     }
     let evaluator = Evaluator::new(a.backend.into(), job.arm)?;
@@ -374,7 +429,8 @@ fn eval_job(a: EvalArgs) -> Result<()> {
         Some(path) => write_dense(&evaluator, &plan, n, path, a.precision == "f32")?,
         None => evaluator.summaries(&plan, n)?,
     };
-    if let Some(s) = summaries.iter().find(|s| s.status != eval::Status::Ok) {
+    let failed = |s: &&Summary| s.status != eval::Status::Ok && s.status.label() != "infeasible";
+    if let Some(s) = summaries.iter().find(failed) {
         return Err(GnomonError::Input(InputError::Job {
             path: a.job.clone(),
             message: format!("evaluation failed: {}", s.status.message()),

@@ -1,7 +1,41 @@
 //! Readable tables for the terminal.
 
 use gnomon::eval::{Status, Summary};
-use gnomon::ViaPoints;
+use gnomon::limits::{Limits, LIMIT_NAMES};
+use gnomon::topp::Profile;
+use gnomon::{Arm, Plan, Result, ViaPoints};
+
+/// The given limits in a line.
+pub(super) fn limits(l: &Limits) -> String {
+    let units = [
+        "rad/s", "rad/s", "m/s", "rad/s^2", "rad/s^2", "m/s^2", "N m", "N m", "N",
+    ];
+    let given: Vec<String> = l
+        .all()
+        .iter()
+        .zip(LIMIT_NAMES.iter().zip(units))
+        .filter_map(|(v, (name, unit))| v.map(|v| format!("|{name}| <= {v} {unit}")))
+        .collect();
+    given.join(", ")
+}
+
+/// The minimal duration and where each limit binds along the profile's grid.
+pub(super) fn time_optimal(plan: &Plan, arm: &Arm, p: &Profile) -> Result<()> {
+    println!(
+        "\ntime-optimal: minimal duration {:.6} s on a grid of {} intervals (TOPP-RA)",
+        p.duration,
+        p.grid.len() - 1
+    );
+    let share = gnomon::topp::binding_share(plan, 0, arm, p, 1e-6)?;
+    let binding: Vec<String> = share
+        .iter()
+        .zip(LIMIT_NAMES)
+        .filter(|(s, _)| **s > 0.0)
+        .map(|(s, name)| format!("{name} ({:.1}% of the grid)", 100.0 * s))
+        .collect();
+    println!("  binding limits: {}", binding.join(", "));
+    Ok(())
+}
 
 pub(super) fn via_points(via: &ViaPoints) {
     println!("via-points (frame 02):");
@@ -55,25 +89,61 @@ pub(super) fn summary(s: &Summary) {
         ),
         ("peak |Q . q_d|", format!("{:.4} W", s.peak_power)),
         ("energy int |Q . q_d| dt", format!("{:.4} J", s.energy)),
+        (
+            "peak |theta_d|, |phi_d|",
+            format!("{:.4}, {:.4} rad/s", s.peak_rate[0], s.peak_rate[1]),
+        ),
+        ("peak |l_d|", format!("{:.4} m/s", s.peak_rate[2])),
+        (
+            "peak |theta_dd|, |phi_dd|",
+            format!(
+                "{:.4}, {:.4} rad/s^2",
+                s.peak_joint_accel[0], s.peak_joint_accel[1]
+            ),
+        ),
+        ("peak |l_dd|", format!("{:.4} m/s^2", s.peak_joint_accel[2])),
     ];
     for (k, v) in rows {
         println!("  {k:<26} {v}");
+    }
+    if !s.binding.is_empty() {
+        println!(
+            "  {:<26} {} (worst |value| / limit {:.6}, at {})",
+            "within the limits",
+            yes(s.within_limits),
+            s.limit_ratio,
+            s.binding
+        );
     }
 }
 
 /// Many sets: one line each with the main figures.
 pub(super) fn summary_table(sums: &[Summary]) {
     println!(
-        "{:>6}  {:<10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>6}",
-        "set", "status", "T/s", "path/m", "peak|Q1|", "peak|Q2|", "peak|Q3|", "energy/J", "reach"
+        "{:>6}  {:<10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>10}  {:>6}  {:>8}",
+        "set",
+        "status",
+        "T/s",
+        "path/m",
+        "peak|Q1|",
+        "peak|Q2|",
+        "peak|Q3|",
+        "energy/J",
+        "reach",
+        "limits"
     );
     for (i, s) in sums.iter().enumerate() {
         if s.status != Status::Ok {
             println!("{i:>6}  {:<10}  {}", s.status.label(), s.status.message());
             continue;
         }
+        let limits = if s.binding.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{:.4}", s.limit_ratio)
+        };
         println!(
-            "{i:>6}  {:<10}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>6}",
+            "{i:>6}  {:<10}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>10.4}  {:>6}  {limits:>8}",
             "ok",
             s.duration,
             s.path_length,

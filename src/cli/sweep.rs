@@ -206,6 +206,16 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
     if input.is_none() {
         check_generator(g, &tangents)?;
     }
+    if matches!(time, gnomon::io::job::TimeSpec::TimeOptimal { .. })
+        && arm.limits.velocity[0].is_none()
+    {
+        return Err(GnomonError::Input(InputError::BadOption {
+            option: "law",
+            message: "time-optimal needs an arm with a theta rate limit: give --arm FILE with \
+                      \"limits\": {\"velocity\": [vt, null, null], ...}"
+                .into(),
+        }));
+    }
     // A job brings its own arm and method; generated sets and via-point tables take the flags.
     Ok(match input {
         Some(Err(job)) => Sweep::from_job(&job, shard, ""),
