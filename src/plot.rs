@@ -340,7 +340,6 @@ pub fn phase_plane(
     let mvc = crate::topp::max_x_curve(h, plan.segments_of(set), arm, &profile.grid);
     let upper: Vec<f64> = profile.controllable.iter().map(|k| k[1]).collect();
     let mut series = vec![
-        ("theta_d, time-optimal", curve(&profile.x)),
         ("maximum velocity curve", curve(&mvc)),
         ("controllable: fastest that can still stop", curve(&upper)),
     ];
@@ -348,6 +347,8 @@ pub fn phase_plane(
         let ends = [profile.grid[0], profile.grid[profile.grid.len() - 1]];
         series.push(("theta_d limit", ends.iter().map(|&s| (deg(s), v)).collect()));
     }
+    // Last, so that it is drawn on top.
+    series.push(("theta_d, time-optimal", curve(&profile.x)));
     let title = format!("TOPP phase plane: T = {:.4} s", profile.duration);
     linear_chart(stem, &title, "theta (deg)", "theta_d (rad/s)", &series)
 }

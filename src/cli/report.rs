@@ -34,6 +34,10 @@ pub(super) fn time_optimal(plan: &Plan, arm: &Arm, p: &Profile) -> Result<()> {
         .map(|(s, name)| format!("{name} ({:.1}% of the grid)", 100.0 * s))
         .collect();
     println!("  binding limits: {}", binding.join(", "));
+    println!(
+        "  every limit holds at the grid points; between them the dense samples can exceed \
+         one by O(step^2) (the summary's limit_ratio)"
+    );
     Ok(())
 }
 

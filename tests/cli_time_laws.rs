@@ -1,0 +1,256 @@
+//! The new time laws and limits from the command line: `paper --time-optimal`, job files with
+//! limits, via-point times and the time-optimal law, sweeps ranked by duration.
+
+mod common;
+
+use common::bin::*;
+
+#[test]
+fn paper_time_optimal_prints_the_minimal_duration_and_the_binding_limits() {
+    let dir = tempfile::tempdir().unwrap();
+    let plots = dir.path().join("plots");
+    let o = gnomon(&[
+        "paper",
+        "--time-optimal",
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("time-optimal: minimal duration"))
+        .unwrap_or_else(|| panic!("{text}"));
+    let t: f64 = line.split_whitespace().nth(3).unwrap().parse().unwrap();
+    // Faster than the paper's 1 rad/s (2 pi s), slower than the theta rate limit alone allows.
+    assert!(
+        t < 2.0 * std::f64::consts::PI && t > (360.0f64).to_radians() / 1.5,
+        "{t}"
+    );
+    let binding = text
+        .lines()
+        .find(|l| l.contains("binding limits:"))
+        .unwrap();
+    let names: Vec<&str> = binding
+        .split("binding limits:")
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|s| s.split_whitespace().next().unwrap())
+        .collect();
+    assert!(names.len() >= 2 && names.contains(&"theta_d"), "{binding}");
+    for f in ["phase_plane.svg", "phase_plane.png", "time.svg"] {
+        assert!(plots.join(f).is_file(), "{f}");
+    }
+}
+
+const LIMITED_ARM: &str = r#"{"limits": {"velocity": [1.5, 2.0, 1.0], "acceleration": [3, 8, 4],
+    "force": [3, 15, 15]}}"#;
+
+#[test]
+fn eval_writes_the_limits_verdict_and_keeps_infeasible_sets_in_place() {
+    let dir = tempfile::tempdir().unwrap();
+    // Held against gravity at rest, |Q2| = G sin(phi), G = g (m2 l2 / 2 + m3 (l - l3 / 2)):
+    // set 0 needs at most 4.1 N m (phi 25 deg, l 1.0 m), set 1 10.0 N m (phi 60 deg, l 1.2 m),
+    // more than the 6 N m limit.
+    let job = r#"{"arm": {"limits": {"velocity": [1.5, null, null], "force": [null, 6, null]}},
+        "time": {"law": "time-optimal", "grid": 400},
+        "sets": [
+          {"theta": [0, 60, 130], "phi": [20, 25, 20], "l": [0.9, 1.0, 0.9]},
+          {"theta": [0, 60, 130], "phi": [60, 60, 60], "l": [1.2, 1.2, 1.2]}
+        ]}"#;
+    let path = write(dir.path(), "job.json", job);
+    let summary = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        path.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&summary).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0][col("status")], "ok");
+    let ratio: f64 = rows[0][col("limit_ratio")].parse().unwrap();
+    assert!((0.99..1.01).contains(&ratio), "{ratio}");
+    assert!(["theta_d", "Q2"].contains(&rows[0][col("binding")]));
+    for c in [
+        "peak_theta_d",
+        "peak_phi_d",
+        "peak_l_d",
+        "peak_theta_dd",
+        "peak_phi_dd",
+        "peak_l_dd",
+    ] {
+        let v: f64 = rows[0][col(c)].parse().unwrap();
+        assert!(v.is_finite() && v >= 0.0, "{c}");
+    }
+    assert_eq!(rows[1][col("status")], "infeasible");
+    assert_eq!(rows[1][col("set")], "1");
+    assert!(csv.contains("infeasible: no timing keeps the limits at theta"));
+    // Dense output has no samples for an infeasible set: refused, naming it, no file.
+    let out = dir.path().join("d.csv");
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("set 1: infeasible"), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn via_times_from_a_job_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = r#"{"time": {"law": "via-times"}, "samples": 101,
+        "sets": [{"theta": [0, 90, 180], "phi": [30, 40, 30], "l": [1, 1.1, 1], "times": [0, 1, 3]}]}"#;
+    let path = write(dir.path(), "job.json", job);
+    let out = dir.path().join("d.csv");
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    // Ends at t = 3 s at theta = 180 deg with the end slope of SciPy's
+    // PchipInterpolator([0, 1, 3], [0, pi/2, pi])(3, 1) = 0.26179938779914935 (pi / 12).
+    assert_eq!(last[1], 3.0);
+    assert!((last[2] - std::f64::consts::PI).abs() < 1e-12);
+    assert!((last[5] - 0.26179938779914935).abs() < 1e-12, "{}", last[5]);
+    // Missing times, times under another law, bad times: exit 2 naming the set.
+    for (sets, law, needle) in [
+        (
+            r#"[{"theta": [0, 90], "phi": [30, 40], "l": [1, 1]}]"#,
+            "via-times",
+            "needs `times`",
+        ),
+        (
+            r#"[{"theta": [0, 90], "phi": [30, 40], "l": [1, 1], "times": [0, 1]}]"#,
+            "constant-rate",
+            "not via-times",
+        ),
+        (
+            r#"[{"theta": [0, 90], "phi": [30, 40], "l": [1, 1], "times": [0, 0]}]"#,
+            "via-times",
+            "strictly increasing",
+        ),
+    ] {
+        let job = format!(r#"{{"time": {{"law": "{law}"}}, "sets": {sets}}}"#);
+        let path = write(dir.path(), "bad.json", &job);
+        let o = gnomon(&["eval", "--job", path.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{job}");
+        assert!(
+            stderr(&o).contains(needle) && stderr(&o).contains("set 0"),
+            "{}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
+fn bad_limits_and_a_missing_theta_rate_limit_are_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    for (arm, needle) in [
+        (r#"{"limits": {"velocity": [1, 2]}}"#, "3 entries"),
+        (
+            r#"{"limits": {"force": [1, -2, 3]}}"#,
+            "limits.force[1] = -2",
+        ),
+        (
+            r#"{"limits": {"acceleration": [0, 1, 1]}}"#,
+            "limits.acceleration[0] = 0",
+        ),
+        (
+            r#"{"limits": {"force": [1, 2, 3]}}"#,
+            "velocity limit on theta",
+        ),
+    ] {
+        let job = format!(
+            r#"{{"arm": {arm}, "time": {{"law": "time-optimal"}}, "sets": [{{"theta": [0, 90], "phi": [30, 40], "l": [1, 1]}}]}}"#
+        );
+        let path = write(dir.path(), "job.json", &job);
+        let o = gnomon(&["eval", "--job", path.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{job}");
+        assert!(stderr(&o).contains(needle), "{needle}: {}", stderr(&o));
+    }
+    let o = gnomon(&[
+        "sweep",
+        "--sets",
+        "3",
+        "--law",
+        "time-optimal",
+        "--out",
+        "/tmp/never.csv",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("theta rate limit"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_time_optimal_sweep_ranks_the_fastest_feasible_sets() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = write(dir.path(), "arm.json", LIMITED_ARM);
+    let out = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--sets",
+        "40",
+        "--law",
+        "time-optimal",
+        "--grid",
+        "300",
+        "--arm",
+        arm.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+        "--top",
+        "10",
+        "--by",
+        "duration",
+        "--quiet",
+        "--samples",
+        "200",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut durations: Vec<f64> = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|r| r[col("status")] == "ok")
+        .map(|r| r[col("duration")].parse().unwrap())
+        .collect();
+    durations.sort_by(f64::total_cmp);
+    assert!(durations.len() >= 10);
+    // The printed top 10 are the 10 shortest durations, in order.
+    let text = String::from_utf8(o.stdout).unwrap();
+    let printed: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().last()?.parse().ok())
+        .collect();
+    assert!(printed.len() >= 10, "{text}");
+    for (p, d) in printed.iter().zip(&durations[..10]) {
+        assert!((p - d).abs() <= 1e-6 * d, "{text}");
+    }
+}
