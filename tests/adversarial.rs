@@ -114,9 +114,12 @@ fn invalid_rows_have_missing_floats_not_zeros() {
                 let bytes = std::fs::read(&out).unwrap();
                 let text = String::from_utf8_lossy(&bytes[..bytes.len().min(1000)]).into_owned();
                 assert!(text.contains("'energy'"), "{text}");
-                // The last field of each record is energy (f8): row 1 ends the file.
-                let tail: [u8; 8] = bytes[bytes.len() - 8..].try_into().unwrap();
-                assert!(f64::from_le_bytes(tail).is_nan());
+                // Row 1 ends the file; after its energy (f8) come six joint peaks (f8),
+                // within_limits (b1), limit_ratio (f8) and binding_code (u1): 58 bytes.
+                let end = bytes.len() - 58;
+                let energy: [u8; 8] = bytes[end - 8..end].try_into().unwrap();
+                assert!(f64::from_le_bytes(energy).is_nan());
+                assert_eq!(bytes[bytes.len() - 1], 0, "no binding limit");
             }
         }
     }

@@ -708,7 +708,15 @@ proptest! {
         prop_assert!((rows[0].q[2] - via.l()[0]).abs() < 1e-9 && (rows[299].q[2] - via.l()[n]).abs() < 1e-9);
         prop_assert!((rows[299].q[1] - via.phi()[n]).abs() < 1e-9);
         let s = eval::summary(&plan, 0, &Arm::default(), 300);
-        prop_assert_eq!(s.status, eval::Status::Ok);
+        // Two nearly equal phi make l(phi) a steep cubic over a tiny phi step (docs/model.md
+        // §4): l can run away by orders of magnitude between such via-points, and then the
+        // figures leave the f32 range and the set is refused by both backends, as documented.
+        let l_peak = rows.iter().map(|r| r.q[2].abs()).fold(0.0, f64::max);
+        let runaway = l_peak > 1e3 * via.plane_distance();
+        prop_assert!(
+            s.status == eval::Status::Ok || (runaway && s.status.label() == "out-of-f32-range"),
+            "{:?} (l up to {})", s.status, l_peak
+        );
     }
 
     #[test]

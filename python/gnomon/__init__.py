@@ -124,19 +124,21 @@ class Plan:
     theta, phi, l: 2-D arrays (sets x via-points) or sequences of 1-D arrays (ragged sets).
     angles: "rad" or "deg" (theta and phi only). tangents: a rule name for both interpolants or
     {"polar": ..., "radial": ...}; radial: "phi" (the paper's) or "theta"; time: the job
-    schema's time law, e.g. {"law": "constant-rate", "omega": 1.0} or
-    {"law": "rest-to-rest", "duration": 5.0}. polar_tangents / radial_tangents: per set, the
-    slopes the `clamped` (2) and `given` (one per via-point) rules take.
-    times: per-set via-point times; this version has no via-times law, so only None is
-    accepted. An invalid set keeps its place: its summary row carries its status.
+    schema's time law, e.g. {"law": "constant-rate", "omega": 1.0},
+    {"law": "rest-to-rest", "duration": 5.0}, {"law": "via-times"} (with `times`) or
+    {"law": "time-optimal", "grid": 1000, "start_rate": 0, "end_rate": 0} (with an `arm` that
+    has limits). times: per set, the via-point times (s, from 0, increasing) of the via-times
+    law. arm: the job schema's arm object (lengths, masses, limits), which the time-optimal law
+    plans for; evaluate with an Evaluator of the same arm. polar_tangents / radial_tangents:
+    per set, the slopes the `clamped` (2) and `given` (one per via-point) rules take. An
+    invalid set (or an infeasible one) keeps its place: its summary row carries its status.
     """
 
     def __init__(self, theta: Any, phi: Any, l: Any, angles: str = "rad",
                  tangents: Union[str, Mapping[str, str]] = "pchip", radial: str = "phi",
                  time: Optional[Mapping[str, Any]] = None, times: Any = None,
-                 polar_tangents: Any = None, radial_tangents: Any = None) -> None:
-        if times is not None:
-            raise InputError("times: via-point times need the via-times law, which this version of gnomon does not have")
+                 polar_tangents: Any = None, radial_tangents: Any = None,
+                 arm: Optional[Mapping[str, Any]] = None) -> None:
         (t, ot), (p, op), (ll, ol) = _sets("theta", theta), _sets("phi", phi), _sets("l", l)
         if not (np.array_equal(ot, op) and np.array_equal(ot, ol)):
             raise InputError("theta, phi and l: the sets differ in number or in length "
@@ -148,10 +150,13 @@ class Plan:
             "time": dict(time) if time is not None else {"law": "constant-rate", "omega": 1.0},
             "sets": [],
         }
+        if arm is not None:
+            method["arm"] = dict(arm)
         n = len(ot) - 1
         self._plan = _gnomon.Plan(t, p, ll, ot, json.dumps(method),
                                   _tangents("polar_tangents", polar_tangents, n),
-                                  _tangents("radial_tangents", radial_tangents, n))
+                                  _tangents("radial_tangents", radial_tangents, n),
+                                  _tangents("times", times, n))
 
     def __len__(self) -> int:
         return len(self._plan)
@@ -164,6 +169,17 @@ class Plan:
     def durations(self) -> np.ndarray:
         """Each set's duration (s); NaN for an invalid set."""
         return self._plan.durations()
+
+    def at(self, set: int, t: Any, arm: Optional[Mapping[str, Any]] = None) -> Dict[str, np.ndarray]:
+        """Set `set` at the times `t` (s) in f64: the sample columns (t, theta, ..., q3)."""
+        ts = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=np.float64)))
+        return dict(self._plan.at(set, ts, None if arm is None else json.dumps(arm)))
+
+    def profile(self, set: int) -> Dict[str, Any]:
+        """The time-optimal profile of set `set` (a time-optimal plan): the grid `theta` (rad),
+        `x` = theta_d^2 there, `u` = theta_dd per interval, `t` (s), `controllable_lo`/`_hi`
+        (the controllable sets of x) and `duration` (s)."""
+        return dict(self._plan.profile(set))
 
     def __repr__(self) -> str:
         return f"<gnomon.Plan: {len(self)} sets>"

@@ -18,7 +18,6 @@ use pyo3::exceptions::{
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use rayon::prelude::*;
 
 create_exception!(
     gnomon,
@@ -292,6 +291,8 @@ fn tangent_sets(
 #[pyclass(name = "Plan", module = "gnomon._gnomon", frozen)]
 struct PyPlan {
     plan: Plan,
+    /// The time law it was planned with (for `profile`).
+    law: gnomon::TimeLaw,
 }
 
 #[pymethods]
@@ -301,7 +302,7 @@ impl PyPlan {
     /// `radial` and `time` as a JSON object; tangents per set for the `clamped` and `given`
     /// rules.
     #[new]
-    #[pyo3(signature = (theta, phi, l, offsets, method_json, polar_tangents=None, radial_tangents=None))]
+    #[pyo3(signature = (theta, phi, l, offsets, method_json, polar_tangents=None, radial_tangents=None, times=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -312,6 +313,7 @@ impl PyPlan {
         method_json: &str,
         polar_tangents: Option<Tangents<'_>>,
         radial_tangents: Option<Tangents<'_>>,
+        times: Option<Tangents<'_>>,
     ) -> PyResult<Self> {
         let (theta, phi, l) = (theta.as_array(), phi.as_array(), l.as_array());
         let offsets: Vec<usize> = offsets.as_array().iter().map(|&o| o as usize).collect();
@@ -342,6 +344,7 @@ impl PyPlan {
         let radial = radial_tangents
             .map(|t| tangent_sets(py, "radial_tangents", t, n))
             .transpose()?;
+        let times = times.map(|t| tangent_sets(py, "times", t, n)).transpose()?;
         let mut job: Job = serde_json::from_str(method_json)
             .map_err(|e| input_error(py, format!("method: {e}")))?;
         job.check_method().map_err(|e| to_py(py, e))?;
@@ -359,26 +362,84 @@ impl PyPlan {
                 polar_tangents: tangents(&polar, i),
                 radial_tangents: tangents(&radial, i),
                 id: None,
+                times: tangents(&times, i),
             })
             .collect();
-        let mut plan = Plan::new();
+        let mut plan = Plan::with_arm(&job.arm);
         for start in (0..n).step_by(CHUNK_SETS * 4) {
             let end = (start + CHUNK_SETS * 4).min(n);
-            // Planned on all cores, 1,024 sets a piece, joined in order.
-            let pieces: Vec<Plan> = py.detach(|| {
-                (start..end)
-                    .step_by(1024)
-                    .collect::<Vec<_>>()
-                    .into_par_iter()
-                    .map(|s| job.plan_of(s..(s + 1024).min(end)))
-                    .collect()
-            });
-            for part in pieces {
-                plan.append(part);
-            }
+            // Planned on all cores (Job::plan_of), joined in order; Ctrl-C between pieces.
+            plan.append(py.detach(|| job.plan_of(start..end)));
             py.check_signals()?;
         }
-        Ok(PyPlan { plan })
+        Ok(PyPlan {
+            plan,
+            law: job.time_law(),
+        })
+    }
+
+    /// Set `set` at the times `t` (s), in f64 (the right limit at a knot), for the arm of
+    /// `arm_json` (default: the plan's): the sample columns as a dict of arrays.
+    #[pyo3(signature = (set, t, arm_json=None))]
+    fn at<'py>(
+        &self,
+        py: Python<'py>,
+        set: usize,
+        t: PyReadonlyArray1<'_, f64>,
+        arm_json: Option<&str>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        self.plan.check_sets(&[set]).map_err(|e| to_py(py, e))?;
+        let arm = match arm_json {
+            Some(text) => {
+                serde_json::from_str(text).map_err(|e| input_error(py, format!("arm: {e}")))?
+            }
+            None => self.plan.arm().copied().unwrap_or_default(),
+        };
+        let rows: Vec<Sample> = t
+            .as_array()
+            .iter()
+            .map(|&t| gnomon::eval::at(&self.plan, set, &arm, t))
+            .collect::<gnomon::Result<_>>()
+            .map_err(|e| to_py(py, e))?;
+        let dict = PyDict::new(py);
+        for (c, col) in SAMPLE_COLUMNS.iter().enumerate() {
+            let values: Vec<f64> = rows
+                .iter()
+                .map(|r| bytemuck::cast_ref::<Sample, [f64; dense::COUNT]>(r)[c])
+                .collect();
+            dict.set_item(col.name, PyArray1::from_vec(py, values))?;
+        }
+        Ok(dict)
+    }
+
+    /// The time-optimal profile of set `set`: `theta` (rad) at the grid points, `x`
+    /// (theta_d^2), `u` (theta_dd per interval), `t` (s), `controllable_lo`/`_hi` (the
+    /// controllable sets of x), `duration`.
+    fn profile<'py>(&self, py: Python<'py>, set: usize) -> PyResult<Bound<'py, PyDict>> {
+        self.plan.check_sets(&[set]).map_err(|e| to_py(py, e))?;
+        let (gnomon::TimeLaw::TimeOptimal(law), Some(arm)) = (self.law, self.plan.arm()) else {
+            return Err(input_error(
+                py,
+                "profile: the plan's law is not time-optimal".into(),
+            ));
+        };
+        if let Some(e) = self.plan.status(set) {
+            return Err(to_py(py, e.clone()));
+        }
+        let h = &self.plan.headers[set];
+        let p = gnomon::topp::profile(h, self.plan.segments_of(set), arm, &law)
+            .map_err(|e| to_py(py, e))?;
+        let dict = PyDict::new(py);
+        let theta: Vec<f64> = p.grid.iter().map(|s| h.theta0 + s).collect();
+        dict.set_item("theta", PyArray1::from_vec(py, theta))?;
+        dict.set_item("x", PyArray1::from_vec(py, p.x))?;
+        dict.set_item("u", PyArray1::from_vec(py, p.u))?;
+        dict.set_item("t", PyArray1::from_vec(py, p.t))?;
+        let (lo, hi): (Vec<f64>, Vec<f64>) = p.controllable.iter().map(|k| (k[0], k[1])).unzip();
+        dict.set_item("controllable_lo", PyArray1::from_vec(py, lo))?;
+        dict.set_item("controllable_hi", PyArray1::from_vec(py, hi))?;
+        dict.set_item("duration", p.duration)?;
+        Ok(dict)
     }
 
     /// Number of sets, valid or not.

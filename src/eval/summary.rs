@@ -52,7 +52,8 @@ impl Status {
 /// One set's figures of merit. Peaks are over the samples; integrals use the trapezoid rule on
 /// them. For an invalid set every float is NaN (written as missing: empty in CSV, null in
 /// Parquet, NaN in NumPy), counts are 0 and flags false, so no invalid row ranks first.
-#[derive(Clone, Debug, PartialEq)]
+/// Equality is field by field with a missing value (NaN) equal to a missing value.
+#[derive(Clone, Debug)]
 pub struct Summary {
     /// Whether the set was evaluated.
     pub status: Status,
@@ -189,6 +190,21 @@ impl Summary {
             ("limit_ratio", Real(self.limit_ratio)),
             ("binding", Text(self.binding)),
         ]
+    }
+}
+
+impl PartialEq for Summary {
+    fn eq(&self, other: &Self) -> bool {
+        let same = |a: &Value, b: &Value| match (a, b) {
+            (Value::Real(x), Value::Real(y)) => x == y || (x.is_nan() && y.is_nan()),
+            _ => a == b,
+        };
+        self.status == other.status
+            && self
+                .fields()
+                .iter()
+                .zip(other.fields().iter())
+                .all(|((_, a), (_, b))| same(a, b))
     }
 }
 

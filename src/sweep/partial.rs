@@ -157,8 +157,13 @@ pub(crate) fn check_row(
         let ok = match c.kind {
             Kind::U64 => field.parse::<u64>().is_ok(),
             Kind::Bool => field == "true" || field == "false",
+            // Without limits an ok row has no limit_ratio.
+            Kind::F64 if status == "ok" && c.name == "limit_ratio" && field.is_empty() => true,
             Kind::F64 if status == "ok" => field.parse::<f64>().is_ok_and(f64::is_finite),
             Kind::F64 => field.is_empty() || field.parse::<f64>().is_ok(),
+            Kind::Str if c.name == "binding" => {
+                field.is_empty() || crate::limits::LIMIT_NAMES.contains(&field)
+            }
             Kind::Str => true,
             Kind::F32 => field.is_empty() || field.parse::<f32>().is_ok(),
             Kind::F64List => field.is_empty() || field.split(';').all(|x| x.parse::<f64>().is_ok()),
