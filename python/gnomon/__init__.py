@@ -39,7 +39,7 @@ __version__ = _gnomon.__version__
 #: Every status a summary row can have, in the order of their numeric codes in .npz/.npy files.
 STATUS_NAMES = tuple(_gnomon.status_names())
 
-_TEXT_COLUMNS = ("status", "message")
+_TEXT_COLUMNS = ("status", "message", "binding")
 
 
 def _arrays(columns: Dict[str, Any]) -> Dict[str, np.ndarray]:

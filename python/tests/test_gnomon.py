@@ -122,7 +122,8 @@ def test_ragged_and_2d_inputs_give_the_same_rows():
     a = ev.summaries(gnomon.Plan(theta, phi, l), 200)
     b = ev.summaries(gnomon.Plan(list(theta), [list(p) for p in phi], tuple(l)), 200)
     for name in a:
-        assert np.array_equal(a[name], b[name]) or name == "message", name
+        nan_ok = a[name].dtype.kind == "f"
+        assert np.array_equal(a[name], b[name], equal_nan=nan_ok) or name == "message", name
     # Ragged: sets of different lengths in one plan, each equal to itself alone.
     sets = [(theta[i][: 3 + i % 4], phi[i][: 3 + i % 4], l[i][: 3 + i % 4]) for i in range(8)]
     ragged = ev.summaries(gnomon.Plan(*zip(*sets)), 200)
@@ -209,7 +210,8 @@ def test_no_adapter_is_a_gpu_error():
 
 # The stated GPU tolerances (README, docs/model.md §10), relative to the reference's value.
 GPU_TOLERANCE = {"duration": 1e-6, "l_min": 2e-6, "l_max": 2e-6, "peak_jerk": 1e-4,
-                 "peak_power": 5e-5, "energy": 5e-5}
+                 "peak_power": 5e-5, "energy": 5e-5, "peak_theta_dd": 1e-4,
+                 "peak_phi_dd": 1e-4, "peak_l_dd": 1e-4, "limit_ratio": 1e-4}
 
 
 def test_gpu_results_within_the_stated_tolerances():
@@ -221,7 +223,9 @@ def test_gpu_results_within_the_stated_tolerances():
     g, c = gpu.summaries(plan, 500), cpu.summaries(plan, 500)
     assert g["status"].tolist() == c["status"].tolist()
     for name, col in c.items():
-        if col.dtype.kind == "f":
+        if col.dtype.kind == "f" and np.isnan(col).all():
+            assert np.isnan(g[name]).all(), name  # limit_ratio without limits
+        elif col.dtype.kind == "f":
             tol = GPU_TOLERANCE.get(name, 1e-5)
             err = np.abs(g[name] - col) / np.maximum(np.abs(col), 1e-30)
             assert np.nanmax(err) <= tol, (name, np.nanmax(err))
@@ -339,3 +343,49 @@ def test_a_python_sweep_equals_the_cli_sweep_and_merges_with_it(tmp_path):
 def test_a_missing_file_is_an_os_error():
     with pytest.raises(OSError):
         gnomon.run("/nonexistent/job.json")
+
+
+LIMITED_ARM = {"limits": {"velocity": [1.5, 2.0, 1.0], "acceleration": [3, 8, 4], "force": [3, 15, 15]}}
+
+
+def test_time_optimal_and_via_times_from_python():
+    rng = np.random.default_rng(3)
+    theta = np.cumsum(rng.uniform(0.4, 1.0, (6, 8)), axis=1)
+    phi, l = rng.uniform(0.2, 0.9, (6, 8)), rng.uniform(0.7, 1.2, (6, 8))
+    law = {"law": "time-optimal", "grid": 500}
+    plan = gnomon.Plan(theta, phi, l, time=law, arm=LIMITED_ARM)
+    s = gnomon.Evaluator("cpu", arm=LIMITED_ARM).summaries(plan, 2000)
+    assert s["status"].tolist() == ["ok"] * 6
+    # The optimum keeps the limits at the grid; dense samples exceed them by O(step^2) only.
+    assert np.all(np.abs(s["limit_ratio"] - 1.0) < 0.01), s["limit_ratio"]
+    assert set(s["binding"]) <= set(["theta_d", "phi_d", "l_d", "theta_dd", "phi_dd", "l_dd", "Q1", "Q2", "Q3"])
+    p = plan.profile(2)
+    assert p["duration"] == plan.durations[2] == s["duration"][2]
+    # theta_d at the grid times is sqrt(x) of the profile (the evaluator against TOPP-RA).
+    rows = plan.at(2, p["t"][:-1])
+    assert np.allclose(rows["theta_d"], np.sqrt(p["x"][:-1]), rtol=1e-12, atol=1e-12)
+    assert np.allclose(rows["theta"], p["theta"][:-1], rtol=0, atol=1e-12)
+    # Via-point times: durations are the last times, theta passes the via-points on time.
+    times = np.cumsum(np.c_[np.zeros(6), rng.uniform(0.5, 2.0, (6, 7))], axis=1)
+    timed = gnomon.Plan(theta, phi, l, time={"law": "via-times"}, times=times)
+    assert np.array_equal(timed.durations, times[:, -1])
+    at = timed.at(4, times[4])
+    assert np.allclose(at["theta"], theta[4], rtol=0, atol=1e-12)
+    # Missing times and a plan without a theta rate limit are errors, typed.
+    with pytest.raises(gnomon.InputError):
+        gnomon.Plan(theta, phi, l, time={"law": "time-optimal"}, arm={"limits": {"force": [1, 2, 3]}})
+    missing = gnomon.Plan(theta, phi, l, time={"law": "via-times"})
+    assert missing.status(0) == "bad-times"
+
+
+def test_an_infeasible_set_keeps_its_place():
+    # Held at rest the pin torque is G sin(phi) ~ 10 N m at phi 60 deg, l 1.2 m: above 6 N m.
+    arm = {"limits": {"velocity": [1.5, None, None], "force": [None, 6, None]}}
+    theta = [np.radians([0, 60, 130]), np.radians([0, 60, 130])]
+    phi = [np.radians([20, 25, 20]), np.radians([60, 60, 60])]
+    l = [np.array([0.9, 1.0, 0.9]), np.array([1.2, 1.2, 1.2])]
+    plan = gnomon.Plan(theta, phi, l, time={"law": "time-optimal", "grid": 300}, arm=arm)
+    s = gnomon.Evaluator("cpu", arm=arm).summaries(plan, 100)
+    assert s["status"].tolist() == ["ok", "infeasible"]
+    assert "no timing keeps the limits" in s["message"][1]
+    assert math.isnan(s["duration"][1])
