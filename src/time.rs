@@ -208,6 +208,18 @@ impl TimeLaw {
         }
     }
 
+    /// The most sets a batch should hold so that their theta(t) tables stay within `budget`
+    /// bytes: a time-optimal set carries one 48-byte piece a grid interval (48 KB at grid
+    /// 1000, some 240 times its segments); the other laws are not limited.
+    pub fn sets_within(&self, budget: usize) -> usize {
+        match self {
+            TimeLaw::TimeOptimal(o) => {
+                (budget / (size_of::<TimePiece>() * (o.grid.max(1) + 16))).max(1)
+            }
+            _ => usize::MAX,
+        }
+    }
+
     /// Its name in job files and on the command line.
     pub fn name(&self) -> &'static str {
         match self {

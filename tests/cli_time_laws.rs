@@ -254,3 +254,76 @@ fn a_time_optimal_sweep_ranks_the_fastest_feasible_sets() {
         assert!((p - d).abs() <= 1e-6 * d, "{text}");
     }
 }
+
+/// Runs the binary with `args`, waits, and returns its exit code and peak RSS in MB.
+fn peak_rss(args: &[&str]) -> (i32, f64) {
+    #[allow(clippy::zombie_processes)] // reaped by wait4 below, which also gives its peak RSS
+    let child = command()
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let (mut status, mut usage) = (0, unsafe { std::mem::zeroed::<libc::rusage>() });
+    let pid = libc::pid_t::try_from(child.id()).expect("a pid fits pid_t");
+    assert_eq!(unsafe { libc::wait4(pid, &mut status, 0, &mut usage) }, pid);
+    (libc::WEXITSTATUS(status), usage.ru_maxrss as f64 / 1024.0)
+}
+
+#[test]
+fn time_optimal_sweeps_and_jobs_run_in_bounded_memory() {
+    // 8,000 sets at grid 1000 hold 390 MB of theta(t) pieces in all; a chunk of --chunk 16384
+    // would hold them at once (three chunks are alive). Chunks are cut to ~32 MB of pieces.
+    let dir = tempfile::tempdir().unwrap();
+    let arm = write(dir.path(), "arm.json", LIMITED_ARM);
+    let out = dir.path().join("s.csv");
+    let (code, mb) = peak_rss(&[
+        "sweep",
+        "--sets",
+        "8000",
+        "--law",
+        "time-optimal",
+        "--arm",
+        arm.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--samples",
+        "50",
+        "--chunk",
+        "16384",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    eprintln!("time-optimal sweep of 8,000 sets: peak RSS {mb:.0} MB");
+    assert_eq!(code, 0);
+    assert!(mb < 200.0, "{mb} MB");
+    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 8001);
+    // The same sets as a job: eval plans and evaluates them chunk by chunk.
+    let sets: Vec<String> = (0..8000)
+        .map(|i| {
+            let d = 20.0 + (i % 50) as f64;
+            format!(r#"{{"theta": [0, {d}, {}, {}], "phi": [30, 40, 35, 30], "l": [0.9, 1.1, 1.0, 0.9]}}"#, 2.0 * d, 3.0 * d)
+        })
+        .collect();
+    let job = format!(
+        r#"{{"arm": {LIMITED_ARM}, "time": {{"law": "time-optimal"}}, "samples": 50, "sets": [{}]}}"#,
+        sets.join(",")
+    );
+    let path = write(dir.path(), "job.json", &job);
+    let summary = dir.path().join("j.csv");
+    let (code, mb) = peak_rss(&[
+        "eval",
+        "--job",
+        path.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+    ]);
+    eprintln!("time-optimal eval of 8,000 sets: peak RSS {mb:.0} MB");
+    assert_eq!(code, 0);
+    assert!(mb < 200.0, "{mb} MB");
+    assert_eq!(
+        std::fs::read_to_string(&summary).unwrap().lines().count(),
+        8001
+    );
+}

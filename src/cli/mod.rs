@@ -281,7 +281,11 @@ fn paper(mut a: PaperArgs) -> Result<()> {
     // Samples stream to the file (bounded memory for any --samples); the summary comes from
     // the same samples.
     let summary = match &a.out {
-        Some(path) => write_dense(&evaluator, &plan, n, path, false)?.remove(0),
+        Some(path) => {
+            write_dense(&evaluator, std::iter::once(Ok(&plan)), n, path, false)?
+                .remove(0)
+                .1
+        }
         None => evaluator.summaries(&plan, n)?.remove(0),
     };
     report::via_points(&via);
@@ -341,20 +345,22 @@ fn paper(mut a: PaperArgs) -> Result<()> {
     Ok(())
 }
 
+/// The bytes of theta(t) tables one chunk of `eval` may plan (time-optimal sets).
+const EVAL_CHUNK_BYTES: usize = 32 << 20;
+
 /// Samples a picture draws at most (a line has no more pixels than that).
 const PLOT_SAMPLES: usize = 20_000;
 
-/// Streams the dense samples of every set of `plan` into `path` (by extension) and returns
-/// the summaries of the same samples. Memory is bounded whatever the sample count; on any
+/// Streams the dense samples of every set of `plans` (one chunk after another) into `path` (by
+/// extension) and returns each set's label and the summary of the same samples. Memory is bounded whatever the sample count; on any
 /// error nothing is left at `path` (the temporary file is removed).
-fn write_dense(
+fn write_dense<P: std::borrow::Borrow<Plan>>(
     evaluator: &Evaluator,
-    plan: &Plan,
+    plans: impl Iterator<Item = Result<P>>,
     n: usize,
     path: &Path,
     f32_output: bool,
-) -> Result<Vec<Summary>> {
-    let arm = *evaluator.arm();
+) -> Result<Vec<(usize, Summary)>> {
     let schema = if f32_output {
         table::sample_schema_f32()
     } else {
@@ -362,7 +368,32 @@ fn write_dense(
     };
     let mut w = table::create(path, &schema)?;
     let mut batch = Batch::new(&schema);
-    let mut sums = Vec::with_capacity(plan.len());
+    let mut sums = vec![];
+    for plan in plans {
+        let plan = plan?;
+        write_plan(
+            evaluator,
+            plan.borrow(),
+            n,
+            (&mut *w, &mut batch, &schema),
+            &mut sums,
+        )?;
+    }
+    w.write(&batch)?;
+    w.finish()?;
+    Ok(sums)
+}
+
+/// [`write_dense`] of one plan: its samples into the writer's batches, its sets' labelled
+/// summaries into `sums`.
+fn write_plan(
+    evaluator: &Evaluator,
+    plan: &Plan,
+    n: usize,
+    (w, batch, schema): (&mut dyn table::TableWriter, &mut Batch, &[table::Column]),
+    sums: &mut Vec<(usize, Summary)>,
+) -> Result<()> {
+    let arm = *evaluator.arm();
     let mut failure = None;
     let mut acc = Accumulator::new();
     let sets: Vec<usize> = (0..plan.len()).collect();
@@ -374,12 +405,12 @@ fn write_dense(
             failure = Some(e);
             return;
         }
-        table::push_samples(&mut batch, plan.label(set) as u64, rows);
+        table::push_samples(batch, plan.label(set) as u64, rows);
         if batch.rows() >= 65_536 {
-            if let Err(e) = w.write(&batch) {
+            if let Err(e) = w.write(batch) {
                 failure = Some(e);
             }
-            batch = Batch::new(&schema);
+            *batch = Batch::new(schema);
         }
         // Trapezoid weights of the samples in this window, pushed in sample order.
         let dt = plan.headers[set].duration / (n - 1) as f64;
@@ -388,18 +419,17 @@ fn write_dense(
             acc.push(s, if k == 0 || k + 1 == n { 0.5 * dt } else { dt });
         }
         if first + rows.len() == n {
-            sums.push(std::mem::take(&mut acc).finish(plan, set, &arm));
+            let summary = std::mem::take(&mut acc).finish(plan, set, &arm);
+            sums.push((plan.label(set), summary));
         }
     })?;
     if interrupted() {
         return Err(GnomonError::Interrupted);
     }
-    if let Some(e) = failure {
-        return Err(e);
+    match failure {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
-    w.write(&batch)?;
-    w.finish()?;
-    Ok(sums)
 }
 
 fn eval_job(a: EvalArgs) -> Result<()> {
@@ -414,23 +444,47 @@ fn eval_job(a: EvalArgs) -> Result<()> {
         ("--summary", a.summary.as_ref()),
     ])?;
     let job = Job::read(&a.job)?;
-    let plan = job.plan();
-    // Bad input stops `eval` before anything is written (a sweep records it instead). A set
-    // that no timing can run within the limits is an answer, not bad input: its summary row
-    // says `infeasible` (it has no samples to write).
-    let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
-    if let Some(e) = (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e))) {
-        return Err(e.clone());
-    }
     let evaluator = Evaluator::new(a.backend.into(), job.arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
     let n = job.samples;
+    // Planned and evaluated in chunks of sets, so that memory stays bounded (a time-optimal
+    // set carries its profile; `TimeLaw::sets_within`). Bad input stops `eval` at the chunk
+    // that has it, before its samples are written, and leaves no file (a sweep records it
+    // instead). A set that no timing can run within the limits is an answer, not bad input:
+    // its summary row says `infeasible` (it has no samples to write).
+    let step = job.time_law().sets_within(EVAL_CHUNK_BYTES).min(65_536);
+    let total = job.sets.len();
+    let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
+    let plans = (0..total).step_by(step).map(|start| {
+        let plan = job.plan_of(start..(start + step).min(total));
+        match (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e))) {
+            Some(e) => Err(e.clone()),
+            None => Ok(plan),
+        }
+    });
     let summaries = match &a.out {
-        Some(path) => write_dense(&evaluator, &plan, n, path, a.precision == "f32")?,
-        None => evaluator.summaries(&plan, n)?,
+        Some(path) => write_dense(&evaluator, plans, n, path, a.precision == "f32")?,
+        None => {
+            let mut all = Vec::with_capacity(total);
+            for plan in plans {
+                let plan = plan?;
+                let sums = evaluator.summaries(&plan, n)?;
+                all.extend(
+                    sums.into_iter()
+                        .enumerate()
+                        .map(|(i, s)| (plan.label(i), s)),
+                );
+                if interrupted() {
+                    return Err(GnomonError::Interrupted);
+                }
+            }
+            all
+        }
     };
-    let failed = |s: &&Summary| s.status != eval::Status::Ok && s.status.label() != "infeasible";
-    if let Some(s) = summaries.iter().find(failed) {
+    let failed = |s: &&(usize, Summary)| {
+        s.1.status != eval::Status::Ok && s.1.status.label() != "infeasible"
+    };
+    if let Some((_, s)) = summaries.iter().find(failed) {
         return Err(GnomonError::Input(InputError::Job {
             path: a.job.clone(),
             message: format!("evaluation failed: {}", s.status.message()),
@@ -444,18 +498,19 @@ fn eval_job(a: EvalArgs) -> Result<()> {
             let schema = table::summary_schema();
             let mut w = table::create(sp, &schema)?;
             let mut batch = Batch::new(&schema);
-            for (i, s) in summaries.iter().enumerate() {
-                table::push_summary(&mut batch, plan.label(i) as u64, s);
+            for (label, s) in &summaries {
+                table::push_summary(&mut batch, *label as u64, s);
             }
             w.write(&batch)?;
             w.finish()?;
         }
         // Neither file asked for a summary: print it, like `paper`.
         None if a.out.is_none() => {
-            if let [one] = &summaries[..] {
+            let rows: Vec<Summary> = summaries.into_iter().map(|(_, s)| s).collect();
+            if let [one] = &rows[..] {
                 report::summary(one);
             } else {
-                report::summary_table(&summaries);
+                report::summary_table(&rows);
             }
         }
         None => {}

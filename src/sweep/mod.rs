@@ -79,6 +79,9 @@ pub struct Sweep {
     pub points: bool,
 }
 
+/// The bytes of theta(t) pieces one planned chunk of a time-optimal sweep holds at most.
+pub const CHUNK_PIECES: usize = 32 << 20;
+
 impl Sweep {
     pub(crate) fn total(&self) -> u64 {
         match &self.source {
@@ -107,6 +110,15 @@ impl Sweep {
     pub fn indices(&self) -> impl Iterator<Item = u64> {
         let (k, n) = self.shard;
         (k..self.total()).step_by(n.max(1) as usize)
+    }
+
+    /// The most sets one chunk may hold under this sweep's law: a time-optimal set carries
+    /// its theta(t) profile, one 48-byte piece a grid interval (48 KB at grid 1000, 240 times
+    /// its segments), so its chunks are cut to keep each planned chunk near [`CHUNK_PIECES`]
+    /// bytes (about 660 sets at grid 1000), whatever `--chunk` says. Up to three chunks are
+    /// alive at once (one evaluated, one queued, one being planned).
+    pub fn chunk_cap(&self) -> usize {
+        crate::time::TimeLaw::from(self.time).sets_within(CHUNK_PIECES)
     }
 
     /// Sets this shard runs.

@@ -104,7 +104,7 @@ pub fn run(
     // Two stages: a thread plans chunk i+1 while chunk i is evaluated and written, so the
     // host's share of a GPU sweep overlaps the device's. Indices are made chunk by chunk, so
     // memory stays bounded however many sets the sweep has. Dropping the receiver stops it.
-    let chunk = opts.chunk.max(1);
+    let chunk = opts.chunk.max(1).min(sweep.chunk_cap());
     let stopped = std::thread::scope(|scope| -> Result<bool> {
         let (tx, planned) = std::sync::mpsc::sync_channel::<(Vec<u64>, Plan)>(1);
         scope.spawn(move || {
