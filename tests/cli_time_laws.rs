@@ -327,3 +327,63 @@ fn time_optimal_sweeps_and_jobs_run_in_bounded_memory() {
         8001
     );
 }
+
+#[test]
+fn plot_draws_the_phase_plane_of_a_time_optimal_job_and_sweeps_rank_by_limit_ratio() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = format!(
+        r#"{{"arm": {LIMITED_ARM}, "time": {{"law": "time-optimal", "grid": 300}},
+        "sets": [{{"theta": [20, 60, 130, 170], "phi": [39, 51, 37, 38], "l": [1.0, 0.65, 0.9, 1.1]}}]}}"#
+    );
+    let path = write(dir.path(), "job.json", &job);
+    let pics = dir.path().join("pics");
+    let o = gnomon(&[
+        "plot",
+        "--job",
+        path.to_str().unwrap(),
+        "--out",
+        pics.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(pics.join("phase_plane.png").is_file() && pics.join("time.svg").is_file());
+    // Constant rate 1 rad/s under the limits: ranked by the worst ratio, descending.
+    let arm = write(dir.path(), "arm.json", LIMITED_ARM);
+    let out = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--sets",
+        "30",
+        "--arm",
+        arm.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--out",
+        out.to_str().unwrap(),
+        "--top",
+        "3",
+        "--by",
+        "limit_ratio",
+        "--desc",
+        "--quiet",
+        "--samples",
+        "200",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "limit_ratio").unwrap();
+    let mut ratios: Vec<f64> = lines
+        .map(|l| l.split(',').nth(col).unwrap().parse().unwrap())
+        .collect();
+    ratios.sort_by(|a, b| b.total_cmp(a));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let printed: Vec<f64> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().last()?.parse().ok())
+        .collect();
+    assert_eq!(printed.len(), 3, "{text}");
+    for (p, r) in printed.iter().zip(&ratios) {
+        assert!((p - r).abs() <= 1e-6 * r, "{text}");
+    }
+}
