@@ -3,10 +3,10 @@
 //! path parameter.
 //!
 //! With `x = theta_d^2` and `u = theta_dd`, every limit at a path point is linear in `(u, x)`
-//! (`lo <= alpha u + beta x <= hi`, a [`Row`]); on each grid interval u is constant and
+//! (`lo <= alpha u + beta x <= hi`, a row); on each grid interval u is constant and
 //! `x_{k+1} = x_k + 2 (s_{k+1} - s_k) u_k`. The limits are imposed at both ends of every
 //! interval (the "interpolation" discretization), the backward pass computes the controllable
-//! sets `K_k` (each the projection onto x of a two-variable polygon, [`x_range`]), and the
+//! sets `K_k` (each the projection onto x of a two-variable polygon), and the
 //! forward pass takes the largest u that stays controllable. Each two-variable linear program
 //! is solved exactly by walking the breakpoints of the polygon's boundary (no LP solver).
 
