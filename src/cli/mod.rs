@@ -444,8 +444,6 @@ fn eval_job(a: EvalArgs) -> Result<()> {
         ("--summary", a.summary.as_ref()),
     ])?;
     let job = Job::read(&a.job)?;
-    let evaluator = Evaluator::new(a.backend.into(), job.arm)?;
-    eprintln!("gnomon: {}", evaluator.describe());
     let n = job.samples;
     // Planned and evaluated in chunks of sets, so that memory stays bounded (a time-optimal
     // set carries its profile; `TimeLaw::sets_within`). Bad input stops `eval` at the chunk
@@ -455,13 +453,22 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     let step = job.time_law().sets_within(EVAL_CHUNK_BYTES).min(65_536);
     let total = job.sets.len();
     let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
-    let plans = (0..total).step_by(step).map(|start| {
-        let plan = job.plan_of(start..(start + step).min(total));
-        match (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e))) {
-            Some(e) => Err(e.clone()),
-            None => Ok(plan),
-        }
-    });
+    let mut plans = (0..total)
+        .step_by(step)
+        .map(|start| {
+            let plan = job.plan_of(start..(start + step).min(total));
+            match (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e))) {
+                Some(e) => Err(e.clone()),
+                None => Ok(plan),
+            }
+        })
+        .peekable();
+    // The first chunk's bad input is the whole message, before the backend is chosen.
+    if let Some(Err(e)) = plans.peek() {
+        return Err(e.clone());
+    }
+    let evaluator = Evaluator::new(a.backend.into(), job.arm)?;
+    eprintln!("gnomon: {}", evaluator.describe());
     let summaries = match &a.out {
         Some(path) => write_dense(&evaluator, plans, n, path, a.precision == "f32")?,
         None => {
