@@ -46,8 +46,9 @@ impl Default for TimeOptimal {
 
 /// The time-optimal law's default grid.
 pub const DEFAULT_GRID: usize = 1000;
-/// The largest grid accepted (the profile of one set is a few hundred bytes a grid point).
-pub const MAX_GRID: usize = 1 << 20;
+/// The largest grid accepted: a set's profile is 48 bytes a grid interval in the plan and 96
+/// on the GPU (25 MB at this grid, within every adapter's storage-binding limit).
+pub const MAX_GRID: usize = 1 << 18;
 
 /// One piece of a tabulated theta(t) (the via-times and time-optimal laws): from `t_start`
 /// to the next piece's start, `theta - theta_0 = c0 + c1 tau + c2 tau^2 + c3 tau^3` with

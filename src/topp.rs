@@ -62,7 +62,10 @@ impl PathPoint {
 
     /// The velocity limits as a bound on x (infinite without one).
     fn x_max(&self, arm: &Arm) -> f64 {
-        let mut x = f64::INFINITY;
+        // theta_d = theta's rate limit at most (required), which is finite; a bound on x
+        // beyond X_CAP (theta_d 1e15 rad/s) is left there, so the walk never starts at an
+        // infinite or overflowing x (a huge limit over a tiny q').
+        let mut x = X_CAP;
         for (v, qp) in arm.limits.velocity.iter().zip(self.qp) {
             if let Some(v) = *v {
                 if qp != 0.0 {
@@ -162,6 +165,9 @@ fn build_grid(segments: &[Segment], span: f64, grid: usize) -> (Vec<f64>, Vec<u3
     seg_of.extend(s[..s.len() - 1].iter().map(|&x| locate(segments, x) as u32));
     (s, seg_of)
 }
+
+/// The largest x the walk considers (see [`PathPoint::x_max`]).
+const X_CAP: f64 = 1e30;
 
 /// The most lines a stage holds: acceleration and force rows at both ends (2 x 6) and the
 /// controllable set of the next grid point.

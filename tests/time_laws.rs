@@ -625,3 +625,67 @@ fn the_duration_agrees_with_the_toppra_package_on_a_c2_path() {
     let t = plan.headers[0].duration;
     assert!((t / 4.899145779873658 - 1.0).abs() < 1e-7, "{t}");
 }
+
+#[test]
+fn extreme_limits_and_grids_give_a_timing_or_a_typed_error_never_a_panic() {
+    let via = open_path();
+    for (limits, grid) in [
+        (
+            Limits {
+                velocity: [Some(1e300), Some(1e300), Some(1e300)],
+                ..Limits::none()
+            },
+            10,
+        ),
+        (
+            Limits {
+                velocity: [Some(1e-300), None, None],
+                ..Limits::none()
+            },
+            10,
+        ),
+        (
+            Limits {
+                velocity: [Some(1.0), None, None],
+                force: [Some(1e300), Some(1e-300), None],
+                ..Limits::none()
+            },
+            3,
+        ),
+        (
+            Limits {
+                velocity: [Some(1.0), None, None],
+                acceleration: [Some(1e-300), None, None],
+                ..Limits::none()
+            },
+            1,
+        ),
+        (Limits::paper_example(), gnomon::time::MAX_GRID),
+    ] {
+        let arm = arm_with(limits);
+        let mut p = Plan::with_arm(&arm);
+        let r = p.try_push(
+            &via,
+            &Rules::default(),
+            RadialLaw::Phi,
+            optimal(grid, 0.0, 0.0),
+        );
+        let s = eval::summary(&p, 0, &arm, 100);
+        match r {
+            Ok(_) => {
+                assert_eq!(s.status, Status::Ok, "{limits:?}");
+                assert!(s.duration.is_finite() && s.limit_ratio.is_finite(), "{s:?}");
+            }
+            Err(e) => {
+                assert!(
+                    ["infeasible", "duration-out-of-range"].contains(&e.kind()),
+                    "{limits:?}: {e}"
+                );
+                assert_eq!(s.status.label(), e.kind());
+            }
+        }
+    }
+    assert!(optimal(gnomon::time::MAX_GRID + 1, 0.0, 0.0)
+        .validate()
+        .is_err());
+}
