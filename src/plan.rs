@@ -413,14 +413,15 @@ impl Plan {
         };
         let theta = via.theta();
         let span = theta[via.len() - 1] - theta[0];
-        let mut segments = Vec::with_capacity(via.len() - 1);
-        let degenerate = append_segments(&mut segments, via, &interp, law);
+        // Appended in place (no per-set allocation); taken back if the set fails below.
+        let first = self.segments.len();
+        let degenerate = append_segments(&mut self.segments, via, &interp, law);
         let (lo, hi) = via
             .l()
             .iter()
             .fold((f64::MAX, f64::MIN), |(a, b), &l| (a.min(l), b.max(l)));
         let mut header = SetHeader {
-            first_segment: self.segments.len() as u32,
+            first_segment: first as u32,
             segment_count: (via.len() - 1) as u32,
             time_law: time.code(),
             flags: if interp.closed { FLAG_CLOSED } else { 0 },
@@ -435,26 +436,34 @@ impl Plan {
             l_via_min: lo,
             l_via_max: hi,
         };
-        let pieces = match time {
-            TimeLaw::ViaTimes => via_time_pieces(via),
+        let timed = match time {
+            TimeLaw::ViaTimes => Ok(via_time_pieces(via)),
             TimeLaw::TimeOptimal(o) => {
                 let arm = self.arm.as_ref().expect("checked by check_time_law");
-                match crate::topp::profile(&header, &segments, arm, &o) {
-                    Ok(p) => (p.pieces, p.duration),
-                    Err(e) => return self.push_invalid_as(set, e.in_set(set)),
-                }
+                crate::topp::profile(&header, &self.segments[first..], arm, &o)
+                    .map(|p| (p.pieces, p.duration))
+                    .map_err(|e| e.in_set(set))
             }
-            TimeLaw::ConstantRate { .. } | TimeLaw::RestToRest { .. } => (vec![], header.duration),
+            TimeLaw::ConstantRate { .. } | TimeLaw::RestToRest { .. } => {
+                Ok((vec![], header.duration))
+            }
         };
-        let (pieces, duration) = pieces;
+        let checked = timed.and_then(|(pieces, duration)| {
+            if (crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
+                Ok((pieces, duration))
+            } else {
+                Err(InputError::DurationOutOfRange { set, duration }.into())
+            }
+        });
+        let (pieces, duration) = match checked {
+            Ok(p) => p,
+            Err(e) => {
+                self.segments.truncate(first);
+                return self.push_invalid_as(set, e);
+            }
+        };
         header.duration = duration;
         header.piece_count = pieces.len() as u32;
-        let duration = header.duration;
-        if !(crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
-            let e = InputError::DurationOutOfRange { set, duration };
-            return self.push_invalid_as(set, e.into());
-        }
-        self.segments.extend(segments);
         self.pieces.extend(pieces);
         let index = self.len();
         self.headers.push(header);

@@ -40,13 +40,22 @@ pub(super) struct BenchArgs {
 
 fn plan(sets: usize, via: usize, arm: &Arm) -> Plan {
     let g = Generator::new(1, via, arm);
-    let mut plan = Plan::new();
-    for i in 0..sets as u64 {
-        let v = g.set(i).expect("generator ranges are valid");
-        plan.try_push(&v, &Rules::default(), RadialLaw::Phi, TimeLaw::default())
-            .expect("generated sets are valid");
-    }
-    plan
+    let via_points: Vec<gnomon::ViaPoints> = (0..sets as u64)
+        .map(|i| g.set(i).expect("generator ranges are valid"))
+        .collect();
+    plan_of(&via_points, arm)
+}
+
+/// The CPU stage on all cores (what the `cpu plan` row times).
+fn plan_of(via: &[gnomon::ViaPoints], arm: &Arm) -> Plan {
+    Plan::build_parallel(arm, via.len(), |p, i| {
+        p.push(
+            &via[i],
+            &Rules::default(),
+            RadialLaw::Phi,
+            TimeLaw::default(),
+        );
+    })
 }
 
 fn rate(samples: f64, seconds: f64) -> String {
@@ -101,6 +110,7 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
         let total = (sets * a.samples) as f64;
         let mut row = |path: &str, secs: f64, kernel: Option<f64>| {
             if a.json {
+                let planning = path.starts_with("cpu plan");
                 let on_gpu = path.starts_with("gpu");
                 let adapter = gpu.as_ref().filter(|_| on_gpu).map(GpuEvaluator::adapter);
                 json_rows.push(serde_json::json!({
@@ -108,6 +118,7 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
                     "sets": sets,
                     "samples": a.samples,
                     "samples_per_s": total / secs,
+                    "sets_per_s": planning.then(|| sets as f64 / secs),
                     "kernel_samples_per_s": kernel.map(|k| total / k),
                     "backend": if on_gpu { "gpu" } else { "cpu" },
                     "threads": if path.contains("1 thread") { 1 } else { rayon::current_num_threads() },
@@ -131,6 +142,17 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
             f();
             t.elapsed().as_secs_f64()
         };
+        if job.is_none() {
+            // The CPU stage alone (tangents, coefficients, segment tables), its rate in
+            // samples/s of the batch it plans (and sets/s in --json), so that end to end is
+            // 1 / (1 / plan + 1 / evaluation).
+            let g = Generator::new(1, a.via, &arm);
+            let via: Vec<gnomon::ViaPoints> = (0..sets as u64)
+                .map(|i| g.set(i).expect("generator ranges are valid"))
+                .collect();
+            let s = time(&mut || drop(plan_of(&via, &arm)));
+            row("cpu plan, all threads", s, None);
+        }
         if !a.no_single_thread {
             let s = time(&mut || {
                 one.install(|| eval::summaries(&p, &arm, a.samples).map(drop))
@@ -149,6 +171,13 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
                 .ok();
         });
         row("cpu dense, all threads", s, None);
+        if !a.no_single_thread {
+            let s = time(&mut || {
+                one.install(|| cpu.samples_for_each(&p, &all, a.samples, |_, _, _, _| {}))
+                    .ok();
+            });
+            row("cpu dense, 1 thread", s, None);
+        }
         if let Some(g) = &gpu {
             // Warm-up: the first dispatch of each kernel compiles its shader.
             let warm = plan(4, a.via, &arm);
