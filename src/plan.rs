@@ -211,15 +211,64 @@ impl Plan {
             .into_par_iter()
             .map(|p| {
                 let mut plan = Plan::with_arm(arm);
+                // Room for sets of up to 16 via-points without a reallocation.
+                plan.headers.reserve(PLAN_PIECE);
+                plan.segments.reserve(PLAN_PIECE * 15);
+                plan.status.reserve(PLAN_PIECE);
+                plan.via_counts.reserve(PLAN_PIECE);
+                plan.labels.reserve(PLAN_PIECE);
                 for i in p * PLAN_PIECE..((p + 1) * PLAN_PIECE).min(count) {
                     push(&mut plan, i);
                 }
                 plan
             })
             .collect();
-        let mut plan = Plan::with_arm(arm);
-        for p in pieces {
-            plan.append(p);
+        Plan::concat(Some(arm), pieces)
+    }
+
+    /// Joins plans in order (as [`Plan::append`] one after another), copying the headers and
+    /// segments into place on all cores: joined one by one, the copy and the page faults of
+    /// the growing tables took a third of planning on two cores.
+    pub(crate) fn concat(arm: Option<&Arm>, parts: Vec<Plan>) -> Plan {
+        use rayon::prelude::*;
+        let total = |f: fn(&Plan) -> usize| parts.iter().map(f).sum::<usize>();
+        // Zeroed by the allocator (fresh pages), written once by the copies below.
+        let mut headers: Vec<SetHeader> = bytemuck::zeroed_vec(total(|p| p.headers.len()));
+        let mut segments: Vec<Segment> = bytemuck::zeroed_vec(total(|p| p.segments.len()));
+        let mut jobs = Vec::with_capacity(parts.len());
+        let (mut h_rest, mut s_rest) = (&mut headers[..], &mut segments[..]);
+        let (mut segment_base, mut piece_base) = (0u32, 0u32);
+        for p in &parts {
+            let (h, rest) = std::mem::take(&mut h_rest).split_at_mut(p.headers.len());
+            h_rest = rest;
+            let (s, rest) = std::mem::take(&mut s_rest).split_at_mut(p.segments.len());
+            s_rest = rest;
+            jobs.push((p, h, s, segment_base, piece_base));
+            segment_base += p.segments.len() as u32;
+            piece_base += p.pieces.len() as u32;
+        }
+        jobs.into_par_iter()
+            .for_each(|(p, h, s, segment_base, piece_base)| {
+                s.copy_from_slice(&p.segments);
+                for (dst, src) in h.iter_mut().zip(&p.headers) {
+                    *dst = SetHeader {
+                        first_segment: src.first_segment + segment_base,
+                        first_piece: src.first_piece + piece_base,
+                        ..*src
+                    };
+                }
+            });
+        let mut plan = Plan {
+            headers,
+            segments,
+            arm: arm.copied(),
+            ..Plan::default()
+        };
+        for p in parts {
+            plan.pieces.extend(p.pieces);
+            plan.status.extend(p.status);
+            plan.via_counts.extend(p.via_counts);
+            plan.labels.extend(p.labels);
         }
         plan
     }

@@ -236,11 +236,17 @@ fn bench_prints_every_row_as_json() {
     assert_eq!(
         paths,
         [
+            "cpu plan, all threads",
             "cpu summary, 1 thread",
             "cpu summary, all threads",
-            "cpu dense, all threads"
+            "cpu dense, all threads",
+            "cpu dense, 1 thread"
         ]
     );
+    // The planning row also gives sets/s: samples/s over the samples a set has.
+    let plan = &rows[0];
+    let ratio = plan["samples_per_s"].as_f64().unwrap() / plan["sets_per_s"].as_f64().unwrap();
+    assert!((ratio - 50.0).abs() < 1e-9, "{ratio}");
     for r in rows {
         assert_eq!(
             (r["sets"].as_u64(), r["samples"].as_u64()),

@@ -230,11 +230,7 @@ impl Sweep {
             .par_chunks(piece)
             .map(|ids| self.plan_serial(ids))
             .collect();
-        let mut plan = Plan::with_arm(&self.arm);
-        for p in pieces {
-            plan.append(p);
-        }
-        plan
+        Plan::concat(Some(&self.arm), pieces)
     }
 
     fn plan_serial(&self, indices: &[u64]) -> Plan {
