@@ -295,7 +295,7 @@ impl Format {
 }
 
 /// Writes batches of one schema to one file.
-pub trait TableWriter {
+pub trait TableWriter: Send {
     /// Appends a batch.
     fn write(&mut self, batch: &Batch) -> Result<()>;
     /// Completes the file and moves it into place.

@@ -1,5 +1,6 @@
-//! Running a sweep: planning chunk i+1 while chunk i is evaluated, appending each finished
-//! chunk to the partial file, and converting it into the output when every set is done.
+//! Running a sweep: planning chunk i+1 while chunk i is evaluated and chunk i-1 is written
+//! (appended to the durable partial file, streamed into the output's own format, ranked); when
+//! every set is done the output is completed and the partial file goes.
 
 use super::partial::{identity_path, io, partial_path, push_record, recover};
 use super::rank::{Ranked, Ranking, TopK};
@@ -96,16 +97,34 @@ pub fn run(
     };
     (opts.progress)(done);
 
-    let mut file = std::fs::OpenOptions::new()
+    let file = std::fs::OpenOptions::new()
         .append(true)
         .open(&partial)
         .map_err(io(&partial))?;
-    let mut rows = done;
-    // Two stages: a thread plans chunk i+1 while chunk i is evaluated and written, so the
-    // host's share of a GPU sweep overlaps the device's. Indices are made chunk by chunk, so
-    // memory stays bounded however many sets the sweep has. Dropping the receiver stops it.
+    let by = top.map(|t| t.column(&schema, out)).transpose()?;
+    let convert = table::Format::of(out)? != table::Format::Csv;
+    // Three stages: a thread plans chunk i+1 while chunk i is evaluated here, and another
+    // writes chunk i-1 (the durable partial file, the output in its own format, the ranking),
+    // so the host's share of a GPU sweep overlaps the device's and the CPU path runs at its
+    // kernel's rate. Indices are made chunk by chunk, so memory stays bounded however many sets
+    // the sweep has (two chunks queued at most). Dropping a channel's receiver stops its sender.
     let chunk = opts.chunk.max(1).min(sweep.chunk_cap());
-    let stopped = std::thread::scope(|scope| -> Result<bool> {
+    let mut writer = Rows {
+        partial: &partial,
+        file,
+        output: if convert {
+            Some(table::create(out, &schema)?)
+        } else {
+            None
+        },
+        ranking: top.map(Ranking::new),
+        by,
+        rows: done,
+    };
+    if done > 0 && (convert || by.is_some()) {
+        writer.preload(&schema)?;
+    }
+    let (stopped, writer) = std::thread::scope(|scope| -> Result<(bool, Rows<'_>)> {
         let (tx, planned) = std::sync::mpsc::sync_channel::<(Vec<u64>, Plan)>(1);
         scope.spawn(move || {
             let mut pending = sweep.indices().skip(done as usize).peekable();
@@ -117,36 +136,61 @@ pub fn run(
                 }
             }
         });
-        for (n, (ids, plan)) in planned.into_iter().enumerate() {
-            if opts.interrupted.load(Ordering::SeqCst) || opts.stop_after_chunks == Some(n) {
-                return Ok(true);
-            }
-            let sums = evaluator.summaries(&plan, sweep.samples)?;
-            let mut batch = Batch::new(&schema);
-            for (&i, s) in ids.iter().zip(&sums) {
-                table::push_summary(&mut batch, sweep.id(i), s);
-                if sweep.points {
-                    let p = sweep.set_spec(i)?;
-                    table::push_points(&mut batch, [&p.theta, &p.phi, &p.l]);
+        let (to_writer, batches) = std::sync::mpsc::sync_channel::<Batch>(1);
+        let (written_tx, written) = std::sync::mpsc::channel::<u64>();
+        let writing = scope.spawn(move || -> Result<Rows<'_>> {
+            for batch in batches {
+                writer.write(&batch)?;
+                if written_tx.send(writer.rows).is_err() {
+                    break;
                 }
             }
-            // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
-            let mut buf = csv::Writer::from_writer(Vec::new());
-            crate::io::csv::write_csv_rows(&mut buf, &batch)
-                .map_err(|e| GnomonError::csv(&partial, e))?;
-            let bytes = buf.into_inner().expect("a Vec never fails");
-            file.write_all(&bytes).map_err(io(&partial))?;
-            file.sync_data().map_err(io(&partial))?;
-            rows += ids.len() as u64;
-            (opts.progress)(rows);
+            Ok(writer)
+        });
+        let mut stopped = false;
+        let mut failure = None;
+        for (n, (ids, plan)) in planned.into_iter().enumerate() {
+            if opts.interrupted.load(Ordering::SeqCst) || opts.stop_after_chunks == Some(n) {
+                stopped = true;
+                break;
+            }
+            let batch = match evaluator.summaries(&plan, sweep.samples).and_then(|sums| {
+                let mut batch = Batch::new(&schema);
+                for (&i, s) in ids.iter().zip(&sums) {
+                    table::push_summary(&mut batch, sweep.id(i), s);
+                    if sweep.points {
+                        let p = sweep.set_spec(i)?;
+                        table::push_points(&mut batch, [&p.theta, &p.phi, &p.l]);
+                    }
+                }
+                Ok(batch)
+            }) {
+                Ok(b) => b,
+                Err(e) => {
+                    failure = Some(e);
+                    break;
+                }
+            };
+            if to_writer.send(batch).is_err() {
+                break; // the writer failed: its error is returned below
+            }
+            written.try_iter().for_each(|rows| (opts.progress)(rows));
         }
-        Ok(false)
+        drop(to_writer);
+        let writer = writing.join().expect("the writer thread does not panic")?;
+        written.try_iter().for_each(|rows| (opts.progress)(rows));
+        match failure {
+            Some(e) => Err(e),
+            None => Ok((stopped, writer)),
+        }
     })?;
+    let rows = writer.rows;
     if stopped {
+        // The output's temporary goes; the partial file keeps every finished chunk.
+        drop(writer);
         return Ok((Outcome::Interrupted { rows, partial }, vec![]));
     }
-    drop(file);
-    let best = finish(&partial, out, &schema, top)?;
+    let best = writer.finish(out)?;
     // The identity stays beside the output (OUT.sweep.json): `gnomon merge` checks shards by it.
     std::fs::rename(&identity, super::partial::sweep_identity_path(out)).map_err(io(&identity))?;
     Ok((
@@ -158,26 +202,43 @@ pub fn run(
     ))
 }
 
-/// Converts the complete partial file into `out` (by extension), ranks, and cleans up.
-fn finish(
-    partial: &Path,
-    out: &Path,
-    schema: &[table::Column],
-    top: Option<&TopK>,
-) -> Result<Vec<Ranked>> {
-    let by = match top {
-        Some(t) => Some(t.column(schema, out)?),
-        None => None,
-    };
-    let mut ranking = top.map(Ranking::new);
-    let status_col = 1;
-    let convert = table::Format::of(out)? != table::Format::Csv;
-    let mut writer = if convert {
-        Some(table::create(out, schema)?)
-    } else {
-        None
-    };
-    if convert || by.is_some() {
+/// Where a sweep's rows go, chunk by chunk: the partial file (durable, appended whole lines
+/// and synced), the output in its own format when it is not CSV (streamed into its
+/// temporary file), and the ranking.
+struct Rows<'a> {
+    partial: &'a Path,
+    file: std::fs::File,
+    output: Option<Box<dyn table::TableWriter>>,
+    ranking: Option<Ranking<'a>>,
+    /// The ranked column.
+    by: Option<usize>,
+    /// Rows in the partial file.
+    rows: u64,
+}
+
+impl Rows<'_> {
+    /// One chunk's rows, in order.
+    fn write(&mut self, batch: &Batch) -> Result<()> {
+        // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
+        let mut buf = csv::Writer::from_writer(Vec::new());
+        crate::io::csv::write_csv_rows(&mut buf, batch)
+            .map_err(|e| GnomonError::csv(self.partial, e))?;
+        let bytes = buf.into_inner().expect("a Vec never fails");
+        self.file.write_all(&bytes).map_err(io(self.partial))?;
+        self.file.sync_data().map_err(io(self.partial))?;
+        self.rows += batch.rows() as u64;
+        if let Some(w) = self.output.as_mut() {
+            w.write(batch)?;
+        }
+        if let (Some(c), Some(r)) = (self.by, self.ranking.as_mut()) {
+            offer_batch(r, batch, c);
+        }
+        Ok(())
+    }
+
+    /// The rows an earlier run left in the partial file, into the output and the ranking.
+    fn preload(&mut self, schema: &[table::Column]) -> Result<()> {
+        let partial = self.partial;
         let mut reader =
             csv::Reader::from_path(partial).map_err(|e| GnomonError::csv(partial, e))?;
         let mut batch = Batch::new(schema);
@@ -188,31 +249,58 @@ fn finish(
                     message: format!("line {}: {e}", line + 2),
                 })
             })?;
-            if let (Some(c), Some(r)) = (by, ranking.as_mut()) {
-                if &rec[status_col] == "ok" {
-                    let set: u64 = rec[0].parse().unwrap_or(0);
-                    r.offer(set, rec[c].parse().unwrap_or(f64::NAN));
-                }
-            }
-            if let Some(w) = writer.as_mut() {
-                push_record(&mut batch, &rec, partial, line)?;
-                if batch.rows() == 65_536 {
-                    w.write(&batch)?;
-                    batch = Batch::new(schema);
-                }
+            push_record(&mut batch, &rec, partial, line)?;
+            if batch.rows() == 65_536 {
+                self.take(&batch)?;
+                batch = Batch::new(schema);
             }
         }
-        if let Some(mut w) = writer {
-            if batch.rows() > 0 {
-                w.write(&batch)?;
-            }
-            w.finish()?;
+        self.take(&batch)
+    }
+
+    /// Rows already in the partial file, into the output and the ranking only.
+    fn take(&mut self, batch: &Batch) -> Result<()> {
+        if let Some(w) = self.output.as_mut() {
+            w.write(batch)?;
         }
+        if let (Some(c), Some(r)) = (self.by, self.ranking.as_mut()) {
+            offer_batch(r, batch, c);
+        }
+        Ok(())
     }
-    if convert {
-        std::fs::remove_file(partial).map_err(io(partial))?;
-    } else {
-        std::fs::rename(partial, out).map_err(io(out))?;
+
+    /// Completes the output (the partial file becomes it, or goes when the output has its
+    /// own format) and returns the best rows.
+    fn finish(self, out: &Path) -> Result<Vec<Ranked>> {
+        drop(self.file);
+        match self.output {
+            Some(w) => {
+                w.finish()?;
+                std::fs::remove_file(self.partial).map_err(io(self.partial))?;
+            }
+            None => std::fs::rename(self.partial, out).map_err(io(out))?,
+        }
+        Ok(self.ranking.map(Ranking::into_best).unwrap_or_default())
     }
-    Ok(ranking.map(Ranking::into_best).unwrap_or_default())
+}
+
+/// Offers the ok rows of `batch` to the ranking by column `c`.
+fn offer_batch(r: &mut Ranking<'_>, batch: &Batch, c: usize) {
+    use crate::io::table::Values;
+    let (Values::U64(sets), Values::Str(status)) = (&batch.columns[0], &batch.columns[1]) else {
+        return;
+    };
+    for (row, (&set, status)) in sets.iter().zip(status).enumerate() {
+        if status != "ok" {
+            continue;
+        }
+        let value = match &batch.columns[c] {
+            Values::F64(v) => v[row],
+            Values::U64(v) => v[row] as f64,
+            Values::Bool(v) => f64::from(u8::from(v[row])),
+            Values::F32(v) => f64::from(v[row]),
+            Values::Str(_) | Values::F64List(_) => f64::NAN,
+        };
+        r.offer(set, value);
+    }
 }
