@@ -298,7 +298,7 @@ fn paper(mut a: PaperArgs) -> Result<()> {
         via.plane_distance()
     );
     println!(
-        "arm: l1 = {} m, l2 = {} m, l3 = {} m, reach [{}, {}] m; masses: gnomon's defaults (docs/model.md)",
+        "arm: l1 = {} m, l2 = {} m, l3 = {} m, reach [{}, {}] m; masses: gnomon's defaults (docs/model.md §7)",
         arm.l1,
         arm.l2,
         arm.l3,
