@@ -441,7 +441,8 @@ fn profile_in(
     }
     let mut x = vec![0.0; n + 1];
     let mut u = vec![0.0; n];
-    x[0] = x_start.clamp(k0lo, k0hi);
+    // max/min, not clamp: never a panic, whatever the path's numbers.
+    x[0] = x_start.max(k0lo).min(k0hi);
     for k in 0..n {
         let d = s[k + 1] - s[k];
         let [klo, khi] = controllable[k + 1];
@@ -451,7 +452,7 @@ fn profile_in(
         if !meets(lines, x[k], bounds) {
             return Err(infeasible(k, false));
         }
-        x[k + 1] = (x[k] + 2.0 * d * bounds.2).clamp(klo, khi.max(klo));
+        x[k + 1] = (x[k] + 2.0 * d * bounds.2).max(klo).min(khi.max(klo));
         // u consistent with the clamped x_{k+1} (a rounding-size change).
         u[k] = (x[k + 1] - x[k]) / (2.0 * d);
     }
