@@ -14,8 +14,7 @@ mod stream;
 
 pub use crate::contract::MAX_WORKGROUP;
 pub use device::{AdapterSummary, GpuOptions};
-#[cfg(test)]
-pub(crate) use pipelines::kernels;
+pub use pipelines::kernels;
 
 pub use accuracy::{
     cancellation, sample_tolerance, summary_cancellation, summary_tolerance, tolerance_factor,

@@ -14,9 +14,9 @@ pub(crate) fn shader_source(kernel: &str) -> String {
     )
 }
 
-/// The kernels by name, each as [`shader_source`] builds it (for the layout test).
-#[cfg(test)]
-pub(crate) fn kernels() -> [(&'static str, String); 2] {
+/// The kernels by name (`dense`, `summary`), each the whole WGSL its pipeline is built from
+/// (for the layout test, and for counting a kernel's arithmetic: `examples/shader_flops.rs`).
+pub fn kernels() -> [(&'static str, String); 2] {
     [
         ("dense", shader_source(DENSE_WGSL)),
         ("summary", shader_source(SUMMARY_WGSL)),
