@@ -539,14 +539,7 @@ impl Plan {
                 None => Err(GnomonError::Input(InputError::BadTimeOptimal {
                     why: "the plan has no arm to take the limits from (Plan::with_arm)".into(),
                 })),
-                Some(arm) if arm.limits.velocity[0].is_none() => {
-                    Err(GnomonError::Input(InputError::BadTimeOptimal {
-                        why: "the arm needs a velocity limit on theta (limits.velocity[0]): \
-                              without it the fastest timing is unbounded"
-                            .into(),
-                    }))
-                }
-                Some(_) => Ok(()),
+                Some(arm) => time.check_arm(arm),
             },
             _ => Ok(()),
         }

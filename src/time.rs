@@ -221,6 +221,21 @@ impl TimeLaw {
         }
     }
 
+    /// What the law needs of the arm it plans for: the time-optimal law a rate limit on theta
+    /// (without one the fastest timing is unbounded).
+    pub fn check_arm(&self, arm: &crate::arm::Arm) -> Result<()> {
+        match self {
+            TimeLaw::TimeOptimal(_) if arm.limits.velocity[0].is_none() => {
+                Err(GnomonError::Input(InputError::BadTimeOptimal {
+                    why: "the arm needs a velocity limit on theta (limits.velocity[0]): \
+                          without it the fastest timing is unbounded"
+                        .into(),
+                }))
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Its name in job files and on the command line.
     pub fn name(&self) -> &'static str {
         match self {

@@ -206,14 +206,13 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
     if input.is_none() {
         check_generator(g, &tangents)?;
     }
-    if matches!(time, gnomon::io::job::TimeSpec::TimeOptimal { .. })
-        && arm.limits.velocity[0].is_none()
-    {
+    if let Err(e) = gnomon::TimeLaw::from(time).check_arm(&arm) {
         return Err(GnomonError::Input(InputError::BadOption {
             option: "law",
-            message: "time-optimal needs an arm with a theta rate limit: give --arm FILE with \
-                      \"limits\": {\"velocity\": [vt, null, null], ...}"
-                .into(),
+            message: format!(
+                "{e}; give --arm FILE with \"limits\": {{\"velocity\": [vt, null, null], ...}} \
+                 (a theta rate limit)"
+            ),
         }));
     }
     // A job brings its own arm and method; generated sets and via-point tables take the flags.

@@ -268,14 +268,7 @@ impl Job {
         self.arm.validate()?;
         let law = TimeLaw::from(self.time);
         law.validate()?;
-        if matches!(law, TimeLaw::TimeOptimal(_)) && self.arm.limits.velocity[0].is_none() {
-            return Err(InputError::BadTimeOptimal {
-                why: "the arm needs a velocity limit on theta (arm.limits.velocity[0]): \
-                      without it the fastest timing is unbounded"
-                    .into(),
-            }
-            .into());
-        }
+        law.check_arm(&self.arm)?;
         if self.samples < 2 {
             return Err(InputError::TooFewSamples {
                 value: self.samples,
