@@ -128,15 +128,6 @@ fn all_rules() -> Vec<(Rules, RadialLaw, bool)> {
     out
 }
 
-fn open_example() -> ViaPoints {
-    ViaPoints::from_degrees(
-        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
-        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
-        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
-    )
-    .unwrap()
-}
-
 #[test]
 fn dense_and_summary_match_the_reference_for_every_rule_law_and_time_law() {
     if skip_without_gpu() {

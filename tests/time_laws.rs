@@ -2,6 +2,9 @@
 //! checked from first principles: hand-worked profiles, scaling laws, grid convergence, a
 //! brute-force constant-rate search that must not beat the optimum, SciPy's PCHIP.
 
+mod common;
+
+use common::open_example;
 use gnomon::error::InputError;
 use gnomon::eval::{self, Sample, Status};
 use gnomon::limits::Limits;
@@ -53,18 +56,9 @@ fn ratio(s: &Sample, limits: &Limits) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn open_path() -> ViaPoints {
-    ViaPoints::from_degrees(
-        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
-        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
-        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
-    )
-    .unwrap()
-}
-
 #[test]
 fn every_limit_holds_at_both_ends_of_every_interval_to_1e_9() {
-    for (name, via) in [("paper", ViaPoints::paper()), ("open", open_path())] {
+    for (name, via) in [("paper", ViaPoints::paper()), ("open", open_example())] {
         let arm = arm_with(Limits::paper_example());
         let (plan, profile) = plan(&via, RadialLaw::Phi, &arm, optimal(1000, 0.0, 0.0));
         let p = profile.unwrap();
@@ -159,7 +153,7 @@ fn rest_to_rest_with_theta_limits_is_the_trapezoid_worked_by_hand() {
         acceleration: [Some(a), None, None],
         ..Limits::none()
     });
-    let via = open_path();
+    let via = open_example();
     let span = via.theta()[7] - via.theta()[0];
     let want = span / v + v / a;
     for grid in [1000, 4000] {
@@ -188,7 +182,7 @@ fn rest_to_rest_with_theta_limits_is_the_trapezoid_worked_by_hand() {
 
 #[test]
 fn scaling_a_limit_scales_the_time_as_it_should() {
-    let via = open_path();
+    let via = open_example();
     let zero_g = |limits: Limits| Arm {
         gravity: 0.0,
         ..arm_with(limits)
@@ -490,7 +484,7 @@ fn via_times_follow_scipy_pchip_through_the_times() {
 
 #[test]
 fn via_times_proportional_to_theta_are_the_constant_rate() {
-    let via = open_path();
+    let via = open_example();
     let omega = 0.7;
     let times: Vec<f64> = via
         .theta()
@@ -616,7 +610,7 @@ fn the_duration_agrees_with_the_toppra_package_on_a_c2_path() {
     let mut plan = Plan::with_arm(&arm);
     let rules = Rules::both(gnomon::TangentRule::Natural);
     plan.try_push(
-        &open_path(),
+        &open_example(),
         &rules,
         RadialLaw::Theta,
         optimal(200, 0.0, 0.0),
@@ -628,7 +622,7 @@ fn the_duration_agrees_with_the_toppra_package_on_a_c2_path() {
 
 #[test]
 fn extreme_limits_and_grids_give_a_timing_or_a_typed_error_never_a_panic() {
-    let via = open_path();
+    let via = open_example();
     for (limits, grid) in [
         (
             Limits {

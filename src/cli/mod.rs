@@ -345,9 +345,6 @@ fn paper(mut a: PaperArgs) -> Result<()> {
     Ok(())
 }
 
-/// The bytes of theta(t) tables one chunk of `eval` may plan (time-optimal sets).
-const EVAL_CHUNK_BYTES: usize = 32 << 20;
-
 /// Samples a picture draws at most (a line has no more pixels than that).
 const PLOT_SAMPLES: usize = 20_000;
 
@@ -450,7 +447,10 @@ fn eval_job(a: EvalArgs) -> Result<()> {
     // that has it, before its samples are written, and leaves no file (a sweep records it
     // instead). A set that no timing can run within the limits is an answer, not bad input:
     // its summary row says `infeasible` (it has no samples to write).
-    let step = job.time_law().sets_within(EVAL_CHUNK_BYTES).min(65_536);
+    let step = job
+        .time_law()
+        .sets_within(gnomon::sweep::CHUNK_PIECES)
+        .min(65_536);
     let total = job.sets.len();
     let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
     let mut plans = (0..total)

@@ -216,42 +216,22 @@ fn at_side(plan: &Plan, set: usize, arm: &Arm, t: f64, left: bool) -> Result<Sam
     }
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
-    // The last of `n` items whose start is before `t` (left) or at or before it (right).
-    let last = |n: usize, before: &dyn Fn(usize) -> bool| {
-        let (mut lo, mut hi) = (0, n);
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            if before(mid) {
-                lo = mid + 1;
-            } else {
-                hi = mid;
-            }
-        }
-        lo.clamp(1, n) - 1
-    };
+    // The last item starting before x (left) or at or before it (right), as `locate` and
+    // `time::piece_at` take the right one.
+    let last = |n: usize, starts_by: usize| starts_by.clamp(1, n) - 1;
+    let before = |start: f64, x: f64| if left { start < x } else { start <= x };
     let (offset, seg) = match plan.timing(set) {
         Timing::Table { pieces, .. } => {
-            let p = last(pieces.len(), &|i| {
-                let s = pieces[i].t_start;
-                if left {
-                    s < t
-                } else {
-                    s <= t
-                }
-            });
+            let p = last(
+                pieces.len(),
+                pieces.partition_point(|p| before(p.t_start, t)),
+            );
             (pieces[p].offset(t), pieces[p].segment as usize)
         }
         timing @ Timing::Formula { .. } => {
             let o = timing.offset(t);
-            let seg = last(segments.len(), &|i| {
-                let s = segments[i].theta_start;
-                if left {
-                    s < o.v
-                } else {
-                    s <= o.v
-                }
-            });
-            (o, seg)
+            let n = segments.partition_point(|g| before(g.theta_start, o.v));
+            (o, last(segments.len(), n))
         }
     };
     let mut row = [evaluate_offset(header, &segments[seg], arm, t, offset)];

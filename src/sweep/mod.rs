@@ -79,7 +79,8 @@ pub struct Sweep {
     pub points: bool,
 }
 
-/// The bytes of theta(t) pieces one planned chunk of a time-optimal sweep holds at most.
+/// The bytes of theta(t) pieces one planned chunk of a time-optimal sweep (or `eval` job)
+/// holds at most.
 pub const CHUNK_PIECES: usize = 32 << 20;
 
 impl Sweep {

@@ -227,13 +227,7 @@ impl Rows<'_> {
         self.file.write_all(&bytes).map_err(io(self.partial))?;
         self.file.sync_data().map_err(io(self.partial))?;
         self.rows += batch.rows() as u64;
-        if let Some(w) = self.output.as_mut() {
-            w.write(batch)?;
-        }
-        if let (Some(c), Some(r)) = (self.by, self.ranking.as_mut()) {
-            offer_batch(r, batch, c);
-        }
-        Ok(())
+        self.take(batch)
     }
 
     /// The rows an earlier run left in the partial file, into the output and the ranking.

@@ -54,6 +54,17 @@ pub fn open_set(max: usize) -> impl Strategy<Value = ViaPoints> {
     })
 }
 
+/// An open set of 8 via-points over 350 deg, away from the reach's ends (the GPU parity and
+/// time-law tests' second path beside the paper's loop).
+pub fn open_example() -> ViaPoints {
+    ViaPoints::from_degrees(
+        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
+        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
+        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
+    )
+    .unwrap()
+}
+
 /// A closed loop: n-1 distinct points and the first repeated one turn later.
 pub fn closed_set(max: usize) -> impl Strategy<Value = ViaPoints> {
     (3..=max).prop_flat_map(|n| {
