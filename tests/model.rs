@@ -725,8 +725,14 @@ proptest! {
         let arm = Arm::default();
         let plan = plan(&via, Rules::both(local_rules()[rule].clone()), RadialLaw::Phi, RATE);
         let (a, b) = (at(&plan, 0, &arm, 0.0), at(&plan, 0, &arm, plan.headers[0].duration));
+        // The two ends are evaluated on different segments (u = 0 of the first, u = 1 of the
+        // last), so their rounding is relative to the rates' size along the set, which a steep
+        // l(phi) (phi from 45 deg to 3 deg between knots) makes well above 1.
+        let rows = eval::samples(&plan, 0, &arm, 2000).unwrap();
         for k in 0..3 {
-            prop_assert!((a.qd[k] - b.qd[k]).abs() < 1e-9, "qd{} {} vs {}", k, a.qd[k], b.qd[k]);
+            let scale = rows.iter().map(|r| r.qd[k].abs()).fold(1.0, f64::max);
+            let tol = 1e-9 * scale;
+            prop_assert!((a.qd[k] - b.qd[k]).abs() < tol, "qd{} {} vs {} (scale {})", k, a.qd[k], b.qd[k], scale);
         }
     }
 
