@@ -679,19 +679,69 @@ fn invalid_sets_keep_their_place_in_a_batch() {
     assert!(rows[50..100].iter().all(|r| *r == Sample::default()));
 }
 
+/// The summary-only path of a constant-rate set (derivatives in the segment coordinate, the
+/// tip's magnitudes in the frame that turns with theta, no sine or cosine of theta) against the
+/// summary of the dense samples (time jets, Cartesian components): field by field to `1e-11`
+/// of each figure's size, flags and counts exactly.
+fn assert_summary_paths_agree(plan: &Plan, set: usize, arm: &Arm, samples: usize) {
+    let dense = eval::samples(plan, set, arm, samples).unwrap();
+    let from_dense = eval::Summary::from_samples(plan, set, arm, &dense);
+    let direct = eval::summary(plan, set, arm, samples);
+    assert_eq!(direct.status, from_dense.status);
+    for ((name, a), (_, b)) in direct.fields().iter().zip(from_dense.fields().iter()) {
+        match (a, b) {
+            (eval::Value::Real(x), eval::Value::Real(y)) => {
+                let tol = 1e-11 * x.abs().max(y.abs()).max(1e-3);
+                assert!(
+                    (x - y).abs() <= tol || (x.is_nan() && y.is_nan()),
+                    "{name} ({samples} samples): summary {x}, dense {y}"
+                );
+            }
+            _ => assert_eq!(a, b, "{name}"),
+        }
+    }
+}
+
 #[test]
-fn summary_from_dense_samples_equals_summary_only_path() {
+fn summary_only_path_agrees_with_the_dense_samples() {
     let arm = Arm::default();
+    for law in [RadialLaw::Phi, RadialLaw::Theta] {
+        let plan = plan(&ViaPoints::paper(), Rules::default(), law, RATE);
+        // Every tail length (samples % 4) and a set shorter than one group of four.
+        for samples in [2, 3, 5, 6, 7, 777, 1000] {
+            assert_summary_paths_agree(&plan, 0, &arm, samples);
+        }
+    }
+    // With limits, the verdict fields too.
+    let limited = Arm {
+        limits: gnomon::limits::Limits::paper_example(),
+        ..Arm::default()
+    };
     let plan = plan(&ViaPoints::paper(), Rules::default(), RadialLaw::Phi, RATE);
-    let dense = eval::samples(&plan, 0, &arm, 777).unwrap();
-    assert_eq!(
-        eval::Summary::from_samples(&plan, 0, &arm, &dense),
-        eval::summary(&plan, 0, &arm, 777)
-    );
+    assert_summary_paths_agree(&plan, 0, &limited, 501);
 }
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn summary_only_path_agrees_with_dense_on_random_sets(
+        via in open_set(12),
+        closed in closed_set(10),
+        rule in 0usize..4,
+        theta_law in any::<bool>(),
+        samples in 2usize..400,
+        omega in 0.2f64..5.0,
+    ) {
+        let r = local_rules()[rule].clone();
+        let law = if theta_law { RadialLaw::Theta } else { RadialLaw::Phi };
+        let time = TimeLaw::ConstantRate { omega };
+        let arm = Arm::default();
+        for set in [&via, &closed] {
+            let p = plan(set, Rules::both(r.clone()), law, time);
+            assert_summary_paths_agree(&p, 0, &arm, samples);
+        }
+    }
 
     #[test]
     fn random_open_sets_hit_via_points_and_stay_finite(via in open_set(12), rule in 0usize..4, theta_law in any::<bool>()) {

@@ -560,11 +560,13 @@ fn the_verdict_of_a_formula_law_is_its_worst_sample_over_its_limits() {
         (2.0, "theta_d", false)
     );
     assert_eq!(s.peak_rate[0], 1.0);
-    // The peaks are those of the dense samples.
+    // The peaks are those of the dense samples (to rounding: the summary differentiates in the
+    // segment's coordinate, the dense path in time).
     let rows = eval::samples(&plan, 0, &arm, 1000).unwrap();
     let peak = |f: fn(&Sample) -> f64| rows.iter().map(f).fold(0.0, f64::max);
-    assert_eq!(s.peak_rate[1], peak(|r| r.qd[1].abs()));
-    assert_eq!(s.peak_joint_accel[2], peak(|r| r.qdd[2].abs()));
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-13 * b.abs();
+    assert!(close(s.peak_rate[1], peak(|r| r.qd[1].abs())));
+    assert!(close(s.peak_joint_accel[2], peak(|r| r.qdd[2].abs())));
     // Without limits: within, no ratio, no binding.
     let free = eval::summary(&plan, 0, &Arm::default(), 1000);
     assert!(free.within_limits && free.limit_ratio.is_nan() && free.binding.is_empty());

@@ -4,6 +4,7 @@
 //! `shaders/common.wgsl` mirrors `kinematics` (behind [`evaluate`]) line by line in f32.
 
 mod summary;
+mod uniform;
 
 pub use summary::{Accumulator, Status, Summary, Value, REACH_TOL};
 
@@ -513,6 +514,13 @@ pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
         return Summary::invalid(&GnomonError::Input(InputError::TooFewSamples {
             value: samples,
         }));
+    }
+    if let Timing::Formula {
+        code: crate::time::CONSTANT_RATE,
+        ..
+    } = plan.timing(set)
+    {
+        return uniform::summary(plan, set, arm, samples);
     }
     let header = &plan.headers[set];
     /// Summary only: lanes go straight into the accumulator's lanes.

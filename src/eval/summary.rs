@@ -8,7 +8,7 @@ use crate::contract::{max_neutral, Max, Sum, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, InputError};
 use crate::plan::{Plan, FLAG_CLOSED};
 use std::f64::consts::FRAC_PI_2;
-use wide::f64x4;
+use wide::{f64x4, CmpLt};
 
 /// Slack (m) on the reach bounds `[l3, l2 + l3]`: the paper example touches both ends exactly,
 /// and the f32 path must reach the same verdict.
@@ -255,6 +255,18 @@ fn max4(a: [f64; 4]) -> f64 {
     a[0].max(a[1]).max(a[2].max(a[3]))
 }
 
+/// What the slots take of four samples, in lanes: joint coordinates, rates and accelerations,
+/// the squared magnitudes of the tip's velocity, acceleration and jerk, and the forces.
+pub(super) struct Figures<T = f64x4> {
+    pub(super) q: [T; 3],
+    pub(super) qd: [T; 3],
+    pub(super) qdd: [T; 3],
+    pub(super) v2: T,
+    pub(super) a2: T,
+    pub(super) j2: T,
+    pub(super) force: [T; 3],
+}
+
 /// The values of one sample that go into the slots, in f64 or four lanes of it.
 struct SlotValues<T> {
     sums: [T; SUM_SLOTS],
@@ -263,20 +275,22 @@ struct SlotValues<T> {
 
 /// The slot values of a sample (or four, in lanes), from its figures: one formula for both
 /// widths, each value stored under its slot's name.
+/// `$v2`, `$a2`, `$j2` are |v|^2, |a|^2 and |jerk|^2.
+/// `$weigh` applies a sample's trapezoid weight to a time integral's integrand.
 macro_rules! slot_values {
-    ($zero:expr, $w:expr, $q:expr, $qd:expr, $qdd:expr, $a:expr, $j:expr, $v:expr, $f:expr, $norm_sq:ident) => {{
-        let speed = $norm_sq($v).sqrt();
+    ($zero:expr, $weigh:expr, $q:expr, $qd:expr, $qdd:expr, $v2:expr, $a2:expr, $j2:expr, $f:expr) => {{
+        let speed = $v2.sqrt();
         let power = (($f[0] * $qd[0] + $f[1] * $qd[1]) + $f[2] * $qd[2]).abs();
-        let (a2, j2) = ($norm_sq($a), $norm_sq($j));
+        let (a2, j2) = ($a2, $j2);
         let mut x = SlotValues {
             sums: [$zero; SUM_SLOTS],
             maxs: [$zero; MAX_SLOTS],
         };
-        x.sums[Sum::Path as usize] = $w * speed;
-        x.sums[Sum::Energy as usize] = $w * power;
-        x.sums[Sum::Q1Sq as usize] = $w * $f[0] * $f[0];
-        x.sums[Sum::Q2Sq as usize] = $w * $f[1] * $f[1];
-        x.sums[Sum::Q3Sq as usize] = $w * $f[2] * $f[2];
+        x.sums[Sum::Path as usize] = $weigh(speed);
+        x.sums[Sum::Energy as usize] = $weigh(power);
+        x.sums[Sum::Q1Sq as usize] = $weigh($f[0] * $f[0]);
+        x.sums[Sum::Q2Sq as usize] = $weigh($f[1] * $f[1]);
+        x.sums[Sum::Q3Sq as usize] = $weigh($f[2] * $f[2]);
         x.sums[Sum::Probe as usize] = $q[1] + $q[2] + a2 + j2;
         x.maxs[Max::Speed as usize] = speed;
         x.maxs[Max::AccelSq as usize] = a2;
@@ -297,6 +311,51 @@ macro_rules! slot_values {
         x.maxs[Max::LDd as usize] = $qdd[2].abs();
         x
     }};
+}
+
+/// The [`Sum`] slots that are time integrals (trapezoid-weighted).
+pub(super) const WEIGHTED: [Sum; 5] = [Sum::Path, Sum::Energy, Sum::Q1Sq, Sum::Q2Sq, Sum::Q3Sq];
+
+/// Adds the figures of four samples in lanes, of which the first `lanes` count (the others
+/// repeat a counted sample, so they leave every extreme as it is, and add nothing to the sums),
+/// to running lanes of the slots. `w`: the samples' weights in the [`WEIGHTED`] sums, `None`
+/// for weight 1 (the caller scales those sums once at the end). With `THETA_SLOTS` false the
+/// theta rate and acceleration peaks are left to the caller (constant under constant rate).
+#[inline(always)]
+pub(super) fn push_lanes<const THETA_SLOTS: bool>(
+    sums: &mut [f64x4; SUM_SLOTS],
+    maxs: &mut [f64x4; MAX_SLOTS],
+    f: &Figures,
+    w: Option<f64x4>,
+    lanes: usize,
+) {
+    let weigh = |x: f64x4| w.map_or(x, |w| w * x);
+    let mut x = slot_values!(
+        f64x4::ZERO,
+        weigh,
+        f.q,
+        f.qd,
+        f.qdd,
+        f.v2,
+        f.a2,
+        f.j2,
+        f.force
+    );
+    if lanes < 4 {
+        let counted = f64x4::from(std::array::from_fn::<f64, 4, _>(|i| i as f64))
+            .cmp_lt(f64x4::splat(lanes as f64));
+        x.sums = x.sums.map(|s| counted.blend(s, f64x4::ZERO));
+    }
+    for (acc, x) in sums.iter_mut().zip(x.sums) {
+        *acc += x;
+    }
+    // `x.fast_max(acc)` keeps `acc` where `x` is NaN, as `f64::max` does (and a NaN figure
+    // reaches a sum too, which voids the set).
+    for (i, (acc, x)) in maxs.iter_mut().zip(x.maxs).enumerate() {
+        if THETA_SLOTS || (i != Max::ThetaD as usize && i != Max::ThetaDd as usize) {
+            *acc = x.fast_max(*acc);
+        }
+    }
 }
 
 impl Accumulator {
@@ -327,7 +386,8 @@ impl Accumulator {
     pub fn push(&mut self, s: &Sample, w: f64) {
         let i = self.count % 4;
         self.count += 1;
-        let x = slot_values!(0.0, w, s.q, s.qd, s.qdd, s.a, s.j, s.v, s.force, norm_sq);
+        let (v2, a2, j2) = (norm_sq(s.v), norm_sq(s.a), norm_sq(s.j));
+        let x = slot_values!(0.0, |x| w * x, s.q, s.qd, s.qdd, v2, a2, j2, s.force);
         for (acc, x) in self.sums.iter_mut().zip(x.sums) {
             acc[i] += x;
         }
@@ -344,26 +404,46 @@ impl Accumulator {
     #[inline]
     pub(crate) fn push4(&mut self, k: &Kin<f64x4>, w: f64x4, t_last: f64) {
         debug_assert_eq!(self.count % 4, 0);
-        self.count += 4;
-        let x = slot_values!(
-            f64x4::ZERO,
-            w,
-            k.q,
-            k.qd,
-            k.qdd,
-            k.a,
-            k.j,
-            k.v,
-            k.force,
-            norm_sq4
-        );
-        for (acc, x) in self.sums.iter_mut().zip(x.sums) {
-            *acc = (f64x4::from(*acc) + x).to_array();
-        }
-        for (acc, x) in self.maxs.iter_mut().zip(x.maxs) {
-            *acc = f64x4::from(*acc).max(x).to_array();
-        }
+        let figures = Figures {
+            q: k.q,
+            qd: k.qd,
+            qdd: k.qdd,
+            v2: norm_sq4(k.v),
+            a2: norm_sq4(k.a),
+            j2: norm_sq4(k.j),
+            force: k.force,
+        };
+        self.push_figures4(&figures, w, 4, t_last);
+    }
+
+    /// Adds the figures of the next four samples in lanes, of which the first `lanes` count:
+    /// the others repeat a counted sample (so they leave every extreme as it is) and add
+    /// nothing to the sums.
+    #[inline(always)]
+    pub(super) fn push_figures4(&mut self, f: &Figures, w: f64x4, lanes: usize, t_last: f64) {
+        let mut sums = self.sums.map(f64x4::from);
+        let mut maxs = self.maxs.map(f64x4::from);
+        push_lanes::<true>(&mut sums, &mut maxs, f, Some(w), lanes);
+        self.sums = sums.map(f64x4::to_array);
+        self.maxs = maxs.map(f64x4::to_array);
+        self.count += lanes;
         self.last_t = t_last;
+    }
+
+    /// An accumulator from lanes that [`push_lanes`] filled with `count` samples, the last at
+    /// `last_t`.
+    pub(super) fn from_lanes(
+        sums: [f64x4; SUM_SLOTS],
+        maxs: [f64x4; MAX_SLOTS],
+        count: usize,
+        last_t: f64,
+    ) -> Self {
+        Accumulator {
+            sums: sums.map(f64x4::to_array),
+            maxs: maxs.map(f64x4::to_array),
+            count,
+            last_t,
+        }
     }
 
     fn sum(&self, slot: Sum) -> f64 {
