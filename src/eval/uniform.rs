@@ -26,9 +26,9 @@ struct SegmentLanes {
     /// h, h^2, h^3 (theta_u = h: the turning frame's rate in u).
     h_powers: [f64x4; 3],
     inv_h: f64x4,
-    /// R(u) coefficients, and `2 r2`, `3 r3`, `6 r3` for its derivatives.
-    r: [f64x4; 4],
-    r_deriv: [f64x4; 3],
+    /// x(u) = R(u) / L coefficients, and `2 x2`, `3 x3`, `6 x3` for its derivatives.
+    x: [f64x4; 4],
+    x_deriv: [f64x4; 3],
     phi_start: f64x4,
     inv_h_phi: f64x4,
     /// l(w) coefficients and `2 l2`, `3 l3`, `6 l3`.
@@ -39,17 +39,17 @@ struct SegmentLanes {
 }
 
 impl SegmentLanes {
-    fn of(segs: [&Segment; 4]) -> Self {
+    fn of(segs: [&Segment; 4], plane: f64) -> Self {
         let lanes = |f: &dyn Fn(&Segment) -> f64| f64x4::from(segs.map(f));
         let deriv = |c: [f64x4; 4]| [c[2] * 2.0, c[3] * 3.0, c[3] * 6.0];
-        let r = std::array::from_fn(|i| lanes(&|s| s.r[i]));
+        let x = std::array::from_fn(|i| lanes(&|s| s.r[i] / plane));
         let l = std::array::from_fn(|i| lanes(&|s| s.l[i]));
         SegmentLanes {
             theta_start: lanes(&|s| s.theta_start),
             h_powers: [1, 2, 3].map(|p| lanes(&|s| s.h_theta.powi(p))),
             inv_h: lanes(&|s| 1.0 / s.h_theta),
-            r,
-            r_deriv: deriv(r),
+            x,
+            x_deriv: deriv(x),
             phi_start: lanes(&|s| s.phi_start),
             inv_h_phi: lanes(&|s| 1.0 / s.h_phi),
             l,
@@ -69,25 +69,6 @@ struct UJet {
 }
 
 impl UJet {
-    /// Leibniz's rule.
-    #[inline(always)]
-    fn mul(self, o: UJet) -> UJet {
-        UJet {
-            v: self.v * o.v,
-            d1: fma(self.d1, o.v, self.v * o.d1),
-            d2: fma(self.d2, o.v, fma(self.d1 + self.d1, o.d1, self.v * o.d2)),
-            d3: fma(
-                self.d3,
-                o.v,
-                fma(
-                    fma(self.d2, o.d1, self.d1 * o.d2),
-                    f64x4::splat(3.0),
-                    self.v * o.d3,
-                ),
-            ),
-        }
-    }
-
     /// `F(self)` given `F` and its derivatives at `self.v` (Faa di Bruno).
     #[inline(always)]
     fn compose(self, f0: f64x4, f1: f64x4, f2: f64x4, f3: f64x4) -> UJet {
@@ -116,6 +97,80 @@ fn cubic(c: &[f64x4; 4], deriv: &[f64x4; 3], w: f64x4) -> (f64x4, [f64x4; 4]) {
     let d1 = fma(w, fma(deriv[1], w, deriv[0]), c[1]);
     let d2 = fma(deriv[2], w, deriv[0]);
     (rise, [c[0] + rise, d1, d2, deriv[2]])
+}
+
+/// docs/model.md §7's generalized forces with theta_d = omega constant and theta_dd = 0, their
+/// configuration terms as polynomials in l (what [`Arm::forces_sc`] computes, less the
+/// `A theta_dd` term and the products that are constants here; the tests hold the two
+/// together).
+struct SteadyForces {
+    /// `J = j[0] + j[1] l + j[2] l^2`.
+    j: [f64; 3],
+    /// `J_l = dJ/dl = jl[0] + jl[1] l`.
+    jl: [f64; 2],
+    /// The gravity moment's factor `g (m2 l2/2 + m3 d3 + mp l) = g[0] + g[1] l`.
+    g: [f64; 2],
+    /// `Ix - Iz` and `Iy` of guide and slider.
+    ix_iz: f64,
+    iy: f64,
+    /// `m3 + mp`, and times gravity.
+    m_axial: f64,
+    weight: f64,
+    omega: f64,
+}
+
+impl SteadyForces {
+    fn new(arm: &Arm, omega: f64) -> Self {
+        let (m2, m3, mp) = (arm.guide.mass, arm.slider.mass, arm.payload);
+        let (half2, half3) = (arm.l2 / 2.0, arm.l3 / 2.0);
+        let grav = arm.gravity;
+        SteadyForces {
+            j: [
+                m2 * half2 * half2 + m3 * half3 * half3,
+                -2.0 * m3 * half3,
+                m3 + mp,
+            ],
+            jl: [-2.0 * m3 * half3, 2.0 * (m3 + mp)],
+            g: [grav * (m2 * half2 - m3 * half3), grav * (m3 + mp)],
+            ix_iz: arm.guide.ixx + arm.slider.ixx - arm.guide.izz - arm.slider.izz,
+            iy: arm.guide.iyy + arm.slider.iyy,
+            m_axial: m3 + mp,
+            weight: grav * (m3 + mp),
+            omega,
+        }
+    }
+
+    /// `[Q1, Q2, Q3]` from sin and cos of phi, l, and the rates and accelerations of phi and l.
+    #[inline(always)]
+    fn forces(
+        &self,
+        s: f64x4,
+        c: f64x4,
+        l: f64x4,
+        rates: [f64x4; 2],
+        accels: [f64x4; 2],
+    ) -> [f64x4; 3] {
+        let k = f64x4::splat;
+        let ([pd, ld], [pdd, ldd]) = (rates, accels);
+        let j = fma(fma(k(self.j[2]), l, k(self.j[1])), l, k(self.j[0]));
+        let jl = fma(k(self.jl[1]), l, k(self.jl[0]));
+        let g = fma(k(self.g[1]), l, k(self.g[0]));
+        let ksc = (j + k(self.ix_iz)) * (s * c);
+        let s2 = s * s;
+        let w = self.omega;
+        let q1 = fma(ksc + ksc, pd, jl * s2 * ld) * k(w);
+        let q2 = fma(
+            j + k(self.iy),
+            pdd,
+            fma(jl * ld, pd, fma(ksc, k(-w * w), -(g * s))),
+        );
+        let q3 = fma(
+            k(self.m_axial),
+            ldd,
+            fma(-k(0.5) * jl, fma(s2, k(w * w), pd * pd), k(self.weight) * c),
+        );
+        [q1, q2, q3]
+    }
 }
 
 /// `(atan2(y, x), 1 / s)`, with two divisions where `y.atan2(x)` and `1 / s` take four:
@@ -174,65 +229,68 @@ fn sign_mask(v: f64x4) -> f64x4 {
 /// The figures of four samples of one set at theta offsets `offset` (theta - theta_0), the
 /// rate `omega`, on the plane `plane`.
 #[inline(always)]
-fn figures(seg: &SegmentLanes, arm: &Arm, plane: f64, omega: f64, offset: f64x4) -> Figures {
+fn figures(seg: &SegmentLanes, forces: &SteadyForces, omega: f64, offset: f64x4) -> Figures {
     let u = (offset - seg.theta_start) * seg.inv_h;
-    // §4 polar interpolant R(u) and phi - phi_i = atan2((R - R_i) L, L^2 + R R_i).
-    let (rise, [r, r1, r2, r3]) = cubic(&seg.r, &seg.r_deriv, u);
-    // phi = atan(x), x = R / L: its u-derivatives; sin and cos of phi are algebraic in x.
-    let inv_plane = 1.0 / plane;
-    let x = r * inv_plane;
-    let (x1, x2, x3) = (r1 * inv_plane, r2 * inv_plane, r3 * inv_plane);
-    // phi - phi_i = atan2((R - R_i) L, L^2 + R R_i); cos(phi) = 1 / sqrt(1 + x^2).
+    // §4 the polar interpolant over the plane's height, x = R / L = tan(phi), in u.
+    let (rise, [x, x1, x2, x3]) = cubic(&seg.x, &seg.x_deriv, u);
+    // phi - phi_i = atan2((R - R_i) L, L^2 + R R_i) = atan2(x - x_i, 1 + x x_i) (both over
+    // L^2); cos(phi) = 1 / sqrt(1 + x^2), sin(phi) = x cos(phi).
     let (dphi, cp) = atan2_and_reciprocal(
-        rise * plane,
-        f64x4::splat(plane * plane) + r * seg.r[0],
-        (f64x4::ONE + x * x).sqrt(),
+        rise,
+        fma(x, seg.x[0], f64x4::ONE),
+        fma(x, x, f64x4::ONE).sqrt(),
     );
     let sp = x * cp;
-    let w = cp * cp; // atan'(x) = 1 / (1 + x^2)
-    let phi = UJet {
-        v: dphi,
-        d1: x1,
-        d2: x2,
-        d3: x3,
-    }
-    .compose(
-        dphi,
-        w,
-        {
-            let xw = x * w;
-            -(xw + xw) * w
-        },
-        (6.0 * x * x - 2.0) * w * w * w,
+    // phi's u-derivatives from (1 + x^2) phi_u = x_u, differentiated twice.
+    let w = cp * cp;
+    let xx1 = x * x1;
+    let p1 = w * x1;
+    let p2 = w * fma(xx1 * p1, f64x4::splat(-2.0), x2);
+    let p3 = w * fma(
+        xx1 * p2,
+        f64x4::splat(-4.0),
+        fma(fma(x1, x1, x * x2) * p1, f64x4::splat(-2.0), x3),
     );
     // §4 radial interpolant, in (phi - phi_i) / h_phi or, where l is a function of theta, in u.
     let pick = |in_theta: f64, in_phi: f64x4| seg.l_in_theta.blend(f64x4::splat(in_theta), in_phi);
     let arg = UJet {
-        v: seg.l_in_theta.blend(u, phi.v * seg.inv_h_phi),
-        d1: pick(1.0, phi.d1 * seg.inv_h_phi),
-        d2: pick(0.0, phi.d2 * seg.inv_h_phi),
-        d3: pick(0.0, phi.d3 * seg.inv_h_phi),
+        v: seg.l_in_theta.blend(u, dphi * seg.inv_h_phi),
+        d1: pick(1.0, p1 * seg.inv_h_phi),
+        d2: pick(0.0, p2 * seg.inv_h_phi),
+        d3: pick(0.0, p3 * seg.inv_h_phi),
     };
     let (_, [l0, l1, l2, l3]) = cubic(&seg.l, &seg.l_deriv, arg.v);
     let l = arg.compose(l0, l1, l2, l3);
-    // §6 the tip in the turning frame: rho = l sin(phi) out, z = l cos(phi) up.
-    let rho = l.mul(phi.compose(sp, cp, -sp, -cp));
-    let z = l.mul(phi.compose(cp, -sp, -cp, sp));
+    // §6 the tip in its vertical half-plane, z + i rho = l e^{i phi} = e^{i phi} W: W's
+    // u-derivatives (Leibniz on l and e^{i phi}), then turned by phi for rho and z.
+    let three = f64x4::splat(3.0);
+    let p1_sq = p1 * p1;
+    let lp1 = l.v * p1;
+    let w1 = (l.d1, lp1);
+    let w2 = (lp1.mul_neg_add(p1, l.d2), fma(l.d1 + l.d1, p1, l.v * p2));
+    let w3 = (
+        fma(fma(l.d1, p1_sq, lp1 * p2), -three, l.d3),
+        lp1.mul_neg_add(p1_sq, fma(fma(l.d2, p1, l.d1 * p2), three, l.v * p3)),
+    );
+    let rho_of = |(re, im): (f64x4, f64x4)| fma(sp, re, cp * im);
+    let z_of = |(re, im): (f64x4, f64x4)| sp.mul_neg_add(im, cp * re);
+    let rho = [l.v * sp, rho_of(w1), rho_of(w2), rho_of(w3)];
+    let z = [z_of(w1), z_of(w2), z_of(w3)];
+    // The turning frame (theta_u = h).
     let [h, h2, h3] = seg.h_powers;
     let sq = |a: f64x4, b: f64x4, c: f64x4| fma(a, a, fma(b, b, c * c));
-    let v2u = sq(rho.d1, h * rho.v, z.d1);
-    let a2u = sq(rho.d2 - h2 * rho.v, (h + h) * rho.d1, z.d2);
-    let three = f64x4::splat(3.0);
+    let v2u = sq(rho[1], h * rho[0], z[0]);
+    let a2u = sq(rho[2] - h2 * rho[0], (h + h) * rho[1], z[1]);
     let j2u = sq(
-        rho.d3 - three * h2 * rho.d1,
-        three * h * rho.d2 - h3 * rho.v,
-        z.d3,
+        (three * h2).mul_neg_add(rho[1], rho[3]),
+        (three * h).mul_sub(rho[2], h3 * rho[0]),
+        z[2],
     );
     // Back to time: d/dt = kappa d/du.
     let kappa = seg.inv_h * omega;
     let k2 = kappa * kappa;
-    let qd = [f64x4::splat(omega), kappa * phi.d1, kappa * l.d1];
-    let qdd = [f64x4::ZERO, k2 * phi.d2, k2 * l.d2];
+    let qd = [f64x4::splat(omega), kappa * p1, kappa * l.d1];
+    let qdd = [f64x4::ZERO, k2 * p2, k2 * l.d2];
     Figures {
         q: [offset, seg.phi_start + dphi, l.v],
         qd,
@@ -240,7 +298,7 @@ fn figures(seg: &SegmentLanes, arm: &Arm, plane: f64, omega: f64, offset: f64x4)
         v2: k2 * v2u,
         a2: k2 * k2 * a2u,
         j2: k2 * k2 * k2 * j2u,
-        force: arm.forces_sc(sp, cp, l.v, qd, qdd),
+        force: forces.forces(sp, cp, l.v, [qd[1], qd[2]], [qdd[1], qdd[2]]),
     }
 }
 
@@ -255,6 +313,7 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
     let omega = header.span / duration;
     let dt = duration / (samples - 1) as f64;
     let last = samples - 1;
+    let forces = SteadyForces::new(arm, omega);
     let mut sums = [f64x4::ZERO; SUM_SLOTS];
     let mut maxs = max_neutral().map(f64x4::splat);
     let mut seg = 0;
@@ -274,15 +333,16 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
         let lanes_of;
         let lanes = if seg == seg_last {
             if uniform.as_ref().is_none_or(|(s, _)| *s != seg) {
-                uniform = Some((seg, SegmentLanes::of([&segments[seg]; 4])));
+                uniform = Some((seg, SegmentLanes::of([&segments[seg]; 4], header.plane)));
             }
             &uniform.as_ref().expect("just set").1
         } else {
             let mut s = seg;
-            lanes_of = SegmentLanes::of(ks.map(|k| {
+            let each = ks.map(|k| {
                 s = segment_of(k, s);
                 &segments[s]
-            }));
+            });
+            lanes_of = SegmentLanes::of(each, header.plane);
             &lanes_of
         };
         // t = k dt, the last sample at T exactly; trapezoid weights in units of dt.
@@ -300,10 +360,10 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
                 }
             }
             let t = f64x4::from(tl);
-            let f = figures(lanes, arm, header.plane, omega, t * omega);
+            let f = figures(lanes, &forces, omega, t * omega);
             push_lanes::<false>(&mut sums, &mut maxs, &f, Some(f64x4::from(wl)), counted);
         } else {
-            let f = figures(lanes, arm, header.plane, omega, t * omega);
+            let f = figures(lanes, &forces, omega, t * omega);
             push_lanes::<false>(&mut sums, &mut maxs, &f, None, 4);
         }
     }
@@ -318,6 +378,30 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The steady-rate forces equal the general closed form with theta_dd = 0, for an arm with
+    /// a payload and unequal inertias, over a spread of configurations and rates.
+    #[test]
+    fn steady_forces_equal_the_general_closed_form() {
+        let arm = Arm {
+            payload: 0.7,
+            ..Arm::default()
+        };
+        let omega = 1.3;
+        let steady = SteadyForces::new(&arm, omega);
+        for (i, phi) in [0.1f64, 0.6, 1.2, 1.5].into_iter().enumerate() {
+            let (s, c) = phi.sin_cos();
+            let l = 0.7 + 0.2 * i as f64;
+            let (pd, ld, pdd, ldd) = (0.4 - 0.3 * i as f64, -0.2, 1.7, -2.5 + i as f64);
+            let want = arm.forces_sc(s, c, l, [omega, pd, ld], [0.0, pdd, ldd]);
+            let v = f64x4::splat;
+            let got = steady.forces(v(s), v(c), v(l), [v(pd), v(ld)], [v(pdd), v(ldd)]);
+            for (g, w) in got.iter().zip(want) {
+                let g = g.to_array()[0];
+                assert!((g - w).abs() <= 1e-14 * (1.0 + w.abs()), "{g} vs {w}");
+            }
+        }
+    }
 
     /// Against libm's `atan2` in every octant, on both sides of the 0.66 split, at the axes;
     /// the reciprocal to the last bits; a NaN goes through.
