@@ -679,12 +679,28 @@ fn invalid_sets_keep_their_place_in_a_batch() {
     assert!(rows[50..100].iter().all(|r| *r == Sample::default()));
 }
 
-/// The summary-only path of a constant-rate set (derivatives in the segment coordinate, the
-/// tip's magnitudes in the frame that turns with theta, no sine or cosine of theta) against the
-/// summary of the dense samples (time jets, Cartesian components): field by field to `1e-11`
-/// of each figure's size, flags and counts exactly.
+/// The path-coordinate kernel of a constant-rate set (derivatives in the segment coordinate,
+/// the tip in the frame that turns with theta) against the general jet path (time jets,
+/// Cartesian components): the dense rows column by column to `1e-11` of the column's largest
+/// value, the summary field by field to `1e-11` of each figure's size, flags and counts exactly.
 fn assert_summary_paths_agree(plan: &Plan, set: usize, arm: &Arm, samples: usize) {
-    let dense = eval::samples(plan, set, arm, samples).unwrap();
+    let mut dense = vec![Sample::default(); samples];
+    eval::jet_samples_into(plan, set, arm, &mut dense).unwrap();
+    let fast = eval::samples(plan, set, arm, samples).unwrap();
+    let flat = |rows: &[Sample]| -> Vec<f64> { bytemuck::cast_slice(rows).to_vec() };
+    let (want, got) = (flat(&dense), flat(&fast));
+    let width = gnomon::contract::dense::COUNT;
+    for c in 0..width {
+        let column = |v: &[f64]| v.iter().skip(c).step_by(width).copied().collect::<Vec<_>>();
+        let (w, g) = (column(&want), column(&got));
+        let scale = max_abs(w.iter().copied()).max(1e-3);
+        for (k, (a, b)) in w.iter().zip(&g).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-11 * scale,
+                "column {c} sample {k} of {samples}: jets {a}, path coordinates {b}"
+            );
+        }
+    }
     let from_dense = eval::Summary::from_samples(plan, set, arm, &dense);
     let direct = eval::summary(plan, set, arm, samples);
     assert_eq!(direct.status, from_dense.status);
@@ -703,7 +719,7 @@ fn assert_summary_paths_agree(plan: &Plan, set: usize, arm: &Arm, samples: usize
 }
 
 #[test]
-fn summary_only_path_agrees_with_the_dense_samples() {
+fn path_coordinate_kernel_agrees_with_the_jets() {
     let arm = Arm::default();
     for law in [RadialLaw::Phi, RadialLaw::Theta] {
         let plan = plan(&ViaPoints::paper(), Rules::default(), law, RATE);
@@ -725,7 +741,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     #[test]
-    fn summary_only_path_agrees_with_dense_on_random_sets(
+    fn path_coordinate_kernel_agrees_with_the_jets_on_random_sets(
         via in open_set(12),
         closed in closed_set(10),
         rule in 0usize..4,

@@ -348,6 +348,18 @@ fn for_each_sample_in(
     }
 }
 
+/// Whether set `set` runs at a constant rate: its samples and summary then take the path of
+/// `uniform.rs` (docs/model.md §6, "Constant rate in path coordinates").
+fn is_constant_rate(plan: &Plan, set: usize) -> bool {
+    matches!(
+        plan.timing(set),
+        Timing::Formula {
+            code: crate::time::CONSTANT_RATE,
+            ..
+        }
+    )
+}
+
 fn check_samples(samples: usize) -> Result<()> {
     if samples < 2 {
         Err(GnomonError::Input(InputError::TooFewSamples {
@@ -361,6 +373,27 @@ fn check_samples(samples: usize) -> Result<()> {
 /// Dense samples of set `set` into `out` (length = samples). An invalid set gives its error and
 /// leaves `out` zeroed; a non-finite result (only for absurd input magnitudes) is an error too.
 pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> Result<()> {
+    check_samples(out.len())?;
+    if let Some(e) = plan.status(set) {
+        out.fill(Sample::default());
+        return Err(e.clone());
+    }
+    let n = out.len();
+    if is_constant_rate(plan, set) {
+        if uniform::rows_into(plan, set, arm, n, 0, out) {
+            return Ok(());
+        }
+    } else {
+        for_each_sample(plan, set, arm, n, &mut Rows(out, 0));
+    }
+    reject_non_finite(plan.label(set), out, "sample")
+}
+
+/// Dense samples of set `set` into `out` by the general jet path (docs/model.md §6, "Jets"),
+/// whatever its law: [`samples_into`] takes it for every law but constant rate, whose sets take
+/// the path-coordinate kernel ("Constant rate in path coordinates"). The two agree to rounding;
+/// this is what the tests and benches compare them with.
+pub fn jet_samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> Result<()> {
     check_samples(out.len())?;
     if let Some(e) = plan.status(set) {
         out.fill(Sample::default());
@@ -405,8 +438,14 @@ pub fn samples_window_into(
         out.fill(Sample::default());
         return Err(e.clone());
     }
-    let range = first..first + out.len();
-    for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
+    if is_constant_rate(plan, set) {
+        if uniform::rows_into(plan, set, arm, samples, first, out) {
+            return Ok(());
+        }
+    } else {
+        let range = first..first + out.len();
+        for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
+    }
     reject_non_finite(plan.label(set), out, "sample")
 }
 
@@ -515,11 +554,7 @@ pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
             value: samples,
         }));
     }
-    if let Timing::Formula {
-        code: crate::time::CONSTANT_RATE,
-        ..
-    } = plan.timing(set)
-    {
+    if is_constant_rate(plan, set) {
         return uniform::summary(plan, set, arm, samples);
     }
     let header = &plan.headers[set];

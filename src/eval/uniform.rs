@@ -12,8 +12,9 @@
 //! mirror) gives the same figures to rounding; the tests hold the two together.
 
 use super::summary::{push_lanes, Accumulator, Figures, WEIGHTED};
-use super::{segment_starts, Summary};
+use super::{segment_starts, Sample, Summary};
 use crate::arm::Arm;
+use crate::contract::dense::{self, COUNT};
 use crate::contract::{max_neutral, Max, SUM_SLOTS};
 use crate::plan::{Plan, Segment};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
@@ -23,6 +24,9 @@ use wide::{f64x4, i64x4, CmpEq, CmpGe, CmpGt, CmpLt};
 /// for four samples that straddle a knot, each lane's own.
 struct SegmentLanes {
     theta_start: f64x4,
+    /// sin and cos of theta_i.
+    sin_theta: f64x4,
+    cos_theta: f64x4,
     /// h, h^2, h^3 (theta_u = h: the turning frame's rate in u).
     h_powers: [f64x4; 3],
     inv_h: f64x4,
@@ -46,6 +50,8 @@ impl SegmentLanes {
         let l = std::array::from_fn(|i| lanes(&|s| s.l[i]));
         SegmentLanes {
             theta_start: lanes(&|s| s.theta_start),
+            sin_theta: lanes(&|s| s.sin_theta),
+            cos_theta: lanes(&|s| s.cos_theta),
             h_powers: [1, 2, 3].map(|p| lanes(&|s| s.h_theta.powi(p))),
             inv_h: lanes(&|s| 1.0 / s.h_theta),
             x,
@@ -226,10 +232,23 @@ fn sign_mask(v: f64x4) -> f64x4 {
     bytemuck::cast(bits.cmp_lt(i64x4::ZERO))
 }
 
-/// The figures of four samples of one set at theta offsets `offset` (theta - theta_0), the
-/// rate `omega`, on the plane `plane`.
+/// Four samples' configuration and its u-derivatives: what the summary and the dense rows
+/// share. The tip's derivatives are in the frame that turns with theta (outward, along
+/// increasing theta, up): `tip[k]` is `d^k P / du^k` there, `[radial, tangential, vertical]`.
+struct Turning {
+    dphi: f64x4,
+    sin_phi: f64x4,
+    cos_phi: f64x4,
+    /// phi_u, phi_uu.
+    phi_u: [f64x4; 2],
+    /// l, l_u, l_uu.
+    l: [f64x4; 3],
+    tip: [[f64x4; 3]; 4],
+}
+
+/// docs/model.md §4 and §6 at theta offsets `offset` (theta - theta_0) on one segment.
 #[inline(always)]
-fn figures(seg: &SegmentLanes, forces: &SteadyForces, omega: f64, offset: f64x4) -> Figures {
+fn turning(seg: &SegmentLanes, offset: f64x4) -> Turning {
     let u = (offset - seg.theta_start) * seg.inv_h;
     // §4 the polar interpolant over the plane's height, x = R / L = tan(phi), in u.
     let (rise, [x, x1, x2, x3]) = cubic(&seg.x, &seg.x_deriv, u);
@@ -275,49 +294,126 @@ fn figures(seg: &SegmentLanes, forces: &SteadyForces, omega: f64, offset: f64x4)
     let rho_of = |(re, im): (f64x4, f64x4)| fma(sp, re, cp * im);
     let z_of = |(re, im): (f64x4, f64x4)| sp.mul_neg_add(im, cp * re);
     let rho = [l.v * sp, rho_of(w1), rho_of(w2), rho_of(w3)];
-    let z = [z_of(w1), z_of(w2), z_of(w3)];
-    // The turning frame (theta_u = h).
+    // The turning frame (theta_u = h): d/du (rho e^{i theta}) = e^{i theta} (rho_u + i h rho),
+    // and so on (docs/model.md §6).
     let [h, h2, h3] = seg.h_powers;
-    let sq = |a: f64x4, b: f64x4, c: f64x4| fma(a, a, fma(b, b, c * c));
-    let v2u = sq(rho[1], h * rho[0], z[0]);
-    let a2u = sq(rho[2] - h2 * rho[0], (h + h) * rho[1], z[1]);
-    let j2u = sq(
-        (three * h2).mul_neg_add(rho[1], rho[3]),
-        (three * h).mul_sub(rho[2], h3 * rho[0]),
-        z[2],
-    );
-    // Back to time: d/dt = kappa d/du.
-    let kappa = seg.inv_h * omega;
-    let k2 = kappa * kappa;
-    let qd = [f64x4::splat(omega), kappa * p1, kappa * l.d1];
-    let qdd = [f64x4::ZERO, k2 * p2, k2 * l.d2];
-    Figures {
-        q: [offset, seg.phi_start + dphi, l.v],
-        qd,
-        qdd,
-        v2: k2 * v2u,
-        a2: k2 * k2 * a2u,
-        j2: k2 * k2 * k2 * j2u,
-        force: forces.forces(sp, cp, l.v, [qd[1], qd[2]], [qdd[1], qdd[2]]),
+    Turning {
+        dphi,
+        sin_phi: sp,
+        cos_phi: cp,
+        phi_u: [p1, p2],
+        l: [l.v, l.d1, l.d2],
+        tip: [
+            [rho[0], f64x4::ZERO, l.v * cp],
+            [rho[1], h * rho[0], z_of(w1)],
+            [rho[2] - h2 * rho[0], (h + h) * rho[1], z_of(w2)],
+            [
+                (three * h2).mul_neg_add(rho[1], rho[3]),
+                (three * h).mul_sub(rho[2], h3 * rho[0]),
+                z_of(w3),
+            ],
+        ],
     }
 }
 
-/// The summary of constant-rate set `set` over `samples` (>= 2) uniform samples.
-pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
+/// The joint rates and accelerations (theta's: omega and 0) and the forces, in time.
+#[inline(always)]
+fn joints(
+    g: &Turning,
+    forces: &SteadyForces,
+    kappa: f64x4,
+    omega: f64,
+) -> ([f64x4; 3], [f64x4; 3], [f64x4; 3]) {
+    let k2 = kappa * kappa;
+    let qd = [f64x4::splat(omega), kappa * g.phi_u[0], kappa * g.l[1]];
+    let qdd = [f64x4::ZERO, k2 * g.phi_u[1], k2 * g.l[2]];
+    let force = forces.forces(
+        g.sin_phi,
+        g.cos_phi,
+        g.l[0],
+        [qd[1], qd[2]],
+        [qdd[1], qdd[2]],
+    );
+    (qd, qdd, force)
+}
+
+/// The figures of four samples of one set at theta offsets `offset`, the rate `omega`.
+#[inline(always)]
+fn figures(seg: &SegmentLanes, forces: &SteadyForces, omega: f64, offset: f64x4) -> Figures {
+    let g = turning(seg, offset);
+    let kappa = seg.inv_h * omega;
+    let (qd, qdd, force) = joints(&g, forces, kappa, omega);
+    let sq = |[a, b, c]: [f64x4; 3]| fma(a, a, fma(b, b, c * c));
+    let k2 = kappa * kappa;
+    Figures {
+        q: [offset, seg.phi_start + g.dphi, g.l[0]],
+        qd,
+        qdd,
+        v2: k2 * sq(g.tip[1]),
+        a2: k2 * k2 * sq(g.tip[2]),
+        j2: k2 * k2 * k2 * sq(g.tip[3]),
+        force,
+    }
+}
+
+/// Four samples' dense columns (docs/model.md §6, in the order of [`Sample`]'s fields): the
+/// turning frame's components turned by theta into frame (0).
+#[inline(always)]
+fn columns(
+    seg: &SegmentLanes,
+    forces: &SteadyForces,
+    arm_l1: f64,
+    theta0: f64,
+    omega: f64,
+    t: f64x4,
+) -> [f64x4; COUNT] {
+    let offset = t * omega;
+    let g = turning(seg, offset);
+    let kappa = seg.inv_h * omega;
+    let (qd, qdd, force) = joints(&g, forces, kappa, omega);
+    // sin and cos of theta from the reduced knot angle (docs/model.md §10), as the jet path.
+    let (ss, cs) = (offset - seg.theta_start).sin_cos();
+    let (st, ct) = (seg.sin_theta, seg.cos_theta);
+    let (sin_t, cos_t) = (st * cs + ct * ss, ct * cs - st * ss);
+    let mut out = [f64x4::ZERO; COUNT];
+    out[dense::T] = t;
+    out[dense::Q] = f64x4::splat(theta0) + offset;
+    out[dense::Q + 1] = seg.phi_start + g.dphi;
+    out[dense::Q + 2] = g.l[0];
+    out[dense::QD..dense::QD + 3].copy_from_slice(&qd);
+    out[dense::QDD..dense::QDD + 3].copy_from_slice(&qdd);
+    out[dense::FORCE..dense::FORCE + 3].copy_from_slice(&force);
+    let mut scale = f64x4::ONE;
+    for (k, col) in [dense::P, dense::V, dense::A, dense::J]
+        .into_iter()
+        .enumerate()
+    {
+        let [radial, tangential, vertical] = g.tip[k];
+        out[col] = scale * sin_t.mul_neg_add(tangential, cos_t * radial);
+        out[col + 1] = scale * fma(sin_t, radial, cos_t * tangential);
+        out[col + 2] = scale * vertical;
+        scale *= kappa;
+    }
+    out[dense::P + 2] += f64x4::splat(arm_l1);
+    out
+}
+
+/// Visits the samples `range` (its start a multiple of 4) of constant-rate set `set` four
+/// at a time: `visit(k0, ks, lanes)` for samples `k0..k0 + 4`, where `ks` are the lanes' sample
+/// indices (past the last sample they repeat it) and `lanes` their segments' constants. Which
+/// four go together depends only on `k0`, so windows of a set join bit for bit.
+fn for_each_quad(
+    plan: &Plan,
+    set: usize,
+    samples: usize,
+    range: std::ops::Range<usize>,
+    mut visit: impl FnMut(usize, [usize; 4], &SegmentLanes),
+) {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
-    let duration = header.duration;
-    // The sample times and offsets as `time::sample_time` and `theta_offset` compute them.
-    let omega = header.span / duration;
-    let dt = duration / (samples - 1) as f64;
     let last = samples - 1;
-    let forces = SteadyForces::new(arm, omega);
-    let mut sums = [f64x4::ZERO; SUM_SLOTS];
-    let mut maxs = max_neutral().map(f64x4::splat);
-    let mut seg = 0;
-    let mut uniform: Option<(usize, SegmentLanes)> = None;
     let segment_of = |k: usize, from: usize| {
         let mut s = from;
         while starts.get(s + 1).is_some_and(|&b| b as usize <= k) {
@@ -325,29 +421,46 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
         }
         s
     };
-    for k0 in (0..samples).step_by(4) {
-        // Lanes past the last sample repeat it.
+    let mut seg = 0;
+    let mut uniform: Option<(usize, SegmentLanes)> = None;
+    for k0 in range.step_by(4) {
         let ks: [usize; 4] = std::array::from_fn(|i| (k0 + i).min(last));
         seg = segment_of(ks[0], seg);
-        let seg_last = segment_of(ks[3], seg);
-        let lanes_of;
-        let lanes = if seg == seg_last {
+        // One call site, so that `visit` is inlined here (its accumulators stay local).
+        let straddle;
+        let lanes = if segment_of(ks[3], seg) == seg {
             if uniform.as_ref().is_none_or(|(s, _)| *s != seg) {
                 uniform = Some((seg, SegmentLanes::of([&segments[seg]; 4], header.plane)));
             }
             &uniform.as_ref().expect("just set").1
         } else {
+            // Four samples across a knot: each lane its own segment.
             let mut s = seg;
             let each = ks.map(|k| {
                 s = segment_of(k, s);
                 &segments[s]
             });
-            lanes_of = SegmentLanes::of(each, header.plane);
-            &lanes_of
+            straddle = SegmentLanes::of(each, header.plane);
+            &straddle
         };
+        visit(k0, ks, lanes);
+    }
+}
+
+/// The summary of constant-rate set `set` over `samples` (>= 2) uniform samples.
+pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
+    let header = &plan.headers[set];
+    let duration = header.duration;
+    // The rate as `time::theta_offset` computes it.
+    let omega = header.span / duration;
+    let dt = duration / (samples - 1) as f64;
+    let last = samples - 1;
+    let forces = SteadyForces::new(arm, omega);
+    let mut sums = [f64x4::ZERO; SUM_SLOTS];
+    let mut maxs = max_neutral().map(f64x4::splat);
+    for_each_quad(plan, set, samples, 0..samples, |k0, ks, lanes| {
         // t = k dt, the last sample at T exactly; trapezoid weights in units of dt.
         let t = f64x4::from(ks.map(|k| k as f64)) * dt;
-        let counted = (samples - k0).min(4);
         if k0 == 0 || k0 + 4 > last {
             let mut tl = t.to_array();
             let mut wl = [1.0; 4];
@@ -359,20 +472,135 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
                     wl[i] = 0.5;
                 }
             }
-            let t = f64x4::from(tl);
-            let f = figures(lanes, &forces, omega, t * omega);
+            let f = figures(lanes, &forces, omega, f64x4::from(tl) * omega);
+            let counted = (samples - k0).min(4);
             push_lanes::<false>(&mut sums, &mut maxs, &f, Some(f64x4::from(wl)), counted);
         } else {
             let f = figures(lanes, &forces, omega, t * omega);
             push_lanes::<false>(&mut sums, &mut maxs, &f, None, 4);
         }
-    }
+    });
     for slot in WEIGHTED {
         sums[slot as usize] *= f64x4::splat(dt);
     }
     maxs[Max::ThetaD as usize] = f64x4::splat(omega.abs());
     maxs[Max::ThetaDd as usize] = f64x4::ZERO;
     Accumulator::from_lanes(sums, maxs, samples, duration).finish(plan, set, arm)
+}
+
+/// Dense rows of samples `first..first + out.len()` of the `samples` of constant-rate set
+/// `set` (`first` a multiple of 4). Returns whether every value is finite (a non-finite one
+/// is for the caller to report; the rows are written either way).
+pub(super) fn rows_into(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    first: usize,
+    out: &mut [Sample],
+) -> bool {
+    let header = &plan.headers[set];
+    let duration = header.duration;
+    let omega = header.span / duration;
+    let steps = f64x4::splat((samples - 1) as f64);
+    let last = samples - 1;
+    let forces = SteadyForces::new(arm, omega);
+    let end = first + out.len();
+    // A running sum of every value: finite unless a value is not (or the sum overflows, which
+    // only sends the caller to look row by row).
+    let mut check = f64x4::ZERO;
+    for_each_quad(plan, set, samples, first..end, |k0, ks, lanes| {
+        // t_k = k T / (S - 1), the last at T exactly (`time::sample_time`).
+        let mut t = f64x4::from(ks.map(|k| k as f64)) * f64x4::splat(duration) / steps;
+        if k0 + 4 > last {
+            let tl = t.to_array();
+            t = f64x4::from(std::array::from_fn::<f64, 4, _>(|i| {
+                if ks[i] == last {
+                    duration
+                } else {
+                    tl[i]
+                }
+            }));
+        }
+        let cols = columns(lanes, &forces, arm.l1, header.theta0, omega, t);
+        check += sum_of(&cols);
+        store_rows(&cols, &mut out[k0 - first..(k0 + 4).min(end) - first]);
+    });
+    check.to_array().iter().all(|x| x.is_finite())
+}
+
+/// The sum of the columns, in four independent chains (no long dependency).
+#[inline(always)]
+fn sum_of(cols: &[f64x4; COUNT]) -> f64x4 {
+    let mut part = [f64x4::ZERO; 4];
+    for (i, c) in cols.iter().enumerate() {
+        part[i % 4] += *c;
+    }
+    (part[0] + part[1]) + (part[2] + part[3])
+}
+
+/// Lanes of columns into rows (one row a lane, as many as `rows` holds, at most 4).
+#[inline(always)]
+fn store_rows(cols: &[f64x4; COUNT], rows: &mut [Sample]) {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    if let Ok(four) = <&mut [Sample; 4]>::try_from(&mut *rows) {
+        store_four(cols, four);
+        return;
+    }
+    let lanes = cols.map(f64x4::to_array);
+    for (i, row) in rows.iter_mut().enumerate() {
+        let flat: &mut [f64; COUNT] = bytemuck::cast_mut(row);
+        for (f, col) in lanes.iter().enumerate() {
+            flat[f] = col[i];
+        }
+    }
+}
+
+/// Four rows from lanes of columns with 16-byte stores: four columns at a time, each pair of
+/// lanes unpacked within its 128-bit half (no cross-half shuffle, which costs several cycles
+/// on CPUs that split 256-bit work in two), half of a row's four values a store.
+#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+#[inline(always)]
+fn store_four(cols: &[f64x4; COUNT], rows: &mut [Sample; 4]) {
+    use std::arch::x86_64::{
+        __m256d, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_unpackhi_pd,
+        _mm256_unpacklo_pd, _mm_storeu_pd,
+    };
+    let base: *mut f64 = rows.as_mut_ptr().cast();
+    let reg = |c: f64x4| -> __m256d { bytemuck::cast(c) };
+    for b in 0..COUNT / 4 {
+        let f = 4 * b;
+        let [r0, r1, r2, r3] = [0, 1, 2, 3].map(|i| reg(cols[f + i]));
+        // SAFETY: the cfg above compiles this only where AVX is enabled for the whole build;
+        // row < 4 and f + 4 <= COUNT, so every store lies inside `rows` (4 rows of COUNT f64,
+        // contiguous), and the stores are the unaligned kind.
+        unsafe {
+            // t0 = [r0[0], r1[0] | r0[2], r1[2]], t1 = [r0[1], r1[1] | r0[3], r1[3]], ...
+            let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+            let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+            let halves = [
+                (_mm256_castpd256_pd128(t0), _mm256_castpd256_pd128(t2)),
+                (_mm256_castpd256_pd128(t1), _mm256_castpd256_pd128(t3)),
+                (
+                    _mm256_extractf128_pd::<1>(t0),
+                    _mm256_extractf128_pd::<1>(t2),
+                ),
+                (
+                    _mm256_extractf128_pd::<1>(t1),
+                    _mm256_extractf128_pd::<1>(t3),
+                ),
+            ];
+            for (row, (lo, hi)) in halves.into_iter().enumerate() {
+                let at = base.add(row * COUNT + f);
+                _mm_storeu_pd(at, lo);
+                _mm_storeu_pd(at.add(2), hi);
+            }
+        }
+    }
+    let tail = cols[COUNT - 1].to_array();
+    for (row, value) in rows.iter_mut().zip(tail) {
+        row.force[2] = value;
+    }
 }
 
 #[cfg(test)]
