@@ -976,3 +976,33 @@ fn trajectory_view_gives_duration_knots_and_state() {
         }))
     ));
 }
+
+#[test]
+fn windows_of_a_set_join_bit_for_bit() {
+    // Windows starting at multiples of 4 (seeds of the theta rotation at 32-sample points and
+    // segment starts, and windows that start between them) give the rows of the whole set.
+    let arm = Arm::default();
+    for time in [RATE, TimeLaw::RestToRest { duration: 5.0 }] {
+        let plan = plan(&ViaPoints::paper(), Rules::default(), RadialLaw::Phi, time);
+        let samples = 1001;
+        let whole = eval::samples(&plan, 0, &arm, samples).unwrap();
+        let mut joined = Vec::new();
+        let mut first = 0;
+        for len in [36, 4, 100, 12, 260, 8].iter().cycle() {
+            let n = (*len).min(samples - first);
+            let mut rows = vec![Sample::default(); n];
+            eval::samples_window_into(&plan, 0, &arm, samples, first, &mut rows).unwrap();
+            joined.extend(rows);
+            first += n;
+            if first == samples {
+                break;
+            }
+            // Only the last window may end off a multiple of 4.
+            assert_eq!(first % 4, 0);
+        }
+        assert!(
+            joined == whole,
+            "{time:?}: windows differ from the whole set"
+        );
+    }
+}

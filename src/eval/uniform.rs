@@ -356,8 +356,17 @@ fn figures(seg: &SegmentLanes, forces: &SteadyForces, omega: f64, offset: f64x4)
     }
 }
 
+/// sin and cos of theta at theta offsets `offset`, from the reduced knot angle (docs/model.md
+/// §10), as the jet path takes them.
+#[inline(always)]
+fn theta_trig(seg: &SegmentLanes, offset: f64x4) -> (f64x4, f64x4) {
+    let (ss, cs) = (offset - seg.theta_start).sin_cos();
+    let (st, ct) = (seg.sin_theta, seg.cos_theta);
+    (st * cs + ct * ss, ct * cs - st * ss)
+}
+
 /// Four samples' dense columns (docs/model.md §6, in the order of [`Sample`]'s fields): the
-/// turning frame's components turned by theta into frame (0).
+/// turning frame's components turned by theta (`sin`, `cos` given) into frame (0).
 #[inline(always)]
 fn columns(
     seg: &SegmentLanes,
@@ -366,15 +375,12 @@ fn columns(
     theta0: f64,
     omega: f64,
     t: f64x4,
+    (sin_t, cos_t): (f64x4, f64x4),
 ) -> [f64x4; COUNT] {
     let offset = t * omega;
     let g = turning(seg, offset);
     let kappa = seg.inv_h * omega;
     let (qd, qdd, force) = joints(&g, forces, kappa, omega);
-    // sin and cos of theta from the reduced knot angle (docs/model.md §10), as the jet path.
-    let (ss, cs) = (offset - seg.theta_start).sin_cos();
-    let (st, ct) = (seg.sin_theta, seg.cos_theta);
-    let (sin_t, cos_t) = (st * cs + ct * ss, ct * cs - st * ss);
     let mut out = [f64x4::ZERO; COUNT];
     out[dense::T] = t;
     out[dense::Q] = f64x4::splat(theta0) + offset;
@@ -400,14 +406,15 @@ fn columns(
 
 /// Visits the samples `range` (its start a multiple of 4) of constant-rate set `set` four
 /// at a time: `visit(k0, ks, lanes)` for samples `k0..k0 + 4`, where `ks` are the lanes' sample
-/// indices (past the last sample they repeat it) and `lanes` their segments' constants. Which
-/// four go together depends only on `k0`, so windows of a set join bit for bit.
+/// indices (past the last sample they repeat it), `lanes` their segments' constants and `run`
+/// the first four-aligned sample of their segment (`None` for four that straddle a knot).
+/// Which four go together depends only on `k0`, so windows of a set join bit for bit.
 fn for_each_quad(
     plan: &Plan,
     set: usize,
     samples: usize,
     range: std::ops::Range<usize>,
-    mut visit: impl FnMut(usize, [usize; 4], &SegmentLanes),
+    mut visit: impl FnMut(usize, [usize; 4], &SegmentLanes, Option<usize>),
 ) {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
@@ -428,11 +435,12 @@ fn for_each_quad(
         seg = segment_of(ks[0], seg);
         // One call site, so that `visit` is inlined here (its accumulators stay local).
         let straddle;
-        let lanes = if segment_of(ks[3], seg) == seg {
+        let (lanes, run) = if segment_of(ks[3], seg) == seg {
             if uniform.as_ref().is_none_or(|(s, _)| *s != seg) {
                 uniform = Some((seg, SegmentLanes::of([&segments[seg]; 4], header.plane)));
             }
-            &uniform.as_ref().expect("just set").1
+            let run = (starts[seg] as usize).next_multiple_of(4);
+            (&uniform.as_ref().expect("just set").1, Some(run))
         } else {
             // Four samples across a knot: each lane its own segment.
             let mut s = seg;
@@ -441,9 +449,9 @@ fn for_each_quad(
                 &segments[s]
             });
             straddle = SegmentLanes::of(each, header.plane);
-            &straddle
+            (&straddle, None)
         };
-        visit(k0, ks, lanes);
+        visit(k0, ks, lanes, run);
     }
 }
 
@@ -458,7 +466,7 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
     let forces = SteadyForces::new(arm, omega);
     let mut sums = [f64x4::ZERO; SUM_SLOTS];
     let mut maxs = max_neutral().map(f64x4::splat);
-    for_each_quad(plan, set, samples, 0..samples, |k0, ks, lanes| {
+    for_each_quad(plan, set, samples, 0..samples, |k0, ks, lanes, _| {
         // t = k dt, the last sample at T exactly; trapezoid weights in units of dt.
         let t = f64x4::from(ks.map(|k| k as f64)) * dt;
         if k0 == 0 || k0 + 4 > last {
@@ -509,20 +517,50 @@ pub(super) fn rows_into(
     // A running sum of every value: finite unless a value is not (or the sum overflows, which
     // only sends the caller to look row by row).
     let mut check = f64x4::ZERO;
-    for_each_quad(plan, set, samples, first..end, |k0, ks, lanes| {
+    // theta advances by the same angle every four samples: sin and cos of theta by a rotation
+    // from four samples before, taken exactly every SEED samples and at each segment's first
+    // four (so at most SEED / 4 - 1 rotations, a few ulp, from an exact value), and at points
+    // fixed by the sample index alone (windows join bit for bit).
+    const SEED: usize = 32;
+    let (s4, c4) = (4.0 * header.span / (samples - 1) as f64).sin_cos();
+    let (s4, c4) = (f64x4::splat(s4), f64x4::splat(c4));
+    let rotate = |(s, c): (f64x4, f64x4)| (fma(s, c4, c * s4), s.mul_neg_add(s4, c * c4));
+    let time_of = |k0: usize| {
+        let ks: [usize; 4] = std::array::from_fn(|i| (k0 + i).min(last));
         // t_k = k T / (S - 1), the last at T exactly (`time::sample_time`).
-        let mut t = f64x4::from(ks.map(|k| k as f64)) * f64x4::splat(duration) / steps;
+        let t = f64x4::from(ks.map(|k| k as f64)) * f64x4::splat(duration) / steps;
         if k0 + 4 > last {
             let tl = t.to_array();
-            t = f64x4::from(std::array::from_fn::<f64, 4, _>(|i| {
+            f64x4::from(std::array::from_fn::<f64, 4, _>(|i| {
                 if ks[i] == last {
                     duration
                 } else {
                     tl[i]
                 }
-            }));
+            }))
+        } else {
+            t
         }
-        let cols = columns(lanes, &forces, arm.l1, header.theta0, omega, t);
+    };
+    let mut previous: Option<(usize, (f64x4, f64x4))> = None;
+    for_each_quad(plan, set, samples, first..end, |k0, _, lanes, run| {
+        let t = time_of(k0);
+        let trig = match run {
+            None => theta_trig(lanes, t * omega),
+            Some(run) => {
+                let seed = run.max(k0 - k0 % SEED);
+                match previous {
+                    Some((k, trig)) if k + 4 == k0 && k0 > seed => rotate(trig),
+                    _ => (seed..k0)
+                        .step_by(4)
+                        .fold(theta_trig(lanes, time_of(seed) * omega), |trig, _| {
+                            rotate(trig)
+                        }),
+                }
+            }
+        };
+        previous = run.map(|_| (k0, trig));
+        let cols = columns(lanes, &forces, arm.l1, header.theta0, omega, t, trig);
         check += sum_of(&cols);
         store_rows(&cols, &mut out[k0 - first..(k0 + 4).min(end) - first]);
     });
