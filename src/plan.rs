@@ -10,10 +10,11 @@
 use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Interpolant, Result};
 use crate::hermite::Cubic;
-use crate::tangent::{tangents, Secants, TangentRule};
+use crate::tangent::{tangents, tangents_into, Secants, TangentRule};
 use crate::time::{TimeLaw, TimePiece, Timing};
 use crate::via::ViaPoints;
 use bytemuck::{Pod, Zeroable};
+use std::cell::RefCell;
 
 /// Sets per piece of [`Plan::build_parallel`]: small enough to balance time-optimal sets
 /// (~0.2 ms each) over the cores, large enough that joining costs nothing.
@@ -117,7 +118,7 @@ pub struct Segment {
 }
 
 /// What the CPU stage decides for one set, shared by [`Plan::push`] and the tests.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Interpolants {
     /// L (m).
     pub plane: f64,
@@ -141,11 +142,35 @@ impl Interpolants {
     /// As [`Interpolants::new`] on the plane at distance `plane` (> 0); the trajectory does not
     /// depend on it (docs/model.md §2), which the tests check.
     pub fn with_plane(via: &ViaPoints, rules: &Rules, law: RadialLaw, plane: f64) -> Result<Self> {
-        let closed = via.is_closed();
-        let radii = via.gnomonic_radii(plane);
-        let polar = Secants::new(via.theta(), &radii, 0.0);
-        let polar_tangents = tangents(&rules.polar, &polar, closed, Interpolant::Polar)?;
-        let radial = match law {
+        let mut it = Interpolants::default();
+        let mut secants = Default::default();
+        it.refill(via, rules, law, plane, &mut secants)?;
+        Ok(it)
+    }
+
+    /// As [`Interpolants::with_plane`], in place, with `secants` as scratch: the CPU stage
+    /// plans with one of each per thread, so a set costs no allocation.
+    pub fn refill(
+        &mut self,
+        via: &ViaPoints,
+        rules: &Rules,
+        law: RadialLaw,
+        plane: f64,
+        (polar, radial): &mut (Secants, Secants),
+    ) -> Result<()> {
+        self.plane = plane;
+        self.closed = via.is_closed();
+        via.gnomonic_radii_into(plane, &mut self.radii);
+        polar.refill(via.theta(), &self.radii, 0.0);
+        let which = Interpolant::Polar;
+        tangents_into(
+            &rules.polar,
+            polar,
+            self.closed,
+            which,
+            &mut self.polar_tangents,
+        )?;
+        match law {
             RadialLaw::Phi => {
                 if rules.radial.is_c2() {
                     return Err(GnomonError::Input(InputError::C2RuleUnderRadialPhi {
@@ -153,18 +178,18 @@ impl Interpolants {
                         rule: rules.radial.name(),
                     }));
                 }
-                Secants::new(via.phi(), via.l(), DEGENERATE_PHI)
+                radial.refill(via.phi(), via.l(), DEGENERATE_PHI);
             }
-            RadialLaw::Theta => Secants::new(via.theta(), via.l(), 0.0),
-        };
-        let radial_tangents = tangents(&rules.radial, &radial, closed, Interpolant::Radial)?;
-        Ok(Interpolants {
-            plane,
-            radii,
-            polar_tangents,
-            radial_tangents,
-            closed,
-        })
+            RadialLaw::Theta => radial.refill(via.theta(), via.l(), 0.0),
+        }
+        let which = Interpolant::Radial;
+        tangents_into(
+            &rules.radial,
+            radial,
+            self.closed,
+            which,
+            &mut self.radial_tangents,
+        )
     }
 }
 
@@ -453,18 +478,33 @@ impl Plan {
         time: TimeLaw,
         plane: f64,
     ) -> usize {
-        let interp = match self
-            .check_time_law(set, via, time)
-            .and_then(|_| Interpolants::with_plane(via, rules, law, plane))
-        {
-            Ok(i) => i,
-            Err(e) => return self.push_invalid_as(set, e),
-        };
+        thread_local! {
+            /// One set's interpolants and secants, reused: planning a set allocates nothing
+            /// of its own (malloc and free were a tenth of planning).
+            static SCRATCH: RefCell<(Interpolants, (Secants, Secants))> = RefCell::default();
+        }
+        let planned = SCRATCH.with_borrow_mut(|(interp, secants)| {
+            self.check_time_law(set, via, time)
+                .and_then(|_| interp.refill(via, rules, law, plane, secants))
+                .map(|()| self.push_planned(set, via, law, time, interp))
+        });
+        planned.unwrap_or_else(|e| self.push_invalid_as(set, e))
+    }
+
+    /// [`Plan::push_inner`] once the interpolants are known.
+    fn push_planned(
+        &mut self,
+        set: usize,
+        via: &ViaPoints,
+        law: RadialLaw,
+        time: TimeLaw,
+        interp: &Interpolants,
+    ) -> usize {
         let theta = via.theta();
         let span = theta[via.len() - 1] - theta[0];
         // Appended in place (no per-set allocation); taken back if the set fails below.
         let first = self.segments.len();
-        let degenerate = append_segments(&mut self.segments, via, &interp, law);
+        let degenerate = append_segments(&mut self.segments, via, interp, law);
         let (lo, hi) = via
             .l()
             .iter()
@@ -582,7 +622,12 @@ fn append_segments(
     // phi'(theta_k) = L R'_k / (L^2 + R_k^2), for the degenerate fallback's end slopes.
     let phi_rate = |k: usize| plane * mr[k] / (plane * plane + r[k] * r[k]);
     let mut degenerate = 0;
+    let mut trig = [(0.0, 0.0); 4];
     for i in 0..via.len() - 1 {
+        if i % 4 == 0 {
+            trig =
+                crate::real::sin_cos4(std::array::from_fn(|k| theta[(i + k).min(theta.len() - 1)]));
+        }
         let h = theta[i + 1] - theta[i];
         let h_phi = phi[i + 1] - phi[i];
         let (l_cubic, l_in_theta) = match law {
@@ -594,7 +639,7 @@ fn append_segments(
             }
             RadialLaw::Phi => (Cubic::hermite(h_phi, l[i], l[i + 1], ml[i], ml[i + 1]), 0),
         };
-        let (sin_theta, cos_theta) = theta[i].sin_cos();
+        let (sin_theta, cos_theta) = trig[i % 4];
         out.push(Segment {
             theta_start: theta[i] - theta[0],
             h_theta: h,

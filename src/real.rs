@@ -81,3 +81,54 @@ impl Real for f64x4 {
         f64x4::atan2(self, den)
     }
 }
+
+/// Below this magnitude the lanes' argument reduction (three-part pi/2, Cody and Waite) is
+/// exact to the last bits; beyond it the scalar libm functions take over.
+const LANE_REDUCTION_LIMIT: f64 = 1e5;
+
+/// `(sin x, cos x)` of four values at once (the CPU stage's per-knot sines and cosines; the
+/// lanes' polynomials are within a few ulp of libm's).
+pub(crate) fn sin_cos4(x: [f64; 4]) -> [(f64, f64); 4] {
+    if x.iter().all(|v| v.abs() < LANE_REDUCTION_LIMIT) {
+        let (s, c) = f64x4::from(x).sin_cos();
+        let (s, c) = (s.to_array(), c.to_array());
+        std::array::from_fn(|i| (s[i], c[i]))
+    } else {
+        x.map(f64::sin_cos)
+    }
+}
+
+/// `tan x` of four values at once, as [`sin_cos4`].
+pub(crate) fn tan4(x: [f64; 4]) -> [f64; 4] {
+    if x.iter().all(|v| v.abs() < LANE_REDUCTION_LIMIT) {
+        f64x4::from(x).tan().to_array()
+    } else {
+        x.map(f64::tan)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lane_trig_matches_libm() {
+        let mut x = -1e4;
+        while x < 1e4 {
+            let xs = [x, x + 0.1, x * 0.37, 1.5707963];
+            for (v, (s, c)) in xs.iter().zip(sin_cos4(xs)) {
+                assert!(
+                    (s - v.sin()).abs() <= 4e-16 && (c - v.cos()).abs() <= 4e-16,
+                    "{v}"
+                );
+            }
+            for (v, t) in xs.iter().zip(tan4(xs)) {
+                assert!((t - v.tan()).abs() <= 4e-16 * v.tan().abs().max(1.0), "{v}");
+            }
+            x += 77.7;
+        }
+        // Past the limit the scalar functions answer.
+        let far = [1e6, 1e7, 2.0, 3.0];
+        assert_eq!(sin_cos4(far)[0], 1e6f64.sin_cos());
+    }
+}

@@ -140,7 +140,7 @@ impl TangentRule {
 }
 
 /// Knot steps and secants of one interpolant's data.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 pub struct Secants {
     /// Signed steps `x_{i+1} - x_i`.
     pub h: Vec<f64>,
@@ -151,19 +151,27 @@ pub struct Secants {
 impl Secants {
     /// Steps with `|h| <= zero_step` are degenerate: their secant counts as 0.
     pub fn new(x: &[f64], y: &[f64], zero_step: f64) -> Self {
-        let h: Vec<f64> = x.windows(2).map(|w| w[1] - w[0]).collect();
-        let delta = h
-            .iter()
-            .zip(y.windows(2))
-            .map(|(&h, w)| {
+        let mut s = Secants {
+            h: Vec::new(),
+            delta: Vec::new(),
+        };
+        s.refill(x, y, zero_step);
+        s
+    }
+
+    /// As [`Secants::new`], in place (the CPU stage reuses one per thread).
+    pub fn refill(&mut self, x: &[f64], y: &[f64], zero_step: f64) {
+        self.h.clear();
+        self.h.extend(x.windows(2).map(|w| w[1] - w[0]));
+        self.delta.clear();
+        self.delta
+            .extend(self.h.iter().zip(y.windows(2)).map(|(&h, w)| {
                 if h.abs() <= zero_step {
                     0.0
                 } else {
                     (w[1] - w[0]) / h
                 }
-            })
-            .collect();
-        Secants { h, delta }
+            }));
     }
 
     fn segments(&self) -> usize {
@@ -195,10 +203,30 @@ pub fn tangents(
     closed: bool,
     which: Interpolant,
 ) -> Result<Vec<f64>> {
+    let mut m = Vec::new();
+    tangents_into(rule, sec, closed, which, &mut m)?;
+    Ok(m)
+}
+
+/// As [`tangents`], into `out` (its allocation reused for the local rules: the CPU stage
+/// plans with one per thread).
+pub fn tangents_into(
+    rule: &TangentRule,
+    sec: &Secants,
+    closed: bool,
+    which: Interpolant,
+    out: &mut Vec<f64>,
+) -> Result<()> {
     let n = sec.segments() + 1;
     let m = match rule {
-        TangentRule::Pchip => local(sec, closed, pchip_interior, pchip_end),
-        TangentRule::CatmullRom => local(sec, closed, catmull_rom_interior, |_, _, d0, _| d0),
+        TangentRule::Pchip => {
+            local(sec, closed, pchip_interior, pchip_end, out);
+            return Ok(());
+        }
+        TangentRule::CatmullRom => {
+            local(sec, closed, catmull_rom_interior, |_, _, d0, _| d0, out);
+            return Ok(());
+        }
         TangentRule::Akima => akima(sec, closed, false),
         TangentRule::Makima => akima(sec, closed, true),
         TangentRule::Natural => singular(spline(sec, EndCondition::Natural), rule, which)?,
@@ -250,7 +278,8 @@ pub fn tangents(
             values.clone()
         }
     };
-    Ok(m)
+    *out = m;
+    Ok(())
 }
 
 /// A local rule: `interior(h_prev, d_prev, h_next, d_next)` at knots with two neighbours,
@@ -260,11 +289,13 @@ fn local(
     closed: bool,
     interior: fn(f64, f64, f64, f64) -> f64,
     end: fn(f64, f64, f64, f64) -> f64,
-) -> Vec<f64> {
+    m: &mut Vec<f64>,
+) {
     let (h, d) = (&sec.h, &sec.delta);
     let segs = h.len();
     let n = segs + 1;
-    let mut m = vec![0.0; n];
+    m.clear();
+    m.resize(n, 0.0);
     for i in 1..n - 1 {
         m[i] = interior(h[i - 1], d[i - 1], h[i], d[i]);
     }
@@ -280,7 +311,6 @@ fn local(
         m[0] = end(h[0], h[1], d[0], d[1]);
         m[n - 1] = end(h[segs - 1], h[segs - 2], d[segs - 1], d[segs - 2]);
     }
-    m
 }
 
 /// Fritsch–Carlson/Butland: weighted harmonic mean of same-signed secants, else 0.

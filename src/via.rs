@@ -196,7 +196,18 @@ impl ViaPoints {
 
     /// Gnomonic radii `R_i = L tan(phi_i)` on the plane at distance `plane` (docs/model.md §2).
     pub fn gnomonic_radii(&self, plane: f64) -> Vec<f64> {
-        self.phi.iter().map(|p| plane * p.tan()).collect()
+        let mut radii = Vec::with_capacity(self.phi.len());
+        self.gnomonic_radii_into(plane, &mut radii);
+        radii
+    }
+
+    /// As [`ViaPoints::gnomonic_radii`], into `out` (replacing what it held).
+    pub fn gnomonic_radii_into(&self, plane: f64, out: &mut Vec<f64>) {
+        out.clear();
+        for four in self.phi.chunks(4) {
+            let tan = crate::real::tan4(std::array::from_fn(|k| four[k.min(four.len() - 1)]));
+            out.extend(tan[..four.len()].iter().map(|t| plane * t));
+        }
     }
 
     /// Closed loop: theta spans a whole number (>= 1) of turns and phi, l meet at the ends.

@@ -137,10 +137,18 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
                 kernel.map_or("-".to_string(), |k| rate(total, k))
             );
         };
+        // The median of as many runs as fit in half a second (one at least): a single run
+        // of a short row (planning 10,000 sets takes 10 ms) is at the mercy of the scheduler.
         let time = |f: &mut dyn FnMut()| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64()
+            let start = Instant::now();
+            let mut runs = Vec::new();
+            while runs.is_empty() || start.elapsed().as_secs_f64() < 0.5 {
+                let t = Instant::now();
+                f();
+                runs.push(t.elapsed().as_secs_f64());
+            }
+            runs.sort_by(f64::total_cmp);
+            runs[runs.len() / 2]
         };
         if job.is_none() {
             // The CPU stage alone (tangents, coefficients, segment tables), its rate in
