@@ -1006,3 +1006,26 @@ fn windows_of_a_set_join_bit_for_bit() {
         );
     }
 }
+
+#[test]
+fn constant_rate_segment_starts_are_the_bisections() {
+    // The estimate-and-walk for constant rate finds what bisection finds, for every sample
+    // count (knots landing on, just before and just after samples).
+    let mut plan = plan(&ViaPoints::paper(), Rules::default(), RadialLaw::Phi, RATE);
+    let open = open_example();
+    plan.try_push(&open, &Rules::default(), RadialLaw::Phi, RATE)
+        .unwrap();
+    for set in 0..plan.len() {
+        let timing = plan.timing(set);
+        for samples in (2..300).chain([997, 1000, 1001, 4096]) {
+            let mut starts = Vec::new();
+            eval::segment_starts(&plan, set, samples, &mut starts);
+            for (seg, &got) in plan.segments_of(set).iter().zip(&starts).skip(1) {
+                let want = eval::first_sample(samples, |k| {
+                    timing.sample_offset(k, samples).v >= seg.theta_start
+                });
+                assert_eq!(got, want, "set {set}, {samples} samples");
+            }
+        }
+    }
+}

@@ -1,7 +1,11 @@
 //! The f64 reference evaluator (docs/model.md §6–8): per-sample kinematics and forces, and per-set
 //! summaries, for one set or a whole [`Plan`] on all cores.
 //!
-//! `shaders/common.wgsl` mirrors `kinematics` (behind [`evaluate`]) line by line in f32.
+//! `shaders/common.wgsl` mirrors `kinematics` (behind [`evaluate`]) line by line in f32: the
+//! general jet path, which every law takes. Constant-rate sets (the paper's law, and every
+//! sweep's default) take the path-coordinate kernel of `uniform.rs` for dense rows and
+//! summaries (docs/model.md §6, "Constant rate in path coordinates"); the tests hold the two
+//! together.
 
 mod summary;
 mod uniform;
@@ -252,11 +256,30 @@ pub fn segment_starts(plan: &Plan, set: usize, samples: usize, out: &mut Vec<u32
     out.clear();
     out.push(0);
     match timing {
-        Timing::Formula { .. } => {
+        Timing::Formula { code, .. } => {
+            let reached = |k: usize, start: f64| timing.sample_offset(k, samples).v >= start;
             for seg in &segments[1..] {
-                out.push(first_sample(samples, |k| {
-                    timing.sample_offset(k, samples).v >= seg.theta_start
-                }));
+                let start = seg.theta_start;
+                out.push(if code == crate::time::CONSTANT_RATE {
+                    // Offsets are proportional to k: the estimate is within a sample or two of
+                    // the answer, which a short walk then finds exactly as bisection would.
+                    let (span, last) = (plan.headers[set].span, samples - 1);
+                    let guess = (start / span * last as f64).ceil();
+                    let mut k = if guess.is_finite() {
+                        (guess.max(0.0) as usize).min(samples)
+                    } else {
+                        0
+                    };
+                    while k > 0 && reached(k - 1, start) {
+                        k -= 1;
+                    }
+                    while k < samples && !reached(k, start) {
+                        k += 1;
+                    }
+                    k as u32
+                } else {
+                    first_sample(samples, |k| reached(k, start))
+                });
             }
         }
         Timing::Table { pieces, duration } => {

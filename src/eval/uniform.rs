@@ -22,6 +22,8 @@ use wide::{f64x4, i64x4, CmpEq, CmpGe, CmpGt, CmpLt};
 
 /// One segment's constants, lane by lane: the same segment in every lane (the common case) or,
 /// for four samples that straddle a knot, each lane's own.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct SegmentLanes {
     theta_start: f64x4,
     /// sin and cos of theta_i.
@@ -42,7 +44,20 @@ struct SegmentLanes {
     l_in_theta: f64x4,
 }
 
+/// The number of lane vectors in a [`SegmentLanes`].
+const SEGMENT_LANES: usize = size_of::<SegmentLanes>() / size_of::<f64x4>();
+
 impl SegmentLanes {
+    /// `a` in the lanes where `mask` is clear, `b` where it is set (four samples across a knot
+    /// from the two segments' constants, without building them again lane by lane).
+    fn blend(mask: f64x4, a: &Self, b: &Self) -> Self {
+        let (a, b): (&[f64x4; SEGMENT_LANES], &[f64x4; SEGMENT_LANES]) =
+            (bytemuck::cast_ref(a), bytemuck::cast_ref(b));
+        bytemuck::cast(std::array::from_fn::<f64x4, SEGMENT_LANES, _>(|i| {
+            mask.blend(b[i], a[i])
+        }))
+    }
+
     fn of(segs: [&Segment; 4], plane: f64) -> Self {
         let lanes = |f: &dyn Fn(&Segment) -> f64| f64x4::from(segs.map(f));
         let deriv = |c: [f64x4; 4]| [c[2] * 2.0, c[3] * 3.0, c[3] * 6.0];
@@ -428,21 +443,35 @@ fn for_each_quad(
         }
         s
     };
+    // The constants of segments seg and seg + 1 (by parity), built once each.
+    let mut cache: [Option<(usize, SegmentLanes)>; 2] = [None, None];
+    let ensure = |cache: &mut [Option<(usize, SegmentLanes)>; 2], seg: usize| {
+        let slot = &mut cache[seg % 2];
+        if slot.as_ref().is_none_or(|(s, _)| *s != seg) {
+            *slot = Some((seg, SegmentLanes::of([&segments[seg]; 4], header.plane)));
+        }
+    };
     let mut seg = 0;
-    let mut uniform: Option<(usize, SegmentLanes)> = None;
     for k0 in range.step_by(4) {
         let ks: [usize; 4] = std::array::from_fn(|i| (k0 + i).min(last));
         seg = segment_of(ks[0], seg);
+        let seg_last = segment_of(ks[3], seg);
+        ensure(&mut cache, seg);
         // One call site, so that `visit` is inlined here (its accumulators stay local).
         let straddle;
-        let (lanes, run) = if segment_of(ks[3], seg) == seg {
-            if uniform.as_ref().is_none_or(|(s, _)| *s != seg) {
-                uniform = Some((seg, SegmentLanes::of([&segments[seg]; 4], header.plane)));
-            }
+        let (lanes, run) = if seg_last == seg {
             let run = (starts[seg] as usize).next_multiple_of(4);
-            (&uniform.as_ref().expect("just set").1, Some(run))
+            (&cache[seg % 2].as_ref().expect("ensured").1, Some(run))
+        } else if seg_last == seg + 1 {
+            // Four samples across one knot: the next segment's lanes from its first sample.
+            ensure(&mut cache, seg + 1);
+            let next =
+                f64x4::from(ks.map(|k| k as f64)).cmp_ge(f64x4::splat(f64::from(starts[seg + 1])));
+            let lanes = |s: usize| &cache[s % 2].as_ref().expect("ensured").1;
+            straddle = SegmentLanes::blend(next, lanes(seg), lanes(seg + 1));
+            (&straddle, None)
         } else {
-            // Four samples across a knot: each lane its own segment.
+            // Across more than one knot (segments shorter than four samples): lane by lane.
             let mut s = seg;
             let each = ks.map(|k| {
                 s = segment_of(k, s);
