@@ -119,5 +119,29 @@ fn c2_planning(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, cpu, cpu_large, gpu, c2_planning);
+/// The CPU stage on all cores: 10,000 sets of 8 via-points planned (tangents, coefficients,
+/// segment tables), in sets per second (every GPU sweep is bounded by it on a fast device).
+fn planning(c: &mut Criterion) {
+    let arm = Arm::default();
+    let g = Generator::new(1, 8, &arm);
+    let via: Vec<gnomon::ViaPoints> = (0..10_000u64).map(|i| g.set(i).unwrap()).collect();
+    let mut group = c.benchmark_group("plan");
+    group.throughput(Throughput::Elements(via.len() as u64));
+    group.sample_size(20);
+    group.bench_function("10000-sets/all-threads", |b| {
+        b.iter(|| {
+            Plan::build_parallel(&arm, via.len(), |p, i| {
+                p.push(
+                    &via[i],
+                    &Rules::default(),
+                    RadialLaw::Phi,
+                    TimeLaw::default(),
+                );
+            })
+        });
+    });
+    group.finish();
+}
+
+criterion_group!(benches, cpu, cpu_large, planning, gpu, c2_planning);
 criterion_main!(benches);

@@ -238,7 +238,11 @@ impl Evaluator {
         // (~50 MB) are held.
         const WINDOW: usize = 1 << 18;
         if samples <= WINDOW {
-            let block = (WINDOW / samples).min(sets.len()).max(1);
+            // Blocks of about BLOCK_ROWS rows (3.2 MB): they stay in the CPU's cache for `f` to
+            // read; blocks of 50 MB left both cores waiting on memory (dense 1.7x one core's
+            // rate on two, against 1.9x).
+            const BLOCK_ROWS: usize = 1 << 14;
+            let block = (BLOCK_ROWS / samples).min(sets.len()).max(1);
             let mut rows = try_rows(block * samples)?;
             for group in sets.chunks(block) {
                 let rows = &mut rows[..group.len() * samples];
