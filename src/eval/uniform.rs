@@ -424,7 +424,7 @@ fn columns(
 /// indices (past the last sample they repeat it), `lanes` their segments' constants and `run`
 /// the first four-aligned sample of their segment (`None` for four that straddle a knot).
 /// Which four go together depends only on `k0`, so windows of a set join bit for bit.
-fn for_each_quad<const BY_REFERENCE: bool>(
+fn for_each_quad(
     plan: &Plan,
     set: usize,
     samples: usize,
@@ -451,53 +451,38 @@ fn for_each_quad<const BY_REFERENCE: bool>(
             *slot = Some((seg, SegmentLanes::of([&segments[seg]; 4], header.plane)));
         }
     };
-    // The walk, over the cache as a local or behind a reference: which is faster differs
-    // between the summary and the dense rows by 7-15% on the project's machine (measured: the
-    // summary with the local, the rows with the reference), most likely from where the hot
-    // loop's code lands rather than from the loads themselves.
-    macro_rules! walk {
-        ($cache:expr) => {
-            let mut seg = 0;
-            for k0 in range.step_by(4) {
-                let ks: [usize; 4] = std::array::from_fn(|i| (k0 + i).min(last));
-                seg = segment_of(ks[0], seg);
-                let seg_last = segment_of(ks[3], seg);
-                ensure(&mut $cache, seg);
-                // One call site, so that `visit` is inlined here (its accumulators stay local).
-                let straddle;
-                let (lanes, run) = if seg_last == seg {
-                    let run = (starts[seg] as usize).next_multiple_of(4);
-                    (&$cache[seg % 2].as_ref().expect("ensured").1, Some(run))
-                } else if seg_last == seg + 1 {
-                    // Across one knot: the next segment's lanes from its first sample on.
-                    ensure(&mut $cache, seg + 1);
-                    let next = f64x4::from(ks.map(|k| k as f64))
-                        .cmp_ge(f64x4::splat(f64::from(starts[seg + 1])));
-                    let (a, b) = ($cache[seg % 2].as_ref(), $cache[(seg + 1) % 2].as_ref());
-                    let [a, b] = [a, b].map(|c| &c.expect("ensured").1);
-                    straddle = SegmentLanes::blend(next, a, b);
-                    (&straddle, None)
-                } else {
-                    // Across more than one knot (segments shorter than four samples).
-                    let mut s = seg;
-                    let each = ks.map(|k| {
-                        s = segment_of(k, s);
-                        &segments[s]
-                    });
-                    straddle = SegmentLanes::of(each, header.plane);
-                    (&straddle, None)
-                };
-                visit(k0, ks, lanes, run);
-            }
+    let mut cache: Cache = [None, None];
+    let mut seg = 0;
+    for k0 in range.step_by(4) {
+        let ks: [usize; 4] = std::array::from_fn(|i| (k0 + i).min(last));
+        seg = segment_of(ks[0], seg);
+        let seg_last = segment_of(ks[3], seg);
+        ensure(&mut cache, seg);
+        // One call site, so that `visit` is inlined here (its accumulators stay local).
+        let straddle;
+        let (lanes, run) = if seg_last == seg {
+            let run = (starts[seg] as usize).next_multiple_of(4);
+            (&cache[seg % 2].as_ref().expect("ensured").1, Some(run))
+        } else if seg_last == seg + 1 {
+            // Across one knot: the next segment's lanes from its first sample on.
+            ensure(&mut cache, seg + 1);
+            let next =
+                f64x4::from(ks.map(|k| k as f64)).cmp_ge(f64x4::splat(f64::from(starts[seg + 1])));
+            let (a, b) = (cache[seg % 2].as_ref(), cache[(seg + 1) % 2].as_ref());
+            let [a, b] = [a, b].map(|c| &c.expect("ensured").1);
+            straddle = SegmentLanes::blend(next, a, b);
+            (&straddle, None)
+        } else {
+            // Across more than one knot (segments shorter than four samples).
+            let mut s = seg;
+            let each = ks.map(|k| {
+                s = segment_of(k, s);
+                &segments[s]
+            });
+            straddle = SegmentLanes::of(each, header.plane);
+            (&straddle, None)
         };
-    }
-    let mut local: Cache = [None, None];
-    if BY_REFERENCE {
-        let mut boxed: Box<Cache> = Box::new([None, None]);
-        let cache: &mut Cache = &mut boxed;
-        walk!(*cache);
-    } else {
-        walk!(local);
+        visit(k0, ks, lanes, run);
     }
 }
 
@@ -512,7 +497,7 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
     let forces = SteadyForces::new(arm, omega);
     let mut sums = [f64x4::ZERO; SUM_SLOTS];
     let mut maxs = max_neutral().map(f64x4::splat);
-    for_each_quad::<false>(plan, set, samples, 0..samples, |k0, ks, lanes, _| {
+    for_each_quad(plan, set, samples, 0..samples, |k0, ks, lanes, _| {
         // t = k dt, the last sample at T exactly; trapezoid weights in units of dt.
         let t = f64x4::from(ks.map(|k| k as f64)) * dt;
         if k0 == 0 || k0 + 4 > last {
@@ -589,7 +574,7 @@ pub(super) fn rows_into(
         }
     };
     let mut previous: Option<(usize, (f64x4, f64x4))> = None;
-    for_each_quad::<true>(plan, set, samples, first..end, |k0, _, lanes, run| {
+    for_each_quad(plan, set, samples, first..end, |k0, _, lanes, run| {
         let t = time_of(k0);
         let trig = match run {
             None => theta_trig(lanes, t * omega),
