@@ -163,8 +163,11 @@ fn main() {
     }
 }
 
+/// Every figure finite, but `limit_ratio`, which is missing (NaN) by definition for an arm
+/// without limits (as the soak's arm is).
 fn finite(s: &Summary) -> bool {
-    s.fields()
-        .iter()
-        .all(|(_, v)| !matches!(v, Value::Real(x) if !x.is_finite()))
+    s.fields().iter().all(|(name, v)| {
+        *name == "limit_ratio" && s.binding.is_empty()
+            || !matches!(v, Value::Real(x) if !x.is_finite())
+    })
 }

@@ -240,9 +240,13 @@ impl Evaluator {
         if samples <= WINDOW {
             // Blocks of about BLOCK_ROWS rows (3.2 MB): they stay in the CPU's cache for `f` to
             // read; blocks of 50 MB left both cores waiting on memory (dense 1.7x one core's
-            // rate on two, against 1.9x).
+            // rate on two, against 1.9x). At least a set per thread, so long sets still run on
+            // every core.
             const BLOCK_ROWS: usize = 1 << 14;
-            let block = (BLOCK_ROWS / samples).min(sets.len()).max(1);
+            let block = (BLOCK_ROWS / samples)
+                .max(rayon::current_num_threads())
+                .min(sets.len())
+                .max(1);
             let mut rows = try_rows(block * samples)?;
             for group in sets.chunks(block) {
                 let rows = &mut rows[..group.len() * samples];
