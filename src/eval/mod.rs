@@ -414,8 +414,8 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
 
 /// Dense samples of set `set` into `out` by the general jet path (docs/model.md §6, "Jets"),
 /// whatever its law: [`samples_into`] takes it for every law but constant rate, whose sets take
-/// the path-coordinate kernel ("Constant rate in path coordinates"). The two agree to rounding;
-/// this is what the tests and benches compare them with.
+/// the path-coordinate kernel ("Constant rate in path coordinates"). The two agree to rounding,
+/// which the tests check with this function.
 pub fn jet_samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> Result<()> {
     check_samples(out.len())?;
     if let Some(e) = plan.status(set) {

@@ -257,14 +257,14 @@ fn max4(a: [f64; 4]) -> f64 {
 
 /// What the slots take of four samples, in lanes: joint coordinates, rates and accelerations,
 /// the squared magnitudes of the tip's velocity, acceleration and jerk, and the forces.
-pub(super) struct Figures<T = f64x4> {
-    pub(super) q: [T; 3],
-    pub(super) qd: [T; 3],
-    pub(super) qdd: [T; 3],
-    pub(super) v2: T,
-    pub(super) a2: T,
-    pub(super) j2: T,
-    pub(super) force: [T; 3],
+pub(super) struct Figures {
+    pub(super) q: [f64x4; 3],
+    pub(super) qd: [f64x4; 3],
+    pub(super) qdd: [f64x4; 3],
+    pub(super) v2: f64x4,
+    pub(super) a2: f64x4,
+    pub(super) j2: f64x4,
+    pub(super) force: [f64x4; 3],
 }
 
 /// The values of one sample that go into the slots, in f64 or four lanes of it.
