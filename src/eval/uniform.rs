@@ -1,15 +1,17 @@
-//! The summary of a constant-rate set: the sweep's hot path, in a form that does only the work
-//! the summary needs (docs/model.md §6, §8; "Constant rate in path coordinates").
+//! The CPU kernel for constant-rate sets, summaries and dense rows: the sweep's hot path, in a
+//! form that does only the work each needs (docs/model.md §6, §8; "Constant rate in path
+//! coordinates").
 //!
 //! Under the constant-rate law theta is linear in time, so on one segment every time derivative
 //! is a power of `kappa = omega / h` times the derivative in the segment's coordinate
 //! `u = (theta - theta_i) / h`: the kernel differentiates in `u` (where the polar interpolant is
-//! a plain cubic and its chain rule costs nothing) and scales once. The summary needs only the
-//! magnitudes of the tip's velocity, acceleration and jerk, which do not depend on the azimuth:
-//! in the frame that turns with theta (radial, tangential, vertical) the horizontal part of
-//! `P = rho e^{i theta}` has the derivatives `e^{i theta} (rho_u + i h rho)`, ..., so no sine or
-//! cosine of theta is taken. The general kernel ([`super::kinematics`], which the shaders
-//! mirror) gives the same figures to rounding; the tests hold the two together.
+//! a plain cubic and its chain rule costs nothing) and scales once. The tip's derivatives are
+//! formed in the frame that turns with theta (radial, tangential, vertical): the horizontal
+//! part of `P = rho e^{i theta}` has the derivatives `e^{i theta} (rho_u + i h rho)`, .... The
+//! summary needs only their magnitudes, which do not depend on the azimuth, so it takes no sine
+//! or cosine of theta; dense rows turn them into frame (0). The general kernel
+//! ([`super::kinematics`], which the shaders mirror) gives the same values to rounding; the
+//! tests hold the two together.
 
 use super::summary::{push_lanes, Accumulator, Figures, WEIGHTED};
 use super::{segment_starts, Sample, Summary};
