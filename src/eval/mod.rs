@@ -396,20 +396,7 @@ fn check_samples(samples: usize) -> Result<()> {
 /// Dense samples of set `set` into `out` (length = samples). An invalid set gives its error and
 /// leaves `out` zeroed; a non-finite result (only for absurd input magnitudes) is an error too.
 pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> Result<()> {
-    check_samples(out.len())?;
-    if let Some(e) = plan.status(set) {
-        out.fill(Sample::default());
-        return Err(e.clone());
-    }
-    let n = out.len();
-    if is_constant_rate(plan, set) {
-        if uniform::rows_into(plan, set, arm, n, 0, out) {
-            return Ok(());
-        }
-    } else {
-        for_each_sample(plan, set, arm, n, &mut Rows(out, 0));
-    }
-    reject_non_finite(plan.label(set), out, "sample")
+    samples_window_into(plan, set, arm, out.len(), 0, out)
 }
 
 /// Dense samples of set `set` into `out` by the general jet path (docs/model.md §6, "Jets"),
@@ -418,13 +405,31 @@ pub fn samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> R
 /// which the tests check with this function.
 pub fn jet_samples_into(plan: &Plan, set: usize, arm: &Arm, out: &mut [Sample]) -> Result<()> {
     check_samples(out.len())?;
+    let n = out.len();
+    fill_rows(plan, set, out, |out| {
+        for_each_sample(plan, set, arm, n, &mut Rows(out, 0));
+        false
+    })
+}
+
+/// What every dense call does around its kernel: an invalid set gives its error with `out`
+/// zeroed; `fill` writes the rows and says whether it knows them all finite (if not, they are
+/// looked at row by row and a non-finite one is an error).
+fn fill_rows(
+    plan: &Plan,
+    set: usize,
+    out: &mut [Sample],
+    fill: impl FnOnce(&mut [Sample]) -> bool,
+) -> Result<()> {
     if let Some(e) = plan.status(set) {
         out.fill(Sample::default());
         return Err(e.clone());
     }
-    let n = out.len();
-    for_each_sample(plan, set, arm, n, &mut Rows(out, 0));
-    reject_non_finite(plan.label(set), out, "sample")
+    if fill(out) {
+        Ok(())
+    } else {
+        reject_non_finite(plan.label(set), out, "sample")
+    }
 }
 
 /// Dense rows of samples `first..first + out.len()` (lanes transposed into samples).
@@ -441,7 +446,8 @@ impl Visit for Rows<'_> {
 }
 
 /// Samples `first..first + out.len()` of the `samples` of set `set` (a window of a long set;
-/// `first` a multiple of 4, so the rows equal those of [`samples_into`] bit for bit).
+/// `first` a multiple of 4, so the rows equal those of [`samples_into`] bit for bit; that is
+/// this with the whole set as its window).
 pub fn samples_window_into(
     plan: &Plan,
     set: usize,
@@ -457,19 +463,15 @@ pub fn samples_window_into(
             got: out.len(),
         }));
     }
-    if let Some(e) = plan.status(set) {
-        out.fill(Sample::default());
-        return Err(e.clone());
-    }
-    if is_constant_rate(plan, set) {
-        if uniform::rows_into(plan, set, arm, samples, first, out) {
-            return Ok(());
+    fill_rows(plan, set, out, |out| {
+        if is_constant_rate(plan, set) {
+            uniform::rows_into(plan, set, arm, samples, first, out)
+        } else {
+            let range = first..first + out.len();
+            for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
+            false
         }
-    } else {
-        let range = first..first + out.len();
-        for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
-    }
-    reject_non_finite(plan.label(set), out, "sample")
+    })
 }
 
 /// Never a NaN in output: rows with a non-finite value (only from absurd input magnitudes) are
