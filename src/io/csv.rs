@@ -1,74 +1,292 @@
 //! CSV tables: a header row, one record a row; floats in the shortest form that round-trips
 //! f64, a missing value (NaN) empty.
+//!
+//! Rows are formatted into bytes first and then written: a large batch is cut into pieces of
+//! [`PIECE_ROWS`] rows formatted in parallel (each piece is whole records, so the pieces join
+//! as they are). Formatting is a few percent of a sweep's CPU time, and the last chunk's rows
+//! are formatted after its evaluation with the other cores otherwise idle.
 
 use super::table::{Batch, Column, TableWriter, Values};
 use super::AtomicFile;
 use crate::error::{GnomonError, Result};
+use rayon::prelude::*;
 use std::io::Write;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
+
+/// Rows one parallel piece formats (about 0.8 MB of summary records).
+pub const PIECE_ROWS: usize = 2048;
 
 /// A CSV table being written.
 pub struct CsvTable {
-    csv: csv::Writer<AtomicFile>,
+    file: AtomicFile,
     path: PathBuf,
 }
 
 impl CsvTable {
     /// Starts the table at `path` (through a temporary file) with its header.
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
-        let mut csv = csv::Writer::from_writer(AtomicFile::create(path)?);
-        csv.write_record(schema.iter().map(|c| c.name))
-            .map_err(|e| csv_error(path, e))?;
+        let mut file = AtomicFile::create(path)?;
+        file.write_all(&header(schema))
+            .map_err(|e| GnomonError::io(path, e))?;
         Ok(CsvTable {
-            csv,
+            file,
             path: path.to_path_buf(),
         })
     }
 }
 
-fn csv_error(path: &Path, e: csv::Error) -> GnomonError {
-    GnomonError::csv(path, e)
+/// The header record of `schema`, as a CSV line.
+pub fn header(schema: &[Column]) -> Vec<u8> {
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(schema.iter().map(|c| c.name))
+        .expect("a Vec takes any record");
+    csv.into_inner().expect("a Vec never fails")
 }
 
-/// Writes the rows of `batch` as CSV records.
-pub fn write_csv_rows<W: Write>(csv: &mut csv::Writer<W>, batch: &Batch) -> csv::Result<()> {
-    let mut buf = ryu::Buffer::new();
-    for r in 0..batch.rows() {
-        for col in &batch.columns {
+/// Appends the rows of `batch` to `out` as CSV records.
+pub fn append_csv_rows(batch: &Batch, out: &mut Vec<u8>) {
+    for piece in csv_pieces(batch) {
+        out.extend_from_slice(&piece);
+    }
+}
+
+/// The rows of `batch` as CSV records, in pieces of at most [`PIECE_ROWS`] rows formatted in
+/// parallel; each piece is whole records, so they are written one after another as they are.
+pub fn csv_pieces(batch: &Batch) -> Vec<Vec<u8>> {
+    let rows = batch.rows();
+    if rows <= PIECE_ROWS {
+        return vec![rows_to_csv(batch, 0..rows)];
+    }
+    (0..rows.div_ceil(PIECE_ROWS))
+        .into_par_iter()
+        .map(|p| rows_to_csv(batch, p * PIECE_ROWS..((p + 1) * PIECE_ROWS).min(rows)))
+        .collect()
+}
+
+/// The records of `rows` of `batch`. Numbers are formatted by ryu and itoa into stack buffers
+/// and written as they are (no number needs quoting); text goes through csv-core's quoting
+/// rule (RFC 4180: quoted when it holds a comma, a quote or a line break, quotes doubled). A
+/// row allocates nothing.
+fn rows_to_csv(batch: &Batch, rows: Range<usize>) -> Vec<u8> {
+    let mut out = Vec::with_capacity(rows.len() * 400);
+    let mut float = ryu::Buffer::new();
+    let mut int = itoa::Buffer::new();
+    let rule = csv_core::Writer::new();
+    for r in rows {
+        for (c, col) in batch.columns.iter().enumerate() {
+            if c > 0 {
+                out.push(b',');
+            }
             match col {
-                Values::U64(v) => csv.write_field(v[r].to_string())?,
+                Values::U64(v) => out.extend_from_slice(int.format(v[r]).as_bytes()),
                 // NaN only stands for a missing value (an invalid set's figures): empty.
-                Values::F64(v) if v[r].is_nan() => csv.write_field("")?,
-                Values::F64(v) => csv.write_field(buf.format(v[r]))?,
-                Values::Bool(v) => csv.write_field(if v[r] { "true" } else { "false" })?,
-                Values::Str(v) => csv.write_field(&v[r])?,
-                Values::F32(v) if v[r].is_nan() => csv.write_field("")?,
-                Values::F32(v) => csv.write_field(buf.format(v[r]))?,
+                Values::F64(v) if v[r].is_nan() => {}
+                Values::F64(v) => push_f64(&mut out, v[r], &mut float),
+                Values::Bool(v) => out.extend_from_slice(if v[r] { b"true" } else { b"false" }),
+                Values::Str(v) => push_text(&rule, v[r].as_bytes(), &mut out),
+                Values::F32(v) if v[r].is_nan() => {}
+                Values::F32(v) => out.extend_from_slice(float.format(v[r]).as_bytes()),
                 Values::F64List(v) => {
-                    let joined = v[r]
-                        .iter()
-                        .map(|&x| buf.format(x).to_string())
-                        .collect::<Vec<_>>()
-                        .join(";");
-                    csv.write_field(joined)?;
+                    for (k, &x) in v[r].iter().enumerate() {
+                        if k > 0 {
+                            out.push(b';');
+                        }
+                        push_f64(&mut out, x, &mut float);
+                    }
                 }
             }
         }
-        csv.write_record(None::<&[u8]>)?;
+        // A record of one empty field is `""`, so that it is not an empty line (as the csv
+        // crate writes it).
+        if batch.columns.len() == 1 && out.last().is_none_or(|&b| b == b'\n') {
+            out.extend_from_slice(b"\"\"");
+        }
+        out.push(b'\n');
     }
-    Ok(())
+    out
+}
+
+/// `x` in ryu's shortest round-trip form. A finite value is formatted straight into `out`'s
+/// spare room: at 100,000 rows a call of `memcpy` a number was a tenth of the formatting.
+fn push_f64(out: &mut Vec<u8>, x: f64, buffer: &mut ryu::Buffer) {
+    if !x.is_finite() {
+        out.extend_from_slice(buffer.format(x).as_bytes());
+        return;
+    }
+    out.reserve(24);
+    let len = out.len();
+    // SAFETY: `reserve(24)` leaves at least 24 writable bytes after `len`, the most ryu writes
+    // for a finite f64, and `format64` initialises exactly the `n` bytes it returns.
+    unsafe {
+        let n = ryu::raw::format64(x, out.as_mut_ptr().add(len));
+        out.set_len(len + n);
+    }
+}
+
+/// A text field, quoted where csv-core's rule says so.
+fn push_text(rule: &csv_core::Writer, text: &[u8], out: &mut Vec<u8>) {
+    if !rule.should_quote(text) {
+        out.extend_from_slice(text);
+        return;
+    }
+    // Quoting at most doubles the text.
+    let start = out.len();
+    out.push(b'"');
+    out.resize(start + 1 + 2 * text.len(), 0);
+    let (_, _, written) = csv_core::quote(text, &mut out[start + 1..], b'"', b'\\', true);
+    out.truncate(start + 1 + written);
+    out.push(b'"');
 }
 
 impl TableWriter for CsvTable {
     fn write(&mut self, batch: &Batch) -> Result<()> {
-        write_csv_rows(&mut self.csv, batch).map_err(|e| csv_error(&self.path, e))
+        for piece in csv_pieces(batch) {
+            self.file
+                .write_all(&piece)
+                .map_err(|e| GnomonError::io(&self.path, e))?;
+        }
+        Ok(())
     }
 
     fn finish(self: Box<Self>) -> Result<()> {
-        let path = self.path;
-        self.csv
-            .into_inner()
-            .map_err(|e| GnomonError::io(&path, e.into_error()))?
-            .commit()
+        self.file.commit()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::table::Kind;
+
+    fn schema() -> Vec<Column> {
+        vec![
+            Column {
+                name: "set",
+                kind: Kind::U64,
+            },
+            Column {
+                name: "x",
+                kind: Kind::F64,
+            },
+            Column {
+                name: "note",
+                kind: Kind::Str,
+            },
+            Column {
+                name: "via",
+                kind: Kind::F64List,
+            },
+        ]
+    }
+
+    fn batch(rows: usize) -> Batch {
+        let mut b = Batch::new(&schema());
+        for r in 0..rows {
+            let Values::U64(s) = &mut b.columns[0] else {
+                unreachable!()
+            };
+            s.push(r as u64);
+            let Values::F64(x) = &mut b.columns[1] else {
+                unreachable!()
+            };
+            x.push(match r % 7 {
+                3 => f64::NAN,
+                5 => f64::INFINITY,
+                _ => r as f64 * 0.1,
+            });
+            let Values::Str(n) = &mut b.columns[2] else {
+                unreachable!()
+            };
+            n.push(match r % 5 {
+                0 => "a, \"quoted\" one".into(),
+                1 => "two\nlines".into(),
+                _ => String::new(),
+            });
+            let Values::F64List(v) = &mut b.columns[3] else {
+                unreachable!()
+            };
+            v.push(vec![1.5, r as f64]);
+        }
+        b
+    }
+
+    /// The expected line of row `r`, spelled out by hand from the CSV rules (RFC 4180 quoting).
+    fn line(r: usize) -> String {
+        let x = match r % 7 {
+            3 => String::new(),
+            5 => "inf".to_string(),
+            _ => format!("{:?}", r as f64 * 0.1),
+        };
+        let note = match r % 5 {
+            0 => "\"a, \"\"quoted\"\" one\"",
+            1 => "\"two\nlines\"",
+            _ => "", // an empty field is quoted only when it is its record's only one
+        };
+        format!("{r},{x},{note},1.5;{:?}\n", r as f64)
+    }
+
+    #[test]
+    fn records_are_rfc_4180_and_pieces_join_in_order() {
+        // Three pieces and a short one: the parallel pieces must come back in row order.
+        let rows = 3 * PIECE_ROWS + 17;
+        let mut out = header(&schema());
+        append_csv_rows(&batch(rows), &mut out);
+        let text = String::from_utf8(out).unwrap();
+        let mut expected = String::from("set,x,note,via\n");
+        for r in 0..rows {
+            expected.push_str(&line(r));
+        }
+        assert_eq!(text, expected);
+    }
+
+    #[test]
+    fn records_match_the_csv_crate() {
+        // The csv crate's own writer, record by record, is the reference for the fast path.
+        let b = batch(300);
+        let mut reference = csv::Writer::from_writer(Vec::new());
+        let mut float = ryu::Buffer::new();
+        for r in 0..b.rows() {
+            let Values::U64(s) = &b.columns[0] else {
+                unreachable!()
+            };
+            let Values::F64(x) = &b.columns[1] else {
+                unreachable!()
+            };
+            let Values::Str(n) = &b.columns[2] else {
+                unreachable!()
+            };
+            let Values::F64List(v) = &b.columns[3] else {
+                unreachable!()
+            };
+            let x = if x[r].is_nan() {
+                String::new()
+            } else {
+                float.format(x[r]).to_string()
+            };
+            let list: Vec<String> = v[r].iter().map(|&y| float.format(y).to_string()).collect();
+            reference
+                .write_record([s[r].to_string(), x, n[r].clone(), list.join(";")])
+                .unwrap();
+        }
+        let mut out = Vec::new();
+        append_csv_rows(&b, &mut out);
+        assert_eq!(out, reference.into_inner().unwrap());
+    }
+
+    #[test]
+    fn a_record_of_one_empty_field_is_two_quotes() {
+        let schema = [Column {
+            name: "note",
+            kind: Kind::Str,
+        }];
+        let mut b = Batch::new(&schema);
+        let Values::Str(n) = &mut b.columns[0] else {
+            unreachable!()
+        };
+        n.extend(["".to_string(), "x".into(), "".into()]);
+        let mut out = Vec::new();
+        append_csv_rows(&b, &mut out);
+        assert_eq!(out, b"\"\"\nx\n\"\"\n");
     }
 }

@@ -200,9 +200,11 @@ fn default_samples() -> usize {
     1000
 }
 
-/// A whole job file.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// A whole job file. Its `Deserialize` is written out (see [`JobVisitor`]) so that `sets` can
+/// be handed on chunk by chunk while the file is still being read ([`Job::parse_streamed`]);
+/// it accepts and refuses what `#[derive(Deserialize)]` with `deny_unknown_fields` would, with
+/// the same messages.
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Job {
     /// The arm (defaults where not given).
     #[serde(default)]
@@ -226,6 +228,147 @@ pub struct Job {
     pub sets: Vec<SetSpec>,
 }
 
+/// The fields of a job file, in the order `gnomon sets` writes them.
+const JOB_FIELDS: &[&str] = &[
+    "arm", "angles", "tangents", "radial", "time", "samples", "sets",
+];
+
+/// A job file's keys; any other is an error (`unknown field`, naming the ones there are).
+#[derive(Clone, Copy, Deserialize)]
+#[serde(field_identifier, rename_all = "lowercase")]
+enum JobField {
+    Arm,
+    Angles,
+    Tangents,
+    Radial,
+    Time,
+    Samples,
+    Sets,
+}
+
+/// Where a streamed parse hands its sets: `chunk` sets at a time, with the job as read up to
+/// `sets` (the method; fields after `sets` or not given at their defaults) and the index of
+/// the chunk's first set. `each` returning false stops the parse.
+struct SetStream<'a> {
+    chunk: usize,
+    each: &'a mut dyn FnMut(&Job, usize, Vec<SetSpec>) -> bool,
+    /// Sets handed on so far.
+    count: usize,
+}
+
+/// Why a streamed parse ended early: its receiver stopped it (not a fault of the file).
+const STOPPED: &str = "stopped by its receiver";
+
+/// The visitor of a job object; with a stream, `sets` goes to it instead of into the job.
+struct JobVisitor<'s, 'a> {
+    stream: Option<&'s mut SetStream<'a>>,
+}
+
+impl<'de> Deserialize<'de> for Job {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        d.deserialize_struct("Job", JOB_FIELDS, JobVisitor { stream: None })
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for JobVisitor<'_, '_> {
+    type Value = Job;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("struct Job")
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(
+        self,
+        mut map: A,
+    ) -> std::result::Result<Job, A::Error> {
+        use serde::de::Error;
+        let mut job = Job {
+            arm: Arm::default(),
+            angles: Angles::default(),
+            tangents: TangentsSpec::default(),
+            radial: RadialName::default(),
+            time: TimeSpec::default(),
+            samples: default_samples(),
+            sets: Vec::new(),
+        };
+        let mut seen = [false; 7];
+        let mut stream = self.stream;
+        while let Some(key) = map.next_key::<JobField>()? {
+            let k = key as usize;
+            if std::mem::replace(&mut seen[k], true) {
+                return Err(A::Error::duplicate_field(JOB_FIELDS[k]));
+            }
+            match key {
+                JobField::Arm => job.arm = map.next_value()?,
+                JobField::Angles => job.angles = map.next_value()?,
+                JobField::Tangents => job.tangents = map.next_value()?,
+                JobField::Radial => job.radial = map.next_value()?,
+                JobField::Time => job.time = map.next_value()?,
+                JobField::Samples => job.samples = map.next_value()?,
+                JobField::Sets => match stream.as_deref_mut() {
+                    None => job.sets = map.next_value()?,
+                    Some(stream) => map.next_value_seed(StreamedSets {
+                        method: &job,
+                        stream,
+                    })?,
+                },
+            }
+        }
+        if !seen[JobField::Sets as usize] {
+            return Err(A::Error::missing_field("sets"));
+        }
+        Ok(job)
+    }
+}
+
+/// The `sets` array of a streamed parse: each set is parsed as [`SetSpec`] (its own derive) and
+/// handed on with its chunk.
+struct StreamedSets<'j, 's, 'a> {
+    method: &'j Job,
+    stream: &'s mut SetStream<'a>,
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for StreamedSets<'_, '_, '_> {
+    type Value = ();
+
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> std::result::Result<(), D::Error> {
+        d.deserialize_seq(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for StreamedSets<'_, '_, '_> {
+    type Value = ();
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        // What a `Vec`'s visitor says, so that a non-array `sets` reads the same.
+        f.write_str("a sequence")
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(
+        self,
+        mut seq: A,
+    ) -> std::result::Result<(), A::Error> {
+        let chunk = self.stream.chunk.max(1);
+        let mut sets = Vec::with_capacity(chunk);
+        loop {
+            let next = seq.next_element::<SetSpec>()?;
+            let end = next.is_none();
+            sets.extend(next);
+            if sets.len() == chunk || (end && !sets.is_empty()) {
+                let first = self.stream.count;
+                self.stream.count += sets.len();
+                let full = std::mem::replace(&mut sets, Vec::with_capacity(chunk));
+                if !(self.stream.each)(self.method, first, full) {
+                    return Err(serde::de::Error::custom(STOPPED));
+                }
+            }
+            if end {
+                return Ok(());
+            }
+        }
+    }
+}
+
 impl Job {
     /// Reads and checks a job file: malformed JSON, unknown fields, unknown rule names and a bad
     /// arm or time law are errors naming the file (and line/column where serde knows it).
@@ -241,6 +384,71 @@ impl Job {
 
     /// Parses a job from JSON text and checks it.
     pub fn parse(text: &str) -> std::result::Result<Self, JobError> {
+        Self::check_object(text)?;
+        let job: Job = serde_json::from_str(text)?;
+        job.check_parsed(job.sets.len())?;
+        Ok(job)
+    }
+
+    /// Parses a job from JSON text, handing its sets to `each` in chunks of `chunk` while the
+    /// rest of the file is read (so that planning and evaluation need not wait for the whole
+    /// file): `each(method, first, sets)` gets the job as read up to `sets` (fields that come
+    /// after `sets` are not known yet and stand at their defaults), the index of the chunk's
+    /// first set and the chunk; it returns false to stop. Returns the job without its sets and
+    /// their number, checked as [`Job::parse`] checks it, with the same errors (a file that
+    /// `parse` refuses is refused here too, and with the same message, whatever chunks were
+    /// handed on before the fault was reached). A caller compares the method it was given with
+    /// the one returned, to know whether the chunks' method was the job's.
+    pub fn parse_streamed(
+        text: &str,
+        chunk: usize,
+        each: &mut dyn FnMut(&Job, usize, Vec<SetSpec>) -> bool,
+    ) -> std::result::Result<(Self, usize), JobError> {
+        use serde::Deserializer as _;
+        Self::check_object(text)?;
+        let mut stream = SetStream {
+            chunk,
+            each,
+            count: 0,
+        };
+        let mut de = serde_json::Deserializer::from_str(text);
+        let job = de.deserialize_struct(
+            "Job",
+            JOB_FIELDS,
+            JobVisitor {
+                stream: Some(&mut stream),
+            },
+        );
+        let job = job.and_then(|j| de.end().map(|()| j))?;
+        job.check_parsed(stream.count)?;
+        Ok((job, stream.count))
+    }
+
+    /// Whether `e` is a streamed parse stopped by its receiver rather than a fault of the file.
+    pub fn is_stopped(e: &JobError) -> bool {
+        matches!(e, JobError::Json(j) if j.to_string().starts_with(STOPPED))
+    }
+
+    /// The job's fields other than `sets` are the same as `other`'s.
+    pub fn same_method(&self, other: &Job) -> bool {
+        (
+            &self.arm,
+            self.angles,
+            &self.tangents,
+            self.radial,
+            self.time,
+            self.samples,
+        ) == (
+            &other.arm,
+            other.angles,
+            &other.tangents,
+            other.radial,
+            other.time,
+            other.samples,
+        )
+    }
+
+    fn check_object(text: &str) -> std::result::Result<(), JobError> {
         // serde would read a JSON array as a struct's fields in order ("expected struct Arm").
         if !text.trim_start().starts_with('{') {
             return Err(JobError::Shape(
@@ -248,14 +456,18 @@ impl Job {
                  ...} with optional arm, angles, tangents, radial, time, samples",
             ));
         }
-        let job: Job = serde_json::from_str(text)?;
-        job.check_method()?;
-        if job.sets.is_empty() {
+        Ok(())
+    }
+
+    /// What [`Job::parse`] checks after reading: the method, and at least one set.
+    fn check_parsed(&self, sets: usize) -> std::result::Result<(), JobError> {
+        self.check_method()?;
+        if sets == 0 {
             return Err(JobError::Shape(
                 "`sets` is empty: a job needs at least one via-point set",
             ));
         }
-        Ok(job)
+        Ok(())
     }
 
     /// Checks what applies to every set: the rule names, the arm, the time law, the sample
@@ -330,9 +542,19 @@ impl Job {
     /// Plans the sets `sets` (a range of indices into [`Job::sets`]), in order; errors name
     /// each set by its index in the job.
     pub fn plan_of(&self, sets: std::ops::Range<usize>) -> Plan {
+        self.plan_numbered(sets, 0)
+    }
+
+    /// Plans all of [`Job::sets`], which are sets `first..` of a larger job (a chunk of a
+    /// streamed parse): a set without an `id` is named by its index in that job.
+    pub fn plan_from(&self, first: usize) -> Plan {
+        self.plan_numbered(0..self.sets.len(), first)
+    }
+
+    fn plan_numbered(&self, sets: std::ops::Range<usize>, first: usize) -> Plan {
         Plan::build_parallel(&self.arm, sets.len(), |plan, j| {
             let i = sets.start + j;
-            let label = self.sets[i].id.map_or(i, |id| id as usize);
+            let label = self.sets[i].id.map_or(first + i, |id| id as usize);
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {
                 Ok((via, rules)) => {
                     plan.push_as(label, &via, &rules, self.radial_law(), self.time_law())
@@ -355,4 +577,140 @@ pub enum JobError {
     /// A value the schema allows but the model refuses (a rule name, the arm, the time law).
     #[error(transparent)]
     Invalid(#[from] GnomonError),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What `Job` would be with `#[derive(Deserialize)]`: the reference for the hand-written
+    /// visitor's behaviour and messages.
+    #[derive(Debug, PartialEq, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    #[allow(dead_code)]
+    struct Derived {
+        #[serde(default)]
+        arm: Arm,
+        #[serde(default)]
+        angles: Angles,
+        #[serde(default)]
+        tangents: TangentsSpec,
+        #[serde(default)]
+        radial: RadialName,
+        #[serde(default)]
+        time: TimeSpec,
+        #[serde(default = "default_samples")]
+        samples: usize,
+        sets: Vec<SetSpec>,
+    }
+
+    const SET: &str = r#"{"theta": [0, 40, 80], "phi": [30, 40, 35], "l": [0.9, 1.0, 0.95]}"#;
+
+    fn texts() -> Vec<String> {
+        let sets = |n: usize| vec![SET; n].join(", ");
+        vec![
+            format!(r#"{{"sets": [{}]}}"#, sets(5)),
+            format!(
+                r#"{{"samples": 50, "radial": "theta", "sets": [{}], "angles": "deg"}}"#,
+                sets(3)
+            ),
+            format!(r#"{{"sets": [{}], "arm": {{"l2": 0.8}}}}"#, sets(2)),
+            format!(r#"{{"sets": [{}], "tangent": "pchip"}}"#, sets(4)),
+            format!(r#"{{"sets": [{}], "samples": 5, "samples": 6}}"#, sets(4)),
+            format!(r#"{{"sets": [{}], "sets": []}}"#, sets(1)),
+            r#"{"samples": 5}"#.to_string(),
+            r#"{"sets": "none"}"#.to_string(),
+            r#"{"sets": [1, 2]}"#.to_string(),
+            format!(
+                r#"{{"sets": [{}, {{"theta": [1], "phi": [2], "l": [3], "x": 1}}]}}"#,
+                sets(3)
+            ),
+            format!(r#"{{"sets": [{}, {{"theta": [1], "phi": [2]}}]}}"#, sets(3)),
+            format!(r#"{{"sets": [{}]}} trailing"#, sets(3)),
+            format!(r#"{{"sets": [{}],}}"#, sets(3)),
+            format!(r#"{{"sets": [{}]"#, sets(3)),
+            r#"{"arm": null, "sets": []}"#.to_string(),
+            r#"{"time": {"law": "warp"}, "sets": []}"#.to_string(),
+        ]
+    }
+
+    #[test]
+    fn the_visitor_reads_and_refuses_what_the_derive_does() {
+        for text in texts() {
+            let ours = serde_json::from_str::<Job>(&text);
+            let derived = serde_json::from_str::<Derived>(&text);
+            match (&ours, &derived) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(
+                        (
+                            &a.arm,
+                            a.angles,
+                            &a.tangents,
+                            a.radial,
+                            a.time,
+                            a.samples,
+                            &a.sets
+                        ),
+                        (
+                            &b.arm,
+                            b.angles,
+                            &b.tangents,
+                            b.radial,
+                            b.time,
+                            b.samples,
+                            &b.sets
+                        ),
+                        "{text}"
+                    );
+                }
+                (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text}"),
+                _ => panic!("{text}: ours {ours:?}, derived {derived:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_streamed_parse_hands_on_every_set_in_order_and_fails_as_parse_does() {
+        for text in texts() {
+            for chunk in [1, 2, 3, 100] {
+                let mut got: Vec<SetSpec> = Vec::new();
+                let mut firsts = Vec::new();
+                let streamed = Job::parse_streamed(&text, chunk, &mut |_, first, sets| {
+                    assert!(sets.len() <= chunk && !sets.is_empty());
+                    firsts.push(first);
+                    got.extend(sets);
+                    true
+                });
+                match (Job::parse(&text), streamed) {
+                    (Ok(whole), Ok((method, count))) => {
+                        assert!(whole.same_method(&method), "{text}");
+                        assert!(method.sets.is_empty());
+                        assert_eq!((count, &got), (whole.sets.len(), &whole.sets), "{text}");
+                        let expected: Vec<usize> = (0..count).step_by(chunk).collect();
+                        assert_eq!(firsts, expected);
+                    }
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text}"),
+                    (a, b) => panic!("{text}: parse {a:?}, streamed {b:?}"),
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_streamed_chunk_has_the_method_read_before_sets_and_a_receiver_can_stop_it() {
+        let text =
+            format!(r#"{{"samples": 50, "sets": [{SET}, {SET}, {SET}], "radial": "theta"}}"#);
+        let mut methods = Vec::new();
+        let (method, _) = Job::parse_streamed(&text, 2, &mut |m, _, _| {
+            methods.push((m.samples, m.radial));
+            true
+        })
+        .unwrap();
+        // `radial` comes after `sets`: the chunks saw its default, the job has its value.
+        assert_eq!(methods, vec![(50, RadialName::Phi); 2]);
+        assert_eq!((method.samples, method.radial), (50, RadialName::Theta));
+        let stopped = Job::parse_streamed(&text, 1, &mut |_, _, _| false).unwrap_err();
+        assert!(Job::is_stopped(&stopped), "{stopped}");
+        assert!(!Job::is_stopped(&Job::parse("{\"sets\": 1}").unwrap_err()));
+    }
 }

@@ -104,6 +104,23 @@ impl Batch {
         }
     }
 
+    /// An empty batch for `schema` with room for `rows` rows (no column grows while they are
+    /// pushed).
+    pub fn with_capacity(schema: &[Column], rows: usize) -> Self {
+        let mut batch = Batch::new(schema);
+        for c in &mut batch.columns {
+            match c {
+                Values::U64(v) => v.reserve(rows),
+                Values::F64(v) => v.reserve(rows),
+                Values::Bool(v) => v.reserve(rows),
+                Values::Str(v) => v.reserve(rows),
+                Values::F32(v) => v.reserve(rows),
+                Values::F64List(v) => v.reserve(rows),
+            }
+        }
+        batch
+    }
+
     /// Number of rows.
     pub fn rows(&self) -> usize {
         self.columns.first().map_or(0, Values::len)

@@ -6,12 +6,20 @@ use super::partial::{identity_path, io, partial_path, push_record, recover};
 use super::rank::{Ranked, Ranking, TopK};
 use super::Sweep;
 use crate::error::{GnomonError, InputError, Result};
+use crate::eval::Summary;
 use crate::evaluator::Evaluator;
 use crate::io::table::{self, Batch};
 use crate::plan::Plan;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Sets a CPU sweep plans and evaluates at a time (a chunk goes through in pieces of this
+/// size; a GPU takes a chunk at once).
+pub(crate) const CPU_PIECE: usize = 2048;
+
+/// Set indices, what was made of them, and whether they end their chunk.
+type Piece<T> = (Vec<u64>, T, bool);
 
 /// How a run ended.
 #[derive(Debug, PartialEq, Eq)]
@@ -61,7 +69,6 @@ pub fn run(
     } else {
         table::summary_schema()
     };
-    let header = schema.iter().map(|c| c.name).collect::<Vec<_>>().join(",");
     if let Some(top) = top {
         top.column(&schema, out)?;
     }
@@ -91,8 +98,9 @@ pub fn run(
     } else {
         std::fs::write(&identity, &me).map_err(io(&identity))?;
         let mut f = std::fs::File::create(&partial).map_err(io(&partial))?;
-        writeln!(f, "{header}").map_err(io(&partial))?;
-        f.sync_all().map_err(io(&partial))?;
+        // Synced with the first chunk's rows (a sync here costs as much as a small sweep).
+        f.write_all(&crate::io::csv::header(&schema))
+            .map_err(io(&partial))?;
         0
     };
     (opts.progress)(done);
@@ -103,12 +111,21 @@ pub fn run(
         .map_err(io(&partial))?;
     let by = top.map(|t| t.column(&schema, out)).transpose()?;
     let convert = table::Format::of(out)? != table::Format::Csv;
-    // Three stages: a thread plans chunk i+1 while chunk i is evaluated here, and another
-    // writes chunk i-1 (the durable partial file, the output in its own format, the ranking),
-    // so the host's share of a GPU sweep overlaps the device's and the CPU path runs at its
-    // kernel's rate. Indices are made chunk by chunk, so memory stays bounded however many sets
-    // the sweep has (two chunks queued at most). Dropping a channel's receiver stops its sender.
+    // Three stages: a thread plans the next piece while this one evaluates the current one,
+    // and another writes what is evaluated (the durable partial file, the output in its own
+    // format, the ranking), so the host's share of a GPU sweep overlaps the device's and the
+    // CPU path runs at its kernel's rate. A chunk (the unit of durability, progress and
+    // interruption) goes through as pieces of at most [`CPU_PIECE`] sets on the CPU, so that
+    // the first evaluation starts after a short planning and the last rows are formatted soon
+    // after their evaluation (on the GPU a piece is the whole chunk: one dispatch each). Indices
+    // are made chunk by chunk, so memory stays bounded however many sets the sweep has.
+    // Dropping a channel's receiver stops its sender.
     let chunk = opts.chunk.max(1).min(sweep.chunk_cap());
+    let piece = if evaluator.is_gpu() {
+        chunk
+    } else {
+        chunk.min(CPU_PIECE)
+    };
     let mut writer = Rows {
         partial: &partial,
         file,
@@ -125,37 +142,29 @@ pub fn run(
         writer.preload(&schema)?;
     }
     let (stopped, writer) = std::thread::scope(|scope| -> Result<(bool, Rows<'_>)> {
-        let (tx, planned) = std::sync::mpsc::sync_channel::<(Vec<u64>, Plan)>(1);
+        let (tx, planned) = std::sync::mpsc::sync_channel::<Piece<Plan>>(1);
         scope.spawn(move || {
             let mut pending = sweep.indices().skip(done as usize).peekable();
             while pending.peek().is_some() {
                 let ids: Vec<u64> = pending.by_ref().take(chunk).collect();
-                let plan = sweep.plan(&ids);
-                if tx.send((ids, plan)).is_err() {
-                    break;
+                let mut parts = ids.chunks(piece).peekable();
+                while let Some(part) = parts.next() {
+                    let plan = sweep.plan(part);
+                    let last = parts.peek().is_none();
+                    if tx.send((part.to_vec(), plan, last)).is_err() {
+                        return;
+                    }
                 }
             }
         });
-        let (to_writer, batches) = std::sync::mpsc::sync_channel::<Batch>(1);
+        // The writer also turns summaries into rows, so that this thread goes straight on
+        // to the next piece.
+        let (to_writer, evaluated) = std::sync::mpsc::sync_channel::<Piece<Vec<Summary>>>(1);
         let (written_tx, written) = std::sync::mpsc::channel::<u64>();
+        let schema = &schema;
         let writing = scope.spawn(move || -> Result<Rows<'_>> {
-            for batch in batches {
-                writer.write(&batch)?;
-                if written_tx.send(writer.rows).is_err() {
-                    break;
-                }
-            }
-            Ok(writer)
-        });
-        let mut stopped = false;
-        let mut failure = None;
-        for (n, (ids, plan)) in planned.into_iter().enumerate() {
-            if opts.interrupted.load(Ordering::SeqCst) || opts.stop_after_chunks == Some(n) {
-                stopped = true;
-                break;
-            }
-            let batch = match evaluator.summaries(&plan, sweep.samples).and_then(|sums| {
-                let mut batch = Batch::new(&schema);
+            for (ids, sums, ends_chunk) in evaluated {
+                let mut batch = Batch::with_capacity(schema, ids.len());
                 for (&i, s) in ids.iter().zip(&sums) {
                     table::push_summary(&mut batch, sweep.id(i), s);
                     if sweep.points {
@@ -163,17 +172,37 @@ pub fn run(
                         table::push_points(&mut batch, [&p.theta, &p.phi, &p.l]);
                     }
                 }
-                Ok(batch)
-            }) {
-                Ok(b) => b,
+                writer.write(&batch)?;
+                if ends_chunk && written_tx.send(writer.rows).is_err() {
+                    break;
+                }
+            }
+            Ok(writer)
+        });
+        let mut stopped = false;
+        let mut failure = None;
+        let mut chunks = 0;
+        let mut chunk_start = true;
+        for (ids, plan, ends_chunk) in planned {
+            if chunk_start
+                && (opts.interrupted.load(Ordering::SeqCst)
+                    || opts.stop_after_chunks == Some(chunks))
+            {
+                stopped = true;
+                break;
+            }
+            let sums = match evaluator.summaries(&plan, sweep.samples) {
+                Ok(s) => s,
                 Err(e) => {
                     failure = Some(e);
                     break;
                 }
             };
-            if to_writer.send(batch).is_err() {
+            if to_writer.send((ids, sums, ends_chunk)).is_err() {
                 break; // the writer failed: its error is returned below
             }
+            chunks += usize::from(ends_chunk);
+            chunk_start = ends_chunk;
             written.try_iter().for_each(|rows| (opts.progress)(rows));
         }
         drop(to_writer);
@@ -217,14 +246,15 @@ struct Rows<'a> {
 }
 
 impl Rows<'_> {
-    /// One chunk's rows, in order.
+    /// One piece's rows, in order: appended to the partial file in writes of whole lines and
+    /// synced (a kill leaves at worst a torn last line), then given to the output and the
+    /// ranking. Each piece is synced as it comes, so that what is left to sync when the last
+    /// evaluation ends is one piece, not a chunk (at 10,000 sets a chunk's sync was 4% of the
+    /// run).
     fn write(&mut self, batch: &Batch) -> Result<()> {
-        // One write of whole lines, then to disk: a kill leaves at worst a torn last line.
-        let mut buf = csv::Writer::from_writer(Vec::new());
-        crate::io::csv::write_csv_rows(&mut buf, batch)
-            .map_err(|e| GnomonError::csv(self.partial, e))?;
-        let bytes = buf.into_inner().expect("a Vec never fails");
-        self.file.write_all(&bytes).map_err(io(self.partial))?;
+        for piece in crate::io::csv::csv_pieces(batch) {
+            self.file.write_all(&piece).map_err(io(self.partial))?;
+        }
         self.file.sync_data().map_err(io(self.partial))?;
         self.rows += batch.rows() as u64;
         self.take(batch)
