@@ -254,7 +254,7 @@ impl Plan {
     /// Joins plans in order (as [`Plan::append`] one after another), copying the headers and
     /// segments into place on all cores: joined one by one, the copy and the page faults of
     /// the growing tables took a third of planning on two cores.
-    pub(crate) fn concat(arm: Option<&Arm>, parts: Vec<Plan>) -> Plan {
+    pub fn concat(arm: Option<&Arm>, parts: Vec<Plan>) -> Plan {
         use rayon::prelude::*;
         let total = |f: fn(&Plan) -> usize| parts.iter().map(f).sum::<usize>();
         // Zeroed by the allocator (fresh pages), written once by the copies below.

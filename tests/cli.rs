@@ -81,16 +81,8 @@ fn eval_writes_samples_and_summaries() {
 #[test]
 fn eval_summary_alone_writes_no_samples() {
     let dir = tempfile::tempdir().unwrap();
-    let job = write(dir.path(), "job.json", JOB);
-    let sum = dir.path().join("sum.csv");
-    let o = gnomon(&[
-        "eval",
-        "--job",
-        job.to_str().unwrap(),
-        "--summary",
-        sum.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
+    let (code, err, _) = eval_summary(dir.path(), "job", JOB);
+    assert_eq!(code, Some(0), "{err}");
     let names: Vec<_> = std::fs::read_dir(dir.path())
         .unwrap()
         .map(|e| e.unwrap().file_name())
@@ -298,4 +290,96 @@ fn dense_output_in_f32_is_the_f64_output_rounded() {
     let size = |p: std::path::PathBuf| std::fs::metadata(p).unwrap().len();
     let (s64, s32) = (size(run("d64.npy", "f64")), size(run("d32.npy", "f32")));
     assert_eq!(s64 - s32, 300 * 25 * 4);
+}
+
+/// `n` valid sets (degrees), as the body of a `sets` array; set `k` is told apart by its
+/// middle via-point.
+fn many_sets(n: usize) -> Vec<String> {
+    (0..n)
+        .map(|k| {
+            format!(
+                r#"{{"theta": [0, {}, 90], "phi": [30, 35, 40], "l": [0.9, 1.0, 0.95]}}"#,
+                30 + k % 29
+            )
+        })
+        .collect()
+}
+
+/// `eval --summary` of `text`: the exit status, stderr, and the summary (empty when absent).
+fn eval_summary(dir: &std::path::Path, name: &str, text: &str) -> (Option<i32>, String, String) {
+    let job = write(dir, &format!("{name}.json"), text);
+    let sum = dir.join(format!("{name}.csv"));
+    let o = gnomon(&[
+        "eval",
+        "--job",
+        job.to_str().unwrap(),
+        "--summary",
+        sum.to_str().unwrap(),
+    ]);
+    let table = std::fs::read_to_string(&sum).unwrap_or_default();
+    (o.status.code(), stderr(&o), table)
+}
+
+#[test]
+fn a_long_job_is_evaluated_in_order_and_a_field_after_its_sets_counts() {
+    // 5,000 sets: several chunks, read and planned while earlier ones are evaluated.
+    let sets = many_sets(5000).join(",\n");
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err, before) = eval_summary(
+        dir.path(),
+        "before",
+        &format!(r#"{{"samples": 20, "radial": "theta", "sets": [{sets}]}}"#),
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let column: Vec<u64> = before
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(column, (0..5000).collect::<Vec<u64>>());
+    // The same method after `sets`: the chunks were planned without it, so the job is run
+    // again with it, and the table is the same.
+    let (code, err, after) = eval_summary(
+        dir.path(),
+        "after",
+        &format!(r#"{{"sets": [{sets}], "samples": 20, "radial": "theta"}}"#),
+    );
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(after, before);
+    assert_eq!(err.matches("gnomon: CPU reference").count(), 1, "{err}");
+    // And the field matters: without it the radial law is phi's.
+    let (_, _, default_law) = eval_summary(
+        dir.path(),
+        "default",
+        &format!(r#"{{"samples": 20, "sets": [{sets}]}}"#),
+    );
+    assert_ne!(default_law, before);
+}
+
+#[test]
+fn a_fault_late_in_a_long_job_is_the_one_line_answer() {
+    let mut sets = many_sets(5000);
+    // Set 4,000: a polar angle past the horizontal (bad input, found when planned).
+    sets[4000] = r#"{"theta": [0, 10, 20], "phi": [10, 95, 20], "l": [1, 1, 1]}"#.into();
+    let bad_point = format!(r#"{{"samples": 20, "sets": [{}]}}"#, sets.join(",\n"));
+    // A set without `l` after it: a fault of the file, reported (with its line) before the
+    // bad via-point, although the sets before it were evaluated while it was being read.
+    sets.push(r#"{"theta": [0, 1], "phi": [1, 2]}"#.into());
+    let bad_file = format!(r#"{{"samples": 20, "sets": [{}]}}"#, sets.join(",\n"));
+    let line = format!("line {}", sets.len());
+    assert_bad(&bad_file, &["missing field `l`", &line]);
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text, needle) in [
+        ("point", &bad_point, "set 4000, via-point 1: phi = 95"),
+        ("file", &bad_file, "missing field `l`"),
+    ] {
+        let (code, err, table) = eval_summary(dir.path(), name, text);
+        assert_eq!(code, Some(2), "{err}");
+        // The last line is the error (a bad set found after the file was read follows the
+        // line that says which backend runs, as it did when the file was read first).
+        assert!(err.trim().lines().last().unwrap().contains(needle), "{err}");
+        assert!(table.is_empty(), "no summary is left behind");
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 2, "only the two job files: {left:?}");
 }

@@ -1,6 +1,7 @@
 //! Subcommands: `paper`, `eval`, `bench`, `sweep`, `plot`, `info`.
 
 mod bench;
+mod evaluate;
 mod method;
 mod report;
 mod sets;
@@ -141,7 +142,7 @@ pub(crate) fn run() -> i32 {
     }
     let result = match cli.command {
         Command::Paper(a) => paper(a),
-        Command::Eval(a) => eval_job(a),
+        Command::Eval(a) => evaluate::eval_job(a),
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Sets(a) => sets::run(a),
@@ -427,102 +428,6 @@ fn write_plan(
         Some(e) => Err(e),
         None => Ok(()),
     }
-}
-
-fn eval_job(a: EvalArgs) -> Result<()> {
-    // Unknown output formats and outputs that would overwrite an input, or each other, fail
-    // before any work.
-    for p in a.out.iter().chain(&a.summary) {
-        table::Format::of(p)?;
-    }
-    refuse_same_paths(&[
-        ("--job", Some(&a.job)),
-        ("--out", a.out.as_ref()),
-        ("--summary", a.summary.as_ref()),
-    ])?;
-    let job = Job::read(&a.job)?;
-    let n = job.samples;
-    // Planned and evaluated in chunks of sets, so that memory stays bounded (a time-optimal
-    // set carries its profile; `TimeLaw::sets_within`). Bad input stops `eval` at the chunk
-    // that has it, before its samples are written, and leaves no file (a sweep records it
-    // instead). A set that no timing can run within the limits is an answer, not bad input:
-    // its summary row says `infeasible` (it has no samples to write).
-    let step = job
-        .time_law()
-        .sets_within(gnomon::sweep::CHUNK_PIECES)
-        .min(65_536);
-    let total = job.sets.len();
-    let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
-    let mut plans = (0..total)
-        .step_by(step)
-        .map(|start| {
-            let plan = job.plan_of(start..(start + step).min(total));
-            match (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e))) {
-                Some(e) => Err(e.clone()),
-                None => Ok(plan),
-            }
-        })
-        .peekable();
-    // The first chunk's bad input is the whole message, before the backend is chosen.
-    if let Some(Err(e)) = plans.peek() {
-        return Err(e.clone());
-    }
-    let evaluator = Evaluator::new(a.backend.into(), job.arm)?;
-    eprintln!("gnomon: {}", evaluator.describe());
-    let summaries = match &a.out {
-        Some(path) => write_dense(&evaluator, plans, n, path, a.precision == "f32")?,
-        None => {
-            let mut all = Vec::with_capacity(total);
-            for plan in plans {
-                let plan = plan?;
-                let sums = evaluator.summaries(&plan, n)?;
-                all.extend(
-                    sums.into_iter()
-                        .enumerate()
-                        .map(|(i, s)| (plan.label(i), s)),
-                );
-                if interrupted() {
-                    return Err(GnomonError::Interrupted);
-                }
-            }
-            all
-        }
-    };
-    let failed = |s: &&(usize, Summary)| {
-        s.1.status != eval::Status::Ok && s.1.status.label() != "infeasible"
-    };
-    if let Some((_, s)) = summaries.iter().find(failed) {
-        return Err(GnomonError::Input(InputError::Job {
-            path: a.job.clone(),
-            message: format!("evaluation failed: {}", s.status.message()),
-        }));
-    }
-    if interrupted() {
-        return Err(GnomonError::Interrupted);
-    }
-    match &a.summary {
-        Some(sp) => {
-            let schema = table::summary_schema();
-            let mut w = table::create(sp, &schema)?;
-            let mut batch = Batch::new(&schema);
-            for (label, s) in &summaries {
-                table::push_summary(&mut batch, *label as u64, s);
-            }
-            w.write(&batch)?;
-            w.finish()?;
-        }
-        // Neither file asked for a summary: print it, like `paper`.
-        None if a.out.is_none() => {
-            let rows: Vec<Summary> = summaries.into_iter().map(|(_, s)| s).collect();
-            if let [one] = &rows[..] {
-                report::summary(one);
-            } else {
-                report::summary_table(&rows);
-            }
-        }
-        None => {}
-    }
-    Ok(())
 }
 
 /// Refuses two options naming one file (an output over an input, or two outputs), by path

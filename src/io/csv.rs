@@ -146,7 +146,11 @@ impl TableWriter for CsvTable {
                 .write_all(&piece)
                 .map_err(|e| GnomonError::io(&self.path, e))?;
         }
-        Ok(())
+        // Synced batch by batch: at 100,000 summary rows (40 MB) a sync of the whole file at
+        // the end was 4% of `gnomon eval`.
+        self.file
+            .sync_written()
+            .map_err(|e| GnomonError::io(&self.path, e))
     }
 
     fn finish(self: Box<Self>) -> Result<()> {

@@ -384,8 +384,14 @@ impl Job {
 
     /// Parses a job from JSON text and checks it.
     pub fn parse(text: &str) -> std::result::Result<Self, JobError> {
+        Self::parse_slice(text.as_bytes())
+    }
+
+    /// [`Job::parse`] of the bytes of a file (UTF-8 is checked inside strings, the only place
+    /// where a non-ASCII byte may be).
+    pub fn parse_slice(text: &[u8]) -> std::result::Result<Self, JobError> {
         Self::check_object(text)?;
-        let job: Job = serde_json::from_str(text)?;
+        let job: Job = serde_json::from_slice(text)?;
         job.check_parsed(job.sets.len())?;
         Ok(job)
     }
@@ -400,7 +406,7 @@ impl Job {
     /// handed on before the fault was reached). A caller compares the method it was given with
     /// the one returned, to know whether the chunks' method was the job's.
     pub fn parse_streamed(
-        text: &str,
+        text: &[u8],
         chunk: usize,
         each: &mut dyn FnMut(&Job, usize, Vec<SetSpec>) -> bool,
     ) -> std::result::Result<(Self, usize), JobError> {
@@ -411,7 +417,7 @@ impl Job {
             each,
             count: 0,
         };
-        let mut de = serde_json::Deserializer::from_str(text);
+        let mut de = serde_json::Deserializer::from_slice(text);
         let job = de.deserialize_struct(
             "Job",
             JOB_FIELDS,
@@ -448,9 +454,9 @@ impl Job {
         )
     }
 
-    fn check_object(text: &str) -> std::result::Result<(), JobError> {
+    fn check_object(text: &[u8]) -> std::result::Result<(), JobError> {
         // serde would read a JSON array as a struct's fields in order ("expected struct Arm").
-        if !text.trim_start().starts_with('{') {
+        if !text.trim_ascii_start().starts_with(b"{") {
             return Err(JobError::Shape(
                 "a job file is one JSON object: {\"sets\": [{\"theta\": [...], \"phi\": [...], \"l\": [...]}], \
                  ...} with optional arm, angles, tangents, radial, time, samples",
@@ -675,12 +681,13 @@ mod tests {
             for chunk in [1, 2, 3, 100] {
                 let mut got: Vec<SetSpec> = Vec::new();
                 let mut firsts = Vec::new();
-                let streamed = Job::parse_streamed(&text, chunk, &mut |_, first, sets| {
-                    assert!(sets.len() <= chunk && !sets.is_empty());
-                    firsts.push(first);
-                    got.extend(sets);
-                    true
-                });
+                let streamed =
+                    Job::parse_streamed(text.as_bytes(), chunk, &mut |_, first, sets| {
+                        assert!(sets.len() <= chunk && !sets.is_empty());
+                        firsts.push(first);
+                        got.extend(sets);
+                        true
+                    });
                 match (Job::parse(&text), streamed) {
                     (Ok(whole), Ok((method, count))) => {
                         assert!(whole.same_method(&method), "{text}");
@@ -701,7 +708,7 @@ mod tests {
         let text =
             format!(r#"{{"samples": 50, "sets": [{SET}, {SET}, {SET}], "radial": "theta"}}"#);
         let mut methods = Vec::new();
-        let (method, _) = Job::parse_streamed(&text, 2, &mut |m, _, _| {
+        let (method, _) = Job::parse_streamed(text.as_bytes(), 2, &mut |m, _, _| {
             methods.push((m.samples, m.radial));
             true
         })
@@ -709,7 +716,7 @@ mod tests {
         // `radial` comes after `sets`: the chunks saw its default, the job has its value.
         assert_eq!(methods, vec![(50, RadialName::Phi); 2]);
         assert_eq!((method.samples, method.radial), (50, RadialName::Theta));
-        let stopped = Job::parse_streamed(&text, 1, &mut |_, _, _| false).unwrap_err();
+        let stopped = Job::parse_streamed(text.as_bytes(), 1, &mut |_, _, _| false).unwrap_err();
         assert!(Job::is_stopped(&stopped), "{stopped}");
         assert!(!Job::is_stopped(&Job::parse("{\"sets\": 1}").unwrap_err()));
     }

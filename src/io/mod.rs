@@ -87,6 +87,14 @@ impl AtomicFile {
         self.writer.seek(pos)
     }
 
+    /// Flushes what is written and syncs it to disk, so that the sync in [`AtomicFile::commit`]
+    /// is left only the last of it (a writer that syncs as it goes spreads a large file's
+    /// sync over its writing instead of waiting for it at the end).
+    pub fn sync_written(&mut self) -> std::io::Result<()> {
+        self.writer.flush()?;
+        self.writer.get_ref().as_file().sync_data()
+    }
+
     /// Flushes, syncs and renames into place.
     pub fn commit(self) -> Result<()> {
         let AtomicFile {

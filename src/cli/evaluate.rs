@@ -1,0 +1,349 @@
+//! `gnomon eval`: the sets of a job file, evaluated.
+//!
+//! Three stages overlap, so that the command runs near the kernel's rate: a thread reads the
+//! file and plans each chunk of sets as soon as it is read ([`Job::parse_streamed`]), this
+//! thread evaluates chunk after chunk, and another writes the summary rows. What the command
+//! answers is what it answered when it read the whole file first: a fault of the file is
+//! reported whatever was evaluated before it was reached, then the first chunk's bad input
+//! (before a backend is chosen), then later chunks' bad input, then a failed evaluation; and
+//! nothing is left at an output path unless everything succeeded.
+
+use super::{interrupted, refuse_same_paths, report, write_dense, EvalArgs};
+use gnomon::error::InputError;
+use gnomon::eval::{self, Summary};
+use gnomon::io::job::{Job, JobError, SetSpec};
+use gnomon::io::table::{self, Batch, TableWriter};
+use gnomon::{Evaluator, GnomonError, Plan, Result};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
+
+/// Sets the CPU plans and evaluates at a time: the first evaluation starts after this many
+/// are read and planned (a GPU takes chunks of up to 65,536 sets, gathered from these).
+const CPU_PIECE: usize = 2048;
+
+/// A planned chunk and the method it was planned with.
+struct Chunk {
+    plan: Plan,
+    samples: usize,
+    /// The most sets a GPU dispatch takes under this time law (a time-optimal set carries its
+    /// profile: [`gnomon::TimeLaw::sets_within`]).
+    gpu_sets: usize,
+}
+
+/// How a run ended.
+enum Ran {
+    Done,
+    /// A field after `sets` changed the method the chunks were planned with.
+    MethodChanged,
+}
+
+/// Where the sets come from.
+#[derive(Clone, Copy)]
+enum Source {
+    /// Handed on while the file is read.
+    Streamed,
+    /// From the whole job, read first (when a field after `sets` changes the method).
+    Whole,
+}
+
+pub(super) fn eval_job(a: EvalArgs) -> Result<()> {
+    // Unknown output formats and outputs that would overwrite an input, or each other, fail
+    // before any work.
+    for p in a.out.iter().chain(&a.summary) {
+        table::Format::of(p)?;
+    }
+    refuse_same_paths(&[
+        ("--job", Some(&a.job)),
+        ("--out", a.out.as_ref()),
+        ("--summary", a.summary.as_ref()),
+    ])?;
+    // Bytes: UTF-8 is checked by the parser inside strings, not in a pass of its own.
+    let text = std::fs::read(&a.job).map_err(|e| GnomonError::io(&a.job, e))?;
+    let announced = AtomicBool::new(false);
+    match run(&a, &text, Source::Streamed, &announced)? {
+        Ran::Done => Ok(()),
+        Ran::MethodChanged => run(&a, &text, Source::Whole, &announced).map(|_| ()),
+    }
+}
+
+fn job_file_error(a: &EvalArgs, e: JobError) -> GnomonError {
+    GnomonError::Input(InputError::JobFile {
+        path: a.job.clone(),
+        source: std::sync::Arc::new(e),
+    })
+}
+
+/// Reads `text` from `source`, handing its sets on in chunks to `each`; returns the job
+/// without its sets.
+fn read(
+    text: &[u8],
+    source: Source,
+    each: &mut dyn FnMut(&Job, usize, Vec<SetSpec>) -> bool,
+) -> std::result::Result<Job, JobError> {
+    match source {
+        Source::Streamed => Job::parse_streamed(text, CPU_PIECE, each).map(|(job, _)| job),
+        Source::Whole => {
+            let mut job = Job::parse_slice(text)?;
+            let sets = std::mem::take(&mut job.sets);
+            for (k, chunk) in sets.chunks(CPU_PIECE).enumerate() {
+                if !each(&job, k * CPU_PIECE, chunk.to_vec()) {
+                    break;
+                }
+            }
+            Ok(job)
+        }
+    }
+}
+
+/// One run of the three stages; see the module's comment for what it answers.
+fn run(a: &EvalArgs, text: &[u8], source: Source, announced: &AtomicBool) -> Result<Ran> {
+    let read_whole = AtomicBool::new(false);
+    let (parsed, method, outcome) = std::thread::scope(|scope| {
+        let (tx, planned) = sync_channel::<Chunk>(1);
+        let read = &read_whole;
+        let reader = scope.spawn(move || plan_while_reading(text, source, tx, read));
+        // Which backend runs is said once the file is read whole: a fault of the file stays
+        // a one-line error, as when the file was read before any evaluation.
+        let announce = |evaluator: &Evaluator| {
+            if read_whole.load(Ordering::SeqCst) && !announced.swap(true, Ordering::SeqCst) {
+                eprintln!("gnomon: {}", evaluator.describe());
+            }
+        };
+        let outcome = evaluate(a, planned, &announce);
+        let (parsed, method) = reader.join().expect("the reader does not panic");
+        (parsed, method, outcome)
+    });
+    let job = match parsed {
+        Ok(job) => job,
+        // Stopped by a Ctrl-C.
+        Err(e) if Job::is_stopped(&e) => {
+            return Err(outcome.err().unwrap_or(GnomonError::Interrupted))
+        }
+        Err(e) => return Err(job_file_error(a, e)),
+    };
+    if !method.is_some_and(|m| m.same_method(&job)) {
+        return Ok(Ran::MethodChanged);
+    }
+    outcome?.finish()?;
+    Ok(Ran::Done)
+}
+
+/// The reader's stage: every chunk read is planned (on all cores, in pieces small enough for
+/// the time law) and sent on. Once the evaluation has stopped, or the method is not valid, the
+/// file is still read to its end, unplanned, so that a fault further on is the answer. Returns
+/// the job without its sets and the method the chunks were planned with.
+fn plan_while_reading(
+    text: &[u8],
+    source: Source,
+    tx: SyncSender<Chunk>,
+    read_whole: &AtomicBool,
+) -> (std::result::Result<Job, JobError>, Option<Job>) {
+    let mut method: Option<Job> = None;
+    let mut tx = Some(tx);
+    let own = rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
+    let parsed = read(text, source, &mut |m, first, sets| {
+        if interrupted() {
+            return false;
+        }
+        if method.is_none() {
+            method = Some(m.clone());
+            if m.check_method().is_err() {
+                tx = None; // the parse's own check reports it
+            }
+        }
+        let Some(sender) = &tx else {
+            return true;
+        };
+        let law = m.time_law();
+        let gpu_sets = law.sets_within(gnomon::sweep::CHUNK_PIECES).min(65_536);
+        let piece = gpu_sets.min(CPU_PIECE);
+        let mut chunk = m.clone();
+        let mut sets = sets.into_iter();
+        for k in 0.. {
+            chunk.sets = sets.by_ref().take(piece).collect();
+            if chunk.sets.is_empty() {
+                break;
+            }
+            // Planning on all cores would queue behind the evaluation's work and leave it
+            // waiting for its next chunk; on this thread it keeps ahead (a tenth of the
+            // kernel's time). A time-optimal set's profile costs more than its evaluation, so
+            // that law is planned on every core.
+            let plan = match (&own, law) {
+                (Some(pool), law) if !matches!(law, gnomon::TimeLaw::TimeOptimal(_)) => {
+                    pool.install(|| chunk.plan_from(first + k * piece))
+                }
+                _ => chunk.plan_from(first + k * piece),
+            };
+            let sent = sender.send(Chunk {
+                plan,
+                samples: m.samples,
+                gpu_sets,
+            });
+            if sent.is_err() {
+                tx = None;
+                break;
+            }
+        }
+        true
+    });
+    // Before `tx` goes: the evaluation, seeing the end of the chunks, sees this too.
+    read_whole.store(parsed.is_ok(), Ordering::SeqCst);
+    drop(tx);
+    (parsed, method)
+}
+
+/// What the evaluation leaves to do once the reader's answer is known.
+enum Evaluated {
+    /// Summary rows written into a table not yet in place.
+    Table(Box<dyn TableWriter>),
+    /// Summaries to print (no output file was asked for).
+    Print(Vec<Summary>),
+    /// Dense samples (and maybe summaries) written; they are committed as they finish.
+    Written,
+}
+
+impl Evaluated {
+    fn finish(self) -> Result<()> {
+        match self {
+            Evaluated::Table(w) => w.finish(),
+            Evaluated::Print(rows) => {
+                if let [one] = &rows[..] {
+                    report::summary(one);
+                } else {
+                    report::summary_table(&rows);
+                }
+                Ok(())
+            }
+            Evaluated::Written => Ok(()),
+        }
+    }
+}
+
+/// The first bad input of a chunk (an infeasible timing is an answer when only summaries are
+/// asked for: its row says so).
+fn bad_input(a: &EvalArgs, plan: &Plan) -> Option<GnomonError> {
+    let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
+    (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e)).cloned())
+}
+
+/// This thread's stage: the first chunk's bad input before the backend is chosen, then every
+/// chunk evaluated (on a GPU, gathered into dispatches of up to `gpu_sets` sets).
+fn evaluate(
+    a: &EvalArgs,
+    planned: Receiver<Chunk>,
+    announce: &dyn Fn(&Evaluator),
+) -> Result<Evaluated> {
+    let mut planned = planned.into_iter().peekable();
+    let Some(first) = planned.peek() else {
+        // The reader planned nothing: its answer (a fault of the file) is the answer.
+        return Ok(Evaluated::Written);
+    };
+    if let Some(e) = bad_input(a, &first.plan) {
+        return Err(e);
+    }
+    let arm = *first.plan.arm().expect("a job's plan has its arm");
+    let (n, gpu_sets) = (first.samples, first.gpu_sets);
+    let evaluator = Evaluator::new(a.backend.into(), arm)?;
+    let gather = if evaluator.is_gpu() { gpu_sets } else { 1 };
+    let plans = gathered(planned.map(|c| c.plan), gather, &arm).map(|plan| {
+        announce(&evaluator);
+        if interrupted() {
+            return Err(GnomonError::Interrupted);
+        }
+        match bad_input(a, &plan) {
+            Some(e) => Err(e),
+            None => Ok(plan),
+        }
+    });
+    let failed = |s: &Summary| s.status != eval::Status::Ok && s.status.label() != "infeasible";
+    let evaluation_failed = |s: &Summary| {
+        GnomonError::Input(InputError::Job {
+            path: a.job.clone(),
+            message: format!("evaluation failed: {}", s.status.message()),
+        })
+    };
+    if let Some(path) = &a.out {
+        let summaries = write_dense(&evaluator, plans, n, path, a.precision == "f32")?;
+        announce(&evaluator);
+        if let Some((_, s)) = summaries.iter().find(|s| failed(&s.1)) {
+            return Err(evaluation_failed(s));
+        }
+        if let Some(sp) = &a.summary {
+            let schema = table::summary_schema();
+            let mut w = table::create(sp, &schema)?;
+            let mut batch = Batch::with_capacity(&schema, summaries.len());
+            for (label, s) in &summaries {
+                table::push_summary(&mut batch, *label as u64, s);
+            }
+            w.write(&batch)?;
+            w.finish()?;
+        }
+        return Ok(Evaluated::Written);
+    }
+    std::thread::scope(|scope| {
+        let (to_writer, rows) = sync_channel::<(Plan, Vec<Summary>)>(1);
+        let writer = scope.spawn(move || write_summaries(a, rows));
+        // A failed evaluation is reported once every chunk is planned: bad input further on
+        // is the answer before it.
+        let mut failure = None;
+        for plan in plans {
+            let plan = plan?;
+            let sums = evaluator.summaries(&plan, n)?;
+            if failure.is_none() {
+                failure = sums.iter().find(|s| failed(s)).map(evaluation_failed);
+            }
+            if to_writer.send((plan, sums)).is_err() {
+                break; // the writer failed: its error is returned below
+            }
+        }
+        drop(to_writer);
+        announce(&evaluator);
+        let written = writer.join().expect("the writer does not panic")?;
+        match failure {
+            Some(e) => Err(e),
+            None => Ok(written),
+        }
+    })
+}
+
+/// The writer's stage: each chunk's summary rows into the table (or kept, to print).
+fn write_summaries(a: &EvalArgs, rows: Receiver<(Plan, Vec<Summary>)>) -> Result<Evaluated> {
+    let Some(path) = &a.summary else {
+        return Ok(Evaluated::Print(
+            rows.into_iter().flat_map(|(_, s)| s).collect(),
+        ));
+    };
+    let schema = table::summary_schema();
+    let mut w = table::create(path, &schema)?;
+    for (plan, sums) in rows {
+        let mut batch = Batch::with_capacity(&schema, sums.len());
+        for (i, s) in sums.iter().enumerate() {
+            table::push_summary(&mut batch, plan.label(i) as u64, s);
+        }
+        w.write(&batch)?;
+    }
+    Ok(Evaluated::Table(w))
+}
+
+/// `plans` joined, in order, into plans of at most `sets` sets (or one plan, when it alone has
+/// more); with `sets` 1, the plans as they come.
+fn gathered<'a>(
+    plans: impl Iterator<Item = Plan> + 'a,
+    sets: usize,
+    arm: &'a gnomon::Arm,
+) -> impl Iterator<Item = Plan> + 'a {
+    let mut plans = plans.peekable();
+    std::iter::from_fn(move || {
+        let mut parts = vec![plans.next()?];
+        let mut held = parts[0].len();
+        while let Some(next) = plans.next_if(|p| held + p.len() <= sets) {
+            held += next.len();
+            parts.push(next);
+        }
+        Some(if parts.len() == 1 {
+            parts.pop().expect("one part")
+        } else {
+            Plan::concat(Some(arm), parts)
+        })
+    })
+}
