@@ -12,14 +12,23 @@ radial law phi, constant rate, 1,000 samples a set). The peer's figures include 
 (tangents and coefficients); so do gnomon's end-to-end figures here: 1 / (1 / plan + 1 /
 evaluation), from its `cpu plan` row. Printed: samples/s of each and the ratios, summary and
 dense, one thread and all threads.
+
+Then gnomon's commands end to end against its kernel (`--e2e-sets`, default 10,000 and
+100,000): the wall time of `gnomon sweep --sets N --seed 1 --out X.csv --backend cpu` and of
+`gnomon eval --job J --summary S.csv --backend cpu` (J written by `gnomon sets --sets N`, the
+same sets), the median of three runs each, as samples/s and as a share of the kernel's rate
+(`cpu summary, all threads` of `gnomon bench` at N sets, which leaves out planning).
 """
 
 import argparse
 import json
 import os
 import re
+import statistics
 import subprocess
 import sys
+import tempfile
+import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -62,6 +71,8 @@ def main():
     ap.add_argument("--peer-python", default=sys.executable)
     ap.add_argument("--sets", type=int, default=10000)
     ap.add_argument("--gnomon", default=os.path.join(ROOT, "target", "release", "gnomon"))
+    ap.add_argument("--e2e-sets", default="10000,100000",
+                    help="set counts of the end-to-end rows (comma separated; empty: none)")
     a = ap.parse_args()
 
     g1, raw1, plan1 = gnomon_rows(a.gnomon, a.sets)
@@ -83,6 +94,44 @@ def main():
         print(f"{label:34s} {g[ours] / 1e6:10.2f} M {theirs / 1e6:10.2f} M {g[ours] / theirs:6.2f}x"
               f"   ({g1[ours] / 1e6:.2f}, {g2[ours] / 1e6:.2f}; kernel alone {raw1[ours] / 1e6:.2f} M)"
               f"  [{name}]")
+    sizes = [int(x) for x in a.e2e_sets.split(",") if x]
+    if sizes:
+        end_to_end(a.gnomon, sizes)
+
+
+def wall(cmd, runs=3):
+    times = []
+    for _ in range(runs):
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), times
+
+
+def end_to_end(binary, sizes):
+    print()
+    print("end to end against the kernel (1000 samples a set; median of 3 runs; target >= 90%)")
+    print(f"{'':44s} {'samples/s':>10s} {'of kernel':>9s}   runs (s)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in sizes:
+            rows = json.loads(subprocess.run(
+                [binary, "bench", "--cpu-only", "--json", "--no-single-thread", "--sets", str(n)],
+                check=True, capture_output=True, text=True).stdout)
+            kernel = next(r["samples_per_s"] for r in rows if r["path"] == "cpu summary, all threads")
+            job = os.path.join(tmp, f"job{n}.json")
+            subprocess.run([binary, "sets", "--sets", str(n), "--out", job], check=True, capture_output=True)
+            print(f"{n:>7d} sets: kernel (cpu summary, all threads) {kernel / 1e6:8.2f} M")
+            for label, cmd in [
+                ("sweep --backend cpu, CSV",
+                 [binary, "sweep", "--sets", str(n), "--seed", "1", "--out", os.path.join(tmp, "w.csv"),
+                  "--backend", "cpu", "--quiet"]),
+                ("eval --summary, CSV",
+                 [binary, "eval", "--job", job, "--summary", os.path.join(tmp, "s.csv"), "--backend", "cpu"]),
+            ]:
+                median, times = wall(cmd)
+                rate = n * 1000 / median
+                runs = ", ".join(f"{t:.3f}" for t in times)
+                print(f"{'':9s}{label:35s} {rate / 1e6:8.2f} M {100 * rate / kernel:8.1f}%   {runs}")
 
 
 if __name__ == "__main__":

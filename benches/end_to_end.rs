@@ -1,0 +1,98 @@
+//! End to end against the kernel, side by side, in samples/s ("elements"): the commands a user
+//! runs (`gnomon sweep --backend cpu` to CSV; `gnomon eval --summary` of the same sets as a job
+//! file), each a whole process (start, reading, planning, evaluation, writing, sync), and the
+//! kernel they wrap (`eval::summaries` of the planned sets, all threads), for 10,000 and
+//! 100,000 sets x 1,000 samples of 8 via-points (pchip, radial law phi, constant rate). The
+//! issue's target: each command at >= 90% of the kernel's rate.
+//!
+//! `cargo bench --bench end_to_end`
+#![allow(missing_docs)] // criterion_group! defines an undocumented pub fn
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use gnomon::eval;
+use gnomon::generate::Generator;
+use gnomon::{Arm, Plan, RadialLaw, Rules, TimeLaw};
+use std::process::Command;
+use std::time::Duration;
+
+const SAMPLES: usize = 1000;
+
+fn gnomon(args: &[&str]) {
+    let o = Command::new(env!("CARGO_BIN_EXE_gnomon"))
+        .args(args)
+        .output()
+        .expect("the gnomon binary runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// The sweep's sets (seed 1), planned as the sweep plans them.
+fn plan(sets: usize) -> Plan {
+    let arm = Arm::default();
+    let g = Generator::new(1, 8, &arm);
+    let via: Vec<_> = (0..sets as u64).map(|i| g.set(i).unwrap()).collect();
+    Plan::build_parallel(&arm, sets, |p, i| {
+        p.push(
+            &via[i],
+            &Rules::default(),
+            RadialLaw::Phi,
+            TimeLaw::default(),
+        );
+    })
+}
+
+fn end_to_end(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = Arm::default();
+    for sets in [10_000usize, 100_000] {
+        let n = sets.to_string();
+        let job = dir.path().join(format!("job{sets}.json"));
+        let (job, csv, summary) = (
+            job.to_str().unwrap().to_string(),
+            dir.path().join("sweep.csv"),
+            dir.path().join("summary.csv"),
+        );
+        gnomon(&["sets", "--sets", &n, "--out", &job]);
+        let plan = plan(sets);
+        let mut g = c.benchmark_group(format!("end-to-end/{sets}-sets"));
+        g.throughput(Throughput::Elements((sets * SAMPLES) as u64));
+        g.sample_size(10);
+        g.measurement_time(Duration::from_secs(if sets > 10_000 { 25 } else { 5 }));
+        g.bench_function("kernel", |b| {
+            b.iter(|| eval::summaries(&plan, &arm, SAMPLES).unwrap());
+        });
+        g.bench_function("sweep-csv", |b| {
+            b.iter(|| {
+                let out = csv.to_str().unwrap();
+                gnomon(&[
+                    "sweep",
+                    "--sets",
+                    &n,
+                    "--seed",
+                    "1",
+                    "--out",
+                    out,
+                    "--backend",
+                    "cpu",
+                    "--quiet",
+                ]);
+            });
+        });
+        g.bench_function("eval-summary-csv", |b| {
+            b.iter(|| {
+                gnomon(&[
+                    "eval",
+                    "--job",
+                    &job,
+                    "--summary",
+                    summary.to_str().unwrap(),
+                    "--backend",
+                    "cpu",
+                ]);
+            });
+        });
+        g.finish();
+    }
+}
+
+criterion_group!(benches, end_to_end);
+criterion_main!(benches);
