@@ -180,6 +180,32 @@ impl Evaluator {
         }
     }
 
+    /// The summaries of every set of each plan `plans` yields, handed to `done` plan by plan,
+    /// in order. On a GPU the device is fed across plans (the next plan's first chunk is
+    /// uploaded while this one's last computes:
+    /// [`crate::gpu::GpuEvaluator::summaries_stream`]); on the
+    /// CPU each plan is evaluated on all cores in turn. The first error, from `plans`, the
+    /// evaluation or `done`, stops the stream and is returned.
+    pub fn summaries_stream<P: std::borrow::Borrow<Plan>>(
+        &self,
+        plans: impl Iterator<Item = Result<P>>,
+        samples: usize,
+        mut done: impl FnMut(P, Vec<Summary>) -> Result<()>,
+    ) -> Result<()> {
+        match &self.backend {
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(g) => g.summaries_stream(plans, &self.arm, samples, done),
+            Backend::Cpu => {
+                for plan in plans {
+                    let plan = plan?;
+                    let sums = eval::summaries(plan.borrow(), &self.arm, samples)?;
+                    done(plan, sums)?;
+                }
+                Ok(())
+            }
+        }
+    }
+
     /// Dense samples of the chosen sets into a caller-owned buffer (sets.len() x samples).
     pub fn samples_into(
         &self,

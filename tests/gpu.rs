@@ -11,7 +11,7 @@ mod common;
 
 use common::parity::*;
 use common::*;
-use gnomon::eval::{self, Sample, Status};
+use gnomon::eval::{self, Sample, Status, Summary};
 use gnomon::generate::Generator;
 use gnomon::gpu::{GpuEvaluator, GpuOptions};
 use gnomon::{Arm, Plan, RadialLaw, Rules, TangentRule, TimeLaw, ViaPoints};
@@ -322,23 +322,87 @@ fn random_sweep_matches() {
     eprintln!("random sweep (300 x 1000, pchip): worst dense {w:?}, summary {ws:e}");
 }
 
+/// An evaluator of 64 KiB chunks, so that small batches take several.
+fn small_chunks() -> GpuEvaluator {
+    GpuEvaluator::new(GpuOptions {
+        max_chunk_bytes: 64 << 10,
+        ..GpuOptions::default()
+    })
+    .unwrap()
+}
+
 #[test]
 fn batches_larger_than_one_chunk_match() {
     if skip_without_gpu() {
         return;
     }
     // 64 KiB chunks: the dense output of one set of 200 samples is 20 KB, so 3 sets a chunk.
-    let g = GpuEvaluator::new(GpuOptions {
-        max_chunk_bytes: 64 << 10,
-        ..GpuOptions::default()
-    })
-    .unwrap();
+    let g = small_chunks();
     let arm = Arm::default();
     let plan = ragged_plan(40, 3);
     dense_parity(&g, &plan, &arm, 200, "chunked dense");
     // Summaries: 68 B a set, 64 KiB a chunk: 963 sets a chunk; 2,500 sets make 3 chunks.
     let plan = ragged_plan(2500, 4);
     summary_parity(&g, &plan, &arm, 64, "chunked summary");
+}
+
+#[test]
+fn a_stream_of_plans_gives_each_plan_what_a_call_of_its_own_does() {
+    if skip_without_gpu() {
+        return;
+    }
+    // 963 sets a chunk (64 KiB chunks, 64 samples): the stream's chunks cross plans, and
+    // the empty plan and the plan of one chunk's worth sit in between.
+    let g = small_chunks();
+    let arm = Arm::default();
+    let plans = [
+        ragged_plan(700, 1),
+        Plan::new(),
+        ragged_plan(1500, 2),
+        ragged_plan(963, 3),
+        ragged_plan(5, 4),
+    ];
+    let expected: Vec<Vec<Summary>> = plans
+        .iter()
+        .map(|p| g.summaries(p, &arm, 64).unwrap())
+        .collect();
+    let mut got = Vec::new();
+    g.summaries_stream(plans.iter().map(Ok), &arm, 64, |plan, sums| {
+        got.push((plan.len(), sums));
+        Ok(())
+    })
+    .unwrap();
+    assert_eq!(got.len(), plans.len());
+    for (k, ((len, sums), want)) in got.into_iter().zip(&expected).enumerate() {
+        assert_eq!(len, plans[k].len(), "plan {k} handed on in order");
+        assert!(sums == *want, "plan {k}: the stream's summaries differ");
+    }
+    // An error from the plans, or from the receiver, stops the stream and is the answer.
+    let bad = [
+        Ok(&plans[0]),
+        Err(gnomon::GnomonError::Interrupted),
+        Ok(&plans[2]),
+    ];
+    let mut seen = 0;
+    let e = g
+        .summaries_stream(bad.into_iter(), &arm, 64, |_, _| {
+            seen += 1;
+            Ok(())
+        })
+        .unwrap_err();
+    assert!(matches!(e, gnomon::GnomonError::Interrupted), "{e}");
+    assert!(seen <= 1);
+    let e = g
+        .summaries_stream(plans.iter().map(Ok), &arm, 64, |plan, _| {
+            if plan.len() == 1500 {
+                return Err(gnomon::GnomonError::Interrupted);
+            }
+            Ok(())
+        })
+        .unwrap_err();
+    assert!(matches!(e, gnomon::GnomonError::Interrupted), "{e}");
+    // The evaluator still works after a stream was dropped half-way.
+    assert!(g.summaries(&plans[4], &arm, 64).unwrap() == expected[4]);
 }
 
 #[test]
@@ -562,11 +626,7 @@ fn long_sets_are_windowed_and_summarised_correctly() {
     if skip_without_gpu() {
         return;
     }
-    let small = GpuEvaluator::new(GpuOptions {
-        max_chunk_bytes: 64 << 10,
-        ..GpuOptions::default()
-    })
-    .unwrap();
+    let small = small_chunks();
     let arm = Arm::default();
     let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
     let e = dense_parity(&small, &plan, &arm, 10_000, "windowed dense");

@@ -227,7 +227,8 @@ fn bad_input(a: &EvalArgs, plan: &Plan) -> Option<GnomonError> {
 }
 
 /// This thread's stage: the first chunk's bad input before the backend is chosen, then every
-/// chunk evaluated (on a GPU, gathered into dispatches of up to `gpu_sets` sets).
+/// chunk evaluated (on a GPU, gathered into calls of up to `gpu_sets` sets, the device fed
+/// across them: [`Evaluator::summaries_stream`]).
 fn evaluate(
     a: &EvalArgs,
     planned: Receiver<Chunk>,
@@ -286,15 +287,22 @@ fn evaluate(
         // A failed evaluation is reported once every chunk is planned: bad input further on
         // is the answer before it.
         let mut failure = None;
-        for plan in plans {
-            let plan = plan?;
-            let sums = evaluator.summaries(&plan, n)?;
+        let mut writer_gone = false;
+        let evaluated = evaluator.summaries_stream(plans, n, |plan, sums| {
             if failure.is_none() {
                 failure = sums.iter().find(|s| failed(s)).map(evaluation_failed);
             }
             if to_writer.send((plan, sums)).is_err() {
-                break; // the writer failed: its error is returned below
+                // The writer failed: its error is returned below; this one only stops.
+                writer_gone = true;
+                return Err(GnomonError::Interrupted);
             }
+            Ok(())
+        });
+        match evaluated {
+            Err(_) if writer_gone => {}
+            Err(e) => return Err(e),
+            Ok(()) => {}
         }
         drop(to_writer);
         announce(&evaluator);

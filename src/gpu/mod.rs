@@ -38,6 +38,30 @@ pub const DENSE_WINDOW: usize = 1 << 16;
 /// workgroup size).
 pub const SUMMARY_ITERATIONS: usize = 256;
 
+/// The summary kernel's layout for one sample count.
+struct SummaryShape {
+    /// Samples per block (one workgroup).
+    block: usize,
+    /// Blocks per set.
+    blocks: usize,
+    /// Readback bytes per set.
+    per_set: u64,
+}
+
+impl SummaryShape {
+    /// A chunk's readback: each set's blocks folded into its summary, appended to `out`.
+    fn absorb(&self, plan: &Plan, arm: &Arm, chunk: &Chunk, bytes: &[u8], out: &mut Vec<Summary>) {
+        let parts: &[GpuPartial] =
+            bytemuck::cast_slice(&bytes[..chunk.sets.len() * self.per_set as usize]);
+        for (&set, p) in chunk.sets.iter().zip(parts.chunks(self.blocks)) {
+            out.push(match plan.status(set) {
+                Some(e) => Summary::invalid(e),
+                None => partials_to_accumulator(p).finish(plan, set, arm),
+            });
+        }
+    }
+}
+
 /// The GPU batch evaluator: device, pipelines and buffer pool, made once and reused.
 pub struct GpuEvaluator {
     device: wgpu::Device,
@@ -157,19 +181,8 @@ impl GpuEvaluator {
     ) -> Result<Vec<Summary>> {
         check_samples(samples)?;
         plan.check_sets(sets)?;
-        let block = self.summary_block();
-        let blocks = samples.div_ceil(block);
-        let part = size_of::<GpuPartial>();
-        let per_set = (blocks * part) as u64;
-        if per_set > self.chunk_bytes {
-            return Err(GnomonError::Gpu(GpuError::Failed {
-                while_doing: "planning chunks",
-                message: format!(
-                    "{samples} samples per set need {blocks} summary blocks, more than one chunk holds"
-                ),
-            }));
-        }
-        let chunks = self.chunks(plan, sets, per_set, (0, block));
+        let shape = self.summary_shape(samples)?;
+        let chunks = self.chunks(plan, sets, shape.per_set, (0, shape.block));
         let mut out: Vec<Summary> = Vec::with_capacity(sets.len());
         self.run(
             plan,
@@ -178,17 +191,90 @@ impl GpuEvaluator {
             Kernel::Summary,
             chunks,
             |chunk, bytes| {
-                let parts: &[GpuPartial] =
-                    bytemuck::cast_slice(&bytes[..chunk.sets.len() * per_set as usize]);
-                for (&set, p) in chunk.sets.iter().zip(parts.chunks(blocks)) {
-                    out.push(match plan.status(set) {
-                        Some(e) => Summary::invalid(e),
-                        None => partials_to_accumulator(p).finish(plan, set, arm),
-                    });
-                }
+                shape.absorb(plan, arm, chunk, bytes, &mut out);
             },
         )?;
         Ok(out)
+    }
+
+    /// The summaries of every set of each plan `plans` yields, handed to `done` plan by plan
+    /// in order, with the GPU fed across plans: the first chunk of a plan is uploaded while
+    /// the last of the one before computes, so a sweep's pieces keep the device as busy as
+    /// one long call would. An error from `plans` or `done` stops the stream (what is in
+    /// flight is dropped) and is returned.
+    pub fn summaries_stream<P: std::borrow::Borrow<Plan>>(
+        &self,
+        plans: impl Iterator<Item = Result<P>>,
+        arm: &Arm,
+        samples: usize,
+        mut done: impl FnMut(P, Vec<Summary>) -> Result<()>,
+    ) -> Result<()> {
+        use std::collections::VecDeque;
+        check_samples(samples)?;
+        let shape = self.summary_shape(samples)?;
+        // Plans with chunks still in flight, oldest first, each with its summaries so far and
+        // its chunks not yet read back.
+        let mut open: VecDeque<P> = VecDeque::new();
+        let mut results: VecDeque<(Vec<Summary>, usize)> = VecDeque::new();
+        let mut first_tag = 0usize;
+        let mut stream = stream::Stream::new(self);
+        let absorb = |open: &VecDeque<P>,
+                      results: &mut VecDeque<(Vec<Summary>, usize)>,
+                      first_tag: usize,
+                      chunk: &Chunk,
+                      bytes: &[u8]| {
+            let k = chunk.tag - first_tag;
+            let (out, left) = &mut results[k];
+            shape.absorb(open[k].borrow(), arm, chunk, bytes, out);
+            *left -= 1;
+        };
+        for (tag, plan) in plans.enumerate() {
+            let plan = plan?;
+            let all: Vec<usize> = (0..plan.borrow().len()).collect();
+            let mut chunks = self.chunks(plan.borrow(), &all, shape.per_set, (0, shape.block));
+            for c in &mut chunks {
+                c.tag = tag;
+            }
+            results.push_back((Vec::with_capacity(all.len()), chunks.len()));
+            open.push_back(plan);
+            for chunk in chunks {
+                let plan = open.back().expect("just pushed").borrow();
+                stream.submit(plan, arm, samples, Kernel::Summary, chunk, &mut |c, b| {
+                    absorb(&open, &mut results, first_tag, c, b);
+                })?;
+            }
+            // Plans whose every chunk is read back go on, in order.
+            while results.front().is_some_and(|r| r.1 == 0) {
+                let (sums, _) = results.pop_front().expect("a front");
+                done(open.pop_front().expect("a plan per result"), sums)?;
+                first_tag += 1;
+            }
+        }
+        stream.finish(&mut |c, b| absorb(&open, &mut results, first_tag, c, b))?;
+        for (plan, (sums, _)) in open.into_iter().zip(results) {
+            done(plan, sums)?;
+        }
+        Ok(())
+    }
+
+    /// How summaries of `samples` samples are laid out: blocks of a set, bytes a set.
+    fn summary_shape(&self, samples: usize) -> Result<SummaryShape> {
+        let block = self.summary_block();
+        let blocks = samples.div_ceil(block);
+        let per_set = (blocks * size_of::<GpuPartial>()) as u64;
+        if per_set > self.chunk_bytes {
+            return Err(GnomonError::Gpu(GpuError::Failed {
+                while_doing: "planning chunks",
+                message: format!(
+                    "{samples} samples per set need {blocks} summary blocks, more than one chunk holds"
+                ),
+            }));
+        }
+        Ok(SummaryShape {
+            block,
+            blocks,
+            per_set,
+        })
     }
 
     /// Dense samples of the chosen sets of `plan` into `out` (sets.len() x samples, in the
@@ -256,6 +342,7 @@ impl GpuEvaluator {
                     (0..samples).step_by(window).map(move |k0| Chunk {
                         sets: vec![s],
                         window: (k0, window.min(samples - k0)),
+                        tag: 0,
                     })
                 })
                 .collect()

@@ -40,6 +40,8 @@ pub(super) struct Slot {
 pub(super) struct Chunk {
     pub(super) sets: Vec<usize>,
     pub(super) window: (usize, usize),
+    /// Which plan of a stream of plans the chunk is of (0 in a one-plan call).
+    pub(super) tag: usize,
 }
 
 impl GpuEvaluator {
@@ -57,6 +59,7 @@ impl GpuEvaluator {
         let empty = || Chunk {
             sets: vec![],
             window,
+            tag: 0,
         };
         let mut chunks = vec![];
         let mut cur = empty();
@@ -154,8 +157,8 @@ impl GpuEvaluator {
         (groups.div_ceil(y), y)
     }
 
-    /// Uploads, dispatches and reads back the chunks, two in flight; `consume` gets each
-    /// chunk's readback bytes in order.
+    /// Uploads, dispatches and reads back the chunks of one plan, two in flight; `consume`
+    /// gets each chunk's readback bytes in order.
     pub(super) fn run(
         &self,
         plan: &Plan,
@@ -165,144 +168,11 @@ impl GpuEvaluator {
         chunks: Vec<Chunk>,
         mut consume: impl FnMut(&Chunk, &[u8]),
     ) -> Result<()> {
-        let mut slots = self.slots.lock().unwrap();
-        let mut pending: Option<InFlight> = None;
-        let mut kernel_ns = 0.0;
-        for (ci, chunk) in chunks.into_iter().enumerate() {
-            let index = ci % 2;
-            // Pack the chunk (on all cores): each set's f32 segments with the time law local to
-            // the call's sample count, then the sets rebased onto the chunk's own table.
-            let per_set: Vec<Vec<GpuSegment>> = chunk
-                .sets
-                .par_iter()
-                .map_init(Vec::new, |starts, &s| {
-                    if plan.status(s).is_some() {
-                        return vec![];
-                    }
-                    GpuSegment::of_set(plan, s, samples, starts)
-                })
-                .collect();
-            let mut gsets = Vec::with_capacity(chunk.sets.len());
-            let mut gsegs = Vec::with_capacity(per_set.iter().map(Vec::len).sum());
-            for (&s, segs) in chunk.sets.iter().zip(per_set) {
-                let h = &plan.headers[s];
-                let first = gsegs.len() as u32;
-                gsets.push(GpuSet::new(
-                    h,
-                    plan.status(s).is_none(),
-                    first,
-                    segs.len() as u32,
-                ));
-                gsegs.extend(segs);
-            }
-            if gsegs.is_empty() {
-                gsegs.push(GpuSegment::default()); // bindings may not be empty
-            }
-            let blocks = samples.div_ceil(chunk.window.1);
-            let out_bytes = match kernel {
-                Kernel::Dense => (chunk.sets.len() * chunk.window.1 * DENSE_COLUMNS * 4) as u64,
-                Kernel::Summary => (chunk.sets.len() * blocks * size_of::<GpuPartial>()) as u64,
-            };
-            let set_bytes = size_of_val(&gsets[..]) as u64;
-            let seg_bytes = size_of_val(&gsegs[..]) as u64;
-            self.slot(&mut slots, index, (set_bytes, seg_bytes, out_bytes))?;
-            let slot = &slots[index];
-            let groups = match kernel {
-                Kernel::Dense => ((chunk.sets.len() * chunk.window.1) as u64)
-                    .div_ceil(self.workgroup_size as u64) as u32,
-                Kernel::Summary => (chunk.sets.len() * blocks) as u32,
-            };
-            let (gx, gy) = self.fold(groups);
-            let window = (chunk.window.0 as u32, chunk.window.1 as u32);
-            let params = GpuParams::new(arm, chunk.sets.len() as u32, samples as u32, gx, window);
-            self.queue
-                .write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
-            self.queue
-                .write_buffer(&slot.sets, 0, bytemuck::cast_slice(&gsets));
-            self.queue
-                .write_buffer(&slot.segments, 0, bytemuck::cast_slice(&gsegs));
-            let bind = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("gnomon chunk"),
-                layout: &self.pipelines.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: slot.params.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: slot.sets.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: slot.segments.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: slot.output.as_entire_binding(),
-                    },
-                ],
-            });
-            let mut encoder = self
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-            let q0 = 2 * index as u32;
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("gnomon kernel"),
-                    timestamp_writes: self.query_set.as_ref().map(|qs| {
-                        wgpu::ComputePassTimestampWrites {
-                            query_set: qs,
-                            beginning_of_pass_write_index: Some(q0),
-                            end_of_pass_write_index: Some(q0 + 1),
-                        }
-                    }),
-                });
-                pass.set_pipeline(match kernel {
-                    Kernel::Dense => &self.pipelines.dense,
-                    Kernel::Summary => &self.pipelines.summary,
-                });
-                pass.set_bind_group(0, &bind, &[]);
-                pass.dispatch_workgroups(gx, gy, 1);
-            }
-            encoder.copy_buffer_to_buffer(&slot.output, 0, &slot.readback, 0, out_bytes);
-            let ts_offset = out_bytes.div_ceil(8) * 8;
-            if let (Some(qs), Some(resolve)) = (&self.query_set, &slot.query_resolve) {
-                encoder.resolve_query_set(qs, q0..q0 + 2, resolve, 0);
-                encoder.copy_buffer_to_buffer(resolve, 0, &slot.readback, ts_offset, 16);
-            }
-            let read_len = if self.query_set.is_some() {
-                ts_offset + 16
-            } else {
-                out_bytes
-            };
-            let submission = self.queue.submit(Some(encoder.finish()));
-            let (tx, rx) = mpsc::channel();
-            slot.readback
-                .slice(..read_len)
-                .map_async(wgpu::MapMode::Read, move |r| {
-                    let _ = tx.send(r);
-                });
-            self.check("submitting a chunk")?;
-            // While this chunk computes, read back the previous one.
-            if let Some(p) = pending.take() {
-                kernel_ns += self.finish(&slots, p, &mut consume)?;
-            }
-            pending = Some(InFlight {
-                slot: index,
-                chunk,
-                submission,
-                rx,
-                out_bytes,
-                ts_offset: self.query_set.as_ref().map(|_| ts_offset),
-                read_len,
-            });
+        let mut stream = Stream::new(self);
+        for chunk in chunks {
+            stream.submit(plan, arm, samples, kernel, chunk, &mut consume)?;
         }
-        if let Some(p) = pending.take() {
-            kernel_ns += self.finish(&slots, p, &mut consume)?;
-        }
-        *self.kernel_ns.lock().unwrap() = self.query_set.as_ref().map(|_| kernel_ns);
-        Ok(())
+        stream.finish(&mut consume)
     }
 
     /// Waits for one chunk, hands its bytes to `consume` and unmaps; returns its kernel time.
@@ -310,7 +180,7 @@ impl GpuEvaluator {
         &self,
         slots: &[Slot],
         p: InFlight,
-        consume: &mut impl FnMut(&Chunk, &[u8]),
+        consume: &mut dyn FnMut(&Chunk, &[u8]),
     ) -> Result<f64> {
         let lost = |e: &dyn std::fmt::Display| {
             GnomonError::Gpu(GpuError::DeviceLost {
@@ -344,6 +214,199 @@ impl GpuEvaluator {
         };
         slot.readback.unmap();
         Ok(ns)
+    }
+}
+
+/// Chunks in flight, two at a time, whichever plans they come from: a chunk is packed and
+/// submitted while the one before it computes, and the one before that is read back, so that
+/// upload, compute and readback overlap across the chunks of one plan and across plans (a
+/// sweep's pieces, an `eval`'s chunks) alike.
+pub(super) struct Stream<'g> {
+    gpu: &'g GpuEvaluator,
+    slots: std::sync::MutexGuard<'g, Vec<Slot>>,
+    pending: Option<InFlight>,
+    /// Chunks submitted so far (they take the two slots in turn).
+    count: usize,
+    kernel_ns: f64,
+}
+
+impl<'g> Stream<'g> {
+    pub(super) fn new(gpu: &'g GpuEvaluator) -> Self {
+        Stream {
+            gpu,
+            slots: gpu
+                .slots
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+            pending: None,
+            count: 0,
+            kernel_ns: 0.0,
+        }
+    }
+
+    /// Packs `chunk` of `plan` and submits it; then reads back the chunk submitted before
+    /// (if any) into `consume`.
+    pub(super) fn submit(
+        &mut self,
+        plan: &Plan,
+        arm: &Arm,
+        samples: usize,
+        kernel: Kernel,
+        chunk: Chunk,
+        consume: &mut dyn FnMut(&Chunk, &[u8]),
+    ) -> Result<()> {
+        let gpu = self.gpu;
+        let index = self.count % 2;
+        self.count += 1;
+        // Pack the chunk (on all cores): each set's f32 segments with the time law local to
+        // the call's sample count, then the sets rebased onto the chunk's own table.
+        let per_set: Vec<Vec<GpuSegment>> = chunk
+            .sets
+            .par_iter()
+            .map_init(Vec::new, |starts, &s| {
+                if plan.status(s).is_some() {
+                    return vec![];
+                }
+                GpuSegment::of_set(plan, s, samples, starts)
+            })
+            .collect();
+        let mut gsets = Vec::with_capacity(chunk.sets.len());
+        let mut gsegs = Vec::with_capacity(per_set.iter().map(Vec::len).sum());
+        for (&s, segs) in chunk.sets.iter().zip(per_set) {
+            let h = &plan.headers[s];
+            let first = gsegs.len() as u32;
+            gsets.push(GpuSet::new(
+                h,
+                plan.status(s).is_none(),
+                first,
+                segs.len() as u32,
+            ));
+            gsegs.extend(segs);
+        }
+        if gsegs.is_empty() {
+            gsegs.push(GpuSegment::default()); // bindings may not be empty
+        }
+        let blocks = samples.div_ceil(chunk.window.1);
+        let out_bytes = match kernel {
+            Kernel::Dense => (chunk.sets.len() * chunk.window.1 * DENSE_COLUMNS * 4) as u64,
+            Kernel::Summary => (chunk.sets.len() * blocks * size_of::<GpuPartial>()) as u64,
+        };
+        let set_bytes = size_of_val(&gsets[..]) as u64;
+        let seg_bytes = size_of_val(&gsegs[..]) as u64;
+        gpu.slot(&mut self.slots, index, (set_bytes, seg_bytes, out_bytes))?;
+        let slot = &self.slots[index];
+        let groups = match kernel {
+            Kernel::Dense => ((chunk.sets.len() * chunk.window.1) as u64)
+                .div_ceil(gpu.workgroup_size as u64) as u32,
+            Kernel::Summary => (chunk.sets.len() * blocks) as u32,
+        };
+        let (gx, gy) = gpu.fold(groups);
+        let window = (chunk.window.0 as u32, chunk.window.1 as u32);
+        let params = GpuParams::new(arm, chunk.sets.len() as u32, samples as u32, gx, window);
+        gpu.queue
+            .write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
+        gpu.queue
+            .write_buffer(&slot.sets, 0, bytemuck::cast_slice(&gsets));
+        gpu.queue
+            .write_buffer(&slot.segments, 0, bytemuck::cast_slice(&gsegs));
+        let bind = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("gnomon chunk"),
+            layout: &gpu.pipelines.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: slot.params.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: slot.sets.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: slot.segments.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: slot.output.as_entire_binding(),
+                },
+            ],
+        });
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        let q0 = 2 * index as u32;
+        {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("gnomon kernel"),
+                timestamp_writes: gpu.query_set.as_ref().map(|qs| {
+                    wgpu::ComputePassTimestampWrites {
+                        query_set: qs,
+                        beginning_of_pass_write_index: Some(q0),
+                        end_of_pass_write_index: Some(q0 + 1),
+                    }
+                }),
+            });
+            pass.set_pipeline(match kernel {
+                Kernel::Dense => &gpu.pipelines.dense,
+                Kernel::Summary => &gpu.pipelines.summary,
+            });
+            pass.set_bind_group(0, &bind, &[]);
+            pass.dispatch_workgroups(gx, gy, 1);
+        }
+        encoder.copy_buffer_to_buffer(&slot.output, 0, &slot.readback, 0, out_bytes);
+        let ts_offset = out_bytes.div_ceil(8) * 8;
+        if let (Some(qs), Some(resolve)) = (&gpu.query_set, &slot.query_resolve) {
+            encoder.resolve_query_set(qs, q0..q0 + 2, resolve, 0);
+            encoder.copy_buffer_to_buffer(resolve, 0, &slot.readback, ts_offset, 16);
+        }
+        let read_len = if gpu.query_set.is_some() {
+            ts_offset + 16
+        } else {
+            out_bytes
+        };
+        let submission = gpu.queue.submit(Some(encoder.finish()));
+        let (tx, rx) = mpsc::channel();
+        slot.readback
+            .slice(..read_len)
+            .map_async(wgpu::MapMode::Read, move |r| {
+                let _ = tx.send(r);
+            });
+        gpu.check("submitting a chunk")?;
+        // While this chunk computes, read back the previous one.
+        if let Some(p) = self.pending.take() {
+            self.kernel_ns += gpu.finish(&self.slots, p, consume)?;
+        }
+        self.pending = Some(InFlight {
+            slot: index,
+            chunk,
+            submission,
+            rx,
+            out_bytes,
+            ts_offset: gpu.query_set.as_ref().map(|_| ts_offset),
+            read_len,
+        });
+        Ok(())
+    }
+
+    /// Reads back the last chunk; records the stream's kernel time.
+    pub(super) fn finish(mut self, consume: &mut dyn FnMut(&Chunk, &[u8])) -> Result<()> {
+        if let Some(p) = self.pending.take() {
+            self.kernel_ns += self.gpu.finish(&self.slots, p, consume)?;
+        }
+        let gpu = self.gpu;
+        *gpu.kernel_ns.lock().unwrap() = gpu.query_set.as_ref().map(|_| self.kernel_ns);
+        Ok(())
+    }
+}
+
+impl Drop for Stream<'_> {
+    /// A stream dropped with a chunk in flight (an error stopped it) waits for that chunk and
+    /// unmaps its readback, so that the slot can be used again: a buffer left mapped fails the
+    /// next submission that uses it.
+    fn drop(&mut self) {
+        if let Some(p) = self.pending.take() {
+            let _ = self.gpu.finish(&self.slots, p, &mut |_, _| {});
+        }
     }
 }
 

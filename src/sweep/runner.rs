@@ -21,6 +21,19 @@ pub(crate) const CPU_PIECE: usize = 2048;
 /// Set indices, what was made of them, and whether they end their chunk.
 type Piece<T> = (Vec<u64>, T, bool);
 
+/// A planned piece on its way through the evaluator.
+struct Planned {
+    ids: Vec<u64>,
+    plan: Plan,
+    ends_chunk: bool,
+}
+
+impl std::borrow::Borrow<Plan> for Planned {
+    fn borrow(&self) -> &Plan {
+        &self.plan
+    }
+}
+
 /// How a run ended.
 #[derive(Debug, PartialEq, Eq)]
 pub enum Outcome {
@@ -179,35 +192,45 @@ pub fn run(
             }
             Ok(writer)
         });
+        // Pieces in order until a stop, which is checked before a chunk's first piece: what
+        // is in flight (a GPU holds two pieces' chunks) is of chunks that go on to the end.
         let mut stopped = false;
-        let mut failure = None;
-        let mut chunks = 0;
-        let mut chunk_start = true;
-        for (ids, plan, ends_chunk) in planned {
+        let (mut chunks, mut chunk_start) = (0, true);
+        let pieces = planned.into_iter().map_while(|(ids, plan, ends_chunk)| {
             if chunk_start
                 && (opts.interrupted.load(Ordering::SeqCst)
                     || opts.stop_after_chunks == Some(chunks))
             {
                 stopped = true;
-                break;
-            }
-            let sums = match evaluator.summaries(&plan, sweep.samples) {
-                Ok(s) => s,
-                Err(e) => {
-                    failure = Some(e);
-                    break;
-                }
-            };
-            if to_writer.send((ids, sums, ends_chunk)).is_err() {
-                break; // the writer failed: its error is returned below
+                return None;
             }
             chunks += usize::from(ends_chunk);
             chunk_start = ends_chunk;
-            written.try_iter().for_each(|rows| (opts.progress)(rows));
-        }
+            Some(Ok(Planned {
+                ids,
+                plan,
+                ends_chunk,
+            }))
+        });
+        let mut writer_gone = false;
+        let progress = &mut *opts.progress;
+        let evaluated = evaluator.summaries_stream(pieces, sweep.samples, |piece, sums| {
+            if to_writer.send((piece.ids, sums, piece.ends_chunk)).is_err() {
+                // The writer failed: its error is returned below; this one only stops.
+                writer_gone = true;
+                return Err(GnomonError::Interrupted);
+            }
+            written.try_iter().for_each(&mut *progress);
+            Ok(())
+        });
+        let failure = match evaluated {
+            Err(_) if writer_gone => None,
+            Err(e) => Some(e),
+            Ok(()) => None,
+        };
         drop(to_writer);
         let writer = writing.join().expect("the writer thread does not panic")?;
-        written.try_iter().for_each(|rows| (opts.progress)(rows));
+        written.try_iter().for_each(&mut *progress);
         match failure {
             Some(e) => Err(e),
             None => Ok((stopped, writer)),
