@@ -39,10 +39,20 @@ impl ParquetTable {
     /// Starts the table at `path` (through a temporary file).
     pub fn new(path: &Path, schema: &[Column]) -> Result<Self> {
         let arrow = arrow_schema(schema);
-        let props = parquet::file::properties::WriterProperties::builder()
+        // Dictionary encoding only for text (statuses, messages, limit names repeat); a float
+        // column's values are all different, and hashing them into a dictionary that is then
+        // dropped was 4% of a Parquet sweep's CPU time.
+        let mut props = parquet::file::properties::WriterProperties::builder()
             .set_max_row_group_row_count(Some(65_536))
             .set_compression(parquet::basic::Compression::SNAPPY)
-            .build();
+            .set_dictionary_enabled(false);
+        for c in schema.iter().filter(|c| c.kind == Kind::Str) {
+            props = props.set_column_dictionary_enabled(
+                parquet::schema::types::ColumnPath::from(c.name),
+                true,
+            );
+        }
+        let props = props.build();
         let writer = parquet::arrow::ArrowWriter::try_new(
             AtomicFile::create(path)?,
             arrow.clone(),
