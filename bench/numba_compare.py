@@ -3,6 +3,7 @@ gnomon, then the peer, then gnomon again (the machine is noisy; the better gnomo
 is quoted, and both are printed).
 
     python bench/numba_compare.py --peer PATH/fast_bench.py [--peer-python PY] [--sets 10000]
+    python bench/numba_compare.py            # the end-to-end rows alone
 
 `--peer` is the peers' benchmark script (NumPy, JAX and Numba versions of gnomon's model, kept
 outside this repository; its README says how to make its venv), run with `--peer-python` (the
@@ -67,7 +68,7 @@ def pick(rows, *words):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--peer", required=True, help="the peers' fast_bench.py")
+    ap.add_argument("--peer", help="the peers' fast_bench.py (without it, only the end-to-end rows)")
     ap.add_argument("--peer-python", default=sys.executable)
     ap.add_argument("--sets", type=int, default=10000)
     ap.add_argument("--gnomon", default=os.path.join(ROOT, "target", "release", "gnomon"))
@@ -75,6 +76,10 @@ def main():
                     help="set counts of the end-to-end rows (comma separated; empty: none)")
     a = ap.parse_args()
 
+    sizes = [int(x) for x in a.e2e_sets.split(",") if x]
+    if a.peer is None:
+        end_to_end(a.gnomon, sizes)
+        return
     g1, raw1, plan1 = gnomon_rows(a.gnomon, a.sets)
     nb_all = numba_rows(a.peer_python, a.peer, a.sets, 0)
     nb_one = numba_rows(a.peer_python, a.peer, a.sets, 1)
@@ -94,7 +99,6 @@ def main():
         print(f"{label:34s} {g[ours] / 1e6:10.2f} M {theirs / 1e6:10.2f} M {g[ours] / theirs:6.2f}x"
               f"   ({g1[ours] / 1e6:.2f}, {g2[ours] / 1e6:.2f}; kernel alone {raw1[ours] / 1e6:.2f} M)"
               f"  [{name}]")
-    sizes = [int(x) for x in a.e2e_sets.split(",") if x]
     if sizes:
         end_to_end(a.gnomon, sizes)
 
