@@ -256,6 +256,9 @@ struct SetStream<'a> {
     count: usize,
 }
 
+/// The most sets the first chunk of a streamed parse holds.
+pub const FIRST_CHUNK: usize = 256;
+
 /// Why a streamed parse ended early: its receiver stopped it (not a fault of the file).
 const STOPPED: &str = "stopped by its receiver";
 
@@ -349,12 +352,15 @@ impl<'de> serde::de::Visitor<'de> for StreamedSets<'_, '_, '_> {
         mut seq: A,
     ) -> std::result::Result<(), A::Error> {
         let chunk = self.stream.chunk.max(1);
-        let mut sets = Vec::with_capacity(chunk);
+        // The first chunk is short, so that its receiver starts soon.
+        let mut size = chunk.min(FIRST_CHUNK);
+        let mut sets = Vec::with_capacity(size);
         loop {
             let next = seq.next_element::<SetSpec>()?;
             let end = next.is_none();
             sets.extend(next);
-            if sets.len() == chunk || (end && !sets.is_empty()) {
+            if sets.len() == size || (end && !sets.is_empty()) {
+                size = chunk;
                 let first = self.stream.count;
                 self.stream.count += sets.len();
                 let full = std::mem::replace(&mut sets, Vec::with_capacity(chunk));
@@ -396,8 +402,9 @@ impl Job {
         Ok(job)
     }
 
-    /// Parses a job from JSON text, handing its sets to `each` in chunks of `chunk` while the
-    /// rest of the file is read (so that planning and evaluation need not wait for the whole
+    /// Parses a job from JSON text, handing its sets to `each` in chunks of `chunk` (the
+    /// first of at most [`FIRST_CHUNK`], so that a receiver starts soon) while the rest of the
+    /// file is read (so that planning and evaluation need not wait for the whole
     /// file): `each(method, first, sets)` gets the job as read up to `sets` (fields that come
     /// after `sets` are not known yet and stand at their defaults), the index of the chunk's
     /// first set and the chunk; it returns false to stop. Returns the job without its sets and
@@ -701,6 +708,18 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_streamed_parse_starts_with_a_short_chunk() {
+        let text = format!(r#"{{"sets": [{}]}}"#, vec![SET; 700].join(","));
+        let mut sizes = Vec::new();
+        Job::parse_streamed(text.as_bytes(), 300, &mut |_, first, sets| {
+            sizes.push((first, sets.len()));
+            true
+        })
+        .unwrap();
+        assert_eq!(sizes, vec![(0, FIRST_CHUNK), (256, 300), (556, 144)]);
     }
 
     #[test]

@@ -18,6 +18,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// size; a GPU takes a chunk at once).
 pub(crate) const CPU_PIECE: usize = 2048;
 
+/// Sets of a run's first piece (planned before anything is evaluated).
+const FIRST_PIECE: usize = 256;
+
 /// Set indices, what was made of them, and whether they end their chunk.
 type Piece<T> = (Vec<u64>, T, bool);
 
@@ -158,9 +161,21 @@ pub fn run(
         let (tx, planned) = std::sync::mpsc::sync_channel::<Piece<Plan>>(1);
         scope.spawn(move || {
             let mut pending = sweep.indices().skip(done as usize).peekable();
+            let mut first_piece = true;
             while pending.peek().is_some() {
                 let ids: Vec<u64> = pending.by_ref().take(chunk).collect();
-                let mut parts = ids.chunks(piece).peekable();
+                // The run's first piece is short, so that the evaluation starts soon.
+                let first = if first_piece {
+                    piece.min(FIRST_PIECE)
+                } else {
+                    piece
+                };
+                first_piece = false;
+                let (head, rest) = ids.split_at(first.min(ids.len()));
+                let mut parts = std::iter::once(head)
+                    .chain(rest.chunks(piece))
+                    .filter(|p| !p.is_empty())
+                    .peekable();
                 while let Some(part) = parts.next() {
                     let plan = sweep.plan(part);
                     let last = parts.peek().is_none();
