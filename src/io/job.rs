@@ -200,7 +200,7 @@ fn default_samples() -> usize {
     1000
 }
 
-/// A whole job file. Its `Deserialize` is written out (see [`JobVisitor`]) so that `sets` can
+/// A whole job file. Its `Deserialize` is written out (`JobVisitor`) so that `sets` can
 /// be handed on chunk by chunk while the file is still being read ([`Job::parse_streamed`]);
 /// it accepts and refuses what `#[derive(Deserialize)]` with `deny_unknown_fields` would, with
 /// the same messages.
