@@ -113,15 +113,15 @@ fn run(a: &EvalArgs, text: &[u8], source: Source, announced: &AtomicBool) -> Res
         let (parsed, method) = reader.join().expect("the reader does not panic");
         (parsed, method, outcome)
     });
-    let job = match parsed {
-        Ok(job) => job,
-        // Stopped by a Ctrl-C.
-        Err(e) if Job::is_stopped(&e) => {
-            return Err(outcome.err().unwrap_or(GnomonError::Interrupted))
-        }
-        Err(e) => return Err(job_file_error(a, e)),
-    };
-    if !method.is_some_and(|m| m.same_method(&job)) {
+    // Stopped by a Ctrl-C (the reader stops too, at its next chunk).
+    if interrupted() || parsed.as_ref().is_err_and(Job::is_stopped) {
+        return Err(GnomonError::Interrupted);
+    }
+    let job = parsed.map_err(|e| job_file_error(a, e))?;
+    // Streamed chunks were planned with the fields read before `sets`; the whole job's
+    // method is the job's by construction.
+    let streamed = matches!(source, Source::Streamed);
+    if streamed && !method.is_some_and(|m| m.same_method(&job)) {
         return Ok(Ran::MethodChanged);
     }
     outcome?.finish()?;
