@@ -24,6 +24,7 @@ const CPU_PIECE: usize = 2048;
 /// A planned chunk and the method it was planned with.
 struct Chunk {
     plan: Plan,
+    arm: gnomon::Arm,
     samples: usize,
     /// The most sets a GPU dispatch takes under this time law (a time-optimal set carries its
     /// profile: [`gnomon::TimeLaw::sets_within`]).
@@ -176,6 +177,7 @@ fn plan_while_reading(
             };
             let sent = sender.send(Chunk {
                 plan,
+                arm: m.arm,
                 samples: m.samples,
                 gpu_sets,
             });
@@ -242,8 +244,7 @@ fn evaluate(
     if let Some(e) = bad_input(a, &first.plan) {
         return Err(e);
     }
-    let arm = *first.plan.arm().expect("a job's plan has its arm");
-    let (n, gpu_sets) = (first.samples, first.gpu_sets);
+    let (arm, n, gpu_sets) = (first.arm, first.samples, first.gpu_sets);
     let evaluator = Evaluator::new(a.backend.into(), arm)?;
     let gather = if evaluator.is_gpu() { gpu_sets } else { 1 };
     let plans = gathered(planned.map(|c| c.plan), gather, &arm).map(|plan| {
