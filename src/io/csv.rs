@@ -108,6 +108,40 @@ fn rows_to_csv(batch: &Batch, rows: Range<usize>) -> Vec<u8> {
     out
 }
 
+/// The summary table's records ([`super::table::summary_schema`]'s columns) straight from the
+/// summaries: what [`append_csv_rows`] writes from a batch of [`super::table::push_summary`]
+/// rows, byte for byte (tested), without building the columns first (a CSV sweep's rows
+/// need nothing else).
+pub fn append_summary_records<'a>(
+    rows: impl Iterator<Item = (u64, &'a crate::eval::Summary)>,
+    out: &mut Vec<u8>,
+) {
+    use crate::eval::{Status, Value};
+    let mut double = zmij::Buffer::new();
+    let mut int = itoa::Buffer::new();
+    let rule = csv_core::Writer::new();
+    for (set, s) in rows {
+        out.extend_from_slice(int.format(set).as_bytes());
+        out.push(b',');
+        push_text(&rule, s.status.label().as_bytes(), out);
+        for (_, value) in s.fields() {
+            out.push(b',');
+            match value {
+                Value::Count(c) => out.extend_from_slice(int.format(c).as_bytes()),
+                Value::Flag(b) => out.extend_from_slice(if b { b"true" } else { b"false" }),
+                Value::Real(x) if x.is_nan() => {}
+                Value::Real(x) => push_f64(out, x, &mut double),
+                Value::Text(t) => push_text(&rule, t.as_bytes(), out),
+            }
+        }
+        out.push(b',');
+        if let Status::Invalid { message, .. } = &s.status {
+            push_text(&rule, message.as_bytes(), out);
+        }
+        out.push(b'\n');
+    }
+}
+
 /// `x` in its shortest round-trip form, as ryu writes it (`1e16`, `1.5`, `-0.0`). zmij
 /// computes the digits (twice as fast as ryu here: 52 against 112 ms for a 100,000-set sweep's
 /// 2.4 million figures) and writes a positive exponent as `e+16`; the `+` is dropped, which
@@ -279,6 +313,53 @@ mod tests {
         let mut out = Vec::new();
         append_csv_rows(&b, &mut out);
         assert_eq!(out, reference.into_inner().unwrap());
+    }
+
+    #[test]
+    fn summary_records_are_the_rows_of_a_summary_batch() {
+        use crate::error::InputError;
+        use crate::eval::{summaries, Summary};
+        use crate::io::table::{push_summary, summary_schema};
+        use crate::{Arm, GnomonError, Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
+        // Evaluated sets (figures of every kind, a limit name) and invalid ones whose
+        // messages need quoting.
+        let arm = Arm::default();
+        let mut plan = Plan::new();
+        let g = crate::generate::Generator::new(3, 6, &arm);
+        for i in 0..40u64 {
+            if i % 9 == 4 {
+                plan.push_invalid(GnomonError::Input(InputError::Job {
+                    path: "a, \"b\".json".into(),
+                    message: "two\nlines, one \"quote\"".into(),
+                }));
+                continue;
+            }
+            plan.push(
+                &g.set(i).unwrap(),
+                &Rules::default(),
+                RadialLaw::Phi,
+                TimeLaw::default(),
+            );
+        }
+        plan.push_invalid(ViaPoints::new(vec![0.0], vec![0.1], vec![1.0]).unwrap_err());
+        let sums: Vec<Summary> = summaries(&plan, &arm, 50).unwrap();
+        assert!(sums.iter().any(|s| s.status != crate::eval::Status::Ok));
+        let schema = summary_schema();
+        let mut batch = Batch::new(&schema);
+        for (i, s) in sums.iter().enumerate() {
+            push_summary(&mut batch, 7 * i as u64, s);
+        }
+        let mut from_batch = Vec::new();
+        append_csv_rows(&batch, &mut from_batch);
+        let mut direct = Vec::new();
+        append_summary_records(
+            sums.iter().enumerate().map(|(i, s)| (7 * i as u64, s)),
+            &mut direct,
+        );
+        assert_eq!(
+            String::from_utf8(direct).unwrap(),
+            String::from_utf8(from_batch).unwrap()
+        );
     }
 
     #[test]

@@ -241,14 +241,17 @@ impl Sweep {
             Source::Generated { .. } => {
                 let g = self.generator().expect("a generated source");
                 let j = job(vec![SetSpec::default()]);
+                // Generated sets carry no tangent data: one set of rules serves them all.
+                let rules = j.rules(0);
                 let mut plan = Plan::with_arm(&self.arm);
                 for &i in indices {
                     let label = self.id(i) as usize;
-                    match g.set(i).and_then(|v| Ok((v, j.rules(0)?))) {
-                        Ok((via, rules)) => {
-                            plan.push_as(label, &via, &rules, j.radial_law(), j.time_law())
+                    match (g.set(i), &rules) {
+                        (Ok(via), Ok(rules)) => {
+                            plan.push_as(label, &via, rules, j.radial_law(), j.time_law())
                         }
-                        Err(e) => plan.push_invalid_as(label, e),
+                        (Err(e), _) => plan.push_invalid_as(label, e),
+                        (Ok(_), Err(e)) => plan.push_invalid_as(label, e.clone()),
                     };
                 }
                 plan

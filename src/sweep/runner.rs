@@ -191,7 +191,20 @@ pub fn run(
         let (written_tx, written) = std::sync::mpsc::channel::<u64>();
         let schema = &schema;
         let writing = scope.spawn(move || -> Result<Rows<'_>> {
+            // Rows that go only to the partial file (a CSV sweep without --top and without
+            // via-points) are formatted straight from the summaries.
+            let direct = writer.output.is_none() && writer.by.is_none() && !sweep.points;
             for (ids, sums, ends_chunk) in evaluated {
+                if direct {
+                    let mut bytes = Vec::with_capacity(ids.len() * 400);
+                    let labels = ids.iter().map(|&i| sweep.id(i));
+                    crate::io::csv::append_summary_records(labels.zip(&sums), &mut bytes);
+                    writer.append(&[bytes], ids.len())?;
+                    if ends_chunk && written_tx.send(writer.rows).is_err() {
+                        break;
+                    }
+                    continue;
+                }
                 let mut batch = Batch::with_capacity(schema, ids.len());
                 for (&i, s) in ids.iter().zip(&sums) {
                     table::push_summary(&mut batch, sweep.id(i), s);
@@ -290,12 +303,18 @@ impl Rows<'_> {
     /// evaluation ends is one piece, not a chunk (at 10,000 sets a chunk's sync was 4% of the
     /// run).
     fn write(&mut self, batch: &Batch) -> Result<()> {
-        for piece in crate::io::csv::csv_pieces(batch) {
-            self.file.write_all(&piece).map_err(io(self.partial))?;
+        self.append(&crate::io::csv::csv_pieces(batch), batch.rows())?;
+        self.take(batch)
+    }
+
+    /// `rows` records (in pieces of whole lines) appended to the partial file and synced.
+    fn append(&mut self, pieces: &[Vec<u8>], rows: usize) -> Result<()> {
+        for piece in pieces {
+            self.file.write_all(piece).map_err(io(self.partial))?;
         }
         self.file.sync_data().map_err(io(self.partial))?;
-        self.rows += batch.rows() as u64;
-        self.take(batch)
+        self.rows += rows as u64;
+        Ok(())
     }
 
     /// The rows an earlier run left in the partial file, into the output and the ranking.
