@@ -12,7 +12,7 @@ use super::{interrupted, refuse_same_paths, report, write_dense, EvalArgs};
 use gnomon::error::InputError;
 use gnomon::eval::{self, Summary};
 use gnomon::io::job::{Job, JobError, SetSpec};
-use gnomon::io::table::{self, Batch, TableWriter};
+use gnomon::io::table::{self, TableWriter};
 use gnomon::{Evaluator, GnomonError, Plan, Result};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
@@ -273,11 +273,9 @@ fn evaluate(
         if let Some(sp) = &a.summary {
             let schema = table::summary_schema();
             let mut w = table::create(sp, &schema)?;
-            let mut batch = Batch::with_capacity(&schema, summaries.len());
-            for (label, s) in &summaries {
-                table::push_summary(&mut batch, *label as u64, s);
-            }
-            w.write(&batch)?;
+            let labels: Vec<u64> = summaries.iter().map(|(l, _)| *l as u64).collect();
+            let sums: Vec<Summary> = summaries.into_iter().map(|(_, s)| s).collect();
+            w.write_summaries(&labels, &sums)?;
             w.finish()?;
         }
         return Ok(Evaluated::Written);
@@ -325,11 +323,8 @@ fn write_summaries(a: &EvalArgs, rows: Receiver<(Plan, Vec<Summary>)>) -> Result
     let schema = table::summary_schema();
     let mut w = table::create(path, &schema)?;
     for (plan, sums) in rows {
-        let mut batch = Batch::with_capacity(&schema, sums.len());
-        for (i, s) in sums.iter().enumerate() {
-            table::push_summary(&mut batch, plan.label(i) as u64, s);
-        }
-        w.write(&batch)?;
+        let labels: Vec<u64> = (0..sums.len()).map(|i| plan.label(i) as u64).collect();
+        w.write_summaries(&labels, &sums)?;
     }
     Ok(Evaluated::Table(w))
 }

@@ -176,18 +176,38 @@ fn push_text(rule: &csv_core::Writer, text: &[u8], out: &mut Vec<u8>) {
     out.push(b'"');
 }
 
+impl CsvTable {
+    /// Records, in pieces of whole lines, appended and synced: batch by batch, because at
+    /// 100,000 summary rows (40 MB) a sync of the whole file at the end was 4% of `gnomon eval`.
+    fn append(&mut self, pieces: Vec<Vec<u8>>) -> Result<()> {
+        let io = |e| GnomonError::io(&self.path, e);
+        for p in pieces {
+            self.file.write_all(&p).map_err(io)?;
+        }
+        self.file.sync_written().map_err(io)
+    }
+}
+
 impl TableWriter for CsvTable {
     fn write(&mut self, batch: &Batch) -> Result<()> {
-        for piece in csv_pieces(batch) {
-            self.file
-                .write_all(&piece)
-                .map_err(|e| GnomonError::io(&self.path, e))?;
-        }
-        // Synced batch by batch: at 100,000 summary rows (40 MB) a sync of the whole file at
-        // the end was 4% of `gnomon eval`.
-        self.file
-            .sync_written()
-            .map_err(|e| GnomonError::io(&self.path, e))
+        self.append(csv_pieces(batch))
+    }
+
+    fn write_summaries(&mut self, labels: &[u64], sums: &[crate::eval::Summary]) -> Result<()> {
+        let piece = |k: usize| {
+            let range = k * PIECE_ROWS..((k + 1) * PIECE_ROWS).min(sums.len());
+            let mut out = Vec::with_capacity(range.len() * 400);
+            let rows = labels[range.clone()].iter().copied().zip(&sums[range]);
+            append_summary_records(rows, &mut out);
+            out
+        };
+        let pieces = sums.len().div_ceil(PIECE_ROWS);
+        let pieces: Vec<Vec<u8>> = if pieces > 1 {
+            (0..pieces).into_par_iter().map(piece).collect()
+        } else {
+            (0..pieces).map(piece).collect()
+        };
+        self.append(pieces)
     }
 
     fn finish(self: Box<Self>) -> Result<()> {

@@ -315,6 +315,15 @@ impl Format {
 pub trait TableWriter: Send {
     /// Appends a batch.
     fn write(&mut self, batch: &Batch) -> Result<()>;
+    /// Appends summary rows (a table of [`summary_schema`]): set `labels[i]` with `sums[i]`.
+    /// A CSV table formats them straight from the summaries; the others take a batch.
+    fn write_summaries(&mut self, labels: &[u64], sums: &[Summary]) -> Result<()> {
+        let mut batch = Batch::with_capacity(&summary_schema(), sums.len());
+        for (&label, s) in labels.iter().zip(sums) {
+            push_summary(&mut batch, label, s);
+        }
+        self.write(&batch)
+    }
     /// Completes the file and moves it into place.
     fn finish(self: Box<Self>) -> Result<()>;
 }
