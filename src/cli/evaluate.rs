@@ -129,8 +129,9 @@ fn run(a: &EvalArgs, text: &[u8], source: Source, announced: &AtomicBool) -> Res
     Ok(Ran::Done)
 }
 
-/// The reader's stage: every chunk read is planned (on all cores, in pieces small enough for
-/// the time law) and sent on. Once the evaluation has stopped, or the method is not valid, the
+/// The reader's stage: every chunk read is planned (on a one-thread pool of its own, or on
+/// every core under the time-optimal law; in pieces small enough for the time law) and sent
+/// on. Once the evaluation has stopped, or the method is not valid, the
 /// file is still read to its end, unplanned, so that a fault further on is the answer. Returns
 /// the job without its sets and the method the chunks were planned with.
 fn plan_while_reading(
@@ -200,7 +201,8 @@ enum Evaluated {
     Table(Box<dyn TableWriter>),
     /// Summaries to print (no output file was asked for).
     Print(Vec<Summary>),
-    /// Dense samples (and maybe summaries) written; they are committed as they finish.
+    /// Nothing left: dense samples (and maybe summaries) were written and committed as they
+    /// finished, or nothing was planned (the reader's answer is the answer).
     Written,
 }
 
