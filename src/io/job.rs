@@ -294,7 +294,7 @@ impl<'de> serde::de::Visitor<'de> for JobVisitor<'_, '_> {
             samples: default_samples(),
             sets: Vec::new(),
         };
-        let mut seen = [false; 7];
+        let mut seen = [false; JOB_FIELDS.len()];
         let mut stream = self.stream;
         while let Some(key) = map.next_key::<JobField>()? {
             let k = key as usize;
