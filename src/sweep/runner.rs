@@ -18,7 +18,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// size; a GPU takes a chunk at once).
 pub(crate) const CPU_PIECE: usize = 2048;
 
-/// Sets of a run's first piece (planned before anything is evaluated).
+/// Sets of a run's first piece (planned before anything is evaluated) and at most of its last
+/// (written after everything is evaluated).
 const FIRST_PIECE: usize = 256;
 
 /// Set indices, what was made of them, and whether they end their chunk.
@@ -172,10 +173,19 @@ pub fn run(
                 };
                 first_piece = false;
                 let (head, rest) = ids.split_at(first.min(ids.len()));
-                let mut parts = std::iter::once(head)
+                let mut parts: Vec<&[u64]> = std::iter::once(head)
                     .chain(rest.chunks(piece))
                     .filter(|p| !p.is_empty())
-                    .peekable();
+                    .collect();
+                // The run's last piece is short too: its rows are formatted and synced after
+                // every evaluation is done, with the cores idle.
+                if pending.peek().is_none() {
+                    if let Some(last) = parts.pop() {
+                        let (a, b) = last.split_at(last.len().saturating_sub(FIRST_PIECE));
+                        parts.extend([a, b].into_iter().filter(|p| !p.is_empty()));
+                    }
+                }
+                let mut parts = parts.into_iter().peekable();
                 while let Some(part) = parts.next() {
                     let plan = sweep.plan(part);
                     let last = parts.peek().is_none();
