@@ -49,8 +49,7 @@ pub(super) fn run(a: SetsArgs) -> Result<()> {
     match a.out.extension().and_then(|e| e.to_str()) {
         Some("json") => {
             let mut file = AtomicFile::create(&a.out)?;
-            let text = serde_json::to_string_pretty(&job).expect("a job serializes");
-            writeln!(file, "{text}").map_err(|e| GnomonError::io(&a.out, e))?;
+            writeln!(file, "{}", job.to_json()).map_err(|e| GnomonError::io(&a.out, e))?;
             file.commit()?;
         }
         _ => {
