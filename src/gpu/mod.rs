@@ -4,7 +4,9 @@
 //! One [`GpuEvaluator`] holds the device, both pipelines, the bind-group layout and a pool of
 //! two buffer slots, all made once and reused. A call splits its sets into chunks that respect
 //! the adapter's limits; chunk i+1 is uploaded and submitted before chunk i is read back, so
-//! upload, compute and readback overlap. Host memory per call is bounded by two chunks.
+//! upload, compute and readback overlap, within a call and, through
+//! [`GpuEvaluator::summaries_stream`], across the plans of a sweep. Host memory is bounded by
+//! two chunks (and the plans they are of).
 
 pub mod accuracy;
 mod device;
@@ -200,8 +202,8 @@ impl GpuEvaluator {
     /// The summaries of every set of each plan `plans` yields, handed to `done` plan by plan
     /// in order, with the GPU fed across plans: the first chunk of a plan is uploaded while
     /// the last of the one before computes, so a sweep's pieces keep the device as busy as
-    /// one long call would. An error from `plans` or `done` stops the stream (what is in
-    /// flight is dropped) and is returned.
+    /// one long call would. An error from `plans` or `done` stops the stream (the chunk in
+    /// flight is waited for and discarded) and is returned.
     pub fn summaries_stream<P: std::borrow::Borrow<Plan>>(
         &self,
         plans: impl Iterator<Item = Result<P>>,
