@@ -17,9 +17,9 @@ use gnomon::{Evaluator, GnomonError, Plan, Result};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 
-/// Sets the CPU plans and evaluates at a time: the first evaluation starts after this many
-/// are read and planned (a GPU takes chunks of up to 65,536 sets, gathered from these).
-const CPU_PIECE: usize = 2048;
+// Sets the CPU plans and evaluates at a time, as a sweep does (a GPU takes chunks of up to
+// 65,536 sets, gathered from these).
+use gnomon::sweep::CPU_PIECE;
 
 /// A planned chunk and the method it was planned with.
 struct Chunk {

@@ -54,14 +54,17 @@ pub fn append_csv_rows(batch: &Batch, out: &mut Vec<u8>) {
 /// The rows of `batch` as CSV records, in pieces of at most [`PIECE_ROWS`] rows formatted in
 /// parallel; each piece is whole records, so they are written one after another as they are.
 pub fn csv_pieces(batch: &Batch) -> Vec<Vec<u8>> {
-    let rows = batch.rows();
-    if rows <= PIECE_ROWS {
-        return vec![rows_to_csv(batch, 0..rows)];
+    in_pieces(batch.rows(), |rows| rows_to_csv(batch, rows))
+}
+
+/// `format` of each run of at most [`PIECE_ROWS`] of `rows` rows, in order: in parallel when
+/// there are several (one piece: on this thread).
+fn in_pieces(rows: usize, format: impl Fn(Range<usize>) -> Vec<u8> + Sync) -> Vec<Vec<u8>> {
+    let piece = |p: usize| format(p * PIECE_ROWS..((p + 1) * PIECE_ROWS).min(rows));
+    match rows.div_ceil(PIECE_ROWS) {
+        0 | 1 => vec![format(0..rows)],
+        n => (0..n).into_par_iter().map(piece).collect(),
     }
-    (0..rows.div_ceil(PIECE_ROWS))
-        .into_par_iter()
-        .map(|p| rows_to_csv(batch, p * PIECE_ROWS..((p + 1) * PIECE_ROWS).min(rows)))
-        .collect()
 }
 
 /// The records of `rows` of `batch`. Numbers are formatted by zmij, ryu (f32) and itoa into
@@ -194,20 +197,12 @@ impl TableWriter for CsvTable {
     }
 
     fn write_summaries(&mut self, labels: &[u64], sums: &[crate::eval::Summary]) -> Result<()> {
-        let piece = |k: usize| {
-            let range = k * PIECE_ROWS..((k + 1) * PIECE_ROWS).min(sums.len());
-            let mut out = Vec::with_capacity(range.len() * 400);
-            let rows = labels[range.clone()].iter().copied().zip(&sums[range]);
-            append_summary_records(rows, &mut out);
+        self.append(in_pieces(sums.len(), |rows| {
+            let mut out = Vec::with_capacity(rows.len() * 400);
+            let records = labels[rows.clone()].iter().copied().zip(&sums[rows]);
+            append_summary_records(records, &mut out);
             out
-        };
-        let pieces = sums.len().div_ceil(PIECE_ROWS);
-        let pieces: Vec<Vec<u8>> = if pieces > 1 {
-            (0..pieces).into_par_iter().map(piece).collect()
-        } else {
-            (0..pieces).map(piece).collect()
-        };
-        self.append(pieces)
+        }))
     }
 
     fn finish(self: Box<Self>) -> Result<()> {

@@ -14,9 +14,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Sets a CPU sweep plans and evaluates at a time (a chunk goes through in pieces of this
-/// size; a GPU takes a chunk at once).
-pub(crate) const CPU_PIECE: usize = 2048;
+/// Sets the CPU plans and evaluates at a time, in a sweep (a chunk goes through in pieces of
+/// this size; a GPU takes a chunk at once) and in `gnomon eval` (a job's chunks as read).
+pub const CPU_PIECE: usize = 2048;
 
 /// Sets of a run's first piece (planned before anything is evaluated) and at most of its last
 /// (written after everything is evaluated).
@@ -210,20 +210,17 @@ pub fn run(
                     let labels = ids.iter().map(|&i| sweep.id(i));
                     crate::io::csv::append_summary_records(labels.zip(&sums), &mut bytes);
                     writer.append(&[bytes], ids.len())?;
-                    if ends_chunk && written_tx.send(writer.rows).is_err() {
-                        break;
+                } else {
+                    let mut batch = Batch::with_capacity(schema, ids.len());
+                    for (&i, s) in ids.iter().zip(&sums) {
+                        table::push_summary(&mut batch, sweep.id(i), s);
+                        if sweep.points {
+                            let p = sweep.set_spec(i)?;
+                            table::push_points(&mut batch, [&p.theta, &p.phi, &p.l]);
+                        }
                     }
-                    continue;
+                    writer.write(&batch)?;
                 }
-                let mut batch = Batch::with_capacity(schema, ids.len());
-                for (&i, s) in ids.iter().zip(&sums) {
-                    table::push_summary(&mut batch, sweep.id(i), s);
-                    if sweep.points {
-                        let p = sweep.set_spec(i)?;
-                        table::push_points(&mut batch, [&p.theta, &p.phi, &p.l]);
-                    }
-                }
-                writer.write(&batch)?;
                 if ends_chunk && written_tx.send(writer.rows).is_err() {
                     break;
                 }
