@@ -6,10 +6,24 @@
 # from a software adapter is never taken for a GPU's.
 #
 #   bash bench/gpu.sh [--sets 1000,100000] [--samples 1000]   (extra flags go to gnomon bench)
+#   GNOMON_BIN=path/to/gnomon bash bench/gpu.sh ...            (a binary built elsewhere)
+#
+# GPU machines often have no Rust toolchain and no network: build on another x86-64 machine
+# (`cargo build --release --bin gnomon`; the build targets x86-64-v3, see .cargo/config.toml),
+# copy target/release/gnomon over with this checkout, and name it in GNOMON_BIN. The binary
+# needs the Vulkan loader (libvulkan.so.1) and the device's driver there; wgpu finds the
+# driver through the loader's usual search (VK_DRIVER_FILES names an ICD file outside it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --locked --bin gnomon >&2
-out="$(./target/release/gnomon bench --json --no-single-thread "$@")"
+if [[ -n "${GNOMON_BIN:-}" ]]; then
+    bin="$GNOMON_BIN"
+    [[ -x "$bin" ]] || { echo "bench/gpu.sh: GNOMON_BIN=$bin is not an executable" >&2; exit 2; }
+else
+    cargo build --release --locked --bin gnomon >&2
+    bin=./target/release/gnomon
+fi
+"$bin" --version >&2
+out="$("$bin" bench --json --no-single-thread "$@")"
 printf '%s\n' "$out"
 printf '%s' "$out" | python3 -c '
 import json, sys
