@@ -21,17 +21,6 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 // 65,536 sets, gathered from these).
 use gnomon::sweep::{CPU_PIECE, WRITES_AHEAD};
 
-/// Planned chunks that may wait for the evaluation. The reader shares the cores with the
-/// evaluation and gets less than one; with room for one chunk, it fell behind while the chunks
-/// grew (256, 512, 1,024 sets), and the evaluation waited for it with a core idle (8 ms of a
-/// 10,000-set `gnomon eval` in a `perf record -a` timeline). With room for four, it runs ahead
-/// whenever it gets a core and is through a 10,000-set file by a quarter of the run. Five runs
-/// under perf: span 201.8 -> 197.8 ms, idle 113 -> 105 samples (medians); in wall time the
-/// change is inside the machine's noise (medians of 25 interleaved runs, 195.4 and 197.1 ms),
-/// and nothing changes at 100,000 sets. Four plans of 2,048 sets of 8 via-points are about
-/// 8 MB (a set plans to 7 segments of 120 bytes, its header and its status).
-const PLANNED_AHEAD: usize = 4;
-
 /// A planned chunk and the method it was planned with.
 struct Chunk {
     plan: Plan,
@@ -112,7 +101,12 @@ fn read(
 fn run(a: &EvalArgs, text: Vec<u8>, source: Source, announced: &AtomicBool) -> Result<Ran> {
     let read_as_planned = AtomicBool::new(false);
     let (parsed, method, text, outcome) = std::thread::scope(|scope| {
-        let (tx, planned) = sync_channel::<Chunk>(PLANNED_AHEAD);
+        // Room for one planned chunk. Room for four let the reader run further ahead (less
+        // idle in perf timelines of a 10,000-set eval), but the wall time stayed inside the
+        // machine's noise (medians of 25 interleaved runs: 195.4 against 197.1 ms), and a
+        // chunk is 2,048 sets however long they are: four chunks of 1,000-via-point sets are
+        // about 1 GB of plans.
+        let (tx, planned) = sync_channel::<Chunk>(1);
         let read = &read_as_planned;
         let reader = scope.spawn(move || plan_while_reading(text, source, tx, read));
         // Which backend runs is said once the file is read whole: a fault of the file stays
