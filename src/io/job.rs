@@ -217,7 +217,10 @@ fn coordinates<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Ve
             self,
             mut seq: A,
         ) -> std::result::Result<Vec<f64>, A::Error> {
-            let mut values = Vec::with_capacity(seq.size_hint().unwrap_or(0).max(16));
+            // A format that states the length is believed only up to 1 MiB of values (serde's
+            // own cap for a `Vec`): the length may come from the input.
+            let stated = seq.size_hint().unwrap_or(0).min((1 << 20) / 8);
+            let mut values = Vec::with_capacity(stated.max(16));
             while let Some(x) = seq.next_element()? {
                 values.push(x);
             }
@@ -807,6 +810,28 @@ mod tests {
                 _ => panic!("{text}: ours {ours:?}, derived {derived:?}"),
             }
         }
+    }
+
+    #[test]
+    fn coordinates_do_not_believe_a_stated_length_beyond_a_mebibyte() {
+        // Two values under a claim of usize::MAX: believed, the room asked for would be a
+        // capacity overflow (a panic) or an allocation failure (an abort).
+        struct Claims(std::vec::IntoIter<f64>);
+        impl Iterator for Claims {
+            type Item = f64;
+            fn next(&mut self) -> Option<f64> {
+                self.0.next()
+            }
+            fn size_hint(&self) -> (usize, Option<usize>) {
+                (usize::MAX, Some(usize::MAX))
+            }
+        }
+        let d = serde::de::value::SeqDeserializer::<_, serde::de::value::Error>::new(Claims(
+            vec![1.5, 2.5].into_iter(),
+        ));
+        let values = coordinates(d).expect("two values");
+        assert_eq!(values, [1.5, 2.5]);
+        assert!(values.capacity() <= (1 << 20) / 8);
     }
 
     #[test]
