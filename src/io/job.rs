@@ -199,10 +199,13 @@ pub struct SetSpec {
     pub times: Option<Vec<f64>>,
 }
 
-/// A via-point coordinate array, read into room for 16 values from the start. JSON says
+/// A via-point coordinate array, read into room for 8 values from the start. JSON says
 /// nothing of an array's length, so a `Vec`'s own visitor starts empty and grows (4, then 8:
 /// an allocation and a reallocation an array, three arrays a set). In a 100,000-set
-/// `gnomon eval`, the reading thread's share of the CPU time went from 7.6% to 6.9% (perf).
+/// `gnomon eval` of 8-via-point sets, the reading thread's share of the CPU time went from
+/// 7.6% to 6.9% (perf). Not more than 8: a job parsed whole keeps every set, and room for 16
+/// would add 192 bytes to each 8-via-point set (a set of 2 to 4 via-points takes 96 bytes more
+/// than before, of 5 or more none).
 fn coordinates<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Vec<f64>, D::Error> {
     struct Coordinates;
     impl<'de> serde::de::Visitor<'de> for Coordinates {
@@ -220,7 +223,7 @@ fn coordinates<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Ve
             // A format that states the length is believed only up to 1 MiB of values (serde's
             // own cap for a `Vec`): the length may come from the input.
             let stated = seq.size_hint().unwrap_or(0).min((1 << 20) / 8);
-            let mut values = Vec::with_capacity(stated.max(16));
+            let mut values = Vec::with_capacity(stated.max(8));
             while let Some(x) = seq.next_element()? {
                 values.push(x);
             }
@@ -803,8 +806,11 @@ mod tests {
             match (&ours, &derived) {
                 (Ok(a), Ok(b)) => {
                     assert_eq!(a.theta, b.theta, "{text}");
-                    // Room for 16 from the start (a `Vec`'s visitor grows from none).
-                    assert!(a.theta.capacity() >= 16, "{text}");
+                    // Room for 8 from the start (a `Vec`'s visitor grows from none).
+                    assert!(a.theta.capacity() >= a.theta.len().max(8), "{text}");
+                    if a.theta.len() <= 8 {
+                        assert_eq!(a.theta.capacity(), 8, "{text}");
+                    }
                 }
                 (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{text}"),
                 _ => panic!("{text}: ours {ours:?}, derived {derived:?}"),
