@@ -60,7 +60,7 @@ pub(super) fn eval_job(a: EvalArgs) -> Result<()> {
         ("--summary", a.summary.as_ref()),
     ])?;
     // Bytes: UTF-8 is checked by the parser inside strings, not in a pass of its own.
-    let text = std::fs::read(&a.job).map_err(|e| GnomonError::io(&a.job, e))?;
+    let text = gnomon::io::read_file(&a.job).map_err(|e| GnomonError::io(&a.job, e))?;
     let announced = AtomicBool::new(false);
     match run(&a, text, Source::Streamed, &announced)? {
         Ran::Done => Ok(()),

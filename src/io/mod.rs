@@ -15,6 +15,47 @@ use crate::error::{GnomonError, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// Files at least this large are read by two threads at once ([`read_file`]).
+const READ_IN_HALVES_FROM: u64 = 1 << 20;
+
+/// A file's bytes, as [`std::fs::read`] gives them; a large file is read by two threads at
+/// once, each half into its half of the buffer. Reading a file is mostly the page faults of the
+/// fresh buffer and the copy out of the page cache, and those go twice as fast on two cores;
+/// nothing else can run while a job is read (its first set is not parsed before).
+pub fn read_file(path: &Path) -> std::io::Result<Vec<u8>> {
+    #[cfg(unix)]
+    {
+        use std::io::{Read, Seek};
+        use std::os::unix::fs::FileExt;
+        let mut file = std::fs::File::open(path)?;
+        let len = file.metadata()?.len();
+        if let Ok(n) = usize::try_from(len) {
+            if len >= READ_IN_HALVES_FROM {
+                let mut buf = vec![0u8; n];
+                let (head, tail) = buf.split_at_mut(n / 2);
+                let at = head.len() as u64;
+                let file_ref = &file;
+                let (first, second) = std::thread::scope(|s| {
+                    let second = s.spawn(move || file_ref.read_exact_at(tail, at));
+                    let first = file_ref.read_exact_at(head, 0);
+                    let second = second
+                        .join()
+                        .unwrap_or_else(|_| Err(std::io::Error::other("a reading thread failed")));
+                    (first, second)
+                });
+                first?;
+                second?;
+                // A file that grew meanwhile: the rest, as std::fs::read would read it (one
+                // that shrank failed above: its reads came to the end early).
+                file.seek(std::io::SeekFrom::Start(len))?;
+                file.read_to_end(&mut buf)?;
+                return Ok(buf);
+            }
+        }
+    }
+    std::fs::read(path)
+}
+
 /// Temporary files and folders alive now, so that a signal handler can remove them before the
 /// process exits (their `Drop` would not run then).
 static TEMPORARIES: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
@@ -135,4 +176,28 @@ impl Write for AtomicFile {
 #[cfg(any(feature = "npy", feature = "parquet"))]
 pub(crate) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> GnomonError + '_ {
     move |e| GnomonError::io(path, e)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_file_reads_as_std_reads_it_below_and_above_the_halves_threshold() {
+        let dir = tempfile::tempdir().expect("a temporary folder");
+        let t = READ_IN_HALVES_FROM as usize;
+        for len in [0, 1, 4097, t - 1, t, t + 1, 3 * t + 7] {
+            // Bytes that differ from place to place, so that a half read into the wrong place
+            // (or twice) shows.
+            let bytes: Vec<u8> = (0..len).map(|i| (i * 31 + i / 251) as u8).collect();
+            let path = dir.path().join(format!("f{len}"));
+            std::fs::write(&path, &bytes).expect("written");
+            assert_eq!(read_file(&path).expect("read"), bytes, "{len} bytes");
+        }
+        let missing = dir.path().join("missing");
+        assert_eq!(
+            read_file(&missing).map_err(|e| e.kind()),
+            Err(std::io::ErrorKind::NotFound)
+        );
+    }
 }
