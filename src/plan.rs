@@ -226,6 +226,18 @@ impl Plan {
         }
     }
 
+    /// An empty plan for `arm` ([`Plan::with_arm`]) with room for `sets` sets of up to `via`
+    /// via-points each, so that pushing them reallocates nothing.
+    pub fn with_capacity(arm: &Arm, sets: usize, via: usize) -> Self {
+        let mut plan = Plan::with_arm(arm);
+        plan.headers.reserve(sets);
+        plan.segments.reserve(sets * via.saturating_sub(1));
+        plan.status.reserve(sets);
+        plan.via_counts.reserve(sets);
+        plan.labels.reserve(sets);
+        plan
+    }
+
     /// Plans `count` sets for `arm` on all cores: `push(plan, i)` pushes set `i` (valid or not,
     /// exactly one) onto a piece of the plan; pieces of consecutive sets are planned in
     /// parallel and joined in order, so set `i` is set `i` of the result. This is the batched
@@ -233,13 +245,8 @@ impl Plan {
     pub fn build_parallel(arm: &Arm, count: usize, push: impl Fn(&mut Plan, usize) + Sync) -> Self {
         use rayon::prelude::*;
         let piece = |sets: std::ops::Range<usize>| {
-            let mut plan = Plan::with_arm(arm);
             // Room for sets of up to 16 via-points without a reallocation.
-            plan.headers.reserve(sets.len());
-            plan.segments.reserve(sets.len() * 15);
-            plan.status.reserve(sets.len());
-            plan.via_counts.reserve(sets.len());
-            plan.labels.reserve(sets.len());
+            let mut plan = Plan::with_capacity(arm, sets.len(), 16);
             for i in sets {
                 push(&mut plan, i);
             }

@@ -273,6 +273,20 @@ impl Sweep {
         }
     }
 
+    /// The plan of `indices`: on every core when `all_cores` (what a GPU sweep needs to keep
+    /// its device fed), else on this thread. A CPU sweep's kernel keeps every core busy, so
+    /// planning there only adds the join of its pieces (their copy into place, and the zeroing
+    /// of the tables they are copied into: a quarter of planning's time in `cargo bench
+    /// --bench throughput -- '^plan'`) and tasks queued among the kernel's. A time-optimal
+    /// set's profile costs more than its evaluation: that law is planned on every core always.
+    pub(crate) fn plan_for(&self, indices: &[u64], all_cores: bool) -> Plan {
+        if all_cores || matches!(self.time, TimeSpec::TimeOptimal { .. }) {
+            self.plan(indices)
+        } else {
+            self.plan_serial(indices)
+        }
+    }
+
     pub(crate) fn plan(&self, indices: &[u64]) -> Plan {
         use rayon::prelude::*;
         // Pieces small enough to balance time-optimal sets (~0.2 ms each) over the cores.
@@ -292,12 +306,12 @@ impl Sweep {
         // The method as a job: rule names, laws and the sets' own tangent data.
         let job = |sets: Vec<SetSpec>| self.method_job(sets);
         match &self.source {
-            Source::Generated { .. } => {
+            Source::Generated { via_points, .. } => {
                 let g = self.generator().expect("a generated source");
                 let j = job(vec![SetSpec::default()]);
                 // Generated sets carry no tangent data: one set of rules serves them all.
                 let rules = j.rules(0);
-                let mut plan = Plan::with_arm(&self.arm);
+                let mut plan = Plan::with_capacity(&self.arm, indices.len(), *via_points);
                 for &i in indices {
                     let label = self.id(i) as usize;
                     match (g.set(i), &rules) {
@@ -387,6 +401,48 @@ mod tests {
             vec![3, 9],
             vec![set([0.0, 1.5], [0.1, 0.2], [1.0, 1.25]), second],
         )
+    }
+
+    #[test]
+    fn a_piece_planned_on_this_thread_is_the_piece_planned_on_every_core() {
+        let generated = Sweep {
+            source: Source::Generated {
+                count: 3000,
+                seed: 3,
+                via_points: 8,
+                theta_step: (0.35, 1.2),
+                phi: (0.17, 1.0),
+                l: (0.65, 1.3),
+                closed: false,
+            },
+            arm: Arm::default(),
+            tangents: TangentsSpec::default(),
+            radial: RadialName::default(),
+            time: TimeSpec::default(),
+            samples: 100,
+            shard: (0, 1),
+            backend: "cpu".into(),
+            points: false,
+        };
+        let (ids, sets) = two_sets();
+        let from_file = Sweep {
+            source: Source::Sets { ids, sets },
+            ..generated.clone()
+        };
+        // 3,000 sets are three pieces of 1,024 on every core, joined.
+        for (sweep, indices) in [(&generated, (0..3000).collect()), (&from_file, vec![0, 1])] {
+            let (all, one) = (
+                sweep.plan_for(&indices, true),
+                sweep.plan_for(&indices, false),
+            );
+            assert_eq!(all.len(), indices.len());
+            assert_eq!((&all.headers, &all.segments), (&one.headers, &one.segments));
+            for i in 0..all.len() {
+                assert_eq!(all.label(i), one.label(i));
+                let status = |p: &Plan| p.status(i).map(ToString::to_string);
+                assert_eq!(status(&all), status(&one));
+            }
+        }
     }
 
     #[test]

@@ -166,6 +166,7 @@ pub fn run(
     }
     let (stopped, writer) = std::thread::scope(|scope| -> Result<(bool, Rows<'_>)> {
         let (tx, planned) = std::sync::mpsc::sync_channel::<Piece<Plan>>(1);
+        let on_gpu = evaluator.is_gpu();
         scope.spawn(move || {
             let mut pending = sweep.indices().skip(done as usize).peekable();
             let mut first_piece = true;
@@ -193,7 +194,7 @@ pub fn run(
                 }
                 let mut parts = parts.into_iter().peekable();
                 while let Some(part) = parts.next() {
-                    let plan = sweep.plan(part);
+                    let plan = sweep.plan_for(part, on_gpu);
                     let last = parts.peek().is_none();
                     if tx.send((part.to_vec(), plan, last)).is_err() {
                         return;
