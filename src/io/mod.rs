@@ -31,7 +31,11 @@ pub fn read_file(path: &Path) -> std::io::Result<Vec<u8>> {
         let len = file.metadata()?.len();
         if let Ok(n) = usize::try_from(len) {
             if len >= READ_IN_HALVES_FROM {
-                let mut buf = vec![0u8; n];
+                // Zeroed by the allocator (fresh pages, faulted in by the reads, in parallel);
+                // too large for memory, an error as std::fs::read gives, not an abort.
+                let mut buf = bytemuck::allocation::try_zeroed_slice_box::<u8>(n)
+                    .map_err(|()| std::io::Error::from(std::io::ErrorKind::OutOfMemory))?
+                    .into_vec();
                 let (head, tail) = buf.split_at_mut(n / 2);
                 let at = head.len() as u64;
                 let file_ref = &file;
