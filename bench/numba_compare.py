@@ -19,7 +19,8 @@ Then gnomon's commands end to end against its kernel (`--e2e-sets`, default 10,0
 `gnomon eval --job J --summary S.csv --backend cpu` (J written by `gnomon sets --sets N`, the
 same sets), the median of three runs each (each into a new file: the last run's output is
 removed before the clock starts), as samples/s and as a share of the kernel's rate
-(`cpu summary, all threads` of `gnomon bench` at N sets, which leaves out planning).
+(`cpu summary, all threads` of `gnomon bench` at N sets, which leaves out planning; measured
+before and after the commands, the faster of the two taken).
 """
 
 import argparse
@@ -126,14 +127,11 @@ def end_to_end(binary, sizes):
     print(f"{'':44s} {'samples/s':>10s} {'of kernel':>9s}   runs (s)")
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
-            rows = json.loads(subprocess.run(
-                [binary, "bench", "--cpu-only", "--json", "--no-single-thread", "--sets", str(n)],
-                check=True, capture_output=True, text=True).stdout)
-            kernel = next(r["samples_per_s"] for r in rows if r["path"] == "cpu summary, all threads")
             job = os.path.join(tmp, f"job{n}.json")
             subprocess.run([binary, "sets", "--sets", str(n), "--out", job], check=True, capture_output=True)
-            print(f"{n:>7d} sets: kernel (cpu summary, all threads) {kernel / 1e6:8.2f} M")
+            before = kernel_rate(binary, n)
             sweep_out, eval_out = os.path.join(tmp, "w.csv"), os.path.join(tmp, "s.csv")
+            measured = []
             for label, cmd, outputs in [
                 ("sweep --backend cpu, CSV",
                  [binary, "sweep", "--sets", str(n), "--seed", "1", "--out", sweep_out,
@@ -141,10 +139,26 @@ def end_to_end(binary, sizes):
                 ("eval --summary, CSV",
                  [binary, "eval", "--job", job, "--summary", eval_out, "--backend", "cpu"], (eval_out,)),
             ]:
-                median, times = wall(cmd, outputs)
+                measured.append((label, *wall(cmd, outputs)))
+            # The kernel measured before and after the commands; the faster of the two is the
+            # reference, so that a hiccup of the machine during one kernel measurement cannot
+            # flatter the ratios.
+            after = kernel_rate(binary, n)
+            kernel = max(before, after)
+            print(f"{n:>7d} sets: kernel (cpu summary, all threads) {kernel / 1e6:8.2f} M"
+                  f"   (before {before / 1e6:.2f} M, after {after / 1e6:.2f} M)")
+            for label, median, times in measured:
                 rate = n * 1000 / median
                 runs = ", ".join(f"{t:.3f}" for t in times)
                 print(f"{'':9s}{label:35s} {rate / 1e6:8.2f} M {100 * rate / kernel:8.1f}%   {runs}")
+
+
+def kernel_rate(binary, n):
+    """`gnomon bench`'s `cpu summary, all threads` at `n` sets, in samples/s."""
+    rows = json.loads(subprocess.run(
+        [binary, "bench", "--cpu-only", "--json", "--no-single-thread", "--sets", str(n)],
+        check=True, capture_output=True, text=True).stdout)
+    return next(r["samples_per_s"] for r in rows if r["path"] == "cpu summary, all threads")
 
 
 if __name__ == "__main__":
