@@ -57,6 +57,7 @@
 
 pub mod arm;
 pub mod contract;
+pub mod cpu;
 pub mod error;
 pub mod eval;
 pub mod evaluator;

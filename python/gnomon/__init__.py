@@ -29,12 +29,47 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from . import _gnomon
-from ._gnomon import GpuError, InputError
+
+def _refuse_an_unsupported_cpu() -> None:
+    """Raise ImportError on a CPU that lacks an extension the compiled module uses.
+
+    A build for x86-64-v3 (AVX2, FMA) on an older CPU would kill the interpreter with an
+    illegal instruction as the module initialises. The module's `gnomon_cpu_missing` is C
+    compiled for the x86-64 baseline, and loading the library (unlike importing it) runs none
+    of its Rust code, so it is asked first, through ctypes.
+    """
+    import ctypes
+    import importlib.util
+
+    spec = importlib.util.find_spec(f"{__name__}._gnomon")
+    if spec is None or spec.origin is None:
+        return  # the import below says what is wrong
+    try:
+        ask = ctypes.CDLL(spec.origin).gnomon_cpu_missing
+    except (OSError, AttributeError):
+        return  # not a library ctypes can open here: the import below decides
+    ask.restype = ctypes.c_char_p
+    lacking = ask()
+    if lacking:
+        raise ImportError(
+            "this build of gnomon uses the CPU extensions "
+            + ", ".join(lacking.decode().split())
+            + ", which this CPU lacks; rebuild it for this CPU (without -C target-cpu=x86-64-v3:"
+            " delete .cargo/config.toml in the source tree)"
+        )
+
+
+_refuse_an_unsupported_cpu()
+
+from . import _gnomon  # noqa: E402  (after the CPU check, on purpose)
+from ._gnomon import GpuError, InputError  # noqa: E402
 
 __all__ = ["run", "Output", "Plan", "Evaluator", "sweep", "sweep_done", "merge", "SweepResult", "InputError",
-           "GpuError", "STATUS_NAMES"]
+           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS"]
 __version__ = _gnomon.__version__
+
+#: The CPU extensions beyond the x86-64 baseline this build uses (checked at import).
+CPU_EXTENSIONS = tuple(_gnomon.CPU_EXTENSIONS)
 
 #: Every status a summary row can have, in the order of their numeric codes in .npz/.npy files.
 STATUS_NAMES = tuple(_gnomon.status_names())

@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __version__: str
 STATUS_NAMES: Tuple[str, ...]
+CPU_EXTENSIONS: Tuple[str, ...]
 
 ArrayLike = npt.ArrayLike
 Columns = Dict[str, np.ndarray]

@@ -676,6 +676,16 @@ fn status_names() -> Vec<&'static str> {
     std::iter::once("ok").chain(RsInputError::KINDS).collect()
 }
 
+/// For `gnomon/__init__.py`, which calls it through ctypes before this module is
+/// initialised: the CPU extensions this build uses that the CPU lacks (`" avx avx2 fma"`), or
+/// null. A build for x86-64-v3 on an older CPU would die of an illegal instruction in the
+/// module's initialisation; only C runs to answer (`gnomon::cpu`), so Python can raise
+/// ImportError instead.
+#[no_mangle]
+pub extern "C" fn gnomon_cpu_missing() -> *const std::ffi::c_char {
+    gnomon::cpu::missing_raw()
+}
+
 #[pymodule]
 fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -688,5 +698,10 @@ fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    let extensions: Vec<&str> = gnomon::cpu::EXTENSIONS
+        .split(',')
+        .filter(|e| !e.is_empty())
+        .collect();
+    m.add("CPU_EXTENSIONS", extensions)?;
     Ok(())
 }

@@ -389,3 +389,38 @@ def test_an_infeasible_set_keeps_its_place():
     assert s["status"].tolist() == ["ok", "infeasible"]
     assert "no timing keeps the limits" in s["message"][1]
     assert math.isnan(s["duration"][1])
+
+
+# What each qemu CPU model lacks, from Intel's documentation of those CPUs (not from the check):
+# Westmere (2010) has SSE4.2 and POPCNT but no AVX; Haswell (2013) has all of x86-64-v3.
+WESTMERE_LACKS = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "lzcnt", "movbe", "xsave"}
+
+
+def under_qemu(model, code):
+    """`python -c code` under qemu's user-mode emulator on CPU `model`; a skip without qemu,
+    except under CI (.ci/run installs qemu-user), where it is a failure."""
+    try:
+        return subprocess.run(["qemu-x86_64", "-cpu", model, sys.executable, "-c", code],
+                              capture_output=True, text=True, timeout=300)
+    except FileNotFoundError:
+        if os.environ.get("CI"):
+            raise
+        pytest.skip("qemu-x86_64 is not installed")
+
+
+@pytest.mark.skipif(os.uname().machine != "x86_64", reason="x86-64 CPU models")
+def test_a_cpu_without_the_builds_extensions_gets_an_import_error_naming_them():
+    expected = [e for e in gnomon.CPU_EXTENSIONS if e in WESTMERE_LACKS]
+    old = under_qemu("Westmere", "import gnomon; print('imported')")
+    if not expected:  # a build for the baseline runs there
+        assert old.returncode == 0, old.stderr
+        return
+    assert old.returncode == 1, (old.returncode, old.stderr)  # not -4, SIGILL
+    last = old.stderr.strip().splitlines()[-1]
+    assert last.startswith("ImportError: this build of gnomon uses the CPU extensions "), last
+    named = last.split("extensions ", 1)[1].split(", which this CPU lacks")[0].split(", ")
+    assert named == expected, last
+    assert "imported" not in old.stdout
+    new = under_qemu("Haswell-noTSX", "import gnomon; print(gnomon.__version__)")
+    assert new.returncode == 0, new.stderr
+    assert new.stdout.strip() == gnomon.__version__

@@ -218,6 +218,12 @@ fn merge(a: MergeArgs) -> Result<()> {
 fn info() -> Result<()> {
     println!("gnomon {}", env!("CARGO_PKG_VERSION"));
     println!("CPU threads: {}", rayon::current_num_threads());
+    if !gnomon::cpu::EXTENSIONS.is_empty() {
+        println!(
+            "CPU extensions this build uses (checked at start): {}",
+            gnomon::cpu::EXTENSIONS.replace(',', ", ")
+        );
+    }
     match gnomon::gpu::GpuEvaluator::new(Default::default()) {
         Ok(g) => {
             let a = g.adapter();
