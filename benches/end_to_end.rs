@@ -111,5 +111,49 @@ fn end_to_end(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, end_to_end);
+/// What the stages around the kernel cost a set, each on one thread, in sets/s: the budget
+/// that 90% leaves them is a tenth of the kernel's CPU time a set (2 cores x 150 ms / 10,000
+/// sets = 30 us here, so 3.3 us), and `eval` spends its parse, its planning and its row
+/// formatting of every set, the sweep its generation, planning and formatting.
+fn stages(c: &mut Criterion) {
+    const SETS: usize = 10_000;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("job.json");
+    gnomon(&[
+        "sets",
+        "--sets",
+        &SETS.to_string(),
+        "--out",
+        path.to_str().unwrap(),
+    ]);
+    let text = std::fs::read(&path).unwrap();
+    let job = gnomon::io::Job::parse_slice(&text).unwrap();
+    let arm = Arm::default();
+    let sums = eval::summaries(&job.plan(), &arm, SAMPLES).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut g = c.benchmark_group(format!("stages/{SETS}-sets/1-thread"));
+    g.throughput(Throughput::Elements(SETS as u64));
+    g.sample_size(20);
+    g.bench_function("parse-job", |b| {
+        b.iter(|| gnomon::io::Job::parse_slice(&text).unwrap());
+    });
+    g.bench_function("plan-job", |b| b.iter(|| one.install(|| job.plan())));
+    g.bench_function("generate-and-plan", |b| {
+        b.iter(|| one.install(|| plan(SETS)));
+    });
+    g.bench_function("format-summary-rows", |b| {
+        b.iter(|| {
+            let mut out = Vec::with_capacity(SETS * 400);
+            let rows = (0..SETS as u64).zip(&sums);
+            gnomon::io::csv::append_summary_records(rows, &mut out);
+            out
+        });
+    });
+    g.finish();
+}
+
+criterion_group!(benches, end_to_end, stages);
 criterion_main!(benches);
