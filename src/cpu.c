@@ -4,12 +4,15 @@
  * for, so it runs on any x86-64 CPU; it generates gnomon_cpu_checks.h, one
  * X("rust-name", "gcc-name") line for each extension the Rust build uses. GCC's and clang's
  * __builtin_cpu_supports asks CPUID, and XCR0 for the AVX and AVX-512 register state. */
+#include <pthread.h>
 #include <stddef.h>
 #include <string.h>
 #include <unistd.h>
 
-/* Every name of an extension, with a space before each: far less than this. */
+/* Every name of an extension, with a space before each: far less than this. Filled once
+ * (pthread_once), so that callers on several threads read a finished answer. */
 static char missing[512];
+static pthread_once_t filled = PTHREAD_ONCE_INIT;
 
 static void add(const char *name) {
     size_t used = strlen(missing), more = strlen(name);
@@ -20,8 +23,7 @@ static void add(const char *name) {
     memcpy(missing + used + 1, name, more + 1);
 }
 
-/* The extensions the Rust build uses that this CPU lacks, each after a space; NULL if none. */
-const char *gnomon_cpu_missing_c(void) {
+static void fill(void) {
     __builtin_cpu_init();
     missing[0] = '\0';
 #define X(rust, gcc)                      \
@@ -30,6 +32,11 @@ const char *gnomon_cpu_missing_c(void) {
     }
 #include "gnomon_cpu_checks.h"
 #undef X
+}
+
+/* The extensions the Rust build uses that this CPU lacks, each after a space; NULL if none. */
+const char *gnomon_cpu_missing_c(void) {
+    pthread_once(&filled, fill);
     return missing[0] ? missing : NULL;
 }
 

@@ -34,9 +34,10 @@ def _refuse_an_unsupported_cpu() -> None:
     """Raise ImportError on a CPU that lacks an extension the compiled module uses.
 
     A build for x86-64-v3 (AVX2, FMA) on an older CPU would kill the interpreter with an
-    illegal instruction as the module initialises. The module's `gnomon_cpu_missing` is C
-    compiled for the x86-64 baseline, and loading the library (unlike importing it) runs none
-    of its Rust code, so it is asked first, through ctypes.
+    illegal instruction as soon as code compiled for those extensions runs (at import, or at
+    the first call). The module's `gnomon_cpu_missing` answers with C compiled for the x86-64
+    baseline, and loading the library through ctypes (unlike importing it) runs none of the
+    code compiled for the extensions, so it is asked first.
     """
     import ctypes
     import importlib.util

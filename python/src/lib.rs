@@ -678,9 +678,9 @@ fn status_names() -> Vec<&'static str> {
 
 /// For `gnomon/__init__.py`, which calls it through ctypes before this module is
 /// initialised: the CPU extensions this build uses that the CPU lacks (`" avx avx2 fma"`), or
-/// null. A build for x86-64-v3 on an older CPU would die of an illegal instruction in the
-/// module's initialisation; only C runs to answer (`gnomon::cpu`), so Python can raise
-/// ImportError instead.
+/// null. A build for x86-64-v3 on an older CPU would die of an illegal instruction as soon as
+/// code compiled for those extensions runs; only C runs to answer (`gnomon::cpu`), so Python
+/// can raise ImportError instead.
 #[no_mangle]
 pub extern "C" fn gnomon_cpu_missing() -> *const std::ffi::c_char {
     gnomon::cpu::missing_raw()
