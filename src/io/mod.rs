@@ -25,39 +25,52 @@ const READ_IN_HALVES_FROM: u64 = 1 << 20;
 pub fn read_file(path: &Path) -> std::io::Result<Vec<u8>> {
     #[cfg(unix)]
     {
-        use std::io::{Read, Seek};
-        use std::os::unix::fs::FileExt;
+        use std::io::Read;
         let mut file = std::fs::File::open(path)?;
         let len = file.metadata()?.len();
-        if let Ok(n) = usize::try_from(len) {
-            if len >= READ_IN_HALVES_FROM {
-                // Zeroed by the allocator (fresh pages, faulted in by the reads, in parallel);
-                // too large for memory, an error as std::fs::read gives, not an abort.
-                let mut buf = bytemuck::allocation::try_zeroed_slice_box::<u8>(n)
-                    .map_err(|()| std::io::Error::from(std::io::ErrorKind::OutOfMemory))?
-                    .into_vec();
-                let (head, tail) = buf.split_at_mut(n / 2);
-                let at = head.len() as u64;
-                let file_ref = &file;
-                let (first, second) = std::thread::scope(|s| {
-                    let second = s.spawn(move || file_ref.read_exact_at(tail, at));
-                    let first = file_ref.read_exact_at(head, 0);
-                    let second = second
-                        .join()
-                        .unwrap_or_else(|_| Err(std::io::Error::other("a reading thread failed")));
-                    (first, second)
-                });
-                first?;
-                second?;
-                // A file that grew meanwhile: the rest, as std::fs::read would read it (one
-                // that shrank failed above: its reads came to the end early).
-                file.seek(std::io::SeekFrom::Start(len))?;
+        match usize::try_from(len) {
+            Ok(n) if len >= READ_IN_HALVES_FROM => read_in_halves(&mut file, n),
+            // As std::fs::read: File's read_to_end reserves the file's size first.
+            _ => {
+                let mut buf = Vec::new();
                 file.read_to_end(&mut buf)?;
-                return Ok(buf);
+                Ok(buf)
             }
         }
     }
+    #[cfg(not(unix))]
     std::fs::read(path)
+}
+
+/// The `len` bytes of `file`, its halves read at once on two threads, and then whatever the
+/// file grew by meanwhile.
+#[cfg(unix)]
+fn read_in_halves(file: &mut std::fs::File, len: usize) -> std::io::Result<Vec<u8>> {
+    use std::io::{Read, Seek};
+    use std::os::unix::fs::FileExt;
+    // Zeroed by the allocator (fresh pages, faulted in by the reads, in parallel); too large
+    // for memory, an error as std::fs::read gives, not an abort.
+    let mut buf = bytemuck::allocation::try_zeroed_slice_box::<u8>(len)
+        .map_err(|()| std::io::Error::from(std::io::ErrorKind::OutOfMemory))?
+        .into_vec();
+    let (head, tail) = buf.split_at_mut(len / 2);
+    let at = head.len() as u64;
+    let shared = &*file;
+    let (first, second) = std::thread::scope(|s| {
+        let second = s.spawn(move || shared.read_exact_at(tail, at));
+        let first = shared.read_exact_at(head, 0);
+        let second = second
+            .join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("a reading thread failed")));
+        (first, second)
+    });
+    first?;
+    second?;
+    // A file that grew meanwhile: the rest, as std::fs::read would read it (one that shrank
+    // failed above: its reads came to the end early).
+    file.seek(std::io::SeekFrom::Start(len as u64))?;
+    file.read_to_end(&mut buf)?;
+    Ok(buf)
 }
 
 /// Temporary files and folders alive now, so that a signal handler can remove them before the
