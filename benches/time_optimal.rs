@@ -1,7 +1,8 @@
 //! Time-optimal planning (TOPP-RA, docs/model.md §12) in sets/s ("elements"): generated sets of
 //! 8 via-points (pchip, radial law phi) under [`limits`] (every set feasible), on one thread and on all,
 //! against the grid size (250, 1000, 4000) and the batch size (250, 1000, 4000 sets), so the
-//! cost can be seen to be linear in both.
+//! cost can be seen to be linear in both; and the grid-only profile (`certify: false`) beside
+//! the default certified one, for what keeping the limits between grid points costs.
 //!
 //! `cargo bench --bench time_optimal`; the side-by-side comparison with the `toppra` package
 //! is `bench/toppra_compare.py`.
@@ -28,8 +29,14 @@ fn sets(count: usize, arm: &Arm) -> Vec<ViaPoints> {
 }
 
 fn plan(arm: &Arm, via: &[ViaPoints], grid: usize) -> Plan {
+    plan_with(arm, via, grid, true)
+}
+
+/// `certify` false: the classic grid-only TOPP-RA, for what certification costs.
+fn plan_with(arm: &Arm, via: &[ViaPoints], grid: usize, certify: bool) -> Plan {
     let law = TimeLaw::TimeOptimal(TimeOptimal {
         grid,
+        certify,
         ..TimeOptimal::default()
     });
     Plan::build_parallel(arm, via.len(), |p, i| {
@@ -61,6 +68,9 @@ fn time_optimal(c: &mut Criterion) {
             },
         );
     }
+    g.bench_function("grid-only/all-threads/1000", |b| {
+        b.iter(|| plan_with(&arm, &via, 1000, false));
+    });
     g.bench_function("grid/1-thread/1000", |b| {
         b.iter(|| one.install(|| plan(&arm, &via, 1000)));
     });

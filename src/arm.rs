@@ -207,6 +207,21 @@ impl From<ArmSpec> for Arm {
 pub type Forces = [f64; 3];
 
 impl Arm {
+    /// What differs between two arms, in words (for [`crate::error::InputError::ArmMismatch`]).
+    pub fn differs_in(&self, other: &Arm) -> &'static str {
+        let lengths = (self.l1, self.l2, self.l3) != (other.l1, other.l2, other.l3);
+        let masses = (self.gravity, self.payload) != (other.gravity, other.payload)
+            || self.column != other.column
+            || self.guide != other.guide
+            || self.slider != other.slider;
+        match (lengths, masses, self.limits != other.limits) {
+            (true, _, _) => "the lengths",
+            (false, true, _) => "the masses",
+            (false, false, true) => "the limits",
+            (false, false, false) => "no values",
+        }
+    }
+
     /// Reach of the prismatic joint, `[l3, l2 + l3]` (docs/model.md §1).
     pub fn reach(&self) -> (f64, f64) {
         (self.l3, self.l2 + self.l3)

@@ -63,7 +63,7 @@ fn phi_why(value: f64, unit: AngleUnit) -> &'static str {
     };
     if (0.0..std::f64::consts::FRAC_PI_2).contains(&rad) {
         "within one f32 step of 90 deg, where the GPU cannot evaluate it (the largest phi accepted \
-         is 1.5707962513 rad, the largest f32 below pi/2)"
+         is 1.570796251296997 rad = 89.999995674289 deg, the largest f32 below pi/2)"
     } else {
         "the point has no gnomonic image"
     }
@@ -227,15 +227,18 @@ pub enum InputError {
     },
     /// A set's duration is outside the range both backends evaluate.
     #[error(
-        "set {set}: the duration {} s is outside [{}, {}] s (the f32 range of the GPU's rates and jerks; \
-         check omega or the duration)",
-        num(*duration), crate::time::MIN_DURATION, crate::time::MAX_DURATION
+        "set {set}: the duration {} s is outside [{}, {}] s (the f32 range of the GPU's rates and jerks); \
+         under the {law} law {}",
+        num(*duration), crate::time::MIN_DURATION, crate::time::MAX_DURATION,
+        duration_hint(law)
     )]
     DurationOutOfRange {
         /// The set's index in the batch.
         set: usize,
         /// The duration (s).
         duration: f64,
+        /// The time law that gave it ([`crate::TimeLaw::name`]).
+        law: &'static str,
     },
     /// A given tangent is NaN or infinite.
     #[error("set {set}, via-point {index}: the {interpolant} tangent {} is not finite", num(*value))]
@@ -318,7 +321,18 @@ pub enum InputError {
         /// The value given.
         value: f64,
     },
-    /// An actuator limit is zero, negative, not finite, or its list has the wrong length.
+    /// An actuator limit's list does not have 3 entries.
+    #[error(
+        "arm: limits.{name} has {len} entries: a list of 3 is needed, one per joint (theta, \
+         phi, l), null for unbounded"
+    )]
+    BadLimitList {
+        /// Which list: `velocity`, `acceleration` or `force`.
+        name: &'static str,
+        /// The entries given.
+        len: usize,
+    },
+    /// An actuator limit is zero, negative or not finite.
     #[error("arm: limits.{name}[{joint}] = {} is invalid ({why})", num(*value))]
     BadLimit {
         /// Which list: `velocity`, `acceleration` or `force`.
@@ -331,7 +345,10 @@ pub enum InputError {
         why: &'static str,
     },
     /// A via-times set lacks its times, or they are not `0 = t_0 < t_1 < ...`, one per via-point.
-    #[error("set {set}, via-point {index}: times: {why} (value {})", num(*value))]
+    #[error(
+        "set {set}, via-point {index}: times: {why}{}",
+        if value.is_nan() { String::new() } else { format!(" (value {})", num(*value)) }
+    )]
     BadTimes {
         /// The set's index in the batch.
         set: usize,
@@ -347,6 +364,17 @@ pub enum InputError {
     BadTimeOptimal {
         /// What is wrong.
         why: String,
+    },
+    /// The plan was made for one arm and the evaluator for another: a plan owns its arm (its
+    /// limits and masses planned the time-optimal law), so the evaluator refuses to give it
+    /// the forces of another.
+    #[error(
+        "the plan is for one arm and the evaluator for another ({what} differ): build the \
+         evaluator without an arm (it takes the plan's), or with the plan's"
+    )]
+    ArmMismatch {
+        /// Which of the arm's values differ.
+        what: &'static str,
     },
     /// No timing of the path keeps the arm's limits (docs/model.md §12).
     #[error(
@@ -367,10 +395,11 @@ pub enum InputError {
         /// The value given.
         value: usize,
     },
-    /// A command-line option has a bad value.
-    #[error("--{option}: {message}")]
+    /// A command-line option (or a Python argument) has a bad value.
+    #[error("{}{message}", option_label(option))]
     BadOption {
-        /// The option, without its dashes.
+        /// The option, without its dashes (a name with a space, or empty, is not a flag and is
+        /// shown as it is: `merge parts`; empty: the message alone).
         option: &'static str,
         /// What is wrong, in words.
         message: String,
@@ -613,6 +642,26 @@ macro_rules! with_set {
     }};
 }
 
+/// How a [`InputError::BadOption`] names its option: `--flag: `, or a name that is not a flag
+/// as it is, or nothing.
+fn option_label(option: &str) -> String {
+    match option {
+        "" => String::new(),
+        o if o.contains(' ') => format!("{o}: "),
+        o => format!("--{o}: "),
+    }
+}
+
+/// What sets a duration under each law: the input to look at.
+fn duration_hint(law: &str) -> &'static str {
+    match law {
+        "constant-rate" => "it is the theta span over omega: check omega",
+        "rest-to-rest" => "it is the given duration",
+        "via-times" => "it is the last via-point time: check the times",
+        _ => "it is the fastest the limits allow: check the velocity and acceleration limits",
+    }
+}
+
 impl InputError {
     /// Every status name an invalid set can have, in the order of their stable numeric codes
     /// (`.npz`/`.npy` status columns: 0 is `ok`, then these from 1). Names are appended, never
@@ -678,9 +727,10 @@ impl InputError {
             Job { .. } | JobFile { .. } => "bad-input-file",
             BufferSize { .. } => "buffer-size",
             NoSuchSet { .. } => "no-such-set",
-            BadLimit { .. } => "bad-limit",
+            BadLimit { .. } | BadLimitList { .. } => "bad-limit",
             BadTimes { .. } => "bad-times",
             BadTimeOptimal { .. } => "bad-time-law",
+            ArmMismatch { .. } => "arm-mismatch",
             Infeasible { .. } => "infeasible",
         }
     }

@@ -143,9 +143,26 @@ impl Evaluator {
         }
     }
 
-    /// The arm the forces are computed for.
+    /// The arm the forces are computed for, for a plan that carries none (a plan made with
+    /// [`Plan::with_arm`] is evaluated with its own: [`Evaluator::arm_for`]).
     pub fn arm(&self) -> &Arm {
         &self.arm
+    }
+
+    /// The arm `plan` is evaluated with: the plan's own (a plan owns its arm: its limits and
+    /// masses planned the time-optimal law), when the evaluator was built with the same arm
+    /// or with the default one; the evaluator's for a plan without one. An evaluator built
+    /// for another arm than the plan's refuses it ([`InputError::ArmMismatch`]) rather than
+    /// give the forces of the wrong arm.
+    pub fn arm_for<'a>(&'a self, plan: &'a Plan) -> Result<&'a Arm> {
+        match plan.arm() {
+            None => Ok(&self.arm),
+            Some(own) if own == &self.arm || self.arm == Arm::default() => Ok(own),
+            Some(own) => Err(InputError::ArmMismatch {
+                what: self.arm.differs_in(own),
+            }
+            .into()),
+        }
     }
 
     /// The summaries of the chosen sets of `plan`, in the order of `sets`.
@@ -155,9 +172,10 @@ impl Evaluator {
         sets: &[usize],
         samples: usize,
     ) -> Result<Vec<Summary>> {
+        let arm = self.arm_for(plan)?;
         match &self.backend {
             #[cfg(feature = "gpu")]
-            Backend::Gpu(g) => g.summaries_of(plan, sets, &self.arm, samples),
+            Backend::Gpu(g) => g.summaries_of(plan, sets, arm, samples),
             Backend::Cpu => {
                 if samples < 2 {
                     return Err(InputError::TooFewSamples { value: samples }.into());
@@ -165,7 +183,7 @@ impl Evaluator {
                 plan.check_sets(sets)?;
                 Ok(sets
                     .par_iter()
-                    .map(|&s| eval::summary(plan, s, &self.arm, samples))
+                    .map(|&s| eval::summary(plan, s, arm, samples))
                     .collect())
             }
         }
@@ -173,10 +191,11 @@ impl Evaluator {
 
     /// One summary per set of `plan` (invalid sets carry their status).
     pub fn summaries(&self, plan: &Plan, samples: usize) -> Result<Vec<Summary>> {
+        let arm = self.arm_for(plan)?;
         match &self.backend {
             #[cfg(feature = "gpu")]
-            Backend::Gpu(g) => g.summaries(plan, &self.arm, samples),
-            Backend::Cpu => eval::summaries(plan, &self.arm, samples),
+            Backend::Gpu(g) => g.summaries(plan, arm, samples),
+            Backend::Cpu => eval::summaries(plan, arm, samples),
         }
     }
 
@@ -194,11 +213,25 @@ impl Evaluator {
     ) -> Result<()> {
         match &self.backend {
             #[cfg(feature = "gpu")]
-            Backend::Gpu(g) => g.summaries_stream(plans, &self.arm, samples, done),
+            Backend::Gpu(g) => {
+                // The stream keeps one arm for all its plans: the evaluator's, which each
+                // plan's must be.
+                let plans = plans.map(|p| {
+                    p.and_then(|p| match self.arm_for(p.borrow())? {
+                        arm if arm == &self.arm => Ok(p),
+                        arm => Err(InputError::ArmMismatch {
+                            what: self.arm.differs_in(arm),
+                        }
+                        .into()),
+                    })
+                });
+                g.summaries_stream(plans, &self.arm, samples, done)
+            }
             Backend::Cpu => {
                 for plan in plans {
                     let plan = plan?;
-                    let sums = eval::summaries(plan.borrow(), &self.arm, samples)?;
+                    let sums =
+                        eval::summaries(plan.borrow(), self.arm_for(plan.borrow())?, samples)?;
                     done(plan, sums)?;
                 }
                 Ok(())
@@ -215,9 +248,10 @@ impl Evaluator {
         out: &mut [Sample],
     ) -> Result<eval::SetOutcomes> {
         plan.check_sets(sets)?;
+        let arm = self.arm_for(plan)?;
         #[cfg(feature = "gpu")]
         if let Backend::Gpu(g) = &self.backend {
-            return g.samples_into(plan, sets, &self.arm, samples, out);
+            return g.samples_into(plan, sets, self.arm_for(plan)?, samples, out);
         }
         if samples < 2 {
             return Err(GnomonError::Input(InputError::TooFewSamples {
@@ -233,7 +267,7 @@ impl Evaluator {
         Ok(out
             .par_chunks_mut(samples)
             .zip(sets.par_iter())
-            .map(|(rows, &set)| eval::samples_into(plan, set, &self.arm, rows))
+            .map(|(rows, &set)| eval::samples_into(plan, set, arm, rows))
             .collect::<Vec<_>>()
             .into())
     }
@@ -250,9 +284,10 @@ impl Evaluator {
         mut f: impl FnMut(usize, usize, &[Sample], Result<()>),
     ) -> Result<()> {
         plan.check_sets(sets)?;
+        let arm = self.arm_for(plan)?;
         #[cfg(feature = "gpu")]
         if let Backend::Gpu(g) = &self.backend {
-            return g.samples_for_each(plan, sets, &self.arm, samples, f);
+            return g.samples_for_each(plan, sets, self.arm_for(plan)?, samples, f);
         }
         if samples < 2 {
             return Err(GnomonError::Input(InputError::TooFewSamples {
@@ -293,7 +328,7 @@ impl Evaluator {
                     .enumerate()
                     .try_for_each(|(i, piece)| {
                         let k0 = first + i * PIECE;
-                        eval::samples_window_into(plan, set, &self.arm, samples, k0, piece)
+                        eval::samples_window_into(plan, set, arm, samples, k0, piece)
                     });
                 if result.is_err() {
                     rows.fill(Sample::default());

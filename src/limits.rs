@@ -29,6 +29,15 @@ pub struct Limits {
     pub force: [Option<f64>; 3],
 }
 
+/// The relative tolerance of the limit verdict, the same on every backend: a set is
+/// `within_limits` when its `limit_ratio <= 1 + LIMIT_RTOL`, and `binding` names the first
+/// limit (in [`LIMIT_NAMES`] order) whose ratio is within `LIMIT_RTOL` of the worst. It is the
+/// resolution of a peak that an f32 GPU evaluation gives on a well-conditioned set (its
+/// figures to about 1e-6 of their magnitude, docs/model.md §10), so that the CPU and the GPU
+/// give one verdict on a profile that meets a limit exactly (the time-optimal law meets one
+/// everywhere), and a tie between two limits met together names the same one.
+pub const LIMIT_RTOL: f64 = 1e-5;
+
 /// The limits as a job file gives them: each list optional, each entry a number or `null`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -47,14 +56,8 @@ pub struct LimitsSpec {
 fn three(name: &'static str, list: Option<Vec<Option<f64>>>) -> Result<[Option<f64>; 3]> {
     match list {
         None => Ok([None; 3]),
-        Some(v) => <[Option<f64>; 3]>::try_from(v.as_slice()).map_err(|_| {
-            GnomonError::Input(InputError::BadLimit {
-                name,
-                joint: v.len(),
-                value: v.len() as f64,
-                why: "a list of 3 entries (theta, phi, l) is needed",
-            })
-        }),
+        Some(v) => <[Option<f64>; 3]>::try_from(v.as_slice())
+            .map_err(|_| GnomonError::Input(InputError::BadLimitList { name, len: v.len() })),
     }
 }
 
@@ -120,12 +123,13 @@ impl Limits {
         ] {
             for (joint, value) in list.iter().enumerate() {
                 if let Some(v) = *value {
-                    if !(v.is_finite() && v > 0.0) {
+                    // A subnormal limit is refused too: a figure over it overflows to inf.
+                    if !(v.is_normal() && v > 0.0) {
                         return Err(GnomonError::Input(InputError::BadLimit {
                             name,
                             joint,
                             value: v,
-                            why: "must be finite and > 0 (null for unbounded)",
+                            why: "must be finite and > 0, at least 2.2e-308 (null for unbounded)",
                         }));
                     }
                 }
@@ -135,21 +139,29 @@ impl Limits {
     }
 
     /// The verdict from the peaks of the nine quantities (in [`LIMIT_NAMES`] order):
-    /// `(limit_ratio, binding)`, the worst `peak / limit` and the index of the limit that
-    /// attains it (the first on a tie), or `None` without limits. The worst ratio over samples
+    /// `(limit_ratio, binding)`, the worst `peak / limit` and the index of the first limit
+    /// whose ratio is within [`LIMIT_RTOL`] of it (a tie, up to the figures' precision, names
+    /// the same limit on every backend), or `None` without limits. The worst ratio over samples
     /// and limits is the worst over limits of each quantity's peak over the samples, so the
     /// summary needs only the peaks.
     pub fn verdict(&self, peaks: [f64; 9]) -> Option<(f64, usize)> {
-        let mut worst: Option<(f64, usize)> = None;
-        for (i, (limit, peak)) in self.all().iter().zip(peaks).enumerate() {
-            if let Some(limit) = *limit {
-                let r = peak / limit;
-                if worst.is_none_or(|(w, _)| r > w) {
-                    worst = Some((r, i));
-                }
-            }
-        }
-        worst
+        let all = self.all();
+        let ratios = all
+            .iter()
+            .zip(peaks)
+            .enumerate()
+            .filter_map(|(i, (limit, peak))| limit.map(|l| (i, peak / l)));
+        let worst = ratios.clone().map(|(_, r)| r).reduce(f64::max)?;
+        let binding = ratios
+            .clone()
+            .find(|&(_, r)| r >= worst - LIMIT_RTOL * worst.abs())
+            .map_or(0, |(i, _)| i);
+        Some((worst, binding))
+    }
+
+    /// Whether a `limit_ratio` keeps the limits: at most `1 + LIMIT_RTOL` (NaN does not).
+    pub fn within(ratio: f64) -> bool {
+        ratio <= 1.0 + LIMIT_RTOL
     }
 }
 
@@ -166,7 +178,13 @@ mod tests {
         assert_eq!(l.acceleration, [None; 3]);
         assert_eq!(l.all()[8], Some(30.0));
         for (bad, what) in [
-            (r#"{"velocity": [1, 2]}"#, "3 entries"),
+            (
+                r#"{"velocity": [1, 2]}"#,
+                "limits.velocity has 2 entries: a list of 3",
+            ),
+            (r#"{"force": []}"#, "limits.force has 0 entries"),
+            (r#"{"force": [3, 2]}"#, "limits.force has 2 entries"),
+            (r#"{"force": [1e-320, 1, 1]}"#, "limits.force[0] = 1e-320"),
             (r#"{"force": [1, 0, 2]}"#, "limits.force[1] = 0"),
             (
                 r#"{"acceleration": [1, -2, 2]}"#,
@@ -177,6 +195,11 @@ mod tests {
             let e = serde_json::from_str::<Limits>(bad).unwrap_err().to_string();
             assert!(e.contains(what), "{bad}: {e}");
         }
+        let tiny = Limits {
+            force: [Some(1e-320), None, None],
+            ..Limits::none()
+        };
+        assert!(tiny.validate().is_err());
         let nan = Limits {
             force: [Some(f64::NAN), None, None],
             ..Limits::none()
@@ -201,5 +224,38 @@ mod tests {
         let peaks = [1.0, 9.0, 100.0, 0.0, 0.0, 0.0, 50.0, 3.0, 0.0];
         assert_eq!(l.verdict(peaks), Some((0.75, 7)));
         assert_eq!(Limits::none().verdict(peaks), None);
+    }
+
+    #[test]
+    fn a_tie_within_the_tolerance_names_the_first_limit_and_keeps_the_limits() {
+        // The issue's case: theta_dd = 3.0000000000000577 against 3 (a rounding above the
+        // limit) and theta_d exactly at its limit: within, and binding theta_d, the first.
+        let l = Limits::paper_example();
+        let peaks = [
+            1.5,
+            0.1,
+            0.1,
+            3.000_000_000_000_057_7,
+            0.1,
+            0.1,
+            0.1,
+            0.1,
+            0.1,
+        ];
+        let (ratio, binding) = l.verdict(peaks).unwrap();
+        assert_eq!(binding, 0);
+        assert!(ratio > 1.0 && Limits::within(ratio));
+        // A GPU's f32 peak a little below: the same verdict and the same name.
+        let mut gpu = peaks;
+        gpu[3] = 2.999_998;
+        gpu[0] = 1.500_001;
+        let (r, b) = l.verdict(gpu).unwrap();
+        assert!(Limits::within(r) && b == 0);
+        // An excess beyond the tolerance is not within, and the clear worst is named.
+        let mut over = peaks;
+        over[7] = 8.0 * (1.0 + 3.0 * LIMIT_RTOL);
+        let (r, b) = l.verdict(over).unwrap();
+        assert!(!Limits::within(r) && b == 7, "{r} {b}");
+        assert!(!Limits::within(f64::NAN));
     }
 }

@@ -501,7 +501,14 @@ impl Plan {
                 .and_then(|_| interp.refill(via, rules, law, plane, secants))
                 .map(|()| self.push_planned(set, via, law, time, interp))
         });
-        planned.unwrap_or_else(|e| self.push_invalid_as(set, e))
+        planned.unwrap_or_else(|e| self.push_invalid_with(set, e, via.len()))
+    }
+
+    /// [`Plan::push_invalid_as`] of a set whose via-points are known: its row says how many.
+    fn push_invalid_with(&mut self, label: usize, error: GnomonError, via: usize) -> usize {
+        let index = self.push_invalid_as(label, error);
+        self.via_counts[index] = via as u32;
+        index
     }
 
     /// [`Plan::push_inner`] once the interpolants are known.
@@ -554,14 +561,19 @@ impl Plan {
             if (crate::time::MIN_DURATION..=crate::time::MAX_DURATION).contains(&duration) {
                 Ok((pieces, duration))
             } else {
-                Err(InputError::DurationOutOfRange { set, duration }.into())
+                Err(InputError::DurationOutOfRange {
+                    set,
+                    duration,
+                    law: time.name(),
+                }
+                .into())
             }
         });
         let (pieces, duration) = match checked {
             Ok(p) => p,
             Err(e) => {
                 self.segments.truncate(first);
-                return self.push_invalid_as(set, e);
+                return self.push_invalid_with(set, e, via.len());
             }
         };
         header.duration = duration;

@@ -32,6 +32,10 @@ pub struct TimeOptimal {
     pub start_rate: f64,
     /// theta_d at the end (rad/s, >= 0).
     pub end_rate: f64,
+    /// Keep the limits along the whole motion, not only at the grid points (docs/model.md
+    /// §12, "Certified profiles"): the default. `false` is the classic grid-only TOPP-RA, as
+    /// toppra computes it, whose limits can be exceeded between grid points by O(step^2).
+    pub certify: bool,
 }
 
 impl Default for TimeOptimal {
@@ -40,9 +44,14 @@ impl Default for TimeOptimal {
             grid: DEFAULT_GRID,
             start_rate: 0.0,
             end_rate: 0.0,
+            certify: true,
         }
     }
 }
+
+/// The largest start or end rate of the time-optimal law (rad/s): its square, 1e30, is the
+/// largest theta_d^2 the profile considers.
+pub const MAX_RATE: f64 = 1e15;
 
 /// The time-optimal law's default grid.
 pub const DEFAULT_GRID: usize = 1000;
@@ -255,8 +264,11 @@ impl TimeOptimal {
             return bad(format!("grid = {} must be in [1, {MAX_GRID}]", self.grid));
         }
         for (name, rate) in [("start_rate", self.start_rate), ("end_rate", self.end_rate)] {
-            if !(rate.is_finite() && rate >= 0.0) {
-                return bad(format!("{name} = {rate} rad/s must be finite and >= 0"));
+            // Its square is the profile's x, which must stay finite (and within the walk's cap).
+            if !(rate.is_finite() && (0.0..=MAX_RATE).contains(&rate)) {
+                return bad(format!(
+                    "{name} = {rate} rad/s must be finite, >= 0 and at most {MAX_RATE:e}"
+                ));
             }
         }
         Ok(())

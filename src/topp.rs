@@ -60,8 +60,8 @@ impl PathPoint {
         }
     }
 
-    /// The velocity limits as a bound on x (infinite without one).
-    fn x_max(&self, arm: &Arm) -> f64 {
+    /// The velocity limits, times `scale`, as a bound on x (infinite without one).
+    fn x_max(&self, arm: &Arm, scale: f64) -> f64 {
         // theta_d = theta's rate limit at most (required), which is finite; a bound on x
         // beyond X_CAP (theta_d 1e15 rad/s) is left there, so the walk never starts at an
         // infinite or overflowing x (a huge limit over a tiny q').
@@ -69,6 +69,7 @@ impl PathPoint {
         for (v, qp) in arm.limits.velocity.iter().zip(self.qp) {
             if let Some(v) = *v {
                 if qp != 0.0 {
+                    let v = v * scale;
                     x = x.min((v / qp) * (v / qp));
                 }
             }
@@ -76,24 +77,26 @@ impl PathPoint {
         x
     }
 
-    /// The limits at this point alone, on `(u, x)`.
-    fn alone(&self, arm: &Arm) -> Stage {
-        let mut st = Stage::new(0.0, self.x_max(arm));
-        self.add_to(arm, &mut st, 0.0);
+    /// The limits (times `scale`) at this point alone, on `(u, x)`.
+    fn alone(&self, arm: &Arm, scale: f64) -> Stage {
+        let mut st = Stage::new(0.0, self.x_max(arm, scale));
+        self.add_to(arm, &mut st, 0.0, scale);
         st
     }
 
-    /// Whether some `(u, x >= 0)` keeps the limits at this point alone.
-    fn keepable(&self, arm: &Arm) -> bool {
-        self.alone(arm).x_range().is_some()
+    /// Whether some `(u, x >= 0)` keeps the limits (times `scale`) at this point alone.
+    fn keepable(&self, arm: &Arm, scale: f64) -> bool {
+        self.alone(arm, scale).x_range().is_some()
     }
 
-    /// The acceleration and force limits into `st`, on `(u, x)`, or with `shift = 2 d` on
-    /// `(u, x + 2 d u)` (the right end of an interval of length d, in the start's x).
+    /// The acceleration and force limits, times `scale`, into `st`, on `(u, x)`, or with
+    /// `shift = 2 d` on `(u, x + 2 d u)` (the right end of an interval of length d, in the
+    /// start's x).
     #[inline]
-    fn add_to(&self, arm: &Arm, st: &mut Stage, shift: f64) {
+    fn add_to(&self, arm: &Arm, st: &mut Stage, shift: f64, scale: f64) {
         for i in 0..3 {
             if let Some(amax) = arm.limits.acceleration[i] {
+                let amax = amax * scale;
                 st.push(&Row {
                     alpha: self.qp[i] + shift * self.qpp[i],
                     beta: self.qpp[i],
@@ -102,6 +105,7 @@ impl PathPoint {
                 });
             }
             if let Some(qmax) = arm.limits.force[i] {
+                let qmax = qmax * scale;
                 st.push(&Row {
                     alpha: self.a[i] + shift * self.b[i],
                     beta: self.b[i],
@@ -130,6 +134,9 @@ pub struct Profile {
     pub pieces: Vec<TimePiece>,
     /// The minimal duration `t_N` (s).
     pub duration: f64,
+    /// The factor each interval's limits were tightened by so that they hold along the whole
+    /// interval (1 where the grid points alone keep them; all 1 without certification).
+    pub scale: Vec<f64>,
 }
 
 /// The grid: `grid` uniform intervals over `[0, span]` with every knot added (a knot within
@@ -350,6 +357,7 @@ fn path_data(
 struct Scratch {
     start: Vec<PathPoint>,
     end: Vec<PathPoint>,
+    mid: Vec<PathPoint>,
     stages: Vec<Stage>,
 }
 
@@ -357,17 +365,86 @@ thread_local! {
     static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }
 
-/// Interval k's limits on `(u, x_k)` into `st`: those at s_k, and those at s_{k+1} on
-/// `(u, x_k + 2 d u)`, with the velocity limits at s_k as bounds on x_k; returns the velocity
-/// bound at s_{k+1} (for the controllable-set line).
-fn stage(arm: &Arm, start: &PathPoint, end: &PathPoint, d: f64, st: &mut Stage) -> f64 {
+/// Interval k's limits (times `scale`) on `(u, x_k)` into `st`: those at s_k, and those at
+/// s_{k+1} on `(u, x_k + 2 d u)`, with the velocity limits at s_k as bounds on x_k; returns the
+/// velocity bound at s_{k+1} (for the controllable-set line).
+fn stage(
+    arm: &Arm,
+    (start, end): (&PathPoint, &PathPoint),
+    d: f64,
+    scale: f64,
+    st: &mut Stage,
+) -> f64 {
     st.count = 0;
     st.ok = true;
     st.x_lo = 0.0;
-    st.x_hi = start.x_max(arm);
-    start.add_to(arm, st, 0.0);
-    end.add_to(arm, st, 2.0 * d);
-    end.x_max(arm)
+    st.x_hi = start.x_max(arm, scale);
+    start.add_to(arm, st, 0.0, scale);
+    end.add_to(arm, st, 2.0 * d, scale);
+    end.x_max(arm, scale)
+}
+
+/// The most times a profile is solved again with tightened intervals. Each round tightens an
+/// interval by twice the excess it showed ([`OVERSHOOT`]); one round certifies nearly every
+/// set seen, a second the rest (docs/model.md §12).
+const MAX_ROUNDS: usize = 16;
+
+/// An interval is certified when its bound is at most `1 + CERTIFY_TOL` of every limit: the
+/// rounding of the figures themselves, far inside the verdict's own tolerance
+/// ([`crate::limits::LIMIT_RTOL`]).
+const CERTIFY_TOL: f64 = 1e-10;
+
+/// How many times its excess an interval over its limits is tightened by in a round.
+const OVERSHOOT: f64 = 2.0;
+
+/// The share of the quadratic term added to the quadratic's extreme as a margin for the
+/// higher-order terms the three points cannot see: it covers a cubic term as large as the
+/// quadratic one (an interval as long as the path's features), where on a grid of 1000 the
+/// cubic term is about 1/100 of it.
+const CUBIC_MARGIN: f64 = 0.05;
+
+/// An upper bound of `|f|` on an interval from its values at the ends and the midpoint: the
+/// largest `|p|` of the quadratic `p` through them, plus [`CUBIC_MARGIN`] of its curvature.
+fn interval_peak(f0: f64, fm: f64, f1: f64) -> f64 {
+    // p(tau) = f0 + b tau + c tau^2, tau in [0, 1].
+    let b = -3.0 * f0 + 4.0 * fm - f1;
+    let c = 2.0 * (f0 - 2.0 * fm + f1);
+    let mut peak = f0.abs().max(f1.abs());
+    // An extreme inside iff p' changes sign: p'(0) = b, p'(1) = b + 2c (then c != 0); its
+    // value f0 - b^2 / (4c). No division on the intervals without one (most of them).
+    if b * (b + 2.0 * c) < 0.0 {
+        peak = peak.max((f0 - b * b / (4.0 * c)).abs());
+    }
+    peak + CUBIC_MARGIN * c.abs()
+}
+
+/// The reciprocals of the nine limits in [`crate::limits::LIMIT_NAMES`] order, 0 where a
+/// limit is not given (a finite figure times 0 counts for nothing): [`interval_ratio`]
+/// multiplies by them, where dividing by each limit was a tenth of a certified profile's time.
+fn reciprocal_limits(arm: &Arm) -> [f64; 9] {
+    arm.limits.all().map(|l| l.map_or(0.0, |l| 1.0 / l))
+}
+
+/// The worst `|value| / limit` over the whole of an interval (a bound, [`interval_peak`]), from
+/// the path at its start, midpoint and end, the squared rates at its ends and its u; `inv` from
+/// [`reciprocal_limits`]. Along the interval u is constant and x is linear in theta, so each
+/// limited quantity is a smooth function of theta there (squared for the velocities, whose
+/// square root is not smooth where x starts from 0).
+fn interval_ratio(inv: &[f64; 9], points: [&PathPoint; 3], (x0, x1): (f64, f64), u: f64) -> f64 {
+    let x = [x0, 0.5 * (x0 + x1), x1];
+    let mut ratios = [0.0; 9];
+    for i in 0..3 {
+        let [g0, gm, g1] = std::array::from_fn(|j| points[j].qp[i] * points[j].qp[i] * x[j]);
+        ratios[i] = interval_peak(g0, gm, g1).sqrt() * inv[i];
+        let [f0, fm, f1] = std::array::from_fn(|j| points[j].qp[i] * u + points[j].qpp[i] * x[j]);
+        ratios[3 + i] = interval_peak(f0, fm, f1) * inv[3 + i];
+        let [f0, fm, f1] = std::array::from_fn(|j| {
+            let p = points[j];
+            p.a[i] * u + p.b[i] * x[j] + p.c[i]
+        });
+        ratios[6 + i] = interval_peak(f0, fm, f1) * inv[6 + i];
+    }
+    ratios.into_iter().fold(0.0, f64::max)
 }
 
 /// The fastest timing of the path of one set (its header and segments, as planned) under the
@@ -381,6 +458,15 @@ pub fn profile(
     SCRATCH.with_borrow_mut(|scratch| profile_in(header, segments, arm, law, scratch))
 }
 
+/// One TOPP-RA solve on the grid `s` with each interval's limits times `scale[k]`: the
+/// controllable sets, x and u.
+#[derive(Default)]
+struct Solved {
+    controllable: Vec<[f64; 2]>,
+    x: Vec<f64>,
+    u: Vec<f64>,
+}
+
 fn profile_in(
     header: &SetHeader,
     segments: &[Segment],
@@ -389,73 +475,60 @@ fn profile_in(
     scratch: &mut Scratch,
 ) -> Result<Profile> {
     let (s, seg_of) = build_grid(segments, header.span, law.grid);
-    let Scratch { start, end, stages } = scratch;
+    let Scratch {
+        start,
+        end,
+        mid,
+        stages,
+    } = scratch;
     path_data(header, segments, arm, &s, &seg_of, (start, end));
     let n = seg_of.len();
-    let infeasible = |k: usize, at_start: bool| {
-        GnomonError::Input(InputError::Infeasible {
-            set: 0,
-            theta: header.theta0 + s[k],
-            at_start,
-        })
-    };
-    // K_N: x_end, if the limits at the end allow it with some u.
-    let x_end = law.end_rate * law.end_rate;
-    let last = end[n - 1].alone(arm).x_range();
-    let mut controllable = vec![[0.0; 2]; n + 1];
-    match last {
-        Some([a, b]) if feasible(a, x_end) && feasible(x_end, b) => controllable[n] = [x_end; 2],
-        _ => return Err(infeasible(n, false)),
-    }
-
-    // Backward pass: K_k from K_{k+1}. Each interval's stage is kept for the forward pass.
-    // Every stage is written whole by `stage` before it is read.
-    if stages.len() < n {
-        stages.resize(n, Stage::default());
-    }
-    for k in (0..n).rev() {
-        let d = s[k + 1] - s[k];
-        let st = &mut stages[k];
-        let xn_max = stage(arm, &start[k], &end[k], d, st);
-        let [klo, khi] = controllable[k + 1];
-        st.push(&Row {
-            alpha: 2.0 * d,
-            beta: 1.0,
-            lo: klo,
-            hi: khi.min(xn_max),
-        });
-        match st.x_range() {
-            Some(r) => controllable[k] = r,
-            // Name the end of the interval whose own limits cannot be kept, if one is to
-            // blame; else it is the way between them (the start).
-            None if !end[k].keepable(arm) => return Err(infeasible(k + 1, false)),
-            None => return Err(infeasible(k, false)),
+    let mut scale = vec![1.0; n];
+    let mut solved = Solved::default();
+    solve(
+        header,
+        arm,
+        law,
+        (&s, start, end),
+        &scale,
+        None,
+        (stages, &mut solved),
+    )?;
+    if law.certify {
+        mid.clear();
+        mid.extend((0..n).map(|k| {
+            let seg = &segments[seg_of[k] as usize];
+            PathPoint::at(header, seg, arm, 0.5 * (s[k] + s[k + 1]))
+        }));
+        let inv = reciprocal_limits(arm);
+        let mut tightened = vec![false; n];
+        for _ in 0..MAX_ROUNDS {
+            let mut over = false;
+            for k in 0..n {
+                tightened[k] = false;
+                let points = [&start[k], &mid[k], &end[k]];
+                let xs = (solved.x[k], solved.x[k + 1]);
+                let r = interval_ratio(&inv, points, xs, solved.u[k]);
+                if r > 1.0 + CERTIFY_TOL {
+                    // Twice the excess: the interval's own limits are not all that sets its
+                    // ends (a neighbour's binding limit can hold x there), so tightening by
+                    // the excess alone takes a third of it away a round.
+                    scale[k] /= 1.0 + OVERSHOOT * (r - 1.0);
+                    tightened[k] = true;
+                    over = true;
+                }
+            }
+            if !over {
+                break;
+            }
+            let (path, again) = ((&s[..], &start[..], &end[..]), Some(&tightened[..]));
+            solve(header, arm, law, path, &scale, again, (stages, &mut solved))?;
         }
     }
-
-    // Forward pass: the largest u that keeps x_{k+1} controllable.
-    let x_start = law.start_rate * law.start_rate;
-    let [k0lo, k0hi] = controllable[0];
-    if !(feasible(k0lo, x_start) && feasible(x_start, k0hi)) {
-        return Err(infeasible(0, true));
-    }
-    let mut x = vec![0.0; n + 1];
-    let mut u = vec![0.0; n];
-    // max/min, not clamp: never a panic, whatever the path's numbers.
-    x[0] = x_start.max(k0lo).min(k0hi);
-    for k in 0..n {
-        let d = s[k + 1] - s[k];
-        let [klo, khi] = controllable[k + 1];
-        // Lines without u only bound x_k, which K_k already keeps.
-        let lines = stages[k].lines();
-        let bounds = u_bounds(lines, x[k]);
-        if !meets(lines, x[k], bounds) {
-            return Err(infeasible(k, false));
-        }
-        x[k + 1] = (x[k] + 2.0 * d * bounds.2).max(klo).min(khi.max(klo));
-        // u consistent with the clamped x_{k+1} (a rounding-size change).
-        u[k] = (x[k + 1] - x[k]) / (2.0 * d);
-    }
+    let Solved {
+        controllable, x, u, ..
+    } = solved;
+    let infeasible = |k: usize| infeasible_at(header, &s, k, false);
 
     // Time and pieces: theta = s_k + sqrt(x_k) tau + u_k tau^2 / 2 on interval k.
     let mut t = vec![0.0; n + 1];
@@ -463,7 +536,7 @@ fn profile_in(
     for k in 0..n {
         let (a, b) = (x[k].sqrt(), x[k + 1].sqrt());
         if a + b <= 0.0 {
-            return Err(infeasible(k, false));
+            return Err(infeasible(k));
         }
         t[k + 1] = t[k] + 2.0 * (s[k + 1] - s[k]) / (a + b);
         pieces.push(TimePiece {
@@ -480,7 +553,114 @@ fn profile_in(
         controllable,
         t,
         pieces,
+        scale,
     })
+}
+
+fn infeasible_at(header: &SetHeader, s: &[f64], k: usize, at_start: bool) -> GnomonError {
+    GnomonError::Input(InputError::Infeasible {
+        set: 0,
+        theta: header.theta0 + s[k],
+        at_start,
+    })
+}
+
+/// The backward and forward passes of TOPP-RA on the grid `s` (docs/model.md §12). With
+/// `again`, `stages` hold a previous solve's, and only the intervals it marks were tightened
+/// since: the others keep their limits' lines and take the new controllable set's alone.
+fn solve(
+    header: &SetHeader,
+    arm: &Arm,
+    law: &TimeOptimal,
+    (s, start, end): (&[f64], &[PathPoint], &[PathPoint]),
+    scale: &[f64],
+    again: Option<&[bool]>,
+    (stages, out): (&mut Vec<Stage>, &mut Solved),
+) -> Result<()> {
+    let n = s.len() - 1;
+    let infeasible = |k: usize, at_start: bool| infeasible_at(header, s, k, at_start);
+    // K_N: x_end, if the limits at the end allow it with some u.
+    let x_end = law.end_rate * law.end_rate;
+    let last = end[n - 1].alone(arm, scale[n - 1]).x_range();
+    // A second solve reuses the first one's room, and its controllable sets where nothing
+    // they depend on changed.
+    let Solved { controllable, x, u } = out;
+    if again.is_none() {
+        controllable.clear();
+        controllable.resize(n + 1, [0.0; 2]);
+    }
+    match last {
+        Some([a, b]) if feasible(a, x_end) && feasible(x_end, b) => controllable[n] = [x_end; 2],
+        _ => return Err(infeasible(n, false)),
+    }
+
+    // Backward pass: K_k from K_{k+1}. Each interval's stage is kept for the forward pass.
+    // Every stage is written whole by `stage` before it is read.
+    if stages.len() < n {
+        stages.resize(n, Stage::default());
+    }
+    // Solving again, K_k is the previous solve's where interval k was not tightened and
+    // K_{k+1} came out the same (its stage, K row included, is then the same too): the
+    // tightening's effect on the controllable sets dies out a few intervals before it.
+    let mut next_changed = false;
+    for k in (0..n).rev() {
+        if again.is_some_and(|tightened| !tightened[k]) && !next_changed {
+            continue;
+        }
+        let before = controllable[k];
+        let d = s[k + 1] - s[k];
+        let st = &mut stages[k];
+        let xn_max = match again {
+            // The controllable-set line is the stage's last (its alpha, 2 d, is not 0).
+            Some(tightened) if !tightened[k] => {
+                st.count -= 1;
+                end[k].x_max(arm, scale[k])
+            }
+            _ => stage(arm, (&start[k], &end[k]), d, scale[k], st),
+        };
+        let [klo, khi] = controllable[k + 1];
+        st.push(&Row {
+            alpha: 2.0 * d,
+            beta: 1.0,
+            lo: klo,
+            hi: khi.min(xn_max),
+        });
+        match st.x_range() {
+            Some(r) => controllable[k] = r,
+            // Name the end of the interval whose own limits cannot be kept, if one is to
+            // blame; else it is the way between them (the start).
+            None if !end[k].keepable(arm, scale[k]) => return Err(infeasible(k + 1, false)),
+            None => return Err(infeasible(k, false)),
+        }
+        next_changed = controllable[k] != before;
+    }
+
+    // Forward pass: the largest u that keeps x_{k+1} controllable.
+    let x_start = law.start_rate * law.start_rate;
+    let [k0lo, k0hi] = controllable[0];
+    if !(feasible(k0lo, x_start) && feasible(x_start, k0hi)) {
+        return Err(infeasible(0, true));
+    }
+    x.clear();
+    x.resize(n + 1, 0.0);
+    u.clear();
+    u.resize(n, 0.0);
+    // max/min, not clamp: never a panic, whatever the path's numbers.
+    x[0] = x_start.max(k0lo).min(k0hi);
+    for k in 0..n {
+        let d = s[k + 1] - s[k];
+        let [klo, khi] = controllable[k + 1];
+        // Lines without u only bound x_k, which K_k already keeps.
+        let lines = stages[k].lines();
+        let bounds = u_bounds(lines, x[k]);
+        if !meets(lines, x[k], bounds) {
+            return Err(infeasible(k, false));
+        }
+        x[k + 1] = (x[k] + 2.0 * d * bounds.2).max(klo).min(khi.max(klo));
+        // u consistent with the clamped x_{k+1} (a rounding-size change).
+        u[k] = (x[k + 1] - x[k]) / (2.0 * d);
+    }
+    Ok(())
 }
 
 /// The maximum velocity curve: at each grid point of `profile`, the largest x that the limits
@@ -490,13 +670,14 @@ pub fn max_x_curve(header: &SetHeader, segments: &[Segment], arm: &Arm, grid: &[
         .map(|&s| {
             let seg = &segments[locate(segments, s)];
             let p = PathPoint::at(header, seg, arm, s);
-            p.alone(arm).x_range().map_or(0.0, |r| r[1])
+            p.alone(arm, 1.0).x_range().map_or(0.0, |r| r[1])
         })
         .collect()
 }
 
 /// For each limit (in [`crate::limits::LIMIT_NAMES`] order), the share of the profile's
-/// interval ends at which it binds (`|value| >= (1 - tol) limit`), from the evaluator's own
+/// interval ends at which it binds (`|value| >= (1 - tol) limit`, the limit as the interval
+/// imposed it: times its certification [`Profile::scale`]), from the evaluator's own
 /// samples of set `set` of `plan` at the grid times: the right limit at the start of each
 /// interval, the left limit at its end.
 pub fn binding_share(
@@ -516,7 +697,7 @@ pub fn binding_share(
         ] {
             let values = [s.qd, s.qdd, s.force].concat();
             for (i, (l, v)) in limits.iter().zip(values).enumerate() {
-                if l.is_some_and(|l| v.abs() >= (1.0 - tol) * l) {
+                if l.is_some_and(|l| v.abs() >= (1.0 - tol) * profile.scale[k] * l) {
                     count[i] += 1;
                 }
             }

@@ -221,3 +221,22 @@ impl ViaPoints {
             && (self.l[n - 1] - self.l[0]).abs() <= CLOSED_VALUE_TOL
     }
 }
+
+#[cfg(test)]
+mod phi_max_tests {
+    use super::*;
+
+    #[test]
+    fn the_largest_phi_named_in_messages_is_the_one_accepted() {
+        // The figures the refusal quotes, digit for digit (Python: the f32 below pi/2 is
+        // struct.unpack('<f', ...) = 1.570796251296997; math.degrees of it 89.999995674289).
+        assert_eq!(format!("{PHI_MAX}"), "1.570796251296997");
+        assert!(
+            ViaPoints::new(vec![0.0, 1.0], vec![1.570796251296997, 0.2], vec![1.0, 1.0]).is_ok()
+        );
+        let e = ViaPoints::new(vec![0.0, 1.0], vec![1.5707962513, 0.2], vec![1.0, 1.0])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1.570796251296997 rad"), "{e}");
+    }
+}

@@ -91,19 +91,30 @@ fn eval_summary_alone_writes_no_samples() {
 }
 
 fn assert_bad(job_text: &str, needles: &[&str]) {
+    assert_bad_with(job_text, needles, &[]);
+}
+
+/// [`assert_bad`] with more flags (`--strict`).
+fn assert_bad_with(job_text: &str, needles: &[&str], flags: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let job = write(dir.path(), "job.json", job_text);
     let out = dir.path().join("s.csv");
     let sum = dir.path().join("sum.csv");
-    let o = gnomon(&[
-        "eval",
-        "--job",
-        job.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--summary",
-        sum.to_str().unwrap(),
-    ]);
+    let o = gnomon(
+        &[
+            "eval",
+            "--job",
+            job.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--summary",
+            sum.to_str().unwrap(),
+        ]
+        .iter()
+        .chain(flags)
+        .copied()
+        .collect::<Vec<_>>(),
+    );
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8(o.stderr).unwrap();
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
@@ -122,7 +133,19 @@ fn bad_via_point_names_set_point_and_value() {
     let job = r#"{"sets": [
         {"theta": [0, 10], "phi": [10, 20], "l": [1, 1]},
         {"theta": [0, 10, 20], "phi": [10, 95, 20], "l": [1, 1, 1]}]}"#;
-    assert_bad(job, &["set 1", "via-point 1", "95"]);
+    // All or nothing: the bad set is the one-line answer, nothing written.
+    assert_bad_with(job, &["set 1", "via-point 1", "95"], &["--strict"]);
+    // By default the good set is written and the bad one named.
+    let dir = tempfile::tempdir().unwrap();
+    let (code, err, table) = eval_summary(dir.path(), "job", job);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("1 of 2 sets invalid"), "{err}");
+    assert!(err.contains("\n  set 1, via-point 1: phi = 95"), "{err}");
+    assert_eq!(table.lines().count(), 3);
+    assert!(
+        table.lines().nth(2).unwrap().contains("phi-out-of-range"),
+        "{table}"
+    );
 }
 
 #[test]
@@ -384,11 +407,22 @@ fn a_fault_late_in_a_long_job_is_the_one_line_answer() {
     let line = format!("line {}", sets.len());
     assert_bad(&bad_file, &["missing field `l`", &line]);
     let dir = tempfile::tempdir().unwrap();
+    // The bad set alone: every other row, and the bad one's status.
+    let (code, err, table) = eval_summary(dir.path(), "kept", &bad_point);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("1 of 5000 sets invalid"), "{err}");
+    assert_eq!(table.lines().count(), 5001);
+    std::fs::remove_file(dir.path().join("kept.csv")).unwrap();
+    std::fs::remove_file(dir.path().join("kept.json")).unwrap();
     for (name, text, needle) in [
         ("point", &bad_point, "set 4000, via-point 1: phi = 95"),
         ("file", &bad_file, "missing field `l`"),
     ] {
-        let (code, err, table) = eval_summary(dir.path(), name, text);
+        let strict = write(dir.path(), &format!("{name}.json"), text);
+        let sum = dir.path().join(format!("{name}.csv"));
+        let o = eval_files(&strict, None, Some(&sum), &["--strict"]);
+        let (code, err) = (o.status.code(), stderr(&o));
+        let table = std::fs::read_to_string(&sum).unwrap_or_default();
         assert_eq!(code, Some(2), "{err}");
         // The last line is the error (a bad set found after the file was read follows the
         // line that says which backend runs, as it did when the file was read first).

@@ -93,18 +93,96 @@ fn eval_writes_the_limits_verdict_and_keeps_infeasible_sets_in_place() {
     assert_eq!(rows[1][col("status")], "infeasible");
     assert_eq!(rows[1][col("set")], "1");
     assert!(csv.contains("infeasible: no timing keeps the limits at theta"));
-    // Dense output has no samples for an infeasible set: refused, naming it, no file.
+    // Dense output has no samples for an infeasible set: the valid set's samples and both
+    // summary rows are written, the bad set counted and named on stderr, exit 0.
     let out = dir.path().join("d.csv");
-    let o = gnomon(&[
-        "eval",
-        "--job",
-        path.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let both = dir.path().join("both.csv");
+    let o = eval_files(&path, Some(&out), Some(&both), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 of 2 sets invalid"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("set 1: infeasible"), "{}", stderr(&o));
+    let dense = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(dense.lines().count(), 1 + 1000);
+    assert!(dense.lines().skip(1).all(|l| l.starts_with("0,")));
+    // The summary is the same, bit for bit, as `--summary` alone.
+    assert_eq!(std::fs::read_to_string(&both).unwrap(), csv);
+    // --strict: all or nothing, as before: exit 2, nothing written.
+    std::fs::remove_file(&out).unwrap();
+    std::fs::remove_file(&both).unwrap();
+    let o = eval_files(&path, Some(&out), Some(&both), &["--strict"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("set 1: infeasible"), "{}", stderr(&o));
-    assert!(!out.exists());
+    assert!(!out.exists() && !both.exists());
+    // A job of the one invalid set alone stays exit 2, nothing written.
+    let one = write(
+        dir.path(),
+        "one.json",
+        r#"{"arm": {"limits": {"velocity": [1.5, null, null], "force": [null, 6, null]}},
+        "time": {"law": "time-optimal", "grid": 400},
+        "sets": [{"theta": [0, 60, 130], "phi": [60, 60, 60], "l": [1.2, 1.2, 1.2]}]}"#,
+    );
+    for dense in [Some(out.as_path()), None] {
+        let o = eval_files(&one, dense, None, &[]);
+        assert_eq!(o.status.code(), Some(2), "{dense:?}");
+        assert!(stderr(&o).contains("infeasible"), "{}", stderr(&o));
+        assert!(!out.exists());
+    }
+}
+
+#[test]
+fn a_batch_with_many_bad_sets_writes_the_good_ones_and_names_the_first_few() {
+    // Ten sets, seven of them bad in different ways: the three good sets' samples, ten summary
+    // rows with their statuses, stderr counting seven and naming five.
+    let dir = tempfile::tempdir().unwrap();
+    let good = r#"{"theta": [0, 60, 130], "phi": [20, 25, 20], "l": [0.9, 1.0, 0.9]}"#;
+    let bad = [
+        r#"{"theta": [0, 60, 50], "phi": [20, 25, 20], "l": [0.9, 1.0, 0.9]}"#,
+        r#"{"theta": [0, 60, 130], "phi": [20, 95, 20], "l": [0.9, 1.0, 0.9]}"#,
+        r#"{"theta": [0, 60, 130], "phi": [20, 25, 20], "l": [0.9, -1.0, 0.9]}"#,
+    ];
+    let sets = [
+        good, bad[0], bad[1], good, bad[2], bad[0], good, bad[1], bad[2], good,
+    ];
+    let job = format!(r#"{{"samples": 50, "sets": [{}]}}"#, sets.join(","));
+    let path = write(dir.path(), "job.json", &job);
+    let (out, sum) = (dir.path().join("d.csv"), dir.path().join("s.csv"));
+    let o = eval_files(&path, Some(&out), Some(&sum), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    let good_sets: Vec<usize> = (0..10).filter(|i| i % 3 == 0).collect();
+    let invalid = 10 - good_sets.len();
+    assert!(
+        err.contains(&format!("{invalid} of 10 sets invalid")),
+        "{err}"
+    );
+    assert_eq!(err.matches("\n  set ").count(), 5, "{err}");
+    assert!(
+        err.contains("\n  set 1, via-point 2") && err.contains("\n  set 2, via-point 1"),
+        "{err}"
+    );
+    assert!(!err.contains("set 8"), "five named: {err}");
+    let dense = std::fs::read_to_string(&out).unwrap();
+    let ids: std::collections::BTreeSet<String> = dense
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().to_string())
+        .collect();
+    let want: std::collections::BTreeSet<String> =
+        good_sets.iter().map(ToString::to_string).collect();
+    assert_eq!(ids, want);
+    assert_eq!(dense.lines().count(), 1 + 50 * good_sets.len());
+    let summary = std::fs::read_to_string(&sum).unwrap();
+    let mut lines = summary.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let status = header.iter().position(|h| *h == "status").unwrap();
+    let statuses: Vec<String> = lines
+        .map(|l| l.split(',').nth(status).unwrap().to_string())
+        .collect();
+    let ok: Vec<usize> = (0..statuses.len())
+        .filter(|&i| statuses[i] == "ok")
+        .collect();
+    assert_eq!(ok, good_sets, "{statuses:?}");
+    assert_eq!(statuses[1], "theta-not-increasing");
 }
 
 #[test]
@@ -169,7 +247,10 @@ fn via_times_from_a_job_file() {
 fn bad_limits_and_a_missing_theta_rate_limit_are_errors() {
     let dir = tempfile::tempdir().unwrap();
     for (arm, needle) in [
-        (r#"{"limits": {"velocity": [1, 2]}}"#, "3 entries"),
+        (
+            r#"{"limits": {"velocity": [1, 2]}}"#,
+            "limits.velocity has 2 entries: a list of 3",
+        ),
         (
             r#"{"limits": {"force": [1, -2, 3]}}"#,
             "limits.force[1] = -2",

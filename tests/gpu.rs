@@ -168,6 +168,7 @@ fn via_times_and_time_optimal_laws_match_the_reference() {
             grid,
             start_rate,
             end_rate,
+            certify: true,
         })
     };
     let mut plan = Plan::with_arm(&arm);
@@ -191,14 +192,29 @@ fn via_times_and_time_optimal_laws_match_the_reference() {
         let s = summary_parity(g, &plan, &arm, samples, &what);
         eprintln!("{what}: dense {e:?}, summary {s:e}");
     }
-    // The verdict agrees: the optimum keeps its limits at the grid and exceeds them between
-    // grid points by a fraction of a percent, on both backends.
-    for (i, s) in g.summaries(&plan, &arm, 4099).unwrap().iter().enumerate() {
-        if i % 3 != 0 {
+    // The verdict agrees: the certified optimum meets its limits and keeps them along the
+    // whole motion, one verdict and one binding limit on both backends (ties included).
+    let tie = ViaPoints::from_degrees(&[20.0, 60.0, 130.0], &[39.0, 51.0, 37.0], &[1.0, 0.65, 0.9])
+        .unwrap();
+    plan.try_push(
+        &tie,
+        &Rules::default(),
+        RadialLaw::Phi,
+        optimal(1000, 0.0, 0.0),
+    )
+    .unwrap();
+    let gpu = g.summaries(&plan, &arm, 4099).unwrap();
+    let cpu = eval::summaries(&plan, &arm, 4099).unwrap();
+    for (i, (s, c)) in gpu.iter().zip(&cpu).enumerate() {
+        // Sets 0 and 3 are via-times (no limits met); 6 is the tie set.
+        if i % 3 != 0 || i == 6 {
             assert!(
-                s.limit_ratio > 0.99 && s.limit_ratio < 1.01,
+                s.limit_ratio > 0.999 && s.limit_ratio < 1.0 + 1e-5,
                 "set {i}: {s:?}"
             );
+            assert!(c.limit_ratio <= 1.0 + 1e-9, "set {i}: {c:?}");
+            assert!(s.within_limits && c.within_limits, "set {i}");
+            assert_eq!(s.binding, c.binding, "set {i}");
         }
     }
 }

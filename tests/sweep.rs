@@ -107,9 +107,10 @@ fn an_interrupted_sweep_resumes_to_the_same_output() {
     let (o, _) = sweep(dir.path(), "cut.csv", &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
-    // A different sweep may not continue it.
-    let (o, _) = sweep(dir.path(), "cut.csv", &["--resume", "--seed", "8"]);
+    // A different sweep may not continue it (not a flag given twice: a sweep of another law).
+    let (o, _) = sweep(dir.path(), "cut.csv", &["--resume", "--omega", "2"]);
     assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different sweep"));
     let (o, out) = sweep(dir.path(), "cut.csv", &["--resume"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
@@ -117,6 +118,21 @@ fn an_interrupted_sweep_resumes_to_the_same_output() {
         std::fs::read_to_string(&whole).unwrap()
     );
     assert!(!partial.exists());
+    // --resume of the finished sweep leaves it alone (the file is not rewritten: its
+    // modification time stays), and says so; of another sweep into it, it is not finished.
+    let before = std::fs::metadata(&out).unwrap().modified().unwrap();
+    let (o, _) = sweep(dir.path(), "cut.csv", &["--resume"]);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("already holds this sweep, finished"), "{err}");
+    assert_eq!(std::fs::metadata(&out).unwrap().modified().unwrap(), before);
+    let (o, _) = sweep(dir.path(), "cut.csv", &["--resume", "--omega", "2"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("already holds"));
+    assert_ne!(
+        std::fs::read_to_string(&out).unwrap(),
+        std::fs::read_to_string(&whole).unwrap()
+    );
 }
 
 #[test]
@@ -822,6 +838,37 @@ fn merge_joins_the_shards_of_one_sweep_and_refuses_anything_else() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("1999 rows"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("short.csv (shard 2/3) holds 665 of its sets"),
+        "{}",
+        stderr(&o)
+    );
+    // A part whose last row names a set outside its shard (hand-edited: 1000001 for the last
+    // set of shard 2/3) is refused, naming the set, though the count is right.
+    let mut edited = cut.clone();
+    let last = edited.pop().unwrap();
+    let (_, rest) = last.split_once(',').unwrap();
+    for id in ["1000001", "1999"] {
+        let mut rows = edited.clone();
+        rows.push(format!("{id},{rest}"));
+        std::fs::write(d.join("edited.csv"), rows.join("\n") + "\n").unwrap();
+        std::fs::copy(d.join("c.csv.sweep.json"), d.join("edited.csv.sweep.json")).unwrap();
+        let o = gnomon(&[
+            "merge",
+            &p("a.csv"),
+            &p("b.parquet"),
+            &p("edited.csv"),
+            "--out",
+            &p("x.csv"),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{id}");
+        assert!(
+            stderr(&o).contains(&format!("it holds set {id}, which is not in shard 2/3")),
+            "{}",
+            stderr(&o)
+        );
+        assert!(!d.join("x.csv").exists());
+    }
 }
 
 #[test]

@@ -19,11 +19,23 @@ fn arm_with(limits: Limits) -> Arm {
     }
 }
 
+/// The classic grid-only TOPP-RA (`certify: false`), the one toppra computes.
 fn optimal(grid: usize, start: f64, end: f64) -> TimeLaw {
     TimeLaw::TimeOptimal(TimeOptimal {
         grid,
         start_rate: start,
         end_rate: end,
+        certify: false,
+    })
+}
+
+/// The default time-optimal law: the limits kept along the whole motion.
+fn certified(grid: usize, start: f64, end: f64) -> TimeLaw {
+    TimeLaw::TimeOptimal(TimeOptimal {
+        grid,
+        start_rate: start,
+        end_rate: end,
+        certify: true,
     })
 }
 
@@ -684,4 +696,75 @@ fn extreme_limits_and_grids_give_a_timing_or_a_typed_error_never_a_panic() {
     assert!(optimal(gnomon::time::MAX_GRID + 1, 0.0, 0.0)
         .validate()
         .is_err());
+}
+
+/// The sets the certification tests run: the paper loop, the open example, the issue's tie
+/// set (three via-points of the paper loop, on which the grid-only profile's theta_dd sits a
+/// rounding above its limit) and generated sets, each under `limits`.
+fn certification_sets(limits: Limits, generated: u64) -> (Arm, Vec<ViaPoints>) {
+    let arm = arm_with(limits);
+    let g = gnomon::generate::Generator::new(11, 8, &arm);
+    let mut sets = vec![ViaPoints::paper(), open_example()];
+    sets.push(
+        ViaPoints::from_degrees(&[20.0, 60.0, 130.0], &[39.0, 51.0, 37.0], &[1.0, 0.65, 0.9])
+            .unwrap(),
+    );
+    sets.extend((0..generated).map(|i| g.set(i).unwrap()));
+    (arm, sets)
+}
+
+#[test]
+fn the_certified_law_keeps_every_limit_along_the_whole_motion_at_any_sample_count() {
+    // At 100,000 samples a set (100 samples in every grid interval) the worst |value| / limit
+    // over the motion is at most 1 + 1e-9; the grid-only profile of the same sets breaks a
+    // limit between grid points (by 1e-4 to 1e-3 at grid 1000), so the check can fail.
+    // Certification costs a little time, never saves any: grid-only <= certified <= 1.001x.
+    let limits = Limits {
+        force: [Some(3.0), Some(15.0), Some(15.0)],
+        ..Limits::paper_example()
+    };
+    for (limits, generated) in [(Limits::paper_example(), 0), (limits, 12)] {
+        let (arm, sets) = certification_sets(limits, generated);
+        let mut grid_only_worst: f64 = 0.0;
+        let (mut cost, mut tightest) = (0.0f64, 1.0f64);
+        for (i, via) in sets.iter().enumerate() {
+            let (certified_plan, p) = plan(via, RadialLaw::Phi, &arm, certified(1000, 0.0, 0.0));
+            let (classic_plan, _) = plan(via, RadialLaw::Phi, &arm, optimal(1000, 0.0, 0.0));
+            let s = eval::summary(&certified_plan, 0, &arm, 100_000);
+            let c = eval::summary(&classic_plan, 0, &arm, 100_000);
+            assert_eq!(s.status, Status::Ok, "set {i}");
+            assert!(s.limit_ratio <= 1.0 + 1e-9, "set {i}: {}", s.limit_ratio);
+            assert!(s.within_limits, "set {i}");
+            // The profile meets a limit somewhere (it is still the fastest, not a slow one).
+            assert!(s.limit_ratio >= 1.0 - 1e-6, "set {i}: {}", s.limit_ratio);
+            let p = p.unwrap();
+            let least = p.scale.iter().copied().fold(1.0, f64::min);
+            assert!(
+                least > 0.9 && p.scale.iter().all(|&k| k <= 1.0),
+                "set {i}: {least}"
+            );
+            let (tc, tg) = (s.duration, c.duration);
+            assert!(tg <= tc && tc <= tg * 1.001, "set {i}: {tg} {tc}");
+            grid_only_worst = grid_only_worst.max(c.limit_ratio);
+            cost = cost.max(tc / tg - 1.0);
+            tightest = tightest.min(least);
+        }
+        eprintln!("{} sets: duration cost at most {cost:e}, tightest interval {tightest}, grid-only worst {grid_only_worst}", sets.len());
+        assert!(grid_only_worst > 1.0 + 1e-5, "{grid_only_worst}");
+    }
+}
+
+#[test]
+fn the_certified_law_gives_one_verdict_and_one_binding_limit_on_both_backends_grid_ties() {
+    // The tie of the issue: the grid-only profile's u = theta_dd is 3.0000000000000577
+    // against 3 and its theta_d sits at 1.5 exactly: CPU and GPU each within, both naming
+    // theta_d (the first of the tied limits). The GPU's side is tests/gpu.rs; here the CPU
+    // verdict for both profiles.
+    let (arm, sets) = certification_sets(Limits::paper_example(), 0);
+    for law in [certified(1000, 0.0, 0.0), optimal(1000, 0.0, 0.0)] {
+        let (plan, _) = plan(&sets[2], RadialLaw::Phi, &arm, law);
+        let s = eval::summary(&plan, 0, &arm, 1000);
+        assert!(s.within_limits, "{law:?}: {}", s.limit_ratio);
+        assert_eq!(s.binding, "theta_d", "{law:?}");
+    }
 }

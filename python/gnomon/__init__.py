@@ -78,6 +78,52 @@ STATUS_NAMES = tuple(_gnomon.status_names())
 _TEXT_COLUMNS = ("status", "message", "binding")
 
 
+def _plain(name: str, value: Any) -> Any:
+    """`value` with NumPy scalars and arrays as Python numbers and lists, checked finite: what
+    the job schema's JSON carries. A NaN or infinity, or a value of another type, is an
+    InputError naming the argument, where it sits and the value."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(f"{name}.{k}", v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(f"{name}[{i}]", v) for i, v in enumerate(value)]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return value
+    if isinstance(value, (int, float)):
+        if isinstance(value, float) and not np.isfinite(value):
+            raise InputError(f"{name} = {value}: must be a finite number (null for none)")
+        return value
+    raise InputError(f"{name} = {value!r}: not a number, text, list or dict")
+
+
+def _json(name: str, value: Any) -> str:
+    return json.dumps(_plain(name, value))
+
+
+def _time_law(time: Any) -> Dict[str, Any]:
+    """The `time` argument as the job schema's object: a dict, or a law's name alone."""
+    if time is None:
+        return {"law": "constant-rate", "omega": 1.0}
+    if isinstance(time, str):
+        return {"law": time}
+    if isinstance(time, Mapping):
+        return dict(time)
+    raise InputError(f"time = {time!r}: a dict such as {{'law': 'rest-to-rest', 'duration': 4}} "
+                     "or a law's name")
+
+
+def _count(name: str, value: Any, least: int = 0) -> int:
+    """A whole number argument (NumPy integers too), at least `least`."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InputError(f"{name} = {value!r}: must be a whole number")
+    if int(value) < least:
+        raise InputError(f"{name} = {int(value)}: must be at least {least}")
+    return int(value)
+
+
 def _arrays(columns: Dict[str, Any]) -> Dict[str, np.ndarray]:
     """Text columns come from Rust as lists of str: make them NumPy arrays too."""
     for name in _TEXT_COLUMNS:
@@ -109,7 +155,7 @@ def run(job: Union[Mapping[str, Any], str, "os.PathLike[str]"], backend: str = "
     The results equal `gnomon eval --job ... --backend ...` bit for bit on the CPU.
     """
     if isinstance(job, Mapping):
-        summary, dense = _gnomon.run_job(json.dumps(job), None, backend, samples)
+        summary, dense = _gnomon.run_job(_json("job", job), None, backend, samples)
     elif isinstance(job, (str, os.PathLike)):
         summary, dense = _gnomon.run_job(None, os.fspath(job), backend, samples)
     else:
@@ -124,7 +170,12 @@ def _sets(name: str, values: Any) -> tuple:
     if isinstance(values, np.ndarray) and values.ndim == 2:
         arr = np.ascontiguousarray(values, dtype=np.float64)
         n, m = arr.shape
+        if m == 0:
+            raise InputError(f"{name}: the sets have no via-points (shape {arr.shape})")
         return arr.reshape(-1), np.arange(0, n * m + 1, m, dtype=np.uint64)
+    if hasattr(values, "to_numpy") and not isinstance(values, np.ndarray):
+        # A pandas DataFrame (sets as rows) or Series (one entry per set).
+        return _sets(name, values.to_numpy())
     if isinstance(values, np.ndarray) and values.ndim == 1 and values.dtype != object:
         raise InputError(f"{name}: one set is a 1-D array; give [array] or a 2-D array (sets x via-points)")
     parts = []
@@ -183,13 +234,13 @@ class Plan:
             "angles": angles,
             "tangents": dict(tangents) if isinstance(tangents, Mapping) else tangents,
             "radial": radial,
-            "time": dict(time) if time is not None else {"law": "constant-rate", "omega": 1.0},
+            "time": _time_law(time),
             "sets": [],
         }
         if arm is not None:
-            method["arm"] = dict(arm)
+            method["arm"] = arm
         n = len(ot) - 1
-        self._plan = _gnomon.Plan(t, p, ll, ot, json.dumps(method),
+        self._plan = _gnomon.Plan(t, p, ll, ot, _json("method", method),
                                   _tangents("polar_tangents", polar_tangents, n),
                                   _tangents("radial_tangents", radial_tangents, n),
                                   _tangents("times", times, n))
@@ -207,9 +258,16 @@ class Plan:
         return self._plan.durations()
 
     def at(self, set: int, t: Any, arm: Optional[Mapping[str, Any]] = None) -> Dict[str, np.ndarray]:
-        """Set `set` at the times `t` (s) in f64: the sample columns (t, theta, ..., q3)."""
+        """Set `set` at the times `t` (s) in f64: the sample columns (t, theta, ..., q3). Every
+        time must lie in [0, duration]: outside it the trajectory is not defined (its cubics
+        would extrapolate), so such a time is an InputError naming it."""
         ts = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=np.float64)))
-        return dict(self._plan.at(set, ts, None if arm is None else json.dumps(arm)))
+        duration = float(self.durations[_count("set", set)]) if len(self) > int(set) else np.nan
+        outside = ~((ts >= 0.0) & (ts <= duration))
+        if np.isfinite(duration) and outside.any():
+            bad = float(ts[np.argmax(outside)])
+            raise InputError(f"t = {bad} s is outside set {int(set)}'s motion [0, {duration}] s")
+        return dict(self._plan.at(set, ts, None if arm is None else _json("arm", arm)))
 
     def profile(self, set: int) -> Dict[str, Any]:
         """The time-optimal profile of set `set` (a time-optimal plan): the grid `theta` (rad),
@@ -230,7 +288,7 @@ class Evaluator:
     """
 
     def __init__(self, backend: str = "auto", arm: Optional[Mapping[str, Any]] = None) -> None:
-        self._ev = _gnomon.Evaluator(backend, None if arm is None else json.dumps(arm))
+        self._ev = _gnomon.Evaluator(backend, None if arm is None else _json("arm", arm))
 
     @property
     def is_gpu(self) -> bool:
@@ -243,13 +301,14 @@ class Evaluator:
 
     def summaries(self, plan: Plan, samples: int = 1000) -> Dict[str, np.ndarray]:
         """One summary row per set: column name -> 1-D array (status as str)."""
-        return _arrays(self._ev.summaries(plan._plan, samples))
+        return _arrays(self._ev.summaries(plan._plan, _count("samples", samples, 2)))
 
     def samples(self, plan: Plan, samples: int = 1000,
                 sets: Optional[Sequence[int]] = None) -> Dict[str, np.ndarray]:
         """Dense samples of the chosen sets (all when None): column -> array of shape
         (len(sets), samples), uniform in time, both ends included."""
-        chosen = None if sets is None else [int(s) for s in sets]
+        samples = _count("samples", samples, 2)
+        chosen = None if sets is None else [_count("sets[i]", s) for s in sets]
         cols = self._ev.samples(plan._plan, samples, chosen)
         n = len(plan) if chosen is None else len(chosen)
         return {name: a.reshape(n, samples) for name, a in cols.items()}
@@ -299,12 +358,12 @@ def sweep(out: Union[str, "os.PathLike[str]"], sets: Optional[int] = None, seed:
     else:
         raise InputError("give sets=N (generated, with seed) or input=FILE")
     method = {"tangents": dict(tangents) if isinstance(tangents, Mapping) else tangents,
-              "radial": radial, "samples": int(samples), "sets": [],
-              "time": dict(time) if time is not None else {"law": "constant-rate", "omega": 1.0}}
+              "radial": radial, "samples": _count("samples", samples, 2), "sets": [],
+              "time": _time_law(time)}
     if arm is not None:
-        method["arm"] = dict(arm)
+        method["arm"] = arm
     complete, rows, resumed = _gnomon.run_sweep(
-        os.fspath(out), json.dumps(source), json.dumps(method), backend,
+        os.fspath(out), _json("source", source), _json("method", method), backend,
         (int(shard[0]), int(shard[1])), bool(resume), int(chunk), points, _stop_after_chunks)
     return SweepResult(complete, rows, resumed, os.fspath(out))
 

@@ -69,7 +69,7 @@ fn input_error(py: Python<'_>, message: String) -> PyErr {
     to_py(
         py,
         RsInputError::BadOption {
-            option: "argument",
+            option: "",
             message,
         }
         .into(),
@@ -210,15 +210,32 @@ fn samples_dict<'py>(
         )));
     }
     let per_chunk = (CHUNK_SETS * 1000 / samples).clamp(1, CHUNK_SETS);
-    let mut rows = vec![Sample::default(); per_chunk.min(sets.len()) * samples];
+    // Fallible, as the columns are: a chunk of one long set is samples x 200 bytes, which a
+    // plain allocation would abort the interpreter on failing to get.
+    let room = per_chunk.min(sets.len()) * samples;
+    let mut rows: Vec<Sample> = Vec::new();
+    if rows.try_reserve_exact(room).is_err() {
+        return Err(PyMemoryError::new_err(format!(
+            "{room} samples of working memory ({} MB) do not fit in memory",
+            (room * std::mem::size_of::<Sample>()) >> 20
+        )));
+    }
+    rows.resize(room, Sample::default());
     for chunk in sets.chunks(per_chunk) {
         let rows = &mut rows[..chunk.len() * samples];
         py.detach(|| -> gnomon::Result<()> {
-            // A set that fails keeps zeroed rows; its error is its summary's status.
-            evaluator.samples_into(plan, chunk, samples, rows)?;
-            for (&set, set_rows) in chunk.iter().zip(rows.chunks(samples)) {
+            // A set that fails has NaN rows (never zeros, which read as a motion); its error
+            // is its summary's status.
+            let outcomes = evaluator.samples_into(plan, chunk, samples, rows)?;
+            for ((&set, set_rows), failed) in
+                chunk.iter().zip(rows.chunks(samples)).zip(outcomes.iter())
+            {
                 set_col.extend(std::iter::repeat_n(plan.label(set) as u64, samples));
                 for (c, col) in cols.iter_mut().enumerate() {
+                    if failed.is_some() {
+                        col.extend(std::iter::repeat_n(f64::NAN, samples));
+                        continue;
+                    }
                     col.extend(
                         set_rows
                             .iter()
@@ -615,6 +632,8 @@ fn run_sweep(
             ..Sweep::from_job(&method, shard, "")
         }
     };
+    // The CLI's own refusals, before any work (one check for both).
+    sweep.check_settings().map_err(|e| to_py(py, e))?;
     let choice = backend_choice(py, backend)?;
     let arm = sweep.arm;
     let evaluator = py
@@ -658,6 +677,7 @@ fn run_sweep(
     }
     match outcome.map_err(|e| to_py(py, e))?.0 {
         Outcome::Complete { rows, resumed } => Ok((true, rows, resumed)),
+        Outcome::AlreadyComplete { rows } => Ok((true, rows, rows)),
         Outcome::Interrupted { rows, .. } => Ok((false, rows, 0)),
     }
 }

@@ -144,10 +144,10 @@ def test_samples_have_the_shape_asked_for_and_equal_run():
     assert d["t"].shape == (2, 300) and d["set"][0, 0] == 1
     out = gnomon.run(job())
     # Set 0 of the plan is set 0 of the job (the paper loop), set 1 the job's set 2; the
-    # job's invalid set 1 has zeroed rows.
+    # job's invalid set 1 has NaN rows (never zeros, which read as a motion).
     assert np.array_equal(d["q2"][1], out.samples["q2"][:300])
     assert np.array_equal(d["q2"][0], out.samples["q2"][600:])
-    assert not out.samples["q2"][300:600].any()
+    assert np.isnan(out.samples["q2"][300:600]).all()
     assert d["t"][0, -1] == 4.0 and d["theta"][1, 0] == np.radians(20)
 
 
@@ -248,44 +248,62 @@ def test_tables_load_into_pandas_and_pyarrow():
     assert pd.DataFrame(out.samples).shape == (900, 26)
 
 
+def random_plan(sets, seed):
+    rng = np.random.default_rng(seed)
+    theta = np.cumsum(rng.uniform(0.3, 1.0, (sets, 8)), axis=1)
+    return gnomon.Plan(theta, rng.uniform(0.2, 1.0, (sets, 8)), rng.uniform(0.8, 1.1, (sets, 8)))
+
+
 def test_the_gil_is_released_while_evaluating():
-    rng = np.random.default_rng(1)
-    theta = np.cumsum(rng.uniform(0.3, 1.0, (3000, 8)), axis=1)
-    plan = gnomon.Plan(theta, rng.uniform(0.2, 1.0, (3000, 8)), rng.uniform(0.8, 1.1, (3000, 8)))
+    # Sized by what it must outlast, not by a clock: a call that holds the GIL lets the main
+    # thread tick 0 or 1 times however long it runs, so the work grows until the main thread
+    # has ticked 10 times during one call (a few tries at most on any machine), and a GIL held
+    # through the call fails every try.
     ev = gnomon.Evaluator("cpu")
-    done = threading.Event()
-    calls = []
-
-    def work():
-        t0 = time.perf_counter()
-        ev.summaries(plan, 2000)
-        calls.append(time.perf_counter() - t0)
-        done.set()
-
-    worker = threading.Thread(target=work)
-    ticks = 0
-    worker.start()
-    while not done.is_set():
-        ticks += 1  # pure Python: runs only while the worker does not hold the GIL
-        time.sleep(0.001)
-    worker.join()
-    # The call takes a good fraction of a second; the main thread kept running through it (with
-    # the GIL held by the call it could not run at all: 0 or 1 tick).
-    assert calls[0] > 0.05 and ticks >= 10, (calls, ticks)
+    samples, ticks = 500, 0
+    for _ in range(8):
+        plan = random_plan(3000, 1)
+        done = threading.Event()
+        worker = threading.Thread(target=lambda: (ev.summaries(plan, samples), done.set()))
+        ticks = 0
+        worker.start()
+        while not done.is_set():
+            ticks += 1  # pure Python: runs only while the worker does not hold the GIL
+            time.sleep(0.001)
+        worker.join()
+        if ticks >= 10:
+            break
+        samples *= 4
+    assert ticks >= 10, (samples, ticks)
 
 
 def test_ctrl_c_raises_keyboard_interrupt_between_chunks():
-    rng = np.random.default_rng(2)
-    n = 40000
-    theta = np.cumsum(rng.uniform(0.3, 1.0, (n, 8)), axis=1)
-    plan = gnomon.Plan(theta, rng.uniform(0.2, 1.0, (n, 8)), rng.uniform(0.8, 1.1, (n, 8)))
+    # The signal is sent once the call has begun (no timer racing the work). What shows that
+    # the call stopped between chunks, rather than running to its end and the interrupt being
+    # raised after it, is the CPU time it used (not wall time, which load stretches): under a
+    # quarter of what the whole call of 20 chunks costs, estimated from a call of 1/200 of it.
     ev = gnomon.Evaluator("cpu")
-    timer = threading.Timer(0.2, lambda: os.kill(os.getpid(), signal.SIGINT))
-    t0 = time.perf_counter()
-    timer.start()
+    plan = random_plan(80000, 2)
+    small = random_plan(400, 2)
+    c0 = time.process_time()
+    ev.summaries(small, 5000)
+    whole = (time.process_time() - c0) * 200
+    started = threading.Event()
+
+    def interrupt():
+        started.wait()
+        time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    sender = threading.Thread(target=interrupt)
+    sender.start()
+    c0 = time.process_time()
     with pytest.raises(KeyboardInterrupt):
-        ev.summaries(plan, 5000)  # about 2e8 samples: many seconds without the interrupt
-    assert time.perf_counter() - t0 < 5.0
+        started.set()
+        ev.summaries(plan, 5000)  # 4e8 samples
+    used = time.process_time() - c0
+    sender.join()
+    assert used < whole / 4, (used, whole)
 
 
 def rss_bytes():
@@ -424,3 +442,93 @@ def test_a_cpu_without_the_builds_extensions_gets_an_import_error_naming_them():
     new = under_qemu("Haswell-noTSX", "import gnomon; print(gnomon.__version__)")
     assert new.returncode == 0, new.stderr
     assert new.stdout.strip() == gnomon.__version__
+
+
+INFEASIBLE_JOB = {
+    "arm": {"limits": {"velocity": [1.5, None, None], "force": [None, 6, None]}},
+    "time": {"law": "time-optimal", "grid": 400}, "samples": 50,
+    # Set 0 is held against gravity within 6 N m, set 1 (phi 60 deg, l 1.2 m) needs 10.
+    "sets": [{"theta": [0, 60, 130], "phi": [60, 60, 60], "l": [1.2, 1.2, 1.2]},
+             {"theta": [0, 60, 130], "phi": [20, 25, 20], "l": [0.9, 1.0, 0.9]}],
+}
+
+
+def test_an_invalid_sets_samples_are_nan_never_zeros():
+    out = gnomon.run(INFEASIBLE_JOB)
+    assert list(out.summary["status"]) == ["infeasible", "ok"]
+    bad = out.samples["set"] == 0
+    assert bad.sum() == 50
+    for name in ("q2", "q3", "theta", "l", "t"):
+        assert np.isnan(out.samples[name][bad]).all(), name
+        assert np.isfinite(out.samples[name][~bad]).all(), name
+    plan = gnomon.Plan([[0.0, 1.0, 2.0], [0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2], [0.1, 2.0, 0.2]],
+                       [[1.0, 0.9, 1.1]] * 2)
+    assert plan.status(1) == "phi-out-of-range"
+    rows = gnomon.Evaluator("cpu").samples(plan, 20)
+    assert np.isnan(rows["l"][1]).all() and np.isfinite(rows["l"][0]).all()
+
+
+def test_a_plan_keeps_its_arm_and_an_evaluator_of_another_arm_refuses_it():
+    limits = {"velocity": [1.5, 2, 1], "acceleration": [3, 8, 4], "force": [3, 8, 15]}
+    plan = gnomon.Plan([np.radians([20, 60, 130])], [np.radians([39, 51, 37])], [[1.0, 0.65, 0.9]],
+                       time={"law": "time-optimal"}, arm={"limits": limits})
+    s = gnomon.Evaluator("cpu").summaries(plan, 2000)
+    # The plan's limits are the verdict's (they were dropped: within True, ratio NaN).
+    assert 0.999 < s["limit_ratio"][0] <= 1 + 1e-9 and s["within_limits"][0]
+    heavy = gnomon.Evaluator("cpu", arm={"payload": 2.0})
+    with pytest.raises(gnomon.InputError, match="another"):
+        heavy.summaries(plan, 100)
+
+
+def test_arguments_are_checked_and_named():
+    ev = gnomon.Evaluator("cpu")
+    plan = gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]])
+    with pytest.raises(gnomon.InputError, match="samples = -1"):
+        ev.summaries(plan, -1)
+    with pytest.raises(gnomon.InputError, match="no via-points"):
+        gnomon.Plan(np.zeros((2, 0)), np.zeros((2, 0)), np.zeros((2, 0)))
+    with pytest.raises(gnomon.InputError, match=r"arm.limits.force\[0\] = nan"):
+        gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]],
+                    arm={"limits": {"force": [float("nan"), None, None]}})
+    # NumPy scalars are numbers; a law's name alone is a law.
+    p = gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]],
+                    time={"law": "rest-to-rest", "duration": np.float64(4.0)})
+    assert p.durations[0] == 4.0
+    q = gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]], time="constant-rate")
+    assert q.durations[0] == 2.0
+    # A time outside the motion is refused, not extrapolated.
+    assert abs(q.at(0, [0.0, 2.0])["t"][1] - 2.0) < 1e-15
+    with pytest.raises(gnomon.InputError, match="outside"):
+        q.at(0, [3.0])
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs a Unix rlimit")
+def test_a_failed_allocation_is_memory_error_not_an_abort():
+    # In a child process under a 3 GB address-space limit (so this interpreter is untouched),
+    # 1e7 samples of one set need 2 GB of working rows plus 2.2 GB of columns.
+    code = (
+        "import resource, gnomon\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (3_000_000_000, 3_000_000_000))\n"
+        "plan = gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]])\n"
+        "try:\n"
+        "    gnomon.Evaluator('cpu').samples(plan, 10**7)\n"
+        "except MemoryError as e:\n"
+        "    print('MemoryError', e)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "MemoryError" in r.stdout, (r.stdout, r.stderr[-2000:])
+
+
+def test_a_python_sweep_refuses_what_the_cli_refuses(tmp_path):
+    out = tmp_path / "x.csv"
+    for kwargs, needle in [
+        ({"time": {"law": "via-times"}}, "via-times needs `times`"),
+        ({"phi": (10, 95)}, "phi must lie inside"),
+        ({"via": 1}, "at least 2 via-points"),
+        ({"tangents": "periodic"}, "periodic needs closed sets"),
+        ({"time": {"law": "time-optimal"}}, "velocity limit on theta"),
+    ]:
+        with pytest.raises(gnomon.InputError, match=needle):
+            gnomon.sweep(out, sets=10, backend="cpu", **kwargs)
+        assert not out.exists() and not (tmp_path / "x.csv.partial.csv").exists()

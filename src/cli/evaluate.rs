@@ -244,16 +244,96 @@ impl Evaluated {
     }
 }
 
-/// The first bad input of a chunk (an infeasible timing is an answer when only summaries are
-/// asked for: its row says so).
+/// The first bad input of a chunk, under `--strict` (an infeasible timing is an answer when
+/// only summaries are asked for: its row says so).
 fn bad_input(a: &EvalArgs, plan: &Plan) -> Option<GnomonError> {
     let infeasible = |e: &GnomonError| e.kind() == "infeasible" && a.out.is_none();
     (0..plan.len()).find_map(|i| plan.status(i).filter(|e| !infeasible(e)).cloned())
 }
 
-/// This thread's stage: the first chunk's bad input before the backend is chosen, then every
-/// chunk evaluated (on a GPU, gathered into calls of up to `gpu_sets` sets, the device fed
-/// across them: [`Evaluator::summaries_stream`]).
+/// The invalid sets a batch met: how many of how many, and the first few with their reasons
+/// (what stderr says once the outputs are in place).
+#[derive(Default)]
+struct Tally {
+    sets: usize,
+    invalid: usize,
+    first: Vec<String>,
+    /// The first invalid set's error: the answer when every set is invalid.
+    error: Option<GnomonError>,
+}
+
+/// How many invalid sets stderr names.
+const NAMED: usize = 5;
+
+impl Tally {
+    fn count(&mut self, sets: usize) {
+        self.sets += sets;
+    }
+
+    fn invalid(&mut self, label: usize, e: impl FnOnce() -> GnomonError) {
+        self.invalid += 1;
+        if self.first.len() < NAMED {
+            let e = e();
+            // Most messages name their set already.
+            let message = e.to_string();
+            let named = message.starts_with(&format!("set {label}"));
+            self.first.push(match named {
+                true => message,
+                false => format!("set {label}: {message}"),
+            });
+            self.error.get_or_insert(e);
+        }
+    }
+
+    /// The summaries' invalid rows.
+    fn summaries(&mut self, plan: &Plan, sums: &[Summary]) {
+        self.count(sums.len());
+        for (i, s) in sums.iter().enumerate() {
+            if s.status != eval::Status::Ok {
+                let label = plan.label(i);
+                self.invalid(label, || match plan.status(i) {
+                    Some(e) => e.clone(),
+                    None => GnomonError::Input(InputError::Job {
+                        path: Default::default(),
+                        message: format!("set {label}: evaluation failed: {}", s.status.message()),
+                    }),
+                });
+            }
+        }
+    }
+
+    /// A job none of whose sets is valid fails (exit 2, nothing written); else stderr counts
+    /// and names the invalid ones.
+    fn verdict(self) -> Result<()> {
+        if self.invalid == 0 {
+            return Ok(());
+        }
+        if self.invalid == self.sets {
+            if let Some(e) = self.error {
+                return Err(e);
+            }
+        }
+        eprintln!(
+            "gnomon: {} of {} sets invalid, left out of the samples (each has a summary row \
+             with its status); {}:",
+            self.invalid,
+            self.sets,
+            if self.invalid > self.first.len() {
+                "the first"
+            } else {
+                "they are"
+            }
+        );
+        for why in &self.first {
+            eprintln!("  {why}");
+        }
+        Ok(())
+    }
+}
+
+/// This thread's stage: the first chunk's bad input before the backend is chosen (under
+/// `--strict`), then every chunk evaluated (on a GPU, gathered into calls of up to `gpu_sets`
+/// sets, the device fed across them: [`Evaluator::summaries_stream`]).
 fn evaluate(
     a: &EvalArgs,
     planned: Receiver<Chunk>,
@@ -265,21 +345,35 @@ fn evaluate(
         // The reader planned nothing: its answer (a fault of the file) is the answer.
         return Ok(Evaluated::Written);
     };
-    if let Some(e) = bad_input(a, &first.plan) {
-        return Err(e);
-    }
+    let strict = |plan: &Plan| match a.strict.then(|| bad_input(a, plan)).flatten() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    };
+    strict(&first.plan)?;
+    // Which backend runs is said once a valid set is met: a job none of whose sets is valid
+    // fails with its one-line error alone.
+    let any_valid = AtomicBool::new(false);
+    let valid = |plan: &Plan| {
+        if (0..plan.len()).any(|i| plan.status(i).is_none()) {
+            any_valid.store(true, Ordering::SeqCst);
+        }
+    };
+    let announce = |e: &Evaluator| {
+        if any_valid.load(Ordering::SeqCst) {
+            announce(e);
+        }
+    };
+    valid(&first.plan);
     let (arm, n, gpu_sets) = (first.arm, first.samples, first.gpu_sets);
     let evaluator = Evaluator::new(a.backend.into(), arm)?;
     let gather = if evaluator.is_gpu() { gpu_sets } else { 1 };
     let plans = gathered(planned.map(|c| c.plan), gather, &arm).map(|plan| {
+        valid(&plan);
         announce(&evaluator);
         if interrupted() {
             return Err(GnomonError::Interrupted);
         }
-        match bad_input(a, &plan) {
-            Some(e) => Err(e),
-            None => Ok(plan),
-        }
+        strict(&plan).map(|()| plan)
     });
     // Once the chunks end, a file that did not read through (or whose method came after its
     // sets) ends the evaluation with an error, so that no output is committed: the reader's
@@ -287,27 +381,70 @@ fn evaluate(
     let unread =
         || (!read_as_planned.load(Ordering::SeqCst)).then_some(Err(GnomonError::Interrupted));
     let plans = plans.chain(std::iter::once_with(unread).flatten());
-    let failed = |s: &Summary| s.status != eval::Status::Ok && s.status.label() != "infeasible";
+    // Under --strict a failed evaluation fails the job (an infeasible row is an answer).
+    let failed =
+        |s: &Summary| a.strict && s.status != eval::Status::Ok && s.status.label() != "infeasible";
     let evaluation_failed = |s: &Summary| {
         GnomonError::Input(InputError::Job {
             path: a.job.clone(),
             message: format!("evaluation failed: {}", s.status.message()),
         })
     };
+    let mut tally = Tally::default();
     if let Some(path) = &a.out {
-        let summaries = write_dense(&evaluator, plans, n, path, a.precision == "f32")?;
+        // The summary rows are the summary kernel's (the same bits as `--summary` alone).
+        let mut summaries: Vec<(Vec<u64>, Vec<Summary>)> = vec![];
+        let mut failure = None;
+        let dense_failed = write_dense(&evaluator, plans, n, path, a.precision == "f32", |plan| {
+            if a.summary.is_some() {
+                let sums = evaluator.summaries(plan, n)?;
+                if failure.is_none() {
+                    failure = sums.iter().find(|s| failed(s)).map(evaluation_failed);
+                }
+                if let Some(e) = failure.take() {
+                    return Err(e);
+                }
+                tally.summaries(plan, &sums);
+                let labels = (0..sums.len()).map(|i| plan.label(i) as u64).collect();
+                summaries.push((labels, sums));
+            } else {
+                tally.count(plan.len());
+                for i in 0..plan.len() {
+                    if let Some(e) = plan.status(i) {
+                        tally.invalid(plan.label(i), || e.clone());
+                    }
+                }
+            }
+            Ok(())
+        });
+        // The uncommitted output is gone with its writer: a failure is the answer.
+        let (dense, dense_failed) = dense_failed?;
         announce(&evaluator);
-        if let Some((_, s)) = summaries.iter().find(|s| failed(&s.1)) {
-            return Err(evaluation_failed(s));
+        if let Some((_, e)) = dense_failed.iter().find(|_| a.strict) {
+            return Err(e.clone());
+        }
+        if a.summary.is_none() {
+            for (label, e) in dense_failed {
+                tally.invalid(label, || e);
+            }
+        }
+        if tally.invalid == tally.sets && tally.sets > 0 {
+            // Every set invalid: nothing is committed (the writer's temporary goes with it).
+            drop(dense);
+            return tally.verdict().map(|()| Evaluated::Written);
         }
         if let Some(sp) = &a.summary {
             let schema = table::summary_schema();
             let mut w = table::create(sp, &schema)?;
-            let labels: Vec<u64> = summaries.iter().map(|(l, _)| *l as u64).collect();
-            let sums: Vec<Summary> = summaries.into_iter().map(|(_, s)| s).collect();
-            w.write_summaries(&labels, &sums)?;
+            for (labels, sums) in &summaries {
+                w.write_summaries(labels, sums)?;
+            }
+            // The samples are committed once the summary is in place (a failed summary
+            // leaves neither).
             w.finish()?;
         }
+        dense.finish()?;
+        tally.verdict()?;
         return Ok(Evaluated::Written);
     }
     std::thread::scope(|scope| {
@@ -321,6 +458,7 @@ fn evaluate(
             if failure.is_none() {
                 failure = sums.iter().find(|s| failed(s)).map(evaluation_failed);
             }
+            tally.summaries(&plan, &sums);
             let labels = (0..sums.len()).map(|i| plan.label(i) as u64).collect();
             if to_writer.send((labels, sums)).is_err() {
                 // The writer failed: its error is returned below; this one only stops.
@@ -337,10 +475,10 @@ fn evaluate(
         drop(to_writer);
         announce(&evaluator);
         let written = writer.join().expect("the writer does not panic")?;
-        match failure {
-            Some(e) => Err(e),
-            None => Ok(written),
+        if let Some(e) = failure {
+            return Err(e);
         }
+        tally.verdict().map(|()| written)
     })
 }
 

@@ -14,9 +14,9 @@ pub(super) struct MethodArgs {
     /// Radial law: l over phi (the paper's) or over theta.
     #[arg(long, default_value = "phi", value_parser = ["phi", "theta"])]
     pub radial: String,
-    /// Constant rate of the base joint, rad/s (the default time law).
-    #[arg(long, default_value_t = 1.0)]
-    pub omega: f64,
+    /// Constant rate of the base joint, rad/s (the default time law; default 1).
+    #[arg(long)]
+    pub omega: Option<f64>,
     /// Rest-to-rest quintic time law of this duration (s) instead of the constant rate.
     #[arg(long)]
     pub duration: Option<f64>,
@@ -25,15 +25,20 @@ pub(super) struct MethodArgs {
     /// --grid, --start-rate, --end-rate). via-times takes per-set times: job files only.
     #[arg(long, value_parser = ["constant-rate", "rest-to-rest", "time-optimal"])]
     pub law: Option<String>,
-    /// time-optimal: uniform intervals of the theta grid (the via-points are added).
-    #[arg(long, default_value_t = gnomon::time::DEFAULT_GRID)]
-    pub grid: usize,
-    /// time-optimal: theta_d at the start, rad/s.
-    #[arg(long, default_value_t = 0.0)]
-    pub start_rate: f64,
-    /// time-optimal: theta_d at the end, rad/s.
-    #[arg(long, default_value_t = 0.0)]
-    pub end_rate: f64,
+    /// time-optimal: uniform intervals of the theta grid (the via-points are added; default
+    /// 1000).
+    #[arg(long)]
+    pub grid: Option<usize>,
+    /// time-optimal: theta_d at the start, rad/s (default 0).
+    #[arg(long)]
+    pub start_rate: Option<f64>,
+    /// time-optimal: theta_d at the end, rad/s (default 0).
+    #[arg(long)]
+    pub end_rate: Option<f64>,
+    /// time-optimal: impose the limits at the grid points only (classic TOPP-RA, as toppra
+    /// does), not along the whole motion.
+    #[arg(long)]
+    pub no_certify: bool,
     /// Samples per set, uniform in time, both ends included.
     #[arg(long, default_value_t = 1000)]
     pub samples: usize,
@@ -91,17 +96,37 @@ impl MethodArgs {
                 message,
             }))
         };
+        let law = match (self.law.as_deref(), self.duration) {
+            (Some(law), _) => law,
+            (None, Some(_)) => "rest-to-rest",
+            (None, None) => "constant-rate",
+        };
+        // A flag of another law is refused, not ignored: (flag, given, the law it belongs to).
+        let flags = [
+            ("--omega", self.omega.is_some(), "constant-rate"),
+            ("--grid", self.grid.is_some(), "time-optimal"),
+            ("--start-rate", self.start_rate.is_some(), "time-optimal"),
+            ("--end-rate", self.end_rate.is_some(), "time-optimal"),
+            ("--no-certify", self.no_certify, "time-optimal"),
+        ];
+        if let Some((flag, _, owner)) = flags
+            .iter()
+            .find(|(_, given, owner)| *given && *owner != law)
+        {
+            return bad(format!("{flag} belongs to the {owner} law, not {law}"));
+        }
         match (self.law.as_deref(), self.duration) {
             (Some("time-optimal"), None) => Ok(TimeSpec::TimeOptimal {
-                grid: self.grid,
-                start_rate: self.start_rate,
-                end_rate: self.end_rate,
+                grid: self.grid.unwrap_or(gnomon::time::DEFAULT_GRID),
+                start_rate: self.start_rate.unwrap_or(0.0),
+                end_rate: self.end_rate.unwrap_or(0.0),
+                certify: !self.no_certify,
             }),
             (Some("rest-to-rest") | None, Some(duration)) => Ok(TimeSpec::RestToRest { duration }),
             (Some("rest-to-rest"), None) => bad("rest-to-rest needs --duration".into()),
-            (Some("constant-rate") | None, None) => {
-                Ok(TimeSpec::ConstantRate { omega: self.omega })
-            }
+            (Some("constant-rate") | None, None) => Ok(TimeSpec::ConstantRate {
+                omega: self.omega.unwrap_or(1.0),
+            }),
             (Some(law), Some(_)) => bad(format!("--duration belongs to rest-to-rest, not {law}")),
             (Some(law), None) => bad(format!("unknown law {law}")),
         }
@@ -120,11 +145,17 @@ impl MethodArgs {
                 grid,
                 start_rate,
                 end_rate,
+                certify,
             }) => format!(
                 "time-optimal under the arm's limits (grid {grid}, start rate {start_rate}, \
-                 end rate {end_rate} rad/s)"
+                 end rate {end_rate} rad/s, {})",
+                if certify {
+                    "limits kept along the whole motion"
+                } else {
+                    "limits at the grid points only"
+                }
             ),
-            _ => format!("constant rate omega = {} rad/s", self.omega),
+            _ => format!("constant rate omega = {} rad/s", self.omega.unwrap_or(1.0)),
         }
     }
 }

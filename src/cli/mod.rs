@@ -9,7 +9,6 @@ mod sweep;
 
 use clap::{Args, Parser, Subcommand};
 use gnomon::error::InputError;
-use gnomon::eval::{Accumulator, Summary};
 use gnomon::io::table::{self, Batch};
 use gnomon::io::Job;
 use gnomon::{eval, Arm, Evaluator, GnomonError, Plan, Result, ViaPoints};
@@ -124,6 +123,11 @@ struct EvalArgs {
     /// computes in f32, so its samples lose nothing). Summaries stay f64.
     #[arg(long, default_value = "f64", value_parser = ["f64", "f32"])]
     precision: String,
+    /// All or nothing: the first invalid set (bad input, or a failed evaluation) stops the
+    /// job with exit 2 and nothing is written. Without it, every valid set's samples and every
+    /// set's summary row are written, the invalid ones counted and named on stderr.
+    #[arg(long)]
+    strict: bool,
 }
 
 /// Runs the CLI and returns the exit code: 0 on success, 2 on bad input or a failed write.
@@ -198,7 +202,7 @@ fn plot(a: PlotArgs) -> Result<()> {
 }
 
 fn merge(a: MergeArgs) -> Result<()> {
-    let named: Vec<(&str, Option<&PathBuf>)> = a
+    let named: Vec<(&'static str, Option<&PathBuf>)> = a
         .parts
         .iter()
         .map(|p| ("a part", Some(p)))
@@ -285,16 +289,23 @@ fn paper(mut a: PaperArgs) -> Result<()> {
     let arm = *evaluator.arm();
     let mut plan = Plan::with_arm(&arm);
     plan.try_push(&via, &rules, law, time)?;
-    // Samples stream to the file (bounded memory for any --samples); the summary comes from
-    // the same samples.
-    let summary = match &a.out {
-        Some(path) => {
-            write_dense(&evaluator, std::iter::once(Ok(&plan)), n, path, false)?
-                .remove(0)
-                .1
+    // Samples stream to the file (bounded memory for any --samples); the summary is the
+    // summary kernel's, the same figures whatever else is asked for.
+    let summary = evaluator.summaries(&plan, n)?.remove(0);
+    if let Some(path) = &a.out {
+        let (w, failed) = write_dense(
+            &evaluator,
+            std::iter::once(Ok(&plan)),
+            n,
+            path,
+            false,
+            |_| Ok(()),
+        )?;
+        if let Some((_, e)) = failed.into_iter().next() {
+            return Err(e);
         }
-        None => evaluator.summaries(&plan, n)?.remove(0),
-    };
+        w.finish()?;
+    }
     report::via_points(&via);
     println!(
         "\noptions: tangents {} (both), radial law {}, {}, {} samples, L = {} m",
@@ -323,7 +334,7 @@ fn paper(mut a: PaperArgs) -> Result<()> {
     let profile = match time {
         gnomon::TimeLaw::TimeOptimal(o) => {
             let p = gnomon::topp::profile(&plan.headers[0], plan.segments_of(0), &arm, &o)?;
-            report::time_optimal(&plan, &arm, &p)?;
+            report::time_optimal(&plan, &arm, &p, o.certify)?;
             Some(p)
         }
         _ => None,
@@ -355,16 +366,21 @@ fn paper(mut a: PaperArgs) -> Result<()> {
 /// Samples a picture draws at most (a line has no more pixels than that).
 const PLOT_SAMPLES: usize = 20_000;
 
-/// Streams the dense samples of every set of `plans` (one chunk after another) into `path` (by
-/// extension) and returns each set's label and the summary of the same samples. Memory is bounded whatever the sample count; on any
-/// error nothing is left at `path` (the temporary file is removed).
+/// Streams the dense samples of every valid set of `plans` (one chunk after another) into
+/// `path` (by extension); `each` sees every plan first (the caller's summaries). A set whose
+/// evaluation fails before any of its samples is written is left out and returned with its
+/// error (label, error), in order; one that fails later fails the whole output. Memory is
+/// bounded whatever the sample count; the writer is returned uncommitted (`finish` puts the
+/// file in place), and on any error nothing is left at `path` (the temporary is removed).
+#[allow(clippy::type_complexity)]
 fn write_dense<P: std::borrow::Borrow<Plan>>(
     evaluator: &Evaluator,
     plans: impl Iterator<Item = Result<P>>,
     n: usize,
     path: &Path,
     f32_output: bool,
-) -> Result<Vec<(usize, Summary)>> {
+    mut each: impl FnMut(&Plan) -> Result<()>,
+) -> Result<(Box<dyn table::TableWriter>, Vec<(usize, GnomonError)>)> {
     let schema = if f32_output {
         table::sample_schema_f32()
     } else {
@@ -372,42 +388,50 @@ fn write_dense<P: std::borrow::Borrow<Plan>>(
     };
     let mut w = table::create(path, &schema)?;
     let mut batch = Batch::new(&schema);
-    let mut sums = vec![];
+    let mut failed = vec![];
     for plan in plans {
         let plan = plan?;
+        each(plan.borrow())?;
         write_plan(
             evaluator,
             plan.borrow(),
             n,
             (&mut *w, &mut batch, &schema),
-            &mut sums,
+            &mut failed,
         )?;
     }
     w.write(&batch)?;
-    w.finish()?;
-    Ok(sums)
+    Ok((w, failed))
 }
 
-/// [`write_dense`] of one plan: its samples into the writer's batches, its sets' labelled
-/// summaries into `sums`.
+/// [`write_dense`] of one plan: the samples of its valid sets into the writer's batches; the
+/// sets whose evaluation failed before their first sample into `failed`.
 fn write_plan(
     evaluator: &Evaluator,
     plan: &Plan,
     n: usize,
     (w, batch, schema): (&mut dyn table::TableWriter, &mut Batch, &[table::Column]),
-    sums: &mut Vec<(usize, Summary)>,
+    failed: &mut Vec<(usize, GnomonError)>,
 ) -> Result<()> {
-    let arm = *evaluator.arm();
     let mut failure = None;
-    let mut acc = Accumulator::new();
-    let sets: Vec<usize> = (0..plan.len()).collect();
+    let sets: Vec<usize> = (0..plan.len())
+        .filter(|&i| plan.status(i).is_none())
+        .collect();
     evaluator.samples_for_each(plan, &sets, n, |set, first, rows, result| {
         if failure.is_some() || interrupted() {
             return;
         }
-        if let Err(e) = result {
-            failure = Some(e);
-            return;
+        match result {
+            // Nothing of the set written yet: the set alone is left out.
+            Err(e) if first == 0 => {
+                failed.push((plan.label(set), e));
+                return;
+            }
+            Err(e) => {
+                failure = Some(e);
+                return;
+            }
+            Ok(()) => {}
         }
         table::push_samples(batch, plan.label(set) as u64, rows);
         if batch.rows() >= 65_536 {
@@ -415,16 +439,6 @@ fn write_plan(
                 failure = Some(e);
             }
             *batch = Batch::new(schema);
-        }
-        // Trapezoid weights of the samples in this window, pushed in sample order.
-        let dt = plan.headers[set].duration / (n - 1) as f64;
-        for (i, s) in rows.iter().enumerate() {
-            let k = first + i;
-            acc.push(s, if k == 0 || k + 1 == n { 0.5 * dt } else { dt });
-        }
-        if first + rows.len() == n {
-            let summary = std::mem::take(&mut acc).finish(plan, set, &arm);
-            sums.push((plan.label(set), summary));
         }
     })?;
     if interrupted() {
@@ -439,7 +453,7 @@ fn write_plan(
 /// Refuses two options naming one file (an output over an input, or two outputs), by path
 /// as given and, for files that exist, by identity.
 pub(crate) fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
-    let given: Vec<(&str, &PathBuf)> = paths
+    let given: Vec<(&'static str, &PathBuf)> = paths
         .iter()
         .filter_map(|(n, p)| p.map(|p| (*n, p)))
         .collect();
@@ -458,12 +472,19 @@ pub(crate) fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> R
     for (i, (na, pa)) in given.iter().enumerate() {
         for (nb, pb) in &given[i + 1..] {
             if key(pa) == key(pb) {
-                return Err(GnomonError::Input(InputError::BadOption {
-                    option: na.trim_start_matches('-'),
-                    message: format!(
-                        "{} is also given as {nb}: one file cannot be both",
+                // Named by the flag among the two, if one is a flag.
+                let flag = [na, nb].into_iter().find(|n| n.starts_with("--"));
+                let message = if na == nb {
+                    format!("{} is given twice as {na}", pa.display())
+                } else {
+                    format!(
+                        "{} is given as {na} and as {nb}: one file cannot be both",
                         pa.display()
-                    ),
+                    )
+                };
+                return Err(GnomonError::Input(InputError::BadOption {
+                    option: flag.map_or("merge parts", |f| f.trim_start_matches('-')),
+                    message,
                 }));
             }
         }

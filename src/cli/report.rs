@@ -20,7 +20,7 @@ pub(super) fn limits(l: &Limits) -> String {
 }
 
 /// The minimal duration and where each limit binds along the profile's grid.
-pub(super) fn time_optimal(plan: &Plan, arm: &Arm, p: &Profile) -> Result<()> {
+pub(super) fn time_optimal(plan: &Plan, arm: &Arm, p: &Profile, certified: bool) -> Result<()> {
     println!(
         "\ntime-optimal: minimal duration {:.6} s on a grid of {} intervals (TOPP-RA)",
         p.duration,
@@ -34,10 +34,23 @@ pub(super) fn time_optimal(plan: &Plan, arm: &Arm, p: &Profile) -> Result<()> {
         .map(|(s, name)| format!("{name} ({:.1}% of the grid)", 100.0 * s))
         .collect();
     println!("  binding limits: {}", binding.join(", "));
-    println!(
-        "  every limit holds at the grid points; between them the dense samples can exceed \
-         one by O(step^2) (the summary's limit_ratio)"
-    );
+    let tightened = p.scale.iter().filter(|&&s| s < 1.0).count();
+    if tightened > 0 {
+        let least = p.scale.iter().copied().fold(1.0, f64::min);
+        println!(
+            "  every limit holds along the whole motion: {tightened} of {} intervals tightened \
+             (by at most {:.3e}) so that none is exceeded between grid points",
+            p.scale.len(),
+            1.0 - least
+        );
+    } else if certified {
+        println!("  every limit holds along the whole motion");
+    } else {
+        println!(
+            "  every limit holds at the grid points; between them the dense samples can exceed \
+             one by O(step^2) (grid-only profile: the summary's limit_ratio)"
+        );
+    }
     Ok(())
 }
 

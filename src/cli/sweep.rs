@@ -3,7 +3,7 @@
 use super::method::BackendArg;
 use clap::Args;
 use gnomon::error::InputError;
-use gnomon::io::job::{Job, TangentsSpec};
+use gnomon::io::job::Job;
 use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
 use gnomon::{Arm, Evaluator, GnomonError, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -121,55 +121,6 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
     Ok((a, b))
 }
 
-/// Settings under which every generated set would be invalid are refused up front.
-fn check_generator(a: &GeneratorArgs, tangents: &TangentsSpec) -> Result<()> {
-    let bad = |option: &'static str, message: String| {
-        Err(GnomonError::Input(InputError::BadOption {
-            option,
-            message,
-        }))
-    };
-    let min_via = if a.closed { 3 } else { 2 };
-    if a.via < min_via {
-        return bad(
-            "via",
-            format!(
-                "{}: a{} set needs at least {min_via} via-points",
-                a.via,
-                if a.closed { " closed" } else { "n open" }
-            ),
-        );
-    }
-    if !a.closed && a.theta_step.0 <= 0.0 {
-        return bad(
-            "theta-step",
-            format!(
-                "{}:{}: steps must be > 0 deg (theta increases strictly)",
-                a.theta_step.0, a.theta_step.1
-            ),
-        );
-    }
-    let phi_max = gnomon::via::PHI_MAX.to_degrees();
-    if a.phi.0 < 0.0 || a.phi.1 > phi_max {
-        return bad(
-            "phi",
-            format!("{}:{}: phi must lie inside [0, 90) deg", a.phi.0, a.phi.1),
-        );
-    }
-    if let Some((lo, _)) = a.l {
-        if lo <= 0.0 {
-            return bad("l", format!("{lo}: l must be > 0 m"));
-        }
-    }
-    if tangents.names().0 == "periodic" && !a.closed {
-        return bad(
-            "tangents",
-            "periodic needs closed sets: add --closed".into(),
-        );
-    }
-    Ok(())
-}
-
 /// The sweep the flags describe: its sets, arm and method (`backend` is left empty; the
 /// caller fills it in once it knows which evaluator runs). Input is read and checked here,
 /// before any device work, so bad input fails fast with exit 2.
@@ -203,20 +154,8 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
             (t, r, time, g.method.samples)
         }
     };
-    if input.is_none() {
-        check_generator(g, &tangents)?;
-    }
-    if let Err(e) = gnomon::TimeLaw::from(time).check_arm(&arm) {
-        return Err(GnomonError::Input(InputError::BadOption {
-            option: "law",
-            message: format!(
-                "{e}; give --arm FILE with \"limits\": {{\"velocity\": [vt, null, null], ...}} \
-                 (a theta rate limit)"
-            ),
-        }));
-    }
     // A job brings its own arm and method; generated sets and via-point tables take the flags.
-    Ok(match input {
+    let sweep = match input {
         Some(Err(job)) => Sweep::from_job(&job, shard, ""),
         table => Sweep {
             source: match table {
@@ -240,7 +179,9 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
             backend: String::new(),
             points: false,
         },
-    })
+    };
+    sweep.check_settings()?;
+    Ok(sweep)
 }
 
 pub(super) fn run(a: SweepArgs) -> Result<()> {
@@ -346,7 +287,12 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
                 fresh as f64 * sweep.samples as f64 / secs / 1e6,
                 a.out.display()
             );
-            if a.top.is_some() {
+            if a.top.is_some() && best.is_empty() {
+                println!(
+                    "best 0 by {}: none of the {rows} rows is valid (see their status)",
+                    a.by
+                );
+            } else if a.top.is_some() {
                 println!(
                     "best {} by {}{}:",
                     best.len(),
@@ -358,6 +304,13 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
                     println!("  {:>10}  {:>16.6}", r.set, r.value);
                 }
             }
+            Ok(())
+        }
+        Outcome::AlreadyComplete { rows } => {
+            eprintln!(
+                "gnomon: {} already holds this sweep, finished ({rows} sets): left as it is",
+                a.out.display()
+            );
             Ok(())
         }
         Outcome::Interrupted { rows, partial } => {

@@ -572,7 +572,7 @@ impl From<Vec<Result<()>>> for SetOutcomes {
 /// The summary of set `set` over `samples` uniform samples, writing nothing per sample.
 pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
     if let Some(e) = plan.status(set) {
-        return Summary::invalid(e);
+        return Summary::invalid_in(plan, set, e);
     }
     if samples < 2 {
         return Summary::invalid(&GnomonError::Input(InputError::TooFewSamples {

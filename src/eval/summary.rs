@@ -136,10 +136,19 @@ impl Summary {
         }
     }
 
+    /// The row of set `set` of `plan`, invalid with `e`: NaN figures, and the set's own
+    /// via-point count where the plan knows it (0 where its via-points could not be read).
+    pub fn invalid_in(plan: &Plan, set: usize, e: &GnomonError) -> Self {
+        Summary {
+            via_points: plan.via_count(set),
+            ..Summary::invalid(e)
+        }
+    }
+
     /// The summary of already evaluated dense samples of `set` (uniform in time, both ends).
     pub fn from_samples(plan: &Plan, set: usize, arm: &Arm, samples: &[Sample]) -> Self {
         if let Some(e) = plan.status(set) {
-            return Summary::invalid(e);
+            return Summary::invalid_in(plan, set, e);
         }
         let n = samples.len();
         if n < 2 {
@@ -518,7 +527,7 @@ impl Accumulator {
             energy,
             peak_rate,
             peak_joint_accel,
-            within_limits: verdict.is_none_or(|(r, _)| r <= 1.0),
+            within_limits: verdict.is_none_or(|(r, _)| crate::Limits::within(r)),
             limit_ratio: verdict.map_or(f64::NAN, |(r, _)| r),
             binding: verdict.map_or("", |(_, i)| crate::limits::LIMIT_NAMES[i]),
         }

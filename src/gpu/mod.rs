@@ -57,7 +57,7 @@ impl SummaryShape {
             bytemuck::cast_slice(&bytes[..chunk.sets.len() * self.per_set as usize]);
         for (&set, p) in chunk.sets.iter().zip(parts.chunks(self.blocks)) {
             out.push(match plan.status(set) {
-                Some(e) => Summary::invalid(e),
+                Some(e) => Summary::invalid_in(plan, set, e),
                 None => partials_to_accumulator(p).finish(plan, set, arm),
             });
         }

@@ -134,7 +134,14 @@ pub enum TimeSpec {
         /// theta_d at the end (rad/s).
         #[serde(default)]
         end_rate: f64,
+        /// The limits kept along the whole motion (`false`: at the grid points only).
+        #[serde(default = "yes")]
+        certify: bool,
     },
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn one() -> f64 {
@@ -161,10 +168,12 @@ impl From<TimeSpec> for TimeLaw {
                 grid,
                 start_rate,
                 end_rate,
+                certify,
             } => TimeLaw::TimeOptimal(crate::time::TimeOptimal {
                 grid,
                 start_rate,
                 end_rate,
+                certify,
             }),
         }
     }

@@ -97,8 +97,10 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
         .first()
         .ok_or_else(|| bad(out, "no parts given".into()))?;
     table::Format::of(out)?;
-    let (base, (_, n)) = identity(first)?;
+    let (base, (k0, n)) = identity(first)?;
     let mut seen: Vec<Option<&Path>> = vec![None; n as usize];
+    // Each part's shard K (of N), for the rows' membership: set % N == K.
+    let mut shard_of = Vec::with_capacity(parts.len());
     for part in parts {
         let (v, (k, m)) = identity(part)?;
         if v != base {
@@ -114,9 +116,14 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
         if m != n || k >= n {
             return Err(bad(
                 part,
-                format!("it is shard {k}/{m}, {} is shard of {n}", first.display()),
+                format!(
+                    "it is shard {k}/{m}, while {} is shard {k0}/{n}: the parts of one sweep \
+                     share N",
+                    first.display()
+                ),
             ));
         }
+        shard_of.push(k);
         if let Some(other) = seen[k as usize].replace(part) {
             return Err(bad(
                 part,
@@ -141,12 +148,25 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
         .iter()
         .map(|p| rows_of(p, &schema))
         .collect::<Result<_>>()?;
-    let next = |r: &mut Rows, part: &Path| -> Result<Option<(u64, csv::StringRecord)>> {
+    let next = |r: &mut Rows, i: usize| -> Result<Option<(u64, csv::StringRecord)>> {
+        let part = &parts[i];
         match r.next().transpose()? {
             None => Ok(None),
             Some(rec) => {
                 check_row(&rec, &schema).map_err(|m| bad(part, m))?;
-                let key = rec[0].parse().expect("checked by check_row");
+                let key: u64 = rec[0].parse().expect("checked by check_row");
+                // A row of another shard, or past the sweep's sets, is not this part's: the
+                // set it stands in for would be lost.
+                let k = shard_of[i];
+                if key >= total || key % n != k {
+                    return Err(bad(
+                        part,
+                        format!(
+                            "it holds set {key}, which is not in shard {k}/{n} of a sweep of \
+                             {total} sets"
+                        ),
+                    ));
+                }
                 Ok(Some((key, rec)))
             }
         }
@@ -154,7 +174,7 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
     let mut heads: Vec<Option<csv::StringRecord>> = vec![None; parts.len()];
     let mut heap = BinaryHeap::new();
     for (i, r) in readers.iter_mut().enumerate() {
-        if let Some((key, rec)) = next(r, &parts[i])? {
+        if let Some((key, rec)) = next(r, i)? {
             heap.push(Reverse((key, i)));
             heads[i] = Some(rec);
         }
@@ -162,6 +182,7 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
     let mut w = table::create(out, &schema)?;
     let mut batch = Batch::new(&schema);
     let (mut rows, mut last): (u64, Option<(u64, usize)>) = (0, None);
+    let mut counts = vec![0u64; parts.len()];
     while let Some(Reverse((key, i))) = heap.pop() {
         if let Some((prev, j)) = last {
             if key <= prev {
@@ -178,19 +199,40 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
         let rec = heads[i].take().expect("a head per heap entry");
         push_record(&mut batch, &rec, &parts[i], rows as usize)?;
         rows += 1;
+        counts[i] += 1;
         if batch.rows() == 65_536 {
             w.write(&batch)?;
             batch = Batch::new(&schema);
         }
-        if let Some((key, rec)) = next(&mut readers[i], &parts[i])? {
+        if let Some((key, rec)) = next(&mut readers[i], i)? {
             heap.push(Reverse((key, i)));
             heads[i] = Some(rec);
         }
     }
     if rows != total {
+        // Shard K of N holds the sets K, K + N, ... below the total: name the part short of it.
+        let short = (0..parts.len()).find(|&i| {
+            let k = shard_of[i];
+            let want = if total > k {
+                (total - k - 1) / n + 1
+            } else {
+                0
+            };
+            counts[i] != want
+        });
+        let which = short.map_or("a part".to_string(), |i| {
+            format!(
+                "{} (shard {}/{n}) holds {} of its sets",
+                parts[i].display(),
+                shard_of[i],
+                counts[i]
+            )
+        });
         return Err(bad(
             out,
-            format!("the parts hold {rows} rows, the sweep has {total} sets: a part is incomplete"),
+            format!(
+                "the parts hold {rows} rows, the sweep has {total} sets: {which}, it is incomplete"
+            ),
         ));
     }
     if batch.rows() > 0 {

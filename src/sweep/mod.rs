@@ -21,6 +21,7 @@ pub use rank::{Ranked, TopK};
 pub use runner::{run, Outcome, RunOptions, CPU_PIECE, WRITES_AHEAD};
 
 use crate::arm::Arm;
+use crate::error::{GnomonError, InputError};
 use crate::generate::Generator;
 use crate::io::job::{Job, RadialName, SetSpec, TangentsSpec, TimeSpec};
 use crate::plan::Plan;
@@ -125,6 +126,87 @@ fn sets_digest(ids: &[u64], sets: &[SetSpec]) -> String {
 }
 
 impl Sweep {
+    /// Refuses up front, with the flag (or Python argument) to blame, settings under which
+    /// every set would be invalid, so that no shard of a cluster run is wasted: too few
+    /// via-points, theta steps that do not increase, a phi range outside `[0, 90)` deg, a
+    /// non-positive l, `periodic` tangents on open sets, the via-times law without times in
+    /// every set, or the time-optimal law without a theta rate limit. The one check the CLI
+    /// and the Python package make (docs/job-file.md).
+    pub fn check_settings(&self) -> crate::Result<()> {
+        let bad = |option: &'static str, message: String| {
+            Err(GnomonError::Input(InputError::BadOption {
+                option,
+                message,
+            }))
+        };
+        let closed = match &self.source {
+            Source::Generated {
+                via_points,
+                theta_step,
+                phi,
+                l,
+                closed,
+                ..
+            } => {
+                let min_via = if *closed { 3 } else { 2 };
+                if *via_points < min_via {
+                    let kind = if *closed { " closed" } else { "n open" };
+                    return bad(
+                        "via",
+                        format!("{via_points}: a{kind} set needs at least {min_via} via-points"),
+                    );
+                }
+                let deg = |r: (f64, f64)| (r.0.to_degrees(), r.1.to_degrees());
+                if !closed && theta_step.0 <= 0.0 {
+                    let (a, b) = deg(*theta_step);
+                    let why = "steps must be > 0 deg (theta increases strictly)";
+                    return bad("theta-step", format!("{a}:{b}: {why}"));
+                }
+                if phi.0 < 0.0 || phi.1 > crate::via::PHI_MAX {
+                    let (a, b) = deg(*phi);
+                    return bad("phi", format!("{a}:{b}: phi must lie inside [0, 90) deg"));
+                }
+                if l.0 <= 0.0 {
+                    return bad("l", format!("{}: l must be > 0 m", l.0));
+                }
+                Some(*closed)
+            }
+            Source::Sets { sets, .. } if sets.is_empty() => {
+                return bad("input", "the file holds no sets (a header alone?)".into());
+            }
+            Source::Sets { .. } => None,
+        };
+        if self.tangents.names().0 == "periodic" && closed == Some(false) {
+            return bad(
+                "tangents",
+                "periodic needs closed sets: add --closed".into(),
+            );
+        }
+        if let TimeSpec::ViaTimes = self.time {
+            let timed = match &self.source {
+                Source::Sets { sets, .. } => sets.iter().all(|s| s.times.is_some()),
+                Source::Generated { .. } => false,
+            };
+            if !timed {
+                return bad(
+                    "law",
+                    "via-times needs `times` in every set, which generated sets and via-point \
+                     tables have not: sweep a job file whose sets carry them"
+                        .into(),
+                );
+            }
+        }
+        if let Err(e) = crate::TimeLaw::from(self.time).check_arm(&self.arm) {
+            return bad(
+                "law",
+                format!(
+                    "{e}; give an arm with \"limits\": {{\"velocity\": [vt, null, null], ...}} \
+                     (a theta rate limit)"
+                ),
+            );
+        }
+        Ok(())
+    }
     pub(crate) fn total(&self) -> u64 {
         match &self.source {
             Source::Generated { count, .. } => *count,

@@ -54,6 +54,11 @@ pub enum Outcome {
         /// Of them, rows from an earlier run.
         resumed: u64,
     },
+    /// `--resume` of a sweep already finished into `out` with this identity: left alone.
+    AlreadyComplete {
+        /// The sets the finished sweep holds.
+        rows: u64,
+    },
     /// Stopped (Ctrl-C) after `rows` rows; the partial file holds them.
     Interrupted {
         /// Rows in the partial file.
@@ -98,6 +103,15 @@ pub fn run(
     let partial = partial_path(out);
     let identity = identity_path(out);
     let me = serde_json::to_string_pretty(&sweep.identity()).expect("a sweep serializes");
+    // A finished sweep with this identity is left as it is (a batch script that always passes
+    // --resume reruns nothing); one whose top rows are asked for is ranked again from scratch.
+    let finished = || {
+        let side = super::partial::sweep_identity_path(out);
+        out.exists() && std::fs::read_to_string(side).is_ok_and(|theirs| theirs == me)
+    };
+    if opts.resume && top.is_none() && !partial.exists() && finished() {
+        return Ok((Outcome::AlreadyComplete { rows: sweep.len() }, vec![]));
+    }
     let done = if partial.exists() {
         if !opts.resume {
             return Err(GnomonError::Input(InputError::Job {

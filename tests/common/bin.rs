@@ -27,3 +27,21 @@ pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     std::fs::write(&p, text).expect("a test file is written");
     p
 }
+
+/// `gnomon eval --job JOB [--out OUT] [--summary SUMMARY] EXTRA...`.
+#[allow(dead_code)] // not every test binary runs eval
+pub fn eval_files(
+    job: &Path,
+    out: Option<&Path>,
+    summary: Option<&Path>,
+    extra: &[&str],
+) -> Output {
+    let mut args = vec!["eval", "--job", job.to_str().unwrap()];
+    for (flag, path) in [("--out", out), ("--summary", summary)] {
+        if let Some(p) = path {
+            args.extend([flag, p.to_str().unwrap()]);
+        }
+    }
+    args.extend(extra);
+    gnomon(&args)
+}
