@@ -504,8 +504,9 @@ impl Plan {
         planned.unwrap_or_else(|e| self.push_invalid_with(set, e, via.len()))
     }
 
-    /// [`Plan::push_invalid_as`] of a set whose via-points are known: its row says how many.
-    fn push_invalid_with(&mut self, label: usize, error: GnomonError, via: usize) -> usize {
+    /// [`Plan::push_invalid_as`] of a set whose via-point count is known (`via`, the length
+    /// of its theta list): its summary row says how many.
+    pub fn push_invalid_with(&mut self, label: usize, error: GnomonError, via: usize) -> usize {
         let index = self.push_invalid_as(label, error);
         self.via_counts[index] = via as u32;
         index

@@ -180,6 +180,22 @@ impl ViaPoints {
                 return bad(i, t, "times must be strictly increasing");
             }
         }
+        // A step that runs theta faster than the whole span in the shortest duration any law
+        // accepts (crate::time::MIN_DURATION): the rate and jerk it implies leave every range
+        // (1e-12 s for 50 deg is 8.7e11 rad/s), and the step's time is what is wrong.
+        let span = self.theta[self.len() - 1] - self.theta[0];
+        let fastest = span / crate::time::MIN_DURATION;
+        for i in 1..times.len() {
+            let step = times[i] - times[i - 1];
+            if self.theta[i] - self.theta[i - 1] > fastest * step {
+                return bad(
+                    i,
+                    times[i],
+                    "the step from the previous time runs theta faster than the whole span in \
+                     1e-3 s (the shortest duration accepted): too short a step",
+                );
+            }
+        }
         self.times = Some(times);
         Ok(self)
     }

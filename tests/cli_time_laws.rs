@@ -468,3 +468,58 @@ fn plot_draws_the_phase_plane_of_a_time_optimal_job_and_sweeps_rank_by_limit_rat
         assert!((p - r).abs() <= 1e-6 * r, "{text}");
     }
 }
+
+#[test]
+fn every_law_refuses_keys_and_flags_of_another() {
+    // A job's via-times law took unknown keys where every other law refused them.
+    use gnomon::io::Job;
+    let set = r#"{"theta": [0, 50], "phi": [20, 35], "l": [0.7, 1.2], "times": [0, 1]}"#;
+    for time in [
+        r#"{"law": "via-times", "grid": 3}"#,
+        r#"{"law": "constant-rate", "grid": 3}"#,
+        r#"{"law": "time-optimal", "omega": 1}"#,
+    ] {
+        let e = Job::parse(&format!(r#"{{"time": {time}, "sets": [{set}]}}"#)).unwrap_err();
+        assert!(e.to_string().contains("unknown field"), "{time}: {e}");
+    }
+    assert!(Job::parse(&format!(
+        r#"{{"time": {{"law": "via-times"}}, "sets": [{set}]}}"#
+    ))
+    .is_ok());
+    // Flags of another law: refused, naming the flag and the law.
+    for (flags, needle) in [
+        (
+            &["--grid", "50"][..],
+            "--grid belongs to the time-optimal law, not constant-rate",
+        ),
+        (
+            &["--law", "time-optimal", "--omega", "2"][..],
+            "--omega belongs to the constant-rate law, not time-optimal",
+        ),
+        (
+            &["--start-rate", "1"][..],
+            "--start-rate belongs to the time-optimal law",
+        ),
+        (
+            &["--duration", "3", "--no-certify"][..],
+            "--no-certify belongs to the time-optimal law, not rest-to-rest",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("s.csv");
+        let mut args = vec![
+            "sweep",
+            "--sets",
+            "10",
+            "--backend",
+            "cpu",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(flags);
+        let o = gnomon(&args);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}");
+        assert!(stderr(&o).contains(needle), "{flags:?}: {}", stderr(&o));
+        assert!(!out.exists());
+    }
+}

@@ -532,6 +532,9 @@ fn bad_or_missing_times_are_typed_errors() {
         (vec![0.5, 1.0, 2.0, 3.0, 4.0], 0, "first time must be 0"),
         (vec![0.0, 1.0, 1.0, 3.0, 4.0], 2, "strictly increasing"),
         (vec![0.0, 1.0, f64::NAN, 3.0, 4.0], 2, "not finite"),
+        // The steps of 1e-12 s and 1e-300 s: the time is to blame, not l.
+        (vec![0.0, 1e-12, 2.0, 3.0, 4.0], 1, "too short a step"),
+        (vec![0.0, 1e-300, 2.0, 3.0, 4.0], 1, "too short a step"),
     ] {
         let e = via.clone().with_times(times).unwrap_err();
         let GnomonError::Input(InputError::BadTimes { index: i, .. }) = &e else {
@@ -545,6 +548,8 @@ fn bad_or_missing_times_are_typed_errors() {
         .try_push(&via, &Rules::default(), RadialLaw::Phi, TimeLaw::ViaTimes)
         .unwrap_err();
     assert!(e.to_string().contains("needs `times`"), "{e}");
+    // Missing times show no made-up value.
+    assert!(!e.to_string().contains("NaN"), "{e}");
     assert_eq!(
         eval::summary(&p, 0, &Arm::default(), 10).status.label(),
         "bad-times"

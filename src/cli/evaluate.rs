@@ -271,11 +271,22 @@ impl Tally {
     }
 
     fn invalid(&mut self, label: usize, e: impl FnOnce() -> GnomonError) {
+        self.invalid_said(label, None, e);
+    }
+
+    /// [`Tally::invalid`], said as `message` where the error's own words are not the ones to
+    /// show (a failed evaluation's error wraps its row's status).
+    fn invalid_said(
+        &mut self,
+        label: usize,
+        message: Option<&str>,
+        e: impl FnOnce() -> GnomonError,
+    ) {
         self.invalid += 1;
         if self.first.len() < NAMED {
             let e = e();
             // Most messages name their set already.
-            let message = e.to_string();
+            let message = message.map_or_else(|| e.to_string(), str::to_string);
             let named = message.starts_with(&format!("set {label}"));
             self.first.push(match named {
                 true => message,
@@ -285,17 +296,18 @@ impl Tally {
         }
     }
 
-    /// The summaries' invalid rows.
-    fn summaries(&mut self, plan: &Plan, sums: &[Summary]) {
+    /// The summaries' invalid rows (`job`: the file, which a failed evaluation's error names).
+    fn summaries(&mut self, plan: &Plan, sums: &[Summary], job: &std::path::Path) {
         self.count(sums.len());
         for (i, s) in sums.iter().enumerate() {
             if s.status != eval::Status::Ok {
                 let label = plan.label(i);
-                self.invalid(label, || match plan.status(i) {
+                let said = plan.status(i).is_none().then(|| s.status.message());
+                self.invalid_said(label, said, || match plan.status(i) {
                     Some(e) => e.clone(),
                     None => GnomonError::Input(InputError::Job {
-                        path: Default::default(),
-                        message: format!("set {label}: evaluation failed: {}", s.status.message()),
+                        path: job.to_path_buf(),
+                        message: format!("evaluation failed: {}", s.status.message()),
                     }),
                 });
             }
@@ -404,7 +416,7 @@ fn evaluate(
                 if let Some(e) = failure.take() {
                     return Err(e);
                 }
-                tally.summaries(plan, &sums);
+                tally.summaries(plan, &sums, &a.job);
                 let labels = (0..sums.len()).map(|i| plan.label(i) as u64).collect();
                 summaries.push((labels, sums));
             } else {
@@ -458,7 +470,7 @@ fn evaluate(
             if failure.is_none() {
                 failure = sums.iter().find(|s| failed(s)).map(evaluation_failed);
             }
-            tally.summaries(&plan, &sums);
+            tally.summaries(&plan, &sums, &a.job);
             let labels = (0..sums.len()).map(|i| plan.label(i) as u64).collect();
             if to_writer.send((labels, sums)).is_err() {
                 // The writer failed: its error is returned below; this one only stops.

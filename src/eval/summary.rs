@@ -473,11 +473,15 @@ impl Accumulator {
         let label = plan.label(set);
         let (l_lo, l_hi) = (-self.max(Max::NegLMin), self.max(Max::LMax));
         if sums.is_nan() {
-            return Summary::invalid(&GnomonError::Input(InputError::NonFiniteResult {
-                set: label,
-                what: "summary",
-                t: self.last_t,
-            }));
+            return Summary::invalid_in(
+                plan,
+                set,
+                &GnomonError::Input(InputError::NonFiniteResult {
+                    set: label,
+                    what: "summary",
+                    t: self.last_t,
+                }),
+            );
         }
         // One verdict for both backends: figures (or the squares the summary sums) beyond the
         // f32 range overflow on the GPU, so they make the set invalid on the CPU too. Only a set
@@ -490,11 +494,15 @@ impl Accumulator {
             force_sq.iter().fold(0.0, |a, &b| a.max(b)),
         ];
         if !sums.is_finite() || squares.iter().any(|&x| x > F32_RANGE) {
-            return Summary::invalid(&GnomonError::Input(InputError::OutOfF32Range {
-                set: label,
-                l_min: l_lo,
-                l_max: l_hi,
-            }));
+            return Summary::invalid_in(
+                plan,
+                set,
+                &GnomonError::Input(InputError::OutOfF32Range {
+                    set: label,
+                    l_min: l_lo,
+                    l_max: l_hi,
+                }),
+            );
         }
         let l_min = l_lo.min(h.l_via_min);
         let l_max = l_hi.max(h.l_via_max);

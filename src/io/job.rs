@@ -121,8 +121,10 @@ pub enum TimeSpec {
         /// Duration (s).
         duration: f64,
     },
-    /// theta(t) through the sets' own via-point times.
-    ViaTimes,
+    /// theta(t) through the sets' own via-point times. A struct variant with no fields, not a
+    /// unit one: so that an unknown key (`{"law": "via-times", "grid": 3}`) is refused as under
+    /// every other law (serde ignores the other keys of a unit variant).
+    ViaTimes {},
     /// The fastest timing under the arm's limits.
     TimeOptimal {
         /// Uniform grid intervals.
@@ -163,7 +165,7 @@ impl From<TimeSpec> for TimeLaw {
         match t {
             TimeSpec::ConstantRate { omega } => TimeLaw::ConstantRate { omega },
             TimeSpec::RestToRest { duration } => TimeLaw::RestToRest { duration },
-            TimeSpec::ViaTimes => TimeLaw::ViaTimes,
+            TimeSpec::ViaTimes {} => TimeLaw::ViaTimes,
             TimeSpec::TimeOptimal {
                 grid,
                 start_rate,
@@ -621,7 +623,7 @@ impl Job {
             Angles::Rad => ViaPoints::new(s.theta.clone(), s.phi.clone(), s.l.clone()),
         };
         let via = match (&s.times, self.time) {
-            (Some(times), TimeSpec::ViaTimes) => via.and_then(|v| v.with_times(times.clone())),
+            (Some(times), TimeSpec::ViaTimes {}) => via.and_then(|v| v.with_times(times.clone())),
             (Some(_), _) => Err(GnomonError::Input(InputError::BadTimes {
                 set: i,
                 index: 0,
@@ -671,7 +673,7 @@ impl Job {
                 Ok((via, rules)) => {
                     plan.push_as(label, &via, &rules, self.radial_law(), self.time_law())
                 }
-                Err(e) => plan.push_invalid_as(label, e.in_set(label)),
+                Err(e) => plan.push_invalid_with(label, e.in_set(label), self.sets[i].theta.len()),
             };
         })
     }

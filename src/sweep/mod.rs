@@ -182,7 +182,7 @@ impl Sweep {
                 "periodic needs closed sets: add --closed".into(),
             );
         }
-        if let TimeSpec::ViaTimes = self.time {
+        if let TimeSpec::ViaTimes {} = self.time {
             let timed = match &self.source {
                 Source::Sets { sets, .. } => sets.iter().all(|s| s.times.is_some()),
                 Source::Generated { .. } => false,
@@ -415,7 +415,7 @@ impl Sweep {
                         Ok((via, rules)) => {
                             plan.push_as(label, &via, &rules, j.radial_law(), j.time_law())
                         }
-                        Err(e) => plan.push_invalid_as(label, e),
+                        Err(e) => plan.push_invalid_with(label, e, j.sets[pos].theta.len()),
                     };
                 }
                 plan
