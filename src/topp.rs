@@ -502,13 +502,19 @@ fn profile_in(
         }));
         let inv = reciprocal_limits(arm);
         let mut tightened = vec![false; n];
-        for _ in 0..MAX_ROUNDS {
+        // The previous round's x and u: an interval that passed then and whose x and u came
+        // out of the new solve the same passes again without a check.
+        let (mut last_x, mut last_u) = (vec![], vec![]);
+        for round in 0..MAX_ROUNDS {
             let mut over = false;
             for k in 0..n {
+                let (x0, x1, u) = (solved.x[k], solved.x[k + 1], solved.u[k]);
+                let same = round > 0 && (last_x[k], last_x[k + 1], last_u[k]) == (x0, x1, u);
+                if same && !tightened[k] {
+                    continue;
+                }
                 tightened[k] = false;
-                let points = [&start[k], &mid[k], &end[k]];
-                let xs = (solved.x[k], solved.x[k + 1]);
-                let r = interval_ratio(&inv, points, xs, solved.u[k]);
+                let r = interval_ratio(&inv, [&start[k], &mid[k], &end[k]], (x0, x1), u);
                 if r > 1.0 + CERTIFY_TOL {
                     // Twice the excess: the interval's own limits are not all that sets its
                     // ends (a neighbour's binding limit can hold x there), so tightening by
@@ -521,6 +527,8 @@ fn profile_in(
             if !over {
                 break;
             }
+            last_x.clone_from(&solved.x);
+            last_u.clone_from(&solved.u);
             let (path, again) = ((&s[..], &start[..], &end[..]), Some(&tightened[..]));
             solve(header, arm, law, path, &scale, again, (stages, &mut solved))?;
         }
