@@ -15,7 +15,9 @@ use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{kinematics, locate};
 use crate::jet::Jet;
 use crate::plan::{Segment, SetHeader};
+use crate::real::Real;
 use crate::time::{TimeOptimal, TimePiece};
+use wide::f64x4;
 
 /// `lo <= alpha u + beta x <= hi`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,6 +60,33 @@ impl PathPoint {
             b: std::array::from_fn(|i| k.force[i] - c[i]),
             c,
         }
+    }
+
+    /// The path at four theta offsets on one segment at once (the evaluator's four-lane
+    /// kinematics, [`crate::eval::kinematics`] over `f64x4`): [`PathPoint::at`] of each, to
+    /// rounding (the lanes' sin, cos and atan are the four-lane ones).
+    pub fn at4(header: &SetHeader, seg: &Segment, arm: &Arm, s: [f64; 4]) -> [Self; 4] {
+        let (one, zero) = (f64x4::splat(1.0), f64x4::splat(0.0));
+        let k = kinematics(header, seg, arm, Jet::new(f64x4::from(s), one, zero, zero));
+        let (sp, cp) = Real::sin_cos(k.q[1]);
+        let l = k.q[2];
+        let c = arm.forces_sc(sp, cp, l, [zero; 3], [zero; 3]);
+        let mq = arm.forces_sc(sp, cp, l, [zero; 3], k.qd);
+        let lanes = |v: [f64x4; 3]| v.map(f64x4::to_array);
+        let (qp, qpp, c, mq, force) = (
+            lanes(k.qd),
+            lanes(k.qdd),
+            lanes(c),
+            lanes(mq),
+            lanes(k.force),
+        );
+        std::array::from_fn(|j| PathPoint {
+            qp: qp.map(|x| x[j]),
+            qpp: qpp.map(|x| x[j]),
+            a: std::array::from_fn(|i| mq[i][j] - c[i][j]),
+            b: std::array::from_fn(|i| force[i][j] - c[i][j]),
+            c: c.map(|x| x[j]),
+        })
     }
 
     /// The velocity limits, times `scale`, as a bound on x (infinite without one).
@@ -337,17 +366,46 @@ fn path_data(
     (start, end): (&mut Vec<PathPoint>, &mut Vec<PathPoint>),
 ) {
     let n = seg_of.len();
+    at_points(header, segments, arm, |k| s[k + 1], seg_of, end);
     start.clear();
-    end.clear();
     for k in 0..n {
-        let seg = &segments[seg_of[k] as usize];
         let p = if k > 0 && seg_of[k - 1] == seg_of[k] {
             end[k - 1]
         } else {
-            PathPoint::at(header, seg, arm, s[k])
+            PathPoint::at(header, &segments[seg_of[k] as usize], arm, s[k])
         };
         start.push(p);
-        end.push(PathPoint::at(header, seg, arm, s[k + 1]));
+    }
+}
+
+/// `out[k]` = the path at theta offset `at(k)` on segment `seg_of[k]`, for every k: four at a
+/// time where four consecutive points share a segment (nearly all of them), one at a time
+/// elsewhere.
+fn at_points(
+    header: &SetHeader,
+    segments: &[Segment],
+    arm: &Arm,
+    at: impl Fn(usize) -> f64,
+    seg_of: &[u32],
+    out: &mut Vec<PathPoint>,
+) {
+    let n = seg_of.len();
+    out.clear();
+    let mut k = 0;
+    while k < n {
+        let seg = &segments[seg_of[k] as usize];
+        if k + 4 <= n && seg_of[k + 3] == seg_of[k] {
+            out.extend(PathPoint::at4(
+                header,
+                seg,
+                arm,
+                std::array::from_fn(|j| at(k + j)),
+            ));
+            k += 4;
+        } else {
+            out.push(PathPoint::at(header, seg, arm, at(k)));
+            k += 1;
+        }
     }
 }
 
@@ -495,11 +553,8 @@ fn profile_in(
         (stages, &mut solved),
     )?;
     if law.certify {
-        mid.clear();
-        mid.extend((0..n).map(|k| {
-            let seg = &segments[seg_of[k] as usize];
-            PathPoint::at(header, seg, arm, 0.5 * (s[k] + s[k + 1]))
-        }));
+        let midpoint = |k: usize| 0.5 * (s[k] + s[k + 1]);
+        at_points(header, segments, arm, midpoint, &seg_of, mid);
         let inv = reciprocal_limits(arm);
         let mut tightened = vec![false; n];
         // The previous round's x and u: an interval that passed then and whose x and u came
@@ -712,4 +767,41 @@ pub fn binding_share(
         }
     }
     Ok(count.map(|c| c as f64 / (2 * n) as f64))
+}
+
+#[cfg(test)]
+mod four_lane_tests {
+    use super::*;
+    use crate::{Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
+
+    #[test]
+    fn four_lanes_give_the_path_of_one_lane_to_rounding() {
+        let mut plan = Plan::new();
+        let law = TimeLaw::ConstantRate { omega: 1.0 };
+        plan.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, law)
+            .unwrap();
+        let arm = Arm::default();
+        let (h, segs) = (&plan.headers[0], plan.segments_of(0));
+        for seg in segs {
+            let s: [f64; 4] =
+                std::array::from_fn(|j| seg.theta_start + seg.h_theta * (0.1 + 0.27 * j as f64));
+            let four = PathPoint::at4(h, seg, &arm, s);
+            for (j, p) in four.iter().enumerate() {
+                let one = PathPoint::at(h, seg, &arm, s[j]);
+                let pairs = [
+                    (p.qp, one.qp),
+                    (p.qpp, one.qpp),
+                    (p.a, one.a),
+                    (p.b, one.b),
+                    (p.c, one.c),
+                ];
+                for (x, y) in pairs {
+                    for i in 0..3 {
+                        let tol = 1e-12 * (1.0 + y[i].abs());
+                        assert!((x[i] - y[i]).abs() <= tol, "{x:?} {y:?}");
+                    }
+                }
+            }
+        }
+    }
 }

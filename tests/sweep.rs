@@ -1035,3 +1035,53 @@ fn parquet_rows_carry_their_points_and_plot_draws_a_set_from_a_sweep() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn merge_leaves_the_points_out_on_request_for_numpy_outputs() {
+    // Parquet parts carry their via-points (lists), which .npz cannot hold: refused, with the
+    // flag to use named; with --no-points the merge equals the single run without points.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    assert!(small_sweep(d, "all.csv", &["--sets", "300"])
+        .status
+        .success());
+    for (shard, out) in [("0/2", "a.parquet"), ("1/2", "b.parquet")] {
+        let flags = ["--sets", "300", "--shard", shard];
+        assert!(small_sweep(d, out, &flags).status.success());
+    }
+    let p = |n: &str| d.join(n).to_str().unwrap().to_string();
+    let o = gnomon(&[
+        "merge",
+        &p("a.parquet"),
+        &p("b.parquet"),
+        "--out",
+        &p("m.npz"),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("merge --no-points"), "{}", stderr(&o));
+    assert!(!d.join("m.npz").exists());
+    let o = gnomon(&[
+        "merge",
+        &p("a.parquet"),
+        &p("b.parquet"),
+        "--out",
+        &p("m.csv"),
+        "--no-points",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(d.join("all.csv")).unwrap(),
+        std::fs::read(d.join("m.csv")).unwrap()
+    );
+    let o = gnomon(&[
+        "merge",
+        &p("a.parquet"),
+        &p("b.parquet"),
+        "--out",
+        &p("m.npz"),
+        "--no-points",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let identity = std::fs::read_to_string(d.join("m.npz.sweep.json")).unwrap();
+    assert!(identity.contains("\"points\": false"), "{identity}");
+}

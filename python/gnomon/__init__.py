@@ -223,7 +223,7 @@ class Plan:
 
     def __init__(self, theta: Any, phi: Any, l: Any, angles: str = "rad",
                  tangents: Union[str, Mapping[str, str]] = "pchip", radial: str = "phi",
-                 time: Optional[Mapping[str, Any]] = None, times: Any = None,
+                 time: Union[str, Mapping[str, Any], None] = None, times: Any = None,
                  polar_tangents: Any = None, radial_tangents: Any = None,
                  arm: Optional[Mapping[str, Any]] = None) -> None:
         (t, ot), (p, op), (ll, ol) = _sets("theta", theta), _sets("phi", phi), _sets("l", l)
@@ -336,7 +336,7 @@ def sweep(out: Union[str, "os.PathLike[str]"], sets: Optional[int] = None, seed:
           l: Optional[Sequence[float]] = None, closed: bool = False,
           input: Optional[Union[str, "os.PathLike[str]"]] = None, angles: str = "deg",
           arm: Optional[Mapping[str, Any]] = None, tangents: Union[str, Mapping[str, str]] = "pchip",
-          radial: str = "phi", time: Optional[Mapping[str, Any]] = None, samples: int = 1000,
+          radial: str = "phi", time: Union[str, Mapping[str, Any], None] = None, samples: int = 1000,
           backend: str = "auto", shard: Sequence[int] = (0, 1), resume: bool = False,
           chunk: int = 16384, points: Optional[bool] = None, _stop_after_chunks: Optional[int] = None,
           ) -> SweepResult:
@@ -376,7 +376,9 @@ def sweep_done(out: Union[str, "os.PathLike[str]"]) -> bool:
             and not os.path.exists(out + ".partial.csv"))
 
 
-def merge(parts: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"]) -> int:
+def merge(parts: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"],
+          points: bool = True) -> int:
     """Merges the outputs of shards 0/N .. N-1/N of one sweep into `out`, ordered by set (the
-    same checks as `gnomon merge`); returns the rows written."""
-    return _gnomon.merge([os.fspath(p) for p in parts], os.fspath(out))
+    same checks as `gnomon merge`); returns the rows written. `points=False` leaves the parts'
+    via-point columns out (`merge --no-points`: for .npz and .npy outputs)."""
+    return _gnomon.merge([os.fspath(p) for p in parts], os.fspath(out), bool(points))

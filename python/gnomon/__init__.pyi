@@ -42,7 +42,7 @@ class Plan:
         angles: str = "rad",
         tangents: Union[str, Mapping[str, str]] = "pchip",
         radial: str = "phi",
-        time: Optional[Mapping[str, Any]] = None,
+        time: Union[str, Mapping[str, Any], None] = None,
         times: Optional[Sequence[Optional[ArrayLike]]] = None,
         polar_tangents: Optional[Sequence[Optional[ArrayLike]]] = None,
         radial_tangents: Optional[Sequence[Optional[ArrayLike]]] = None,
@@ -85,7 +85,7 @@ def sweep(
     arm: Optional[Mapping[str, Any]] = None,
     tangents: Union[str, Mapping[str, str]] = "pchip",
     radial: str = "phi",
-    time: Optional[Mapping[str, Any]] = None,
+    time: Union[str, Mapping[str, Any], None] = None,
     samples: int = 1000,
     backend: str = "auto",
     shard: Sequence[int] = (0, 1),
@@ -94,5 +94,6 @@ def sweep(
     points: Optional[bool] = None,
     _stop_after_chunks: Optional[int] = None,
 ) -> SweepResult: ...
-def merge(parts: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"]) -> int: ...
+def merge(parts: Sequence[Union[str, "os.PathLike[str]"]], out: Union[str, "os.PathLike[str]"],
+          points: bool = True) -> int: ...
 def sweep_done(out: Union[str, "os.PathLike[str]"]) -> bool: ...

@@ -684,8 +684,14 @@ fn run_sweep(
 
 /// Merges the outputs of a sharded sweep into `out` (see `gnomon merge`); returns the rows.
 #[pyfunction]
-fn merge(py: Python<'_>, parts: Vec<std::path::PathBuf>, out: std::path::PathBuf) -> PyResult<u64> {
-    py.detach(|| gnomon::sweep::merge(&parts, &out))
+#[pyo3(signature = (parts, out, points=true))]
+fn merge(
+    py: Python<'_>,
+    parts: Vec<std::path::PathBuf>,
+    out: std::path::PathBuf,
+    points: bool,
+) -> PyResult<u64> {
+    py.detach(|| gnomon::sweep::merge_with(&parts, &out, points))
         .map(|m| m.rows)
         .map_err(|e| to_py(py, e))
 }

@@ -42,6 +42,10 @@ struct MergeArgs {
     /// The merged output (.csv, .parquet, .npz or .npy).
     #[arg(long)]
     out: PathBuf,
+    /// Leave the parts' via-point columns out of the output (needed for .npz and .npy, which
+    /// cannot hold lists).
+    #[arg(long)]
+    no_points: bool,
 }
 
 #[derive(Subcommand)]
@@ -209,7 +213,7 @@ fn merge(a: MergeArgs) -> Result<()> {
         .chain([("--out", Some(&a.out))])
         .collect();
     refuse_same_paths(&named)?;
-    let m = gnomon::sweep::merge(&a.parts, &a.out)?;
+    let m = gnomon::sweep::merge_with(&a.parts, &a.out, !a.no_points)?;
     eprintln!(
         "gnomon: {} rows of {} shards -> {}",
         m.rows,

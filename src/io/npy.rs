@@ -296,7 +296,7 @@ fn refuse_lists(path: &Path, schema: &[Column]) -> Result<()> {
         Some(c) => Err(crate::error::InputError::Job {
             path: path.to_path_buf(),
             message: format!(
-                "column `{}` holds lists (the via-points), which .npy/.npz cannot: use .parquet or .csv, or leave the points out",
+                "column `{}` holds lists (the via-points), which .npy/.npz cannot: use .parquet or .csv, or leave the points out (sweep --no-points, merge --no-points)",
                 c.name
             ),
         }

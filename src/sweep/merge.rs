@@ -93,6 +93,13 @@ fn rows_of(part: &Path, schema: &[Column]) -> Result<Rows> {
 /// Merges the parts (the outputs of shards `0/N .. N-1/N` of one sweep, in any order) into
 /// `out` (any table format), ordered by set, and writes `OUT.sweep.json` for the whole sweep.
 pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
+    merge_with(parts, out, true)
+}
+
+/// [`merge`], with the parts' via-point columns left out of `out` when `points` is false (so
+/// that parts with points merge into `.npz` or `.npy`, which cannot hold lists); the merged
+/// identity then says `"points": false`.
+pub fn merge_with(parts: &[PathBuf], out: &Path, points: bool) -> Result<Merged> {
     let first = parts
         .first()
         .ok_or_else(|| bad(out, "no parts given".into()))?;
@@ -179,8 +186,15 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
             heads[i] = Some(rec);
         }
     }
-    let mut w = table::create(out, &schema)?;
-    let mut batch = Batch::new(&schema);
+    let with_points = schema.len() > table::summary_schema().len();
+    let drop_points = with_points && !points;
+    let out_schema = if drop_points {
+        table::summary_schema()
+    } else {
+        schema.clone()
+    };
+    let mut w = table::create(out, &out_schema)?;
+    let mut batch = Batch::new(&out_schema);
     let (mut rows, mut last): (u64, Option<(u64, usize)>) = (0, None);
     let mut counts = vec![0u64; parts.len()];
     while let Some(Reverse((key, i))) = heap.pop() {
@@ -196,13 +210,16 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
             }
         }
         last = Some((key, i));
-        let rec = heads[i].take().expect("a head per heap entry");
+        let mut rec = heads[i].take().expect("a head per heap entry");
+        if drop_points {
+            rec = rec.iter().take(out_schema.len()).collect();
+        }
         push_record(&mut batch, &rec, &parts[i], rows as usize)?;
         rows += 1;
         counts[i] += 1;
         if batch.rows() == 65_536 {
             w.write(&batch)?;
-            batch = Batch::new(&schema);
+            batch = Batch::new(&out_schema);
         }
         if let Some((key, rec)) = next(&mut readers[i], i)? {
             heap.push(Reverse((key, i)));
@@ -241,6 +258,9 @@ pub fn merge(parts: &[PathBuf], out: &Path) -> Result<Merged> {
     w.finish()?;
     let mut whole = base;
     whole["shard"] = serde_json::json!([0, 1]);
+    if drop_points {
+        whole["points"] = serde_json::json!(false);
+    }
     let side = sweep_identity_path(out);
     std::fs::write(&side, serde_json::to_string_pretty(&whole).expect("JSON"))
         .map_err(|e| GnomonError::io(&side, e))?;

@@ -15,7 +15,7 @@ mod partial;
 mod rank;
 mod runner;
 
-pub use merge::{job_for_set, merge, Merged};
+pub use merge::{job_for_set, merge, merge_with, Merged};
 pub use partial::{first_difference, partial_path, sweep_identity_path};
 pub use rank::{Ranked, TopK};
 pub use runner::{run, Outcome, RunOptions, CPU_PIECE, WRITES_AHEAD};
