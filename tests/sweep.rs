@@ -1085,3 +1085,32 @@ fn merge_leaves_the_points_out_on_request_for_numpy_outputs() {
     let identity = std::fs::read_to_string(d.join("m.npz.sweep.json")).unwrap();
     assert!(identity.contains("\"points\": false"), "{identity}");
 }
+
+#[test]
+fn a_sweeps_own_parquet_output_sweeps_again_to_the_same_rows() {
+    // Its via-points are list columns, one set a row, radians (it was refused: List(Float64)
+    // cannot be read as Float64); swept again it gives the first sweep's rows, bit for bit.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let base = ["--sets", "300"];
+    assert!(small_sweep(d, "first.parquet", &base).status.success());
+    assert!(small_sweep(d, "same.csv", &base).status.success());
+    let input = d.join("first.parquet");
+    let again = d.join("again.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--input",
+        input.to_str().unwrap(),
+        "--samples",
+        "100",
+        "--backend",
+        "cpu",
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(&again).unwrap(),
+        std::fs::read(d.join("same.csv")).unwrap()
+    );
+}

@@ -7,6 +7,10 @@ use std::path::Path;
 
 /// Reads a via-point table (`.csv` or `.parquet`) with columns `set`, `theta`, `phi`, `l`;
 /// consecutive rows with the same `set` form one set. Angles in degrees unless `radians`.
+///
+/// A Parquet table whose `theta`, `phi`, `l` are lists holds one set a row: a sweep's own
+/// output with its via-points (`sweep --points`), which are radians and metres whatever
+/// `radians` says, so that a sweep's rows can be swept again as they are.
 pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>)> {
     let bad = |message: String| {
         GnomonError::Input(InputError::Job {
@@ -70,9 +74,16 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
             use arrow_schema::DataType;
             use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
             let file = std::fs::File::open(path).map_err(super::io_err(path))?;
-            let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-                .and_then(ParquetRecordBatchReaderBuilder::build)
-                .map_err(|e| parquet_err(path, e))?;
+            let builder =
+                ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| parquet_err(path, e))?;
+            let listed = builder
+                .schema()
+                .field_with_name("theta")
+                .is_ok_and(|f| matches!(f.data_type(), DataType::List(_)));
+            let reader = builder.build().map_err(|e| parquet_err(path, e))?;
+            if listed {
+                return read_listed(path, reader);
+            }
             let mut row = 0usize;
             for rb in reader {
                 let rb = rb.map_err(|e| parquet_err(path, e.into()))?;
@@ -109,6 +120,65 @@ pub fn read_points(path: &Path, radians: bool) -> Result<(Vec<u64>, Vec<SetSpec>
             return Err(bad(
                 "via-points must be .json (a job), .csv or .parquet".into()
             ))
+        }
+    }
+    Ok((sets.ids, sets.sets))
+}
+
+/// [`read_points`] of a Parquet table of one set a row, with list columns (radians).
+#[cfg(feature = "parquet")]
+fn read_listed(
+    path: &Path,
+    reader: parquet::arrow::arrow_reader::ParquetRecordBatchReader,
+) -> Result<(Vec<u64>, Vec<SetSpec>)> {
+    use arrow_array::{cast::AsArray, types::Float64Type, types::UInt64Type, Array};
+    let bad = |message: String| {
+        GnomonError::Input(InputError::Job {
+            path: path.to_path_buf(),
+            message,
+        })
+    };
+    let mut sets = SetsBuilder::new(true);
+    let mut row = 0usize;
+    for rb in reader {
+        let rb = rb.map_err(|e| parquet_err(path, e.into()))?;
+        let column = |name: &str| {
+            rb.column_by_name(name)
+                .ok_or_else(|| bad(format!("no `{name}` column (need set, theta, phi, l)")))
+        };
+        let set = arrow_cast(column("set")?, &arrow_schema::DataType::UInt64)
+            .map_err(|e| bad(format!("column `set`: {e}")))?;
+        let set = set.as_primitive::<UInt64Type>();
+        let lists: Vec<_> = ["theta", "phi", "l"]
+            .iter()
+            .map(|n| {
+                column(n)?
+                    .as_list_opt::<i32>()
+                    .ok_or_else(|| bad(format!("column `{n}`: not a list like `theta`")))
+            })
+            .collect::<Result<_>>()?;
+        for i in 0..rb.num_rows() {
+            row += 1;
+            if set.is_null(i) || lists.iter().any(|a| a.is_null(i)) {
+                return Err(bad(format!("row {row}: a value is missing")));
+            }
+            let values: Vec<_> = lists.iter().map(|a| a.value(i)).collect();
+            let f: Vec<_> = values
+                .iter()
+                .map(|v| v.as_primitive_opt::<Float64Type>())
+                .collect::<Option<_>>()
+                .ok_or_else(|| bad(format!("row {row}: the lists must hold float64")))?;
+            if f.iter()
+                .any(|a| a.len() != f[0].len() || a.null_count() > 0)
+            {
+                return Err(bad(format!(
+                    "row {row}: theta, phi and l must be lists of one length, without nulls"
+                )));
+            }
+            for k in 0..f[0].len() {
+                sets.push(set.value(i), [f[0].value(k), f[1].value(k), f[2].value(k)])
+                    .map_err(|(id, _)| bad(format!("row {row}: set {id} appears twice")))?;
+            }
         }
     }
     Ok((sets.ids, sets.sets))
