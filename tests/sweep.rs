@@ -478,6 +478,22 @@ fn ctrl_c_and_kill_leave_a_resumable_partial_and_no_output() {
             "{signal}: resumed output differs"
         );
     }
+    // A Parquet output is written beside the partial file as a hidden temporary: kill -9
+    // leaves it, and the resumed run that puts the output in place removes it.
+    let out = dir.path().join("kill.parquet");
+    interrupt(&out, "-KILL");
+    let hidden = || {
+        std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(".gnomon-"))
+            .collect::<Vec<_>>()
+    };
+    assert!(!hidden().is_empty(), "kill -9 left its temporary");
+    let o = run(&["--resume"], &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.exists());
+    assert_eq!(hidden(), Vec::<String>::new());
 }
 
 #[test]

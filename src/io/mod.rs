@@ -119,6 +119,33 @@ pub struct AtomicFile {
     _registered: Registered,
 }
 
+/// `.gnomon-NAME-`: how the temporaries of an output `.../NAME` begin.
+fn temporary_prefix(path: &Path) -> String {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    format!(".gnomon-{name}-")
+}
+
+/// Removes the temporaries of `path` that a run killed without a chance to clean up (kill -9)
+/// left beside it (`.gnomon-NAME-*.partial`): called once a run that resumed from the killed
+/// one's partial file has put `path` in place, when no other run can be writing them.
+pub fn remove_stale_temporaries(path: &Path) {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let prefix = temporary_prefix(path);
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        if name.starts_with(&prefix) && name.ends_with(".partial") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 impl AtomicFile {
     /// A temporary file beside `path`, registered for removal on a signal.
     pub fn create(path: &Path) -> Result<Self> {
@@ -126,8 +153,11 @@ impl AtomicFile {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),
         };
+        // Named after the output, so that one a killed run left behind can be found by it
+        // (`remove_stale_temporaries`).
+        let prefix = temporary_prefix(path);
         let tmp = tempfile::Builder::new()
-            .prefix(".gnomon-")
+            .prefix(&prefix)
             .suffix(".partial")
             .tempfile_in(dir)
             .map_err(|e| GnomonError::io(path, e))?;

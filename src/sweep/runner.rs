@@ -301,6 +301,10 @@ pub fn run(
     let best = writer.finish(out)?;
     // The identity stays beside the output (OUT.sweep.json): `gnomon merge` checks shards by it.
     std::fs::rename(&identity, super::partial::sweep_identity_path(out)).map_err(io(&identity))?;
+    if done > 0 {
+        // Resumed: a killed run may have left its output's temporary behind.
+        crate::io::remove_stale_temporaries(out);
+    }
     Ok((
         Outcome::Complete {
             rows,
