@@ -15,9 +15,7 @@ use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{kinematics, locate};
 use crate::jet::Jet;
 use crate::plan::{Segment, SetHeader};
-use crate::real::Real;
 use crate::time::{TimeOptimal, TimePiece};
-use wide::f64x4;
 
 /// `lo <= alpha u + beta x <= hi`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,7 +47,8 @@ impl PathPoint {
     pub fn at(header: &SetHeader, seg: &Segment, arm: &Arm, s: f64) -> Self {
         // theta_d = 1, theta_dd = 0: the rates are q' and the accelerations q''.
         let k = kinematics(header, seg, arm, Jet::new(s, 1.0, 0.0, 0.0));
-        let (sp, cp) = k.q[1].sin_cos();
+        // phi's sine and cosine as the forces took them (no second trigonometric call).
+        let (sp, cp) = k.sin_cos_phi;
         let l = k.q[2];
         let c = arm.forces_sc(sp, cp, l, [0.0; 3], [0.0; 3]);
         let mq = arm.forces_sc(sp, cp, l, [0.0; 3], k.qd);
@@ -60,33 +59,6 @@ impl PathPoint {
             b: std::array::from_fn(|i| k.force[i] - c[i]),
             c,
         }
-    }
-
-    /// The path at four theta offsets on one segment at once (the evaluator's four-lane
-    /// kinematics, [`crate::eval::kinematics`] over `f64x4`): [`PathPoint::at`] of each, to
-    /// rounding (the lanes' sin, cos and atan are the four-lane ones).
-    pub fn at4(header: &SetHeader, seg: &Segment, arm: &Arm, s: [f64; 4]) -> [Self; 4] {
-        let (one, zero) = (f64x4::splat(1.0), f64x4::splat(0.0));
-        let k = kinematics(header, seg, arm, Jet::new(f64x4::from(s), one, zero, zero));
-        let (sp, cp) = Real::sin_cos(k.q[1]);
-        let l = k.q[2];
-        let c = arm.forces_sc(sp, cp, l, [zero; 3], [zero; 3]);
-        let mq = arm.forces_sc(sp, cp, l, [zero; 3], k.qd);
-        let lanes = |v: [f64x4; 3]| v.map(f64x4::to_array);
-        let (qp, qpp, c, mq, force) = (
-            lanes(k.qd),
-            lanes(k.qdd),
-            lanes(c),
-            lanes(mq),
-            lanes(k.force),
-        );
-        std::array::from_fn(|j| PathPoint {
-            qp: qp.map(|x| x[j]),
-            qpp: qpp.map(|x| x[j]),
-            a: std::array::from_fn(|i| mq[i][j] - c[i][j]),
-            b: std::array::from_fn(|i| force[i][j] - c[i][j]),
-            c: c.map(|x| x[j]),
-        })
     }
 
     /// The velocity limits, times `scale`, as a bound on x (infinite without one).
@@ -378,9 +350,7 @@ fn path_data(
     }
 }
 
-/// `out[k]` = the path at theta offset `at(k)` on segment `seg_of[k]`, for every k: four at a
-/// time where four consecutive points share a segment (nearly all of them), one at a time
-/// elsewhere.
+/// `out[k]` = the path at theta offset `at(k)` on segment `seg_of[k]`, for every k.
 fn at_points(
     header: &SetHeader,
     segments: &[Segment],
@@ -389,24 +359,13 @@ fn at_points(
     seg_of: &[u32],
     out: &mut Vec<PathPoint>,
 ) {
-    let n = seg_of.len();
     out.clear();
-    let mut k = 0;
-    while k < n {
-        let seg = &segments[seg_of[k] as usize];
-        if k + 4 <= n && seg_of[k + 3] == seg_of[k] {
-            out.extend(PathPoint::at4(
-                header,
-                seg,
-                arm,
-                std::array::from_fn(|j| at(k + j)),
-            ));
-            k += 4;
-        } else {
-            out.push(PathPoint::at(header, seg, arm, at(k)));
-            k += 1;
-        }
-    }
+    out.extend(
+        seg_of
+            .iter()
+            .enumerate()
+            .map(|(k, &g)| PathPoint::at(header, &segments[g as usize], arm, at(k))),
+    );
 }
 
 /// A thread's working memory for [`profile`], kept between sets: a set at grid 1000 needs
@@ -767,41 +726,4 @@ pub fn binding_share(
         }
     }
     Ok(count.map(|c| c as f64 / (2 * n) as f64))
-}
-
-#[cfg(test)]
-mod four_lane_tests {
-    use super::*;
-    use crate::{Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
-
-    #[test]
-    fn four_lanes_give_the_path_of_one_lane_to_rounding() {
-        let mut plan = Plan::new();
-        let law = TimeLaw::ConstantRate { omega: 1.0 };
-        plan.try_push(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, law)
-            .unwrap();
-        let arm = Arm::default();
-        let (h, segs) = (&plan.headers[0], plan.segments_of(0));
-        for seg in segs {
-            let s: [f64; 4] =
-                std::array::from_fn(|j| seg.theta_start + seg.h_theta * (0.1 + 0.27 * j as f64));
-            let four = PathPoint::at4(h, seg, &arm, s);
-            for (j, p) in four.iter().enumerate() {
-                let one = PathPoint::at(h, seg, &arm, s[j]);
-                let pairs = [
-                    (p.qp, one.qp),
-                    (p.qpp, one.qpp),
-                    (p.a, one.a),
-                    (p.b, one.b),
-                    (p.c, one.c),
-                ];
-                for (x, y) in pairs {
-                    for i in 0..3 {
-                        let tol = 1e-12 * (1.0 + y[i].abs());
-                        assert!((x[i] - y[i]).abs() <= tol, "{x:?} {y:?}");
-                    }
-                }
-            }
-        }
-    }
 }

@@ -115,6 +115,8 @@ pub struct Kin<T> {
     pub j: [T; 3],
     /// Generalized forces.
     pub force: [T; 3],
+    /// `(sin phi, cos phi)`, algebraic in the projected radius (what the forces took).
+    pub sin_cos_phi: (T, T),
 }
 
 /// docs/model.md §4, §6, §7 on one segment, given `theta(t) - theta_0` as a jet.
@@ -183,6 +185,7 @@ pub(crate) fn kinematics<T: Real>(
         a: [px.d2, py.d2, pz.d2],
         j: [px.d3, py.d3, pz.d3],
         force: arm.forces_sc(sp, cp, l.v, qd, qdd),
+        sin_cos_phi: (sp, cp),
     }
 }
 
