@@ -1130,3 +1130,40 @@ fn a_sweeps_own_parquet_output_sweeps_again_to_the_same_rows() {
         std::fs::read(d.join("same.csv")).unwrap()
     );
 }
+
+#[test]
+fn sets_writes_only_what_sweep_input_reads_back() {
+    // A .npz table (which sweep --input refuses) and a table of timed sets (which would drop
+    // their times) are refused, naming the way out; a job keeps the times.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let job = write(
+        d,
+        "timed.json",
+        r#"{"time": {"law": "via-times"}, "sets": [
+            {"theta": [0, 50, 120], "phi": [20, 35, 30], "l": [0.7, 1.2, 0.9], "times": [0, 1, 3]}]}"#,
+    );
+    let sets = |out: &str| {
+        let out = d.join(out);
+        let o = gnomon(&[
+            "sets",
+            "--input",
+            job.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        (o, out)
+    };
+    for (out, needle) in [
+        ("t.npz", "sweep --input reads"),
+        ("t.csv", "via-point times"),
+    ] {
+        let (o, path) = sets(out);
+        assert_eq!(o.status.code(), Some(2), "{out}");
+        assert!(stderr(&o).contains(needle), "{out}: {}", stderr(&o));
+        assert!(!path.exists());
+    }
+    let (o, path) = sets("t.json");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(path).unwrap().contains("times"));
+}

@@ -53,7 +53,30 @@ pub(super) fn run(a: SetsArgs) -> Result<()> {
             file.commit()?;
         }
         _ => {
-            table::Format::of(&a.out)?;
+            // Only what `sweep --input` reads back, and only what a table can hold.
+            let refuse = |message: String| {
+                Err(GnomonError::from(InputError::BadOption {
+                    option: "out",
+                    message,
+                }))
+            };
+            match table::Format::of(&a.out)? {
+                table::Format::Csv | table::Format::Parquet => {}
+                _ => {
+                    return refuse(format!(
+                        "{}: a via-point table is .csv or .parquet (what sweep --input reads), \
+                         or write a job (.json)",
+                        a.out.display()
+                    ))
+                }
+            }
+            if job.sets.iter().any(|s| s.times.is_some()) {
+                return refuse(format!(
+                    "{}: the sets carry via-point times, which a via-point table has no column \
+                     for: write a job (.json), which keeps them",
+                    a.out.display()
+                ));
+            }
             let schema: Vec<Column> = ["set", "theta", "phi", "l"]
                 .iter()
                 .map(|&name| Column {
