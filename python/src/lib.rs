@@ -604,6 +604,16 @@ fn run_sweep(
     method.check_method().map_err(|e| to_py(py, e))?;
     let source: serde_json::Value =
         serde_json::from_str(source_json).map_err(|e| input_error(py, format!("source: {e}")))?;
+    // The CLI's same-file check: the output over the input is refused before any work.
+    let input = source
+        .get("Input")
+        .and_then(|p| p.as_str())
+        .map(std::path::PathBuf::from);
+    gnomon::io::refuse_same_paths(&[
+        ("input argument", input.as_ref()),
+        ("out argument", Some(&out)),
+    ])
+    .map_err(|e| to_py(py, e))?;
     let mut sweep = if let Some(path) = source.get("Input").and_then(|p| p.as_str()) {
         let path = std::path::Path::new(path);
         if path.extension().and_then(|e| e.to_str()) == Some("json") {

@@ -532,3 +532,11 @@ def test_a_python_sweep_refuses_what_the_cli_refuses(tmp_path):
         with pytest.raises(gnomon.InputError, match=needle):
             gnomon.sweep(out, sets=10, backend="cpu", **kwargs)
         assert not out.exists() and not (tmp_path / "x.csv.partial.csv").exists()
+
+
+def test_a_python_sweep_refuses_its_input_as_its_output(tmp_path):
+    table = tmp_path / "v.csv"
+    table.write_text("set,theta,phi,l\n0,0,20,0.7\n0,50,35,1.2\n")
+    with pytest.raises(gnomon.InputError, match="given as input argument and as out argument"):
+        gnomon.sweep(table, input=table, backend="cpu")
+    assert table.read_text().startswith("set,theta")

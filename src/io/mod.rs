@@ -219,6 +219,48 @@ impl Write for AtomicFile {
     }
 }
 
+/// Refuses two options naming one file (an output over an input, or two outputs), by path
+/// as given and, for files that exist, by identity.
+pub fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
+    let given: Vec<(&'static str, &PathBuf)> = paths
+        .iter()
+        .filter_map(|(n, p)| p.map(|p| (*n, p)))
+        .collect();
+    let key = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            // Not there yet: its directory's canonical path and its name.
+            let dir = p
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or(Path::new("."));
+            std::fs::canonicalize(dir)
+                .unwrap_or_else(|_| dir.to_path_buf())
+                .join(p.file_name().unwrap_or_default())
+        })
+    };
+    for (i, (na, pa)) in given.iter().enumerate() {
+        for (nb, pb) in &given[i + 1..] {
+            if key(pa) == key(pb) {
+                // Named by the flag among the two, if one is a flag.
+                let flag = [na, nb].into_iter().find(|n| n.starts_with("--"));
+                let message = if na == nb {
+                    format!("{} is given twice as {na}", pa.display())
+                } else {
+                    format!(
+                        "{} is given as {na} and as {nb}: one file cannot be both",
+                        pa.display()
+                    )
+                };
+                return Err(GnomonError::Input(crate::error::InputError::BadOption {
+                    option: flag.map_or(na, |f| f.trim_start_matches('-')),
+                    message,
+                }));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Maps an I/O error on `path` to the crate's error.
 #[cfg(any(feature = "npy", feature = "parquet"))]
 pub(crate) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> GnomonError + '_ {
