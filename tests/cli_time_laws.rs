@@ -523,3 +523,55 @@ fn every_law_refuses_keys_and_flags_of_another() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn ranking_by_a_flag_puts_true_first() {
+    // A phi rate limit of 0.6 rad/s at the default 1 rad/s: some generated sets keep it and
+    // some do not; ranked by within_limits, those that keep it come first (false ranked
+    // first before, ascending).
+    let dir = tempfile::tempdir().unwrap();
+    let arm = write(
+        dir.path(),
+        "arm.json",
+        r#"{"limits": {"velocity": [null, 0.6, null]}}"#,
+    );
+    let out = dir.path().join("s.csv");
+    let o = gnomon(&[
+        "sweep",
+        "--sets",
+        "200",
+        "--seed",
+        "5",
+        "--samples",
+        "100",
+        "--backend",
+        "cpu",
+        "--arm",
+        arm.to_str().unwrap(),
+        "--top",
+        "5",
+        "--by",
+        "within_limits",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "within_limits").unwrap();
+    let within = lines
+        .filter(|l| l.split(',').nth(col) == Some("true"))
+        .count();
+    assert!(
+        within > 0 && within < 200,
+        "a mixed sweep: {within} of 200 within"
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let shown: Vec<&str> = stdout.lines().skip(2).collect();
+    assert_eq!(shown.len(), 5, "{stdout}");
+    assert!(
+        shown.iter().all(|l| l.trim_end().ends_with("true")),
+        "{stdout}"
+    );
+}

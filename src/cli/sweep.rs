@@ -300,8 +300,16 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
                     if a.desc { " (descending)" } else { "" }
                 );
                 println!("  {:>10}  {:>16}", "set", a.by);
+                // A flag column ranks by `!flag` (true first): shown as the flag.
+                let flag = gnomon::io::table::summary_schema()
+                    .iter()
+                    .any(|c| c.name == a.by && c.kind == gnomon::io::table::Kind::Bool);
                 for r in &best {
-                    println!("  {:>10}  {:>16.6}", r.set, r.value);
+                    if flag {
+                        println!("  {:>10}  {:>16}", r.set, r.value == 0.0);
+                    } else {
+                        println!("  {:>10}  {:>16.6}", r.set, r.value);
+                    }
                 }
             }
             Ok(())

@@ -410,7 +410,9 @@ fn offer_batch(r: &mut Ranking<'_>, batch: &Batch, c: usize) {
         let value = match &batch.columns[c] {
             Values::F64(v) => v[row],
             Values::U64(v) => v[row] as f64,
-            Values::Bool(v) => f64::from(u8::from(v[row])),
+            // A flag ranks true first (true is the good answer of every flag column:
+            // within_limits, l_in_reach, phi_in_range; `--desc` puts false first).
+            Values::Bool(v) => f64::from(u8::from(!v[row])),
             Values::F32(v) => f64::from(v[row]),
             Values::Str(_) | Values::F64List(_) => f64::NAN,
         };
