@@ -115,6 +115,13 @@ def _time_law(time: Any) -> Dict[str, Any]:
                      "or a law's name")
 
 
+def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
+    """A text argument that must be one of `allowed`."""
+    if not isinstance(value, str) or value not in allowed:
+        raise InputError(f"{name} = {value!r}: one of " + ", ".join(repr(a) for a in allowed))
+    return value
+
+
 def _count(name: str, value: Any, least: int = 0) -> int:
     """A whole number argument (NumPy integers too), at least `least`."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
@@ -231,7 +238,7 @@ class Plan:
             raise InputError("theta, phi and l: the sets differ in number or in length "
                              f"({len(ot) - 1}, {len(op) - 1}, {len(ol) - 1} sets)")
         method = {
-            "angles": angles,
+            "angles": _choice("angles", angles, ("rad", "deg")),
             "tangents": dict(tangents) if isinstance(tangents, Mapping) else tangents,
             "radial": radial,
             "time": _time_law(time),
@@ -348,7 +355,7 @@ def sweep(out: Union[str, "os.PathLike[str]"], sets: Optional[int] = None, seed:
     .parquet; `angles` its unit). `shard=(K, N)` takes the sets with index % N == K. A finished
     chunk is durable: a killed run resumes from its partial file (`resume=True`)."""
     if input is not None:
-        source = {"Input": os.fspath(input), "angles": angles}
+        source = {"Input": os.fspath(input), "angles": _choice("angles", angles, ("rad", "deg"))}
     elif sets is not None:
         rad = lambda r: [float(np.radians(r[0])), float(np.radians(r[1]))]  # noqa: E731
         source = {"Generated": {"count": int(sets), "seed": int(seed), "via_points": int(via),

@@ -594,7 +594,7 @@ fn run_sweep(
     points: Option<bool>,
     stop_after_chunks: Option<usize>,
 ) -> PyResult<(bool, u64, u64)> {
-    use gnomon::sweep::{Outcome, RunOptions, Source, Sweep};
+    use gnomon::sweep::{Outcome, RunOptions, SetsFrom, Source, Sweep};
     use std::sync::atomic::{AtomicBool, Ordering};
     if shard.1 == 0 || shard.0 >= shard.1 {
         return Err(input_error(py, format!("shard {shard:?}: need 0 <= K < N")));
@@ -614,36 +614,45 @@ fn run_sweep(
         ("out argument", Some(&out)),
     ])
     .map_err(|e| to_py(py, e))?;
-    let mut sweep = if let Some(path) = source.get("Input").and_then(|p| p.as_str()) {
-        let path = std::path::Path::new(path);
-        if path.extension().and_then(|e| e.to_str()) == Some("json") {
-            let job = Job::read(path).map_err(|e| to_py(py, e))?;
-            Sweep::from_job(&job, shard, "")
-        } else {
-            let radians = source.get("angles").and_then(|a| a.as_str()) == Some("rad");
-            let (ids, sets) =
-                gnomon::io::points::read_points(path, radians).map_err(|e| to_py(py, e))?;
-            Sweep {
-                source: Source::Sets { ids, sets },
-                ..Sweep::from_job(&method, shard, "")
+    let from = match input {
+        Some(path) => SetsFrom::Input {
+            path,
+            radians: source.get("angles").and_then(|a| a.as_str()) == Some("rad"),
+        },
+        None => {
+            // l not given: the arm's reach (the resolver's default), not a value to read.
+            let mut source = source;
+            let l_given = !source["Generated"]["l"].is_null();
+            if !l_given {
+                source["Generated"]["l"] = serde_json::json!([0.0, 0.0]);
+            }
+            let generated: Source = serde_json::from_value(source)
+                .map_err(|e| input_error(py, format!("source: {e}")))?;
+            let Source::Generated {
+                count,
+                seed,
+                via_points,
+                theta_step,
+                phi,
+                l,
+                closed,
+            } = generated
+            else {
+                return Err(input_error(py, "source: give sets=N or input=FILE".into()));
+            };
+            SetsFrom::Generated {
+                count,
+                seed,
+                via_points,
+                theta_step,
+                phi,
+                l: l_given.then_some(l),
+                closed,
             }
         }
-    } else {
-        let mut source = source;
-        // Like the CLI: l ranges over the arm's reach unless given.
-        if source["Generated"]["l"].is_null() {
-            let (lo, hi) = method.arm.reach();
-            source["Generated"]["l"] = serde_json::json!([lo, hi]);
-        }
-        let generated: Source =
-            serde_json::from_value(source).map_err(|e| input_error(py, format!("source: {e}")))?;
-        Sweep {
-            source: generated,
-            ..Sweep::from_job(&method, shard, "")
-        }
     };
-    // The CLI's own refusals, before any work (one check for both).
-    sweep.check_settings().map_err(|e| to_py(py, e))?;
+    // The CLI's resolver: the same defaults, input detection and refusals, before any work.
+    let mut sweep = Sweep::resolve(from, &method, shard).map_err(|e| to_py(py, e))?;
     let choice = backend_choice(py, backend)?;
     let arm = sweep.arm;
     let evaluator = py

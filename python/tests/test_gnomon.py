@@ -485,6 +485,8 @@ def test_arguments_are_checked_and_named():
     plan = gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]])
     with pytest.raises(gnomon.InputError, match="samples = -1"):
         ev.summaries(plan, -1)
+    with pytest.raises(gnomon.InputError, match="angles = 'grad': one of 'rad', 'deg'"):
+        gnomon.Plan([[0.0, 1.0, 2.0]], [[0.1, 0.3, 0.2]], [[1.0, 0.9, 1.1]], angles="grad")
     with pytest.raises(gnomon.InputError, match="no via-points"):
         gnomon.Plan(np.zeros((2, 0)), np.zeros((2, 0)), np.zeros((2, 0)))
     with pytest.raises(gnomon.InputError, match=r"arm.limits.force\[0\] = nan"):

@@ -4,7 +4,7 @@ use super::method::BackendArg;
 use clap::Args;
 use gnomon::error::InputError;
 use gnomon::io::job::Job;
-use gnomon::sweep::{self, Outcome, RunOptions, Source, Sweep};
+use gnomon::sweep::{self, Outcome, RunOptions, SetsFrom, Sweep};
 use gnomon::{Arm, Evaluator, GnomonError, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
@@ -125,63 +125,48 @@ fn range(s: &str) -> std::result::Result<(f64, f64), String> {
 /// caller fills it in once it knows which evaluator runs). Input is read and checked here,
 /// before any device work, so bad input fails fast with exit 2.
 pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
-    let method_job = g.job.as_deref().map(Job::read).transpose()?;
-    let arm = match (&method_job, &g.arm) {
-        (Some(job), _) => job.arm,
-        (None, Some(path)) => read_arm(path)?,
-        (None, None) => Arm::default(),
-    };
-    let input = match &g.input {
-        Some(path) if path.extension().and_then(|e| e.to_str()) == Some("json") => {
-            Some(Err(Job::read(path)?))
-        }
-        Some(path) => Some(Ok(gnomon::io::points::read_points(
-            path,
-            g.angles == "rad",
-        )?)),
-        None => None,
-    };
-    if input.is_none() && g.sets.is_none() {
-        return Err(GnomonError::Input(InputError::BadOption {
-            option: "sets",
-            message: "give --sets N (generated, with --seed) or --input FILE".into(),
-        }));
-    }
-    let (tangents, radial, time, samples) = match &method_job {
-        Some(job) => (job.tangents.clone(), job.radial, job.time, job.samples),
+    // The method: a --job file's, or the flags' with --arm.
+    let method = match g.job.as_deref().map(Job::read).transpose()? {
+        Some(job) => job,
         None => {
-            let (t, r, time) = g.method.spec()?;
-            (t, r, time, g.method.samples)
+            let (tangents, radial, time) = g.method.spec()?;
+            Job {
+                arm: match &g.arm {
+                    Some(path) => read_arm(path)?,
+                    None => Arm::default(),
+                },
+                angles: gnomon::io::job::Angles::Rad,
+                tangents,
+                radial,
+                time,
+                samples: g.method.samples,
+                sets: vec![],
+            }
         }
     };
-    // A job brings its own arm and method; generated sets and via-point tables take the flags.
-    let sweep = match input {
-        Some(Err(job)) => Sweep::from_job(&job, shard, ""),
-        table => Sweep {
-            source: match table {
-                Some(Ok((ids, sets))) => Source::Sets { ids, sets },
-                _ => Source::Generated {
-                    count: g.sets.unwrap_or(0),
-                    seed: g.seed,
-                    via_points: g.via,
-                    theta_step: (g.theta_step.0.to_radians(), g.theta_step.1.to_radians()),
-                    phi: (g.phi.0.to_radians(), g.phi.1.to_radians()),
-                    l: g.l.unwrap_or(arm.reach()),
-                    closed: g.closed,
-                },
-            },
-            arm,
-            tangents,
-            radial,
-            time,
-            samples,
-            shard,
-            backend: String::new(),
-            points: false,
+    let from = match (&g.input, g.sets) {
+        (Some(path), _) => SetsFrom::Input {
+            path: path.clone(),
+            radians: g.angles == "rad",
         },
+        (None, Some(count)) => SetsFrom::Generated {
+            count,
+            seed: g.seed,
+            via_points: g.via,
+            theta_step: (g.theta_step.0.to_radians(), g.theta_step.1.to_radians()),
+            phi: (g.phi.0.to_radians(), g.phi.1.to_radians()),
+            l: g.l,
+            closed: g.closed,
+        },
+        (None, None) => {
+            return Err(GnomonError::Input(InputError::BadOption {
+                option: "sets",
+                message: "give --sets N (generated, with --seed) or --input FILE".into(),
+            }))
+        }
     };
-    sweep.check_settings()?;
-    Ok(sweep)
+    // The one resolver the Python package uses too.
+    Sweep::resolve(from, &method, shard)
 }
 
 pub(super) fn run(a: SweepArgs) -> Result<()> {

@@ -125,6 +125,36 @@ fn sets_digest(ids: &[u64], sets: &[SetSpec]) -> String {
         .collect()
 }
 
+/// Where a sweep's sets come from, as the CLI's flags and the Python package's arguments give
+/// them ([`Sweep::resolve`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SetsFrom {
+    /// A job file (`.json`: its own sets, arm and method) or a via-point table.
+    Input {
+        /// The file.
+        path: std::path::PathBuf,
+        /// A table's theta and phi are radians (else degrees).
+        radians: bool,
+    },
+    /// Seeded generated sets (ranges in radians and metres, see [`Generator`]).
+    Generated {
+        /// Number of sets.
+        count: u64,
+        /// Generator seed.
+        seed: u64,
+        /// Via-points per set.
+        via_points: usize,
+        /// theta step range (rad).
+        theta_step: (f64, f64),
+        /// phi range (rad).
+        phi: (f64, f64),
+        /// l range (m); `None`: the arm's reach.
+        l: Option<(f64, f64)>,
+        /// Closed loops.
+        closed: bool,
+    },
+}
+
 impl Sweep {
     /// Refuses up front, with the flag (or Python argument) to blame, settings under which
     /// every set would be invalid, so that no shard of a cluster run is wasted: too few
@@ -425,6 +455,49 @@ impl Sweep {
 }
 
 impl Sweep {
+    /// The sweep that a set source and a method describe, checked: the one resolver of the
+    /// CLI's flags and the Python package's arguments. A job file (`.json`) brings its own
+    /// sets, arm and method; a via-point table (`.csv`, `.parquet`; degrees unless
+    /// `radians`) or generated sets take `method`'s, generated l over the arm's reach unless
+    /// given. Refuses what [`Sweep::check_settings`] refuses. `backend` is left empty (the
+    /// caller fills it in once it knows which evaluator runs).
+    pub fn resolve(from: SetsFrom, method: &Job, shard: (u64, u64)) -> crate::Result<Self> {
+        let source = match from {
+            SetsFrom::Input { path, radians } => {
+                if path.extension().and_then(|e| e.to_str()) == Some("json") {
+                    let sweep = Sweep::from_job(&Job::read(&path)?, shard, "");
+                    sweep.check_settings()?;
+                    return Ok(sweep);
+                }
+                let (ids, sets) = crate::io::points::read_points(&path, radians)?;
+                Source::Sets { ids, sets }
+            }
+            SetsFrom::Generated {
+                count,
+                seed,
+                via_points,
+                theta_step,
+                phi,
+                l,
+                closed,
+            } => Source::Generated {
+                count,
+                seed,
+                via_points,
+                theta_step,
+                phi,
+                l: l.unwrap_or(method.arm.reach()),
+                closed,
+            },
+        };
+        let sweep = Sweep {
+            source,
+            ..Sweep::from_job(method, shard, "")
+        };
+        sweep.check_settings()?;
+        Ok(sweep)
+    }
+
     /// A sweep over a job file's sets, with its arm and method.
     pub fn from_job(job: &Job, shard: (u64, u64), backend: &str) -> Self {
         let rad = |v: &[f64]| -> Vec<f64> {
