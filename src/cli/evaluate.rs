@@ -4,9 +4,12 @@
 //! file and plans each chunk of sets as soon as it is read ([`Job::parse_streamed`]), this
 //! thread evaluates chunk after chunk, and another writes the summary rows. What the command
 //! answers is what it answered when it read the whole file first: a fault of the file is
-//! reported whatever was evaluated before it was reached, then the first chunk's bad input
-//! (before a backend is chosen), then later chunks' bad input, then a failed evaluation; and
-//! nothing is left at an output path unless everything succeeded.
+//! reported whatever was evaluated before it was reached, and nothing is left at an output
+//! path unless the command succeeds. An invalid set (bad input, or a failed evaluation) is a
+//! summary row with its status and no samples, counted and named on stderr; a job none of
+//! whose sets is valid fails. Under `--strict` the first invalid set fails the job instead:
+//! the first chunk's before a backend is chosen, then later chunks', then a failed
+//! evaluation.
 
 use super::{interrupted, refuse_same_paths, report, write_dense, EvalArgs};
 use gnomon::error::InputError;
