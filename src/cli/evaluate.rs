@@ -329,8 +329,8 @@ impl Tally {
             }
         }
         eprintln!(
-            "gnomon: {} of {} sets invalid, left out of the samples (each has a summary row \
-             with its status); {}:",
+            "gnomon: {} of {} sets invalid (each has its summary row, with its status, and no \
+             samples); {}:",
             self.invalid,
             self.sets,
             if self.invalid > self.first.len() {
