@@ -99,8 +99,24 @@ def _plain(name: str, value: Any) -> Any:
     raise InputError(f"{name} = {value!r}: not a number, text, list or dict")
 
 
+def _numpy_default(value: Any) -> Any:
+    """json.dumps's fallback: NumPy scalars and arrays as Python numbers and lists."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} is not JSON serializable")
+
+
 def _json(name: str, value: Any) -> str:
-    return json.dumps(_plain(name, value))
+    """`value` as the job schema's JSON, at json.dumps's speed (a large job dict is millions
+    of numbers); what it refuses (a NaN, an object) is walked again to name the argument, where
+    it sits and the value (`_plain`)."""
+    try:
+        return json.dumps(value, allow_nan=False, default=_numpy_default)
+    except (ValueError, TypeError):
+        _plain(name, value)
+        raise
 
 
 def _time_law(time: Any) -> Dict[str, Any]:
