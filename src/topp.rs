@@ -420,19 +420,52 @@ const OVERSHOOT: f64 = 2.0;
 /// cubic term is about 1/100 of it.
 const CUBIC_MARGIN: f64 = 0.05;
 
-/// An upper bound of `|f|` on an interval from its values at the ends and the midpoint: the
-/// largest `|p|` of the quadratic `p` through them, plus [`CUBIC_MARGIN`] of its curvature.
-fn interval_peak(f0: f64, fm: f64, f1: f64) -> f64 {
-    // p(tau) = f0 + b tau + c tau^2, tau in [0, 1].
+/// An upper bound of `|f|` on an interval from its values at the ends, the midpoint and, where
+/// the interval's segment goes on, a neighbouring grid point `(tau_n, f_n)` (in units of the
+/// interval from its start: beyond 1, or below 0). Through four points the cubic `p`, through
+/// three the quadratic; its largest `|p|` on `[0, 1]` plus [`CUBIC_MARGIN`] of its quadratic
+/// and cubic coefficients, for the terms the points cannot see. The cubic is needed where the
+/// quantity turns inside the interval (its curvature small against its third derivative):
+/// there a quadratic, and a margin in proportion to its curvature, missed an excess of 4e-7.
+///
+/// Returned times `inv` (the reciprocal limit): a ratio to the limit. `n` carries
+/// `(tau_n, f_n, 1 / (tau_n (tau_n - 1/2) (tau_n - 1)))`. A quantity whose crude bound
+/// `|f0| + |b| + |c| + |d|` is within its limit (most of the nine on an interval) is answered
+/// by that, without the extremes.
+fn interval_peak(f0: f64, fm: f64, f1: f64, n: Option<(f64, f64, f64)>, inv: f64) -> f64 {
+    // The quadratic through tau = 0, 1/2, 1: f0 + b tau + c tau^2.
     let b = -3.0 * f0 + 4.0 * fm - f1;
     let c = 2.0 * (f0 - 2.0 * fm + f1);
-    let mut peak = f0.abs().max(f1.abs());
-    // An extreme inside iff p' changes sign: p'(0) = b, p'(1) = b + 2c (then c != 0); its
-    // value f0 - b^2 / (4c). No division on the intervals without one (most of them).
-    if b * (b + 2.0 * c) < 0.0 {
-        peak = peak.max((f0 - b * b / (4.0 * c)).abs());
+    // The cubic's term d tau (tau - 1/2) (tau - 1) through (tau_n, f_n).
+    let d = n.map_or(0.0, |(tn, fn_, k)| (fn_ - (f0 + tn * (b + tn * c))) * k);
+    // p = f0 + b1 tau + c1 tau^2 + d tau^3.
+    let (b1, c1) = (b + 0.5 * d, c - 1.5 * d);
+    let margin = CUBIC_MARGIN * (c.abs() + d.abs());
+    let crude = (f0.abs() + b1.abs() + c1.abs() + d.abs() + margin) * inv;
+    if crude <= 1.0 {
+        return crude;
     }
-    peak + CUBIC_MARGIN * c.abs()
+    let p = |t: f64| f0 + t * (b1 + t * (c1 + t * d));
+    let mut peak = f0.abs().max(f1.abs());
+    // Extremes inside: the roots of p' = b1 + 2 c1 tau + 3 d tau^2 in (0, 1).
+    let mut inside = |t: f64| {
+        if t > 0.0 && t < 1.0 {
+            peak = peak.max(p(t).abs());
+        }
+    };
+    if d == 0.0 {
+        if c1 != 0.0 {
+            inside(-b1 / (2.0 * c1));
+        }
+    } else {
+        let disc = c1 * c1 - 3.0 * d * b1;
+        if disc >= 0.0 {
+            let r = disc.sqrt();
+            inside((-c1 + r) / (3.0 * d));
+            inside((-c1 - r) / (3.0 * d));
+        }
+    }
+    (peak + margin) * inv
 }
 
 /// The reciprocals of the nine limits in [`crate::limits::LIMIT_NAMES`] order, 0 where a
@@ -447,21 +480,60 @@ fn reciprocal_limits(arm: &Arm) -> [f64; 9] {
 /// [`reciprocal_limits`]. Along the interval u is constant and x is linear in theta, so each
 /// limited quantity is a smooth function of theta there (squared for the velocities, whose
 /// square root is not smooth where x starts from 0).
-fn interval_ratio(inv: &[f64; 9], points: [&PathPoint; 3], (x0, x1): (f64, f64), u: f64) -> f64 {
+/// Per limit (in [`crate::limits::LIMIT_NAMES`] order), `(peak, ends)`: the bound of
+/// `|value| / limit` over the interval ([`interval_ratio`]) and its larger value at the two
+/// ends, where the limits are imposed.
+fn interval_ratios(
+    inv: &[f64; 9],
+    (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
+    (x0, x1): (f64, f64),
+    u: f64,
+) -> [(f64, f64); 9] {
+    // x is linear in theta along the interval, and so extended to the neighbouring point.
     let x = [x0, 0.5 * (x0 + x1), x1];
-    let mut ratios = [0.0; 9];
+    let xn = next.map_or(0.0, |(_, tn)| x0 + (x1 - x0) * tn);
+    let mut ratios = [(0.0, 0.0); 9];
+    let ends = |f0: f64, f1: f64| f0.abs().max(f1.abs());
+    // Generic, not `dyn`: each quantity's three lines inline into the bound.
+    let k = next.map_or(0.0, |(_, tn)| 1.0 / (tn * (tn - 0.5) * (tn - 1.0)));
+    let at = |next: Option<(&PathPoint, f64)>, xn: f64, f: &dyn Fn(&PathPoint, f64) -> f64| {
+        next.map(|(p, tn)| (tn, f(p, xn), k))
+    };
     for i in 0..3 {
-        let [g0, gm, g1] = std::array::from_fn(|j| points[j].qp[i] * points[j].qp[i] * x[j]);
-        ratios[i] = interval_peak(g0, gm, g1).sqrt() * inv[i];
-        let [f0, fm, f1] = std::array::from_fn(|j| points[j].qp[i] * u + points[j].qpp[i] * x[j]);
-        ratios[3 + i] = interval_peak(f0, fm, f1) * inv[3 + i];
-        let [f0, fm, f1] = std::array::from_fn(|j| {
-            let p = points[j];
-            p.a[i] * u + p.b[i] * x[j] + p.c[i]
-        });
-        ratios[6 + i] = interval_peak(f0, fm, f1) * inv[6 + i];
+        let g = |p: &PathPoint, x: f64| p.qp[i] * p.qp[i] * x;
+        let [g0, gm, g1] = std::array::from_fn(|j| g(points[j], x[j]));
+        // Of the squares, against the squared limit.
+        let sq = interval_peak(g0, gm, g1, at(next, xn, &g), inv[i] * inv[i]);
+        ratios[i] = (sq.max(0.0).sqrt(), ends(g0, g1).sqrt() * inv[i]);
+        let f = |p: &PathPoint, x: f64| p.qp[i] * u + p.qpp[i] * x;
+        let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], x[j]));
+        ratios[3 + i] = (
+            interval_peak(f0, fm, f1, at(next, xn, &f), inv[3 + i]),
+            ends(f0, f1) * inv[3 + i],
+        );
+        let q = |p: &PathPoint, x: f64| p.a[i] * u + p.b[i] * x + p.c[i];
+        let [f0, fm, f1] = std::array::from_fn(|j| q(points[j], x[j]));
+        ratios[6 + i] = (
+            interval_peak(f0, fm, f1, at(next, xn, &q), inv[6 + i]),
+            ends(f0, f1) * inv[6 + i],
+        );
     }
-    ratios.into_iter().fold(0.0, f64::max)
+    ratios
+}
+
+/// The scale an interval's limits need so that its bound comes within them, or `None` when it
+/// is within already (to [`CERTIFY_TOL`]). A limit whose bound exceeds it by `r - 1` while its
+/// ends stand at `e` of it has a bump of `r - e` above its ends: the ends must come down to
+/// `1 - (r - e)`, and [`OVERSHOOT`] times the excess more (an end held by a neighbour's
+/// binding limit moves less than its own limit does). With the ends at the limit (`e = 1`)
+/// that is `1 - (1 + OVERSHOOT) (r - 1)`.
+fn needed_scale(ratios: &[(f64, f64); 9]) -> Option<f64> {
+    let needed = ratios
+        .iter()
+        .filter(|(peak, _)| *peak > 1.0 + CERTIFY_TOL)
+        .map(|&(peak, ends)| 1.0 - (peak - ends) - OVERSHOOT * (peak - 1.0))
+        .fold(f64::INFINITY, f64::min);
+    needed.is_finite().then_some(needed)
 }
 
 /// The fastest timing of the path of one set (its header and segments, as planned) under the
@@ -528,12 +600,21 @@ fn profile_in(
                     continue;
                 }
                 tightened[k] = false;
-                let r = interval_ratio(&inv, [&start[k], &mid[k], &end[k]], (x0, x1), u);
-                if r > 1.0 + CERTIFY_TOL {
-                    // Twice the excess: the interval's own limits are not all that sets its
-                    // ends (a neighbour's binding limit can hold x there), so tightening by
-                    // the excess alone takes a third of it away a round.
-                    scale[k] /= 1.0 + OVERSHOOT * (r - 1.0);
+                // The next grid point on the interval's segment, else the one before: a fourth
+                // point for the bound (none for an interval alone on its segment).
+                let d = s[k + 1] - s[k];
+                let next = if k + 1 < n && seg_of[k + 1] == seg_of[k] {
+                    Some((&end[k + 1], 1.0 + (s[k + 2] - s[k + 1]) / d))
+                } else if k > 0 && seg_of[k - 1] == seg_of[k] {
+                    Some((&start[k - 1], -(s[k] - s[k - 1]) / d))
+                } else {
+                    None
+                };
+                let points = ([&start[k], &mid[k], &end[k]], next);
+                let ratios = interval_ratios(&inv, points, (x0, x1), u);
+                if let Some(needed) = needed_scale(&ratios) {
+                    // At least a rounding's worth down each time, so that it ends.
+                    scale[k] = needed.min(scale[k] * (1.0 - CERTIFY_TOL)).max(0.0);
                     tightened[k] = true;
                     over = true;
                 }

@@ -773,3 +773,43 @@ fn the_certified_law_gives_one_verdict_and_one_binding_limit_on_both_backends_gr
         assert_eq!(s.binding, "theta_d", "{law:?}");
     }
 }
+
+#[test]
+fn the_bound_sees_a_quantity_that_turns_inside_an_interval() {
+    // Two sets found by a stress run (1,940 feasible sets, 3 limit sets, 4 rules, 3 rate pairs,
+    // grid 500): their phi_dd turns inside an interval (a minimum at a quarter, a maximum at
+    // 0.85 of it), which a quadratic through its ends and midpoint missed, and the certified
+    // profile broke the limit by 4e-7 (and by 3.5e-7). The cubic through a fourth grid point
+    // sees it.
+    let cases = [
+        (
+            Limits {
+                force: [Some(3.0), Some(15.0), Some(15.0)],
+                ..Limits::paper_example()
+            },
+            7,
+        ),
+        (
+            Limits {
+                velocity: [Some(1.0), Some(0.5), Some(0.3)],
+                acceleration: [Some(2.0), None, Some(1.0)],
+                force: [None, Some(14.0), None],
+            },
+            24,
+        ),
+    ];
+    for (seed, (limits, set)) in [100, 101].into_iter().zip(cases) {
+        let arm = arm_with(limits);
+        let via = gnomon::generate::Generator::new(seed, 8, &arm)
+            .set(set)
+            .unwrap();
+        let (plan, _) = plan(&via, RadialLaw::Phi, &arm, certified(500, 0.0, 0.0));
+        let s = eval::summary(&plan, 0, &arm, 20_000);
+        assert_eq!(s.status, Status::Ok);
+        assert!(
+            s.limit_ratio <= 1.0 + 1e-9,
+            "seed {seed} set {set}: {}",
+            s.limit_ratio
+        );
+    }
+}
