@@ -594,7 +594,7 @@ fn run_sweep(
     points: Option<bool>,
     stop_after_chunks: Option<usize>,
 ) -> PyResult<(bool, u64, u64)> {
-    use gnomon::sweep::{Outcome, RunOptions, SetsFrom, Source, Sweep};
+    use gnomon::sweep::{Outcome, RunOptions, SetsFrom, Sweep};
     use std::sync::atomic::{AtomicBool, Ordering};
     if shard.1 == 0 || shard.0 >= shard.1 {
         return Err(input_error(py, format!("shard {shard:?}: need 0 <= K < N")));
@@ -619,36 +619,9 @@ fn run_sweep(
             path,
             radians: source.get("angles").and_then(|a| a.as_str()) == Some("rad"),
         },
+        // {"Generated": {...}}, l null for the arm's reach (the resolver's default).
         None => {
-            // l not given: the arm's reach (the resolver's default), not a value to read.
-            let mut source = source;
-            let l_given = !source["Generated"]["l"].is_null();
-            if !l_given {
-                source["Generated"]["l"] = serde_json::json!([0.0, 0.0]);
-            }
-            let generated: Source = serde_json::from_value(source)
-                .map_err(|e| input_error(py, format!("source: {e}")))?;
-            let Source::Generated {
-                count,
-                seed,
-                via_points,
-                theta_step,
-                phi,
-                l,
-                closed,
-            } = generated
-            else {
-                return Err(input_error(py, "source: give sets=N or input=FILE".into()));
-            };
-            SetsFrom::Generated {
-                count,
-                seed,
-                via_points,
-                theta_step,
-                phi,
-                l: l_given.then_some(l),
-                closed,
-            }
+            serde_json::from_value(source).map_err(|e| input_error(py, format!("source: {e}")))?
         }
     };
     // The CLI's resolver: the same defaults, input detection and refusals, before any work.

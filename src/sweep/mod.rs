@@ -126,8 +126,8 @@ fn sets_digest(ids: &[u64], sets: &[SetSpec]) -> String {
 }
 
 /// Where a sweep's sets come from, as the CLI's flags and the Python package's arguments give
-/// them ([`Sweep::resolve`]).
-#[derive(Clone, Debug, PartialEq)]
+/// them ([`Sweep::resolve`]; the Python package sends the generated form as JSON).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
 pub enum SetsFrom {
     /// A job file (`.json`: its own sets, arm and method) or a via-point table.
     Input {
