@@ -414,10 +414,9 @@ const CERTIFY_TOL: f64 = 1e-10;
 /// How many times its excess an interval over its limits is tightened by in a round.
 const OVERSHOOT: f64 = 2.0;
 
-/// The share of the quadratic term added to the quadratic's extreme as a margin for the
-/// higher-order terms the three points cannot see: it covers a cubic term as large as the
-/// quadratic one (an interval as long as the path's features), where on a grid of 1000 the
-/// cubic term is about 1/100 of it.
+/// The share of the fitted polynomial's quadratic and cubic coefficients added to its extreme
+/// as a margin for the higher terms the points cannot see ([`interval_peak`]): on a grid of
+/// 1000 each term is about 1/100 of the one before.
 const CUBIC_MARGIN: f64 = 0.05;
 
 /// An upper bound of `|f|` on an interval from its values at the ends, the midpoint and, where
@@ -469,20 +468,19 @@ fn interval_peak(f0: f64, fm: f64, f1: f64, n: Option<(f64, f64, f64)>, inv: f64
 }
 
 /// The reciprocals of the nine limits in [`crate::limits::LIMIT_NAMES`] order, 0 where a
-/// limit is not given (a finite figure times 0 counts for nothing): [`interval_ratio`]
+/// limit is not given (a finite figure times 0 counts for nothing): [`interval_ratios`]
 /// multiplies by them, where dividing by each limit was a tenth of a certified profile's time.
 fn reciprocal_limits(arm: &Arm) -> [f64; 9] {
     arm.limits.all().map(|l| l.map_or(0.0, |l| 1.0 / l))
 }
 
-/// The worst `|value| / limit` over the whole of an interval (a bound, [`interval_peak`]), from
-/// the path at its start, midpoint and end, the squared rates at its ends and its u; `inv` from
-/// [`reciprocal_limits`]. Along the interval u is constant and x is linear in theta, so each
-/// limited quantity is a smooth function of theta there (squared for the velocities, whose
-/// square root is not smooth where x starts from 0).
-/// Per limit (in [`crate::limits::LIMIT_NAMES`] order), `(peak, ends)`: the bound of
-/// `|value| / limit` over the interval ([`interval_ratio`]) and its larger value at the two
-/// ends, where the limits are imposed.
+/// Per limit (in [`crate::limits::LIMIT_NAMES`] order), `(peak, ends)`: a bound of
+/// `|value| / limit` over the whole of an interval ([`interval_peak`]) and its larger value at
+/// the two ends, where the limits are imposed; from the path at the interval's start, midpoint
+/// and end and at `next` (a neighbouring grid point on its segment and its tau), the squared
+/// rates at its ends and its u; `inv` from [`reciprocal_limits`]. Along the interval u is
+/// constant and x is linear in theta, so each limited quantity is a smooth function of theta
+/// there (squared for the velocities, whose square root is not smooth where x starts from 0).
 fn interval_ratios(
     inv: &[f64; 9],
     (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
