@@ -494,25 +494,40 @@ fn interval_ratios(
     let ends = |f0: f64, f1: f64| f0.abs().max(f1.abs());
     // Generic, not `dyn`: each quantity's three lines inline into the bound.
     let k = next.map_or(0.0, |(_, tn)| 1.0 / (tn * (tn - 0.5) * (tn - 1.0)));
-    let at = |next: Option<(&PathPoint, f64)>, xn: f64, f: &dyn Fn(&PathPoint, f64) -> f64| {
-        next.map(|(p, tn)| (tn, f(p, xn), k))
-    };
     for i in 0..3 {
         let g = |p: &PathPoint, x: f64| p.qp[i] * p.qp[i] * x;
         let [g0, gm, g1] = std::array::from_fn(|j| g(points[j], x[j]));
         // Of the squares, against the squared limit.
-        let sq = interval_peak(g0, gm, g1, at(next, xn, &g), inv[i] * inv[i]);
+        let sq = interval_peak(
+            g0,
+            gm,
+            g1,
+            next.map(|(p, tn)| (tn, g(p, xn), k)),
+            inv[i] * inv[i],
+        );
         ratios[i] = (sq.max(0.0).sqrt(), ends(g0, g1).sqrt() * inv[i]);
         let f = |p: &PathPoint, x: f64| p.qp[i] * u + p.qpp[i] * x;
         let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], x[j]));
         ratios[3 + i] = (
-            interval_peak(f0, fm, f1, at(next, xn, &f), inv[3 + i]),
+            interval_peak(
+                f0,
+                fm,
+                f1,
+                next.map(|(p, tn)| (tn, f(p, xn), k)),
+                inv[3 + i],
+            ),
             ends(f0, f1) * inv[3 + i],
         );
         let q = |p: &PathPoint, x: f64| p.a[i] * u + p.b[i] * x + p.c[i];
         let [f0, fm, f1] = std::array::from_fn(|j| q(points[j], x[j]));
         ratios[6 + i] = (
-            interval_peak(f0, fm, f1, at(next, xn, &q), inv[6 + i]),
+            interval_peak(
+                f0,
+                fm,
+                f1,
+                next.map(|(p, tn)| (tn, q(p, xn), k)),
+                inv[6 + i],
+            ),
             ends(f0, f1) * inv[6 + i],
         );
     }

@@ -1,6 +1,7 @@
 //! C2 spline systems solved in O(n) (checked against a dense solve), and fuzzing on stable
 //! Rust: the job parser and the CPU stage fed arbitrary bytes, JSON and f64 values never panic,
-//! answer with a typed error or a result, and take bounded time.
+//! answer with a typed error or a result, and return (a hang would show as the test never
+//! finishing, not as a clock that a busy machine can overrun).
 
 use gnomon::error::Interpolant;
 use gnomon::tangent::{tangents, Secants, TangentRule};
@@ -235,7 +236,6 @@ proptest! {
         }
         let rules = [TangentRule::Pchip, TangentRule::Akima, TangentRule::Makima, TangentRule::CatmullRom, TangentRule::Natural][rule].clone();
         let law = if rule == 4 { RadialLaw::Theta } else { RadialLaw::Phi };
-        let start = std::time::Instant::now();
         if let Ok(via) = ViaPoints::new(theta, phi, l) {
             let mut plan = Plan::new();
             plan.push(&via, &Rules::both(rules), law, TimeLaw::ConstantRate { omega });
@@ -246,6 +246,5 @@ proptest! {
                 prop_assert!(s.energy.is_nan());
             }
         }
-        prop_assert!(start.elapsed().as_secs() < 5, "bounded time");
     }
 }

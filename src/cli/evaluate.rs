@@ -11,10 +11,11 @@
 //! the first chunk's before a backend is chosen, then later chunks', then a failed
 //! evaluation.
 
-use super::{interrupted, refuse_same_paths, report, write_dense, EvalArgs};
+use super::{interrupted, report, write_dense, EvalArgs};
 use gnomon::error::InputError;
 use gnomon::eval::{self, Summary};
 use gnomon::io::job::{Job, JobError, SetSpec};
+use gnomon::io::refuse_same_paths;
 use gnomon::io::table::{self, TableWriter};
 use gnomon::{Evaluator, GnomonError, Plan, Result};
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -212,7 +212,7 @@ fn merge(a: MergeArgs) -> Result<()> {
         .map(|p| ("a part", Some(p)))
         .chain([("--out", Some(&a.out))])
         .collect();
-    refuse_same_paths(&named)?;
+    gnomon::io::refuse_same_paths(&named)?;
     let m = gnomon::sweep::merge_with(&a.parts, &a.out, !a.no_points)?;
     eprintln!(
         "gnomon: {} rows of {} shards -> {}",
@@ -452,10 +452,4 @@ fn write_plan(
         Some(e) => Err(e),
         None => Ok(()),
     }
-}
-
-/// Refuses two options naming one file: [`gnomon::io::refuse_same_paths`] (the check the
-/// Python package makes too).
-pub(crate) fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<()> {
-    gnomon::io::refuse_same_paths(paths)
 }

@@ -28,7 +28,7 @@ pub(super) struct SetsArgs {
 }
 
 pub(super) fn run(a: SetsArgs) -> Result<()> {
-    super::refuse_same_paths(&[("--input", a.from.input.as_ref()), ("--out", Some(&a.out))])?;
+    gnomon::io::refuse_same_paths(&[("--input", a.from.input.as_ref()), ("--out", Some(&a.out))])?;
     let sweep = describe(&a.from, (0, 1))?;
     let indices: Vec<u64> = if a.index.is_empty() {
         sweep.indices().collect()

@@ -171,7 +171,7 @@ pub(super) fn describe(g: &GeneratorArgs, shard: (u64, u64)) -> Result<Sweep> {
 
 pub(super) fn run(a: SweepArgs) -> Result<()> {
     let partial = sweep::partial_path(&a.out);
-    super::refuse_same_paths(&[
+    gnomon::io::refuse_same_paths(&[
         ("--input", a.from.input.as_ref()),
         ("--out", Some(&a.out)),
         ("--out's partial file", Some(&partial)),
