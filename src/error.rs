@@ -199,6 +199,24 @@ pub enum InputError {
         /// The names gnomon knows.
         known: String,
     },
+    /// A summary field name that has no gradient (or does not exist).
+    #[error("unknown gradient field `{name}` (one of: {known})")]
+    UnknownField {
+        /// The name given.
+        name: String,
+        /// The fields that have gradients.
+        known: String,
+    },
+    /// Gradients were asked of a set whose time law has none (docs/model.md §13).
+    #[error("set {set}: no gradients for the {law} law: {why}")]
+    NoGradient {
+        /// The set.
+        set: usize,
+        /// The law's name.
+        law: &'static str,
+        /// Why.
+        why: &'static str,
+    },
     /// A C2 spline system is singular.
     #[error(
         "set {set}: the {interpolant} C2 spline system of rule `{rule}` is singular (knot steps too \
@@ -636,6 +654,7 @@ macro_rules! with_set {
             | DurationOutOfRange { $set, .. }
             | BadTimes { $set, .. }
             | Infeasible { $set, .. }
+            | NoGradient { $set, .. }
             | NonFiniteResult { $set, .. } => $some,
             _ => $none,
         }
@@ -666,7 +685,7 @@ impl InputError {
     /// Every status name an invalid set can have, in the order of their stable numeric codes
     /// (`.npz`/`.npy` status columns: 0 is `ok`, then these from 1). Names are appended, never
     /// renumbered; `error` (code 13) stands for any error that has no name here.
-    pub const KINDS: [&'static str; 29] = [
+    pub const KINDS: [&'static str; 31] = [
         "non-finite-input",
         "too-few-via-points",
         "length-mismatch",
@@ -696,6 +715,8 @@ impl InputError {
         "bad-limit",
         "bad-times",
         "infeasible",
+        "unknown-field",
+        "no-gradient",
     ];
 
     /// The status name of this error (one of [`InputError::KINDS`]).
@@ -718,6 +739,8 @@ impl InputError {
             DurationOutOfRange { .. } => "duration-out-of-range",
             NonFiniteResult { .. } => "non-finite-result",
             UnknownRule { .. } => "unknown-rule",
+            UnknownField { .. } => "unknown-field",
+            NoGradient { .. } => "no-gradient",
             BadArmParameter { .. } => "bad-arm-parameter",
             NegativeMass { .. } => "negative-mass",
             InertiaTriangle { .. } => "inertia-triangle",

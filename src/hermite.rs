@@ -14,40 +14,53 @@
 use crate::jet::Jet;
 use crate::real::Real;
 
-/// `a0 + a1 u + a2 u^2 + a3 u^3` on `u in [0, 1]`.
+/// `a0 + a1 u + a2 u^2 + a3 u^3` on `u in [0, 1]`, its coefficients in the evaluator's scalar
+/// (`f64`, four lanes, or a dual number carrying derivatives with respect to the via-points).
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub(crate) struct Cubic(pub [f64; 4]);
+pub(crate) struct Cubic<T = f64>(pub [T; 4]);
 
 impl Cubic {
     /// The Hermite cubic with values `y0, y1` and slopes `m0, m1` (dy/dx) over a step `h` (may be negative).
     pub(crate) fn hermite(h: f64, y0: f64, y1: f64, m0: f64, m1: f64) -> Self {
-        let dy = y1 - y0;
-        Cubic([
-            y0,
-            m0 * h,
-            3.0 * dy - (2.0 * m0 + m1) * h,
-            (m0 + m1) * h - 2.0 * dy,
-        ])
+        Cubic(hermite_coefficients(h, y0, y1, m0, m1))
     }
+}
 
+/// The coefficients of [`Cubic::hermite`] in any scalar that carries derivatives: the plan
+/// takes them in `f64`, the gradients (`grad`) in dual numbers, from this one formula.
+#[inline]
+pub(crate) fn hermite_coefficients<D>(h: D, y0: D, y1: D, m0: D, m1: D) -> [D; 4]
+where
+    D: num_dual::DualNum<f64> + Copy,
+{
+    let dy = y1 - y0;
+    [
+        y0,
+        m0 * h,
+        dy * 3.0 - (m0 * 2.0 + m1) * h,
+        (m0 + m1) * h - dy * 2.0,
+    ]
+}
+
+impl<T: Real> Cubic<T> {
     /// Value at `u` (Horner).
     #[inline(always)]
-    pub(crate) fn value<T: Real>(&self, u: T) -> T {
-        let [a0, a1, a2, a3] = self.0.map(T::splat);
+    pub(crate) fn value(&self, u: T) -> T {
+        let [a0, a1, a2, a3] = self.0;
         a0 + u * (a1 + u * (a2 + u * a3))
     }
 
     /// `y(u) - y(0)`, computed without the cancellation of subtracting `a0` (docs/model.md §4).
     #[inline(always)]
-    pub(crate) fn rise<T: Real>(&self, u: T) -> T {
-        let [_, a1, a2, a3] = self.0.map(T::splat);
+    pub(crate) fn rise(&self, u: T) -> T {
+        let [_, a1, a2, a3] = self.0;
         u * (a1 + u * (a2 + u * a3))
     }
 
     /// First, second and third derivatives with respect to `u`.
     #[inline(always)]
-    pub(crate) fn derivatives<T: Real>(&self, u: T) -> [T; 3] {
-        let [_, a1, a2, a3] = self.0.map(T::splat);
+    pub(crate) fn derivatives(&self, u: T) -> [T; 3] {
+        let [_, a1, a2, a3] = self.0;
         let (two, three, six) = (T::splat(2.0), T::splat(3.0), T::splat(6.0));
         [
             a1 + u * (two * a2 + three * a3 * u),
@@ -58,7 +71,7 @@ impl Cubic {
 
     /// The cubic composed with a jet of its argument `u(t)`: `y(u(t))` and its time derivatives.
     #[inline(always)]
-    pub(crate) fn compose<T: Real>(&self, u: Jet<T>) -> Jet<T> {
+    pub(crate) fn compose(&self, u: Jet<T>) -> Jet<T> {
         let [d1, d2, d3] = self.derivatives(u.v);
         u.compose(self.value(u.v), d1, d2, d3)
     }

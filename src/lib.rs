@@ -64,6 +64,7 @@ pub mod evaluator;
 pub mod generate;
 #[cfg(feature = "gpu")]
 pub mod gpu;
+pub mod grad;
 mod hermite;
 pub mod io;
 mod jet;

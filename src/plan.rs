@@ -209,6 +209,58 @@ pub struct Plan {
     via_counts: Vec<u32>,
     /// The set number errors name: its index here, or a sweep's own id (`push_as`).
     labels: Vec<usize>,
+    /// What each set was planned from, for its derivatives ([`Plan::input`]).
+    inputs: Inputs,
+}
+
+/// The via-points, rules and laws each set was planned from, flat (no allocation a set): what
+/// the gradients (`crate::grad`) differentiate. A set rejected before planning has no via-points.
+#[derive(Debug, Default)]
+struct Inputs {
+    /// `(theta, phi, l, t)` of every via-point, set after set (`t` NaN without times).
+    points: Vec<[f64; 4]>,
+    /// Each set's first point.
+    first: Vec<u32>,
+    /// Each set's rules, radial law and time law.
+    methods: Vec<(Rules, RadialLaw, TimeLaw)>,
+}
+
+impl Inputs {
+    fn push(&mut self, via: Option<&ViaPoints>, method: (Rules, RadialLaw, TimeLaw)) {
+        self.first.push(self.points.len() as u32);
+        if let Some(via) = via {
+            let times = via.times();
+            self.points.extend((0..via.len()).map(|i| {
+                [
+                    via.theta()[i],
+                    via.phi()[i],
+                    via.l()[i],
+                    times.map_or(f64::NAN, |t| t[i]),
+                ]
+            }));
+        }
+        self.methods.push(method);
+    }
+
+    fn append(&mut self, other: Inputs) {
+        let base = self.points.len() as u32;
+        self.first.extend(other.first.iter().map(|f| f + base));
+        self.points.extend(other.points);
+        self.methods.extend(other.methods);
+    }
+}
+
+/// What set `set` of a plan was planned from ([`Plan::input`]).
+#[derive(Clone, Debug)]
+pub struct SetInput {
+    /// Its via-points (with their times, where it has them).
+    pub via: ViaPoints,
+    /// Its tangent rules.
+    pub rules: Rules,
+    /// Its radial law.
+    pub law: RadialLaw,
+    /// Its time law.
+    pub time: TimeLaw,
 }
 
 impl Plan {
@@ -307,6 +359,7 @@ impl Plan {
             plan.status.extend(p.status);
             plan.via_counts.extend(p.via_counts);
             plan.labels.extend(p.labels);
+            plan.inputs.append(p.inputs);
         }
         plan
     }
@@ -384,6 +437,30 @@ impl Plan {
         self.via_counts[set] as usize
     }
 
+    /// What valid set `set` was planned from (`None` for an invalid set): its via-points, rules
+    /// and laws, as the gradients (`crate::grad`) need them.
+    pub fn input(&self, set: usize) -> Option<SetInput> {
+        if self.status(set).is_some() {
+            return None;
+        }
+        let first = self.inputs.first[set] as usize;
+        let points = &self.inputs.points[first..first + self.via_count(set)];
+        let column = |k: usize| points.iter().map(|p| p[k]).collect::<Vec<f64>>();
+        let via = ViaPoints::new(column(0), column(1), column(2)).ok()?;
+        let via = if points[0][3].is_nan() {
+            via
+        } else {
+            via.with_times(column(3)).ok()?
+        };
+        let (rules, law, time) = self.inputs.methods[set].clone();
+        Some(SetInput {
+            via,
+            rules,
+            law,
+            time,
+        })
+    }
+
     /// The segments of one set.
     pub fn segments_of(&self, set: usize) -> &[Segment] {
         let h = &self.headers[set];
@@ -414,6 +491,7 @@ impl Plan {
         self.status.extend(other.status);
         self.via_counts.extend(other.via_counts);
         self.labels.extend(other.labels);
+        self.inputs.append(other.inputs);
     }
 
     /// As [`Plan::push_invalid`], labelling the error with `label` (a sweep's own set index).
@@ -427,6 +505,7 @@ impl Plan {
         self.status.push(Some(error.in_set(label)));
         self.via_counts.push(0);
         self.labels.push(label);
+        self.inputs.push(None, Default::default());
         index
     }
 
@@ -499,7 +578,7 @@ impl Plan {
         let planned = SCRATCH.with_borrow_mut(|(interp, secants)| {
             self.check_time_law(set, via, time)
                 .and_then(|_| interp.refill(via, rules, law, plane, secants))
-                .map(|()| self.push_planned(set, via, law, time, interp))
+                .map(|()| self.push_planned(set, via, (rules, law, time), interp))
         });
         planned.unwrap_or_else(|e| self.push_invalid_with(set, e, via.len()))
     }
@@ -517,8 +596,7 @@ impl Plan {
         &mut self,
         set: usize,
         via: &ViaPoints,
-        law: RadialLaw,
-        time: TimeLaw,
+        (rules, law, time): (&Rules, RadialLaw, TimeLaw),
         interp: &Interpolants,
     ) -> usize {
         let theta = via.theta();
@@ -585,6 +663,7 @@ impl Plan {
         self.status.push(None);
         self.via_counts.push(via.len() as u32);
         self.labels.push(set);
+        self.inputs.push(Some(via), (rules.clone(), law, time));
         index
     }
 

@@ -107,6 +107,57 @@ pub(crate) fn tan4(x: [f64; 4]) -> [f64; 4] {
     }
 }
 
+/// Dual numbers (`num_dual`'s vector duals): the scalar of the gradients (docs/model.md §13),
+/// which run the evaluator's own formulas and carry the derivatives with respect to `N`
+/// coefficients along.
+impl<const N: usize> Real for num_dual::DualSVec64<N> {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Self::from_re(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        num_dual::DualNum::sqrt(&self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        num_dual::DualNum::sin_cos(&self)
+    }
+    #[inline(always)]
+    fn atan(self) -> Self {
+        num_dual::DualNum::atan(&self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        num_dual::DualNum::atan2(&self, x)
+    }
+    #[inline(always)]
+    fn phase(self, den: Self) -> Self {
+        // The branch of the scalar path, so the value is the one the evaluator computes.
+        if den.re > 0.0 {
+            num_dual::DualNum::atan(&(self / den))
+        } else {
+            num_dual::DualNum::atan2(&self, den)
+        }
+    }
+}
+
+/// A dual number of `N` directions (`num_dual`'s vector dual): the scalar of the gradients.
+pub(crate) type Dual<const N: usize> = num_dual::DualSVec64<N>;
+
+/// `x` with derivative 1 in direction `k`.
+#[inline]
+pub(crate) fn seed<const N: usize>(x: f64, k: usize) -> Dual<N> {
+    Dual::<N>::from_re(x).derivative(k)
+}
+
+/// The derivative part of a dual number as an array (zeros where it carries none).
+#[inline]
+pub(crate) fn derivatives<const N: usize>(x: &Dual<N>) -> [f64; N] {
+    let v = x.eps.unwrap_generic(nalgebra::Const::<N>, nalgebra::U1);
+    std::array::from_fn(|k| v[k])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

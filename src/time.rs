@@ -2,6 +2,7 @@
 
 use crate::error::{GnomonError, InputError, Result};
 use crate::jet::Jet;
+use crate::real::Real;
 
 /// How theta advances from `theta_0` to `theta_{n-1}`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -277,24 +278,25 @@ impl TimeOptimal {
 
 /// `theta(t) - theta_0` and its time derivatives, for a law given by its code, the theta span
 /// and the duration (what the packed layout stores).
-pub fn theta_offset(code: u32, span: f64, duration: f64, t: f64) -> Jet {
+pub fn theta_offset<T: Real>(code: u32, span: T, duration: T, t: T) -> Jet<T> {
+    let c = T::splat;
     if code == REST_TO_REST {
         // s(u) = 10u^3 - 15u^4 + 6u^5; the derivatives in factored form (v = 1 - u), which
         // keeps their relative precision near both ends where they vanish.
         let u = t / duration;
-        let v = 1.0 - u;
+        let v = c(1.0) - u;
         let k1 = span / duration;
         let k2 = k1 / duration;
         let k3 = k2 / duration;
         Jet::new(
-            span * u * u * u * (10.0 + u * (-15.0 + 6.0 * u)),
-            k1 * 30.0 * u * u * v * v,
-            k2 * 60.0 * u * v * (v - u),
-            k3 * 60.0 * (1.0 - 6.0 * u * v),
+            span * u * u * u * (c(10.0) + u * (c(-15.0) + c(6.0) * u)),
+            k1 * c(30.0) * u * u * v * v,
+            k2 * c(60.0) * u * v * (v - u),
+            k3 * c(60.0) * (c(1.0) - c(6.0) * u * v),
         )
     } else {
         let omega = span / duration;
-        Jet::new(omega * t, omega, 0.0, 0.0)
+        Jet::new(omega * t, omega, c(0.0), c(0.0))
     }
 }
 

@@ -128,13 +128,82 @@ pub(crate) fn kinematics<T: Real>(
     arm: &Arm,
     offset: Jet<T>,
 ) -> Kin<T> {
+    kinematics_of(
+        &SetConstants::of(header),
+        &SegmentConstants::of(seg),
+        arm,
+        offset,
+    )
+}
+
+/// What the kinematics take of a set's header, in the evaluator's scalar: constants
+/// (`splat`) for the evaluators, dual numbers for the gradients (`crate::grad`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SetConstants<T> {
+    /// L (m).
+    pub plane: T,
+    /// theta_0 (rad).
+    pub theta0: T,
+}
+
+impl<T: Real> SetConstants<T> {
+    #[inline(always)]
+    fn of(h: &SetHeader) -> Self {
+        SetConstants {
+            plane: T::splat(h.plane),
+            theta0: T::splat(h.theta0),
+        }
+    }
+}
+
+/// A [`Segment`]'s coefficients in the evaluator's scalar (see [`SetConstants`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SegmentConstants<T> {
+    pub theta_start: T,
+    pub inv_h_theta: T,
+    pub sin_theta: T,
+    pub cos_theta: T,
+    pub r: [T; 4],
+    pub phi_start: T,
+    pub inv_h_phi: T,
+    pub l: [T; 4],
+    pub l_in_theta: bool,
+}
+
+impl<T: Real> SegmentConstants<T> {
+    #[inline(always)]
+    fn of(seg: &Segment) -> Self {
+        let c = T::splat;
+        SegmentConstants {
+            theta_start: c(seg.theta_start),
+            inv_h_theta: c(1.0 / seg.h_theta),
+            sin_theta: c(seg.sin_theta),
+            cos_theta: c(seg.cos_theta),
+            r: seg.r.map(c),
+            phi_start: c(seg.phi_start),
+            inv_h_phi: c(1.0 / seg.h_phi),
+            l: seg.l.map(c),
+            l_in_theta: seg.l_in_theta != 0,
+        }
+    }
+}
+
+/// [`kinematics`] on constants in any scalar: the one body the evaluators and the gradients
+/// share.
+#[inline(always)]
+pub(crate) fn kinematics_of<T: Real>(
+    set: &SetConstants<T>,
+    seg: &SegmentConstants<T>,
+    arm: &Arm,
+    offset: Jet<T>,
+) -> Kin<T> {
     let c = T::splat;
     // Relative to the segment's knot: s = theta - theta_i, u = s / h.
     let s = Jet {
-        v: offset.v - c(seg.theta_start),
+        v: offset.v - seg.theta_start,
         ..offset
     };
-    let u = s.scale(c(1.0 / seg.h_theta));
+    let u = s.scale(seg.inv_h_theta);
 
     // §4 polar interpolant R(theta) in the local coordinate.
     let r_cubic = Cubic(seg.r);
@@ -142,10 +211,10 @@ pub(crate) fn kinematics<T: Real>(
     let rise = r_cubic.rise(u.v);
 
     // §4 direction: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i), no cancellation.
-    let plane = header.plane;
-    let dphi = (rise * c(plane)).phase(c(plane * plane) + r.v * c(seg.r[0]));
-    let x = r.scale(c(1.0 / plane));
-    let phi = x.atan_with(c(seg.phi_start) + dphi);
+    let plane = set.plane;
+    let dphi = (rise * plane).phase(plane * plane + r.v * seg.r[0]);
+    let x = r.scale(c(1.0) / plane);
+    let phi = x.atan_with(seg.phi_start + dphi);
     // sin and cos of phi = atan(x) are algebraic in x.
     let inv = c(1.0) / (c(1.0) + x.v * x.v).sqrt();
     let (sp, cp) = (x.v * inv, inv);
@@ -154,17 +223,17 @@ pub(crate) fn kinematics<T: Real>(
     // theta and its sine and cosine from the reduced knot angle (§10).
     let (ss, cs) = s.v.sin_cos();
     let theta = Jet {
-        v: c(header.theta0) + offset.v,
+        v: set.theta0 + offset.v,
         ..offset
     };
-    let (st, ct) = (c(seg.sin_theta), c(seg.cos_theta));
+    let (st, ct) = (seg.sin_theta, seg.cos_theta);
     let (sin_theta, cos_theta) = theta.sin_cos_with(st * cs + ct * ss, ct * cs - st * ss);
 
     // §4 radial interpolant: l(phi), or l(theta) on degenerate segments / radial law theta.
-    let w = if seg.l_in_theta != 0 {
+    let w = if seg.l_in_theta {
         u
     } else {
-        Jet { v: dphi, ..phi }.scale(c(1.0 / seg.h_phi))
+        Jet { v: dphi, ..phi }.scale(seg.inv_h_phi)
     };
     let l = Cubic(seg.l).compose(w);
 

@@ -1,0 +1,318 @@
+//! Exact derivatives of the summary fields with respect to the via-points (docs/model.md §13).
+//!
+//! What is differentiated is the summary as computed: the samples uniform in time, their
+//! trapezoid sums and peaks. The method (docs/model.md §13, "How gnomon differentiates"):
+//!
+//! 1. **Forward, per sample** (`samples.rs`): the evaluator's own kinematics
+//!    (`eval::kinematics_of`) run on dual numbers whose directions are the coefficients of
+//!    the sample's segment and a few set-wide quantities of the time law (16 directions under
+//!    constant rate and rest-to-rest, 21 under via-times). A figure's sum or peak keeps, per
+//!    segment, its derivative with respect to that segment's coefficients.
+//! 2. **Reverse, per set** (`chain.rs`): that adjoint taken back through the CPU stage
+//!    (Hermite coefficients, tangent rules, secants, gnomonic radii) to `(theta_i, phi_i,
+//!    l_i)`. Local rules differentiate their per-knot formulas, C2 rules take one adjoint
+//!    solve of their banded system, so a set costs O(samples + n) whatever the rule.
+//!
+//! Sets are spread over all cores. The time-optimal law is refused with
+//! [`crate::error::InputError::NoGradient`].
+
+mod chain;
+mod field;
+mod samples;
+
+pub use field::Field;
+
+use crate::arm::Arm;
+use crate::error::{GnomonError, InputError, Result};
+use crate::eval::Status;
+use crate::plan::{Plan, FLAG_CLOSED};
+use crate::time::{TimeLaw, CONSTANT_RATE, REST_TO_REST};
+use chain::{Chain, ParameterGradient};
+use rayon::prelude::*;
+use samples::{Adjoint, Figures, PeakOf, SumOf, TimeModel, FORMULA_DIRS, VIA_TIME_DIRS};
+
+/// The derivatives of one set's fields, in the order the fields were asked for.
+#[derive(Clone, Debug)]
+pub struct SetGradient {
+    /// Whether the set was differentiated (an invalid set, or one whose law has no gradients,
+    /// has NaN values and gradients).
+    pub status: Status,
+    /// Each field's value, as the summary computes it.
+    pub values: Vec<f64>,
+    /// Each field's `d/d(theta_i, phi_i, l_i)`: `n` rows of `[theta, phi, l]` (rad, rad, m). A
+    /// closed set reports its shared via-point on row 0, and row `n-1` is 0.
+    pub via: Vec<Vec<[f64; 3]>>,
+    /// Each field's derivative with respect to the time law's parameters: `[d/d omega]`
+    /// (constant rate), `[d/d T]` (rest-to-rest), `[d/d t_0, ..., d/d t_{n-1}]` (via-times).
+    pub time: Vec<Vec<f64>>,
+    /// Each field's derivative through the projection plane L alone, holding the via-points:
+    /// 0 to rounding, since the trajectory does not depend on L (docs/model.md §2). The
+    /// via-point gradients include it (L = max l_i); it is reported so that it can be checked.
+    pub plane: Vec<f64>,
+}
+
+impl SetGradient {
+    fn invalid(e: &GnomonError, fields: usize, via: usize) -> Self {
+        SetGradient {
+            status: Status::Invalid {
+                kind: e.kind(),
+                message: e.to_string(),
+            },
+            values: vec![f64::NAN; fields],
+            via: vec![vec![[f64::NAN; 3]; via]; fields],
+            time: vec![vec![]; fields],
+            plane: vec![f64::NAN; fields],
+        }
+    }
+}
+
+/// The gradients of `fields` for every set of `plan`, on all cores; `arm` is the arm the plan
+/// is evaluated with. A set that cannot be differentiated keeps its place with its status.
+pub fn gradients(
+    plan: &Plan,
+    arm: &Arm,
+    samples: usize,
+    fields: &[Field],
+) -> Result<Vec<SetGradient>> {
+    check(samples, fields)?;
+    Ok((0..plan.len())
+        .into_par_iter()
+        .with_min_len(4)
+        .map(|set| set_gradient(plan, set, arm, samples, fields))
+        .collect())
+}
+
+fn check(samples: usize, fields: &[Field]) -> Result<()> {
+    if samples < 2 {
+        return Err(InputError::TooFewSamples { value: samples }.into());
+    }
+    if fields.is_empty() {
+        return Err(InputError::BadOption {
+            option: "fields",
+            message: "no fields to differentiate".into(),
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// The gradients of `fields` for set `set` of `plan`.
+pub fn set_gradient(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    fields: &[Field],
+) -> SetGradient {
+    let via = plan.via_count(set);
+    if let Some(e) = plan.status(set) {
+        return SetGradient::invalid(e, fields.len(), via);
+    }
+    match differentiate(plan, set, arm, samples, fields) {
+        Ok(g) => g,
+        Err(e) => SetGradient::invalid(&e, fields.len(), via),
+    }
+}
+
+fn differentiate(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    fields: &[Field],
+) -> Result<SetGradient> {
+    check(samples, fields)?;
+    let chain = Chain::new(plan, set)?;
+    let time = chain.input.time;
+    if let Some(why) = chain::refusal(&time) {
+        return Err(chain::no_gradient(plan.label(set), &time, why));
+    }
+    let header = &plan.headers[set];
+    let figures = match (&time, &chain.via_times) {
+        (TimeLaw::ViaTimes, Some((offsets, _, slopes))) => {
+            let times = chain.input.via.times().expect("via-times sets carry times");
+            let model = TimeModel::ViaTimes {
+                times,
+                offsets,
+                slopes,
+            };
+            samples::figures::<VIA_TIME_DIRS>(plan, set, arm, samples, &model)
+        }
+        (&TimeLaw::ConstantRate { omega }, _) => {
+            let model = TimeModel::Formula {
+                code: CONSTANT_RATE,
+                span: header.span,
+                parameter: omega,
+            };
+            samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, &model)
+        }
+        (&TimeLaw::RestToRest { duration }, _) => {
+            let model = TimeModel::Formula {
+                code: REST_TO_REST,
+                span: header.span,
+                parameter: duration,
+            };
+            samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, &model)
+        }
+        _ => unreachable!("refused above"),
+    };
+    let mut out = SetGradient {
+        status: Status::Ok,
+        values: Vec::with_capacity(fields.len()),
+        via: Vec::with_capacity(fields.len()),
+        time: Vec::with_capacity(fields.len()),
+        plane: Vec::with_capacity(fields.len()),
+    };
+    for &field in fields {
+        let (value, adjoint, direct_l) = finish(&figures, field, plan, set, arm);
+        let ParameterGradient { via, time, plane } = if value.is_nan() {
+            ParameterGradient {
+                via: vec![[f64::NAN; 3]; chain.input.via.len()],
+                time: vec![],
+                plane: f64::NAN,
+            }
+        } else {
+            chain.gradient(&adjoint, direct_l)
+        };
+        out.values.push(value);
+        out.via.push(via);
+        out.time.push(time);
+        out.plane.push(plane);
+    }
+    debug_assert_eq!(header.flags & FLAG_CLOSED != 0, chain.input.via.is_closed());
+    Ok(out)
+}
+
+/// A field's value and adjoint from the forward pass's figures (the summary's own finishing:
+/// means over T, square roots, the extremes with the via-points, the limit ratio), and the
+/// via-point whose l it is, where an l extreme is attained at a via-point.
+fn finish(
+    f: &Figures,
+    field: Field,
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+) -> (f64, Adjoint, Option<usize>) {
+    let segments = plan.segments_of(set).len();
+    let per_segment = f.sums[0].1.per_segment();
+    let global = f.duration.1.len();
+    let (t, dt) = (f.duration.0, &f.duration.1);
+    let zero = || Adjoint::zeros(segments, per_segment, global);
+    let sum = |s: SumOf| &f.sums[s.index()];
+    let peak = |p: PeakOf| {
+        let pk = &f.peaks[p.index()];
+        let mut a = zero();
+        a.add(pk.segment, 1.0, &pk.eps);
+        (pk.value, a)
+    };
+    // F = phi(S, T): phi_S times S's adjoint, plus phi_T times T's.
+    let of_sum = |s: SumOf, value: f64, phi_s: f64, phi_t: f64| {
+        let (_, adj) = sum(s);
+        let mut a = zero();
+        a.add_scaled(phi_s, adj);
+        for (x, d) in a.global.iter_mut().zip(dt) {
+            *x += phi_t * d;
+        }
+        (value, a, None)
+    };
+    let mean = |s: SumOf| {
+        let total = sum(s).0;
+        of_sum(s, total / t, 1.0 / t, -total / (t * t))
+    };
+    match field {
+        Field::Duration => {
+            let mut a = zero();
+            a.global.copy_from_slice(dt);
+            (t, a, None)
+        }
+        Field::PathLength => of_sum(SumOf::Path, sum(SumOf::Path).0, 1.0, 0.0),
+        Field::Energy => of_sum(SumOf::Energy, sum(SumOf::Energy).0, 1.0, 0.0),
+        Field::RmsQ(i) => {
+            let s = sum(SumOf::ForceSq(i)).0;
+            let rms = (s / t).sqrt();
+            if rms > 0.0 {
+                of_sum(SumOf::ForceSq(i), rms, 0.5 / (rms * t), -0.5 * rms / t)
+            } else {
+                (rms, zero(), None)
+            }
+        }
+        Field::ReachExcess => mean(SumOf::Reach),
+        Field::PhiExcess => mean(SumOf::Phi),
+        Field::LimitExcess => mean(SumOf::Limit),
+        Field::PeakSpeed => with_none(peak(PeakOf::Speed)),
+        Field::PeakAccel => with_none(peak(PeakOf::Accel)),
+        Field::PeakJerk => with_none(peak(PeakOf::Jerk)),
+        Field::PeakQ(i) => with_none(peak(PeakOf::Force(i))),
+        Field::PeakPower => with_none(peak(PeakOf::Power)),
+        Field::PeakRate(i) => with_none(peak(PeakOf::Rate(i))),
+        Field::PeakJointAccel(i) => with_none(peak(PeakOf::JointAccel(i))),
+        Field::LMax | Field::LMin => {
+            let l = plan
+                .input(set)
+                .map(|i| i.via.l().to_vec())
+                .unwrap_or_default();
+            let (sign, p) = if field == Field::LMax {
+                (1.0, PeakOf::L)
+            } else {
+                (-1.0, PeakOf::NegL)
+            };
+            let (v, mut a) = peak(p);
+            // The via-point extreme, where it is beyond every sample's.
+            let best = (0..l.len()).fold(None::<usize>, |b, k| match b {
+                Some(j) if sign * l[j] >= sign * l[k] => Some(j),
+                _ => Some(k),
+            });
+            match best {
+                Some(j) if sign * l[j] > v => (l[j], zero(), Some(j)),
+                _ => {
+                    if sign < 0.0 {
+                        a = negated(a);
+                    }
+                    (sign * v, a, None)
+                }
+            }
+        }
+        Field::LimitRatio => {
+            let limits = arm.limits.all();
+            let peaks = [
+                PeakOf::Rate(0),
+                PeakOf::Rate(1),
+                PeakOf::Rate(2),
+                PeakOf::JointAccel(0),
+                PeakOf::JointAccel(1),
+                PeakOf::JointAccel(2),
+                PeakOf::Force(0),
+                PeakOf::Force(1),
+                PeakOf::Force(2),
+            ];
+            let mut best: Option<(f64, usize)> = None;
+            for (i, lim) in limits.iter().enumerate() {
+                if let Some(lim) = lim {
+                    let r = f.peaks[peaks[i].index()].value / lim;
+                    if best.is_none_or(|(b, _)| r > b) {
+                        best = Some((r, i));
+                    }
+                }
+            }
+            match best {
+                None => (f64::NAN, zero(), None),
+                Some((r, i)) => {
+                    let (_, a) = peak(peaks[i]);
+                    let mut scaled = zero();
+                    scaled.add_scaled(1.0 / limits[i].expect("chosen among the given"), &a);
+                    (r, scaled, None)
+                }
+            }
+        }
+    }
+}
+
+fn with_none((v, a): (f64, Adjoint)) -> (f64, Adjoint, Option<usize>) {
+    (v, a, None)
+}
+
+fn negated(a: Adjoint) -> Adjoint {
+    let mut out = Adjoint::zeros(a.segments.len(), a.per_segment(), a.global.len());
+    out.add_scaled(-1.0, &a);
+    out
+}

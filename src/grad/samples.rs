@@ -1,0 +1,419 @@
+//! The forward pass of the gradients (docs/model.md §13): every sample of a set evaluated by
+//! the evaluator's own kinematics (`eval::kinematics_of`) in dual numbers, whose directions are
+//! the coefficients of the sample's segment and a few set-wide quantities of the time law.
+//! Each figure's sum or peak is kept as its value and, per segment, its derivative with respect
+//! to that segment's coefficients: the adjoint that `chain.rs` takes back to the via-points.
+
+use crate::arm::Arm;
+use crate::eval::{kinematics_of, segment_starts, Kin, SegmentConstants, SetConstants};
+use crate::hermite::{hermite_coefficients, Cubic};
+use crate::jet::Jet;
+use crate::plan::{Plan, Segment};
+use crate::real::Real;
+use crate::real::{derivatives, seed, Dual};
+use crate::time::{theta_offset, CONSTANT_RATE, REST_TO_REST};
+use crate::via::PHI_MAX;
+
+/// Directions of a segment's coefficients, in this order: theta_i, h, r0..r3, phi_i, h_phi,
+/// l0..l3, L (the plane). Then, under the formula laws, the set-wide theta_0, theta_{n-1} and
+/// omega (constant rate) or T (rest-to-rest); under via-times the sample's time piece `j`
+/// (t_j, t_{j+1}, theta_j - theta_0, theta_{j+1} - theta_0, its two PCHIP slopes: per
+/// segment, since piece j runs on segment j), then the set-wide theta_0 and T = t_{n-1}.
+pub(super) const COEFFICIENT_DIRS: usize = 13;
+/// Per-segment directions under via-times (the most of any law).
+pub(super) const SEGMENT_DIRS: usize = COEFFICIENT_DIRS + 6;
+/// All directions under the formula laws.
+pub(super) const FORMULA_DIRS: usize = COEFFICIENT_DIRS + 3;
+/// All directions under via-times.
+pub(super) const VIA_TIME_DIRS: usize = SEGMENT_DIRS + 2;
+
+/// The summed figures, each weighted by the trapezoid rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum SumOf {
+    Path,
+    Energy,
+    ForceSq(usize),
+    Reach,
+    Phi,
+    Limit,
+}
+pub(super) const SUMS: usize = 8;
+
+impl SumOf {
+    pub(super) fn index(self) -> usize {
+        match self {
+            SumOf::Path => 0,
+            SumOf::Energy => 1,
+            SumOf::ForceSq(i) => 2 + i,
+            SumOf::Reach => 5,
+            SumOf::Phi => 6,
+            SumOf::Limit => 7,
+        }
+    }
+}
+
+/// The peak figures (the largest over the samples, the first sample that attains it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum PeakOf {
+    Speed,
+    Accel,
+    Jerk,
+    Force(usize),
+    Power,
+    Rate(usize),
+    JointAccel(usize),
+    L,
+    NegL,
+}
+pub(super) const PEAKS: usize = 15;
+
+impl PeakOf {
+    pub(super) fn index(self) -> usize {
+        match self {
+            PeakOf::Speed => 0,
+            PeakOf::Accel => 1,
+            PeakOf::Jerk => 2,
+            PeakOf::Force(i) => 3 + i,
+            PeakOf::Power => 6,
+            PeakOf::Rate(i) => 7 + i,
+            PeakOf::JointAccel(i) => 10 + i,
+            PeakOf::L => 13,
+            PeakOf::NegL => 14,
+        }
+    }
+}
+
+/// A figure's derivative: per segment with respect to its per-segment directions, and with
+/// respect to the set-wide ones.
+#[derive(Clone, Debug)]
+pub(super) struct Adjoint {
+    pub segments: Vec<[f64; SEGMENT_DIRS]>,
+    pub global: Vec<f64>,
+    /// How many of the directions are per segment (the rest are set-wide).
+    per_segment: usize,
+}
+
+impl Adjoint {
+    pub(super) fn zeros(segments: usize, per_segment: usize, global: usize) -> Self {
+        Adjoint {
+            segments: vec![[0.0; SEGMENT_DIRS]; segments],
+            global: vec![0.0; global],
+            per_segment,
+        }
+    }
+
+    /// How many of the directions are per segment.
+    pub(super) fn per_segment(&self) -> usize {
+        self.per_segment
+    }
+
+    /// `self += k * eps` for a dual's derivative `eps` of a sample on segment `seg`.
+    pub(super) fn add(&mut self, seg: usize, k: f64, eps: &[f64]) {
+        let (own, shared) = eps.split_at(self.per_segment);
+        for (a, e) in self.segments[seg].iter_mut().zip(own) {
+            *a += k * e;
+        }
+        for (a, e) in self.global.iter_mut().zip(shared) {
+            *a += k * e;
+        }
+    }
+
+    /// `self += k * other`.
+    pub(super) fn add_scaled(&mut self, k: f64, other: &Adjoint) {
+        for (a, b) in self.segments.iter_mut().zip(&other.segments) {
+            for (x, y) in a.iter_mut().zip(b) {
+                *x += k * y;
+            }
+        }
+        for (x, y) in self.global.iter_mut().zip(&other.global) {
+            *x += k * y;
+        }
+    }
+}
+
+/// A peak: its value, the sample's segment and the derivative there.
+#[derive(Clone, Debug)]
+pub(super) struct Peak {
+    pub value: f64,
+    pub segment: usize,
+    pub eps: Vec<f64>,
+}
+
+/// What the forward pass leaves: the sums and peaks with their derivatives, and T's.
+pub(super) struct Figures {
+    pub sums: Vec<(f64, Adjoint)>,
+    pub peaks: Vec<Peak>,
+    /// T and its derivative with respect to the set-wide directions.
+    pub duration: (f64, Vec<f64>),
+}
+
+fn constant<const N: usize>(x: f64) -> Dual<N> {
+    Dual::<N>::from_re(x)
+}
+
+/// `x` with derivative `+1` in direction `plus` and `-1` in `minus`.
+fn difference<const N: usize>(x: f64, plus: usize, minus: usize) -> Dual<N> {
+    let mut d = constant::<N>(x);
+    let mut eps = nalgebra::SVector::<f64, N>::zeros();
+    eps[plus] += 1.0;
+    eps[minus] -= 1.0;
+    d.eps = num_dual::Derivative::some(eps);
+    d
+}
+
+/// `|x|` with derivative `sign(x) dx`, 0 where x is exactly 0 (docs/model.md §13).
+fn abs<const N: usize>(x: Dual<N>) -> Dual<N> {
+    if x.re > 0.0 {
+        x
+    } else if x.re < 0.0 {
+        -x
+    } else {
+        constant(0.0)
+    }
+}
+
+/// `|v|`, with derivative 0 where v = 0 (its subgradient; a tip at rest).
+fn norm<const N: usize>(v: [Dual<N>; 3]) -> Dual<N> {
+    let sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if sq.re > 0.0 {
+        Real::sqrt(sq)
+    } else {
+        constant(0.0)
+    }
+}
+
+/// `max(0, x)^2`.
+fn excess_sq<const N: usize>(x: Dual<N>) -> Dual<N> {
+    if x.re > 0.0 {
+        x * x
+    } else {
+        constant(0.0)
+    }
+}
+
+/// A segment's coefficients as duals in the segment directions.
+fn segment_constants<const N: usize>(seg: &Segment, theta0: usize) -> SegmentConstants<Dual<N>> {
+    let r: [Dual<N>; 4] = std::array::from_fn(|c| seed(seg.r[c], 2 + c));
+    let l: [Dual<N>; 4] = std::array::from_fn(|c| seed(seg.l[c], 8 + c));
+    // d sin(theta_i) = cos(theta_i) d theta_i.
+    let mut sin_theta = constant::<N>(seg.sin_theta);
+    let mut cos_theta = constant::<N>(seg.cos_theta);
+    let mut e = nalgebra::SVector::<f64, N>::zeros();
+    e[0] = seg.cos_theta;
+    sin_theta.eps = num_dual::Derivative::some(e);
+    let mut e = nalgebra::SVector::<f64, N>::zeros();
+    e[0] = -seg.sin_theta;
+    cos_theta.eps = num_dual::Derivative::some(e);
+    let one = constant::<N>(1.0);
+    SegmentConstants {
+        // theta_i - theta_0.
+        theta_start: difference(seg.theta_start, 0, theta0),
+        inv_h_theta: one / seed(seg.h_theta, 1),
+        sin_theta,
+        cos_theta,
+        r,
+        phi_start: seed(seg.phi_start, 6),
+        inv_h_phi: one / seed(seg.h_phi, 7),
+        l,
+        l_in_theta: seg.l_in_theta != 0,
+    }
+}
+
+/// How a set's theta advances with time, as duals in the set-wide directions.
+pub(super) enum TimeModel<'a> {
+    /// Constant rate (`omega`) or rest-to-rest (`duration`): one parameter.
+    Formula {
+        code: u32,
+        span: f64,
+        parameter: f64,
+    },
+    /// Via-times: the times and `theta_i - theta_0`, their PCHIP slopes.
+    ViaTimes {
+        times: &'a [f64],
+        offsets: &'a [f64],
+        slopes: &'a [f64],
+    },
+}
+
+impl TimeModel<'_> {
+    /// How many directions are per segment.
+    pub(super) fn per_segment(&self) -> usize {
+        match self {
+            TimeModel::Formula { .. } => COEFFICIENT_DIRS,
+            TimeModel::ViaTimes { .. } => SEGMENT_DIRS,
+        }
+    }
+
+    /// The direction of theta_0.
+    fn theta0(&self) -> usize {
+        self.per_segment()
+    }
+
+    /// T as a dual.
+    fn duration<const N: usize>(&self) -> Dual<N> {
+        match *self {
+            TimeModel::Formula {
+                code,
+                span,
+                parameter,
+            } => {
+                let g = COEFFICIENT_DIRS;
+                if code == CONSTANT_RATE {
+                    difference::<N>(span, g + 1, g) / seed(parameter, g + 2)
+                } else {
+                    seed(parameter, g + 2)
+                }
+            }
+            TimeModel::ViaTimes { times, .. } => seed(times[times.len() - 1], SEGMENT_DIRS + 1),
+        }
+    }
+
+    /// `theta(t) - theta_0` at time `t` on segment `seg`, as a jet of duals.
+    fn offset<const N: usize>(&self, seg: usize, t: Dual<N>, duration: Dual<N>) -> Jet<Dual<N>> {
+        match *self {
+            TimeModel::Formula { code, span, .. } => {
+                debug_assert!(code == CONSTANT_RATE || code == REST_TO_REST);
+                let g = COEFFICIENT_DIRS;
+                theta_offset(code, difference(span, g + 1, g), duration, t)
+            }
+            TimeModel::ViaTimes {
+                times,
+                offsets,
+                slopes,
+            } => {
+                let (j, p) = (seg, COEFFICIENT_DIRS);
+                let t0 = seed::<N>(times[j], p);
+                let h = seed::<N>(times[j + 1], p + 1) - t0;
+                let cubic = Cubic(hermite_coefficients(
+                    h,
+                    seed(offsets[j], p + 2),
+                    seed(offsets[j + 1], p + 3),
+                    seed(slopes[j], p + 4),
+                    seed(slopes[j + 1], p + 5),
+                ));
+                let zero = constant(0.0);
+                let inv_h = constant::<N>(1.0) / h;
+                cubic.compose(Jet::new((t - t0) * inv_h, inv_h, zero, zero))
+            }
+        }
+    }
+}
+
+/// The nine limited quantities of a sample, in the order of `Limits::all`.
+fn limited<const N: usize>(k: &Kin<Dual<N>>) -> [Dual<N>; 9] {
+    [
+        k.qd[0], k.qd[1], k.qd[2], k.qdd[0], k.qdd[1], k.qdd[2], k.force[0], k.force[1], k.force[2],
+    ]
+}
+
+/// The forward pass over the `samples` samples of valid set `set`.
+pub(super) fn figures<const N: usize>(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    time: &TimeModel<'_>,
+) -> Figures {
+    let header = &plan.headers[set];
+    let segments = plan.segments_of(set);
+    let per_segment = time.per_segment();
+    let global = N - per_segment;
+    let mut starts = Vec::with_capacity(segments.len());
+    segment_starts(plan, set, samples, &mut starts);
+    let set_c = SetConstants {
+        plane: seed::<N>(header.plane, 12),
+        theta0: seed::<N>(header.theta0, time.theta0()),
+    };
+    let duration = time.duration::<N>();
+    let last = (samples - 1) as f64;
+    let dt = duration / constant(last);
+    let (reach_lo, reach_hi) = arm.reach();
+    let limits = arm.limits.all();
+    let mut sums: Vec<(f64, Adjoint)> =
+        vec![(0.0, Adjoint::zeros(segments.len(), per_segment, global)); SUMS];
+    let mut peaks = vec![
+        Peak {
+            value: f64::NEG_INFINITY,
+            segment: 0,
+            eps: vec![0.0; N],
+        };
+        PEAKS
+    ];
+    let mut seg = 0;
+    let mut seg_c = segment_constants::<N>(&segments[0], time.theta0());
+    for k in 0..samples {
+        while starts.get(seg + 1).is_some_and(|&s| s as usize <= k) {
+            seg += 1;
+            seg_c = segment_constants::<N>(&segments[seg], time.theta0());
+        }
+        let t = if k + 1 == samples {
+            duration
+        } else {
+            constant::<N>(k as f64) * duration / constant(last)
+        };
+        let w = if k == 0 || k + 1 == samples {
+            dt * constant(0.5)
+        } else {
+            dt
+        };
+        let offset = time.offset(seg, t, duration);
+        let kin = kinematics_of(&set_c, &seg_c, arm, offset);
+        let power = kin.force[0] * kin.qd[0] + kin.force[1] * kin.qd[1] + kin.force[2] * kin.qd[2];
+        let (phi, l) = (kin.q[1], kin.q[2]);
+        let reach = excess_sq(l - constant(reach_hi)) + excess_sq(constant::<N>(reach_lo) - l);
+        let phi_pen = excess_sq(-phi) + excess_sq(phi - constant(PHI_MAX));
+        let mut limit_pen = constant::<N>(0.0);
+        for (x, lim) in limited(&kin).into_iter().zip(limits) {
+            if let Some(lim) = lim {
+                limit_pen += excess_sq(abs(x) / constant(lim) - constant(1.0));
+            }
+        }
+        let summed = [
+            (SumOf::Path, norm(kin.v)),
+            (SumOf::Energy, abs(power)),
+            (SumOf::ForceSq(0), kin.force[0] * kin.force[0]),
+            (SumOf::ForceSq(1), kin.force[1] * kin.force[1]),
+            (SumOf::ForceSq(2), kin.force[2] * kin.force[2]),
+            (SumOf::Reach, reach),
+            (SumOf::Phi, phi_pen),
+            (SumOf::Limit, limit_pen),
+        ];
+        for (which, f) in summed {
+            // d(w f) = w df + f dw.
+            let (value, adjoint) = &mut sums[which.index()];
+            *value += w.re * f.re;
+            adjoint.add(seg, 1.0, &derivatives(&(w * f)));
+        }
+        let peaked = [
+            (PeakOf::Speed, norm(kin.v)),
+            (PeakOf::Accel, norm(kin.a)),
+            (PeakOf::Jerk, norm(kin.j)),
+            (PeakOf::Force(0), abs(kin.force[0])),
+            (PeakOf::Force(1), abs(kin.force[1])),
+            (PeakOf::Force(2), abs(kin.force[2])),
+            (PeakOf::Power, abs(power)),
+            (PeakOf::Rate(0), abs(kin.qd[0])),
+            (PeakOf::Rate(1), abs(kin.qd[1])),
+            (PeakOf::Rate(2), abs(kin.qd[2])),
+            (PeakOf::JointAccel(0), abs(kin.qdd[0])),
+            (PeakOf::JointAccel(1), abs(kin.qdd[1])),
+            (PeakOf::JointAccel(2), abs(kin.qdd[2])),
+            (PeakOf::L, l),
+            (PeakOf::NegL, -l),
+        ];
+        for (which, f) in peaked {
+            let p = &mut peaks[which.index()];
+            // The first sample that attains the peak (docs/model.md §13).
+            if f.re > p.value {
+                p.value = f.re;
+                p.segment = seg;
+                p.eps.copy_from_slice(&derivatives(&f));
+            }
+        }
+    }
+    Figures {
+        sums,
+        peaks,
+        duration: (duration.re, derivatives(&duration)[per_segment..].to_vec()),
+    }
+}

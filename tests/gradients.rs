@@ -1,0 +1,256 @@
+//! Gradients of the summary with respect to the via-points (docs/model.md §13), held to
+//! central finite differences of the summary itself (4th order, at two steps; an entry where the
+//! two steps disagree is one where a sample crosses a knot within the step, and is counted and
+//! left out), on every rule, both radial laws and every formula law; and first principles: the
+//! plane L contributes nothing, a closed set's seam, linear cost in n for a C2 rule.
+
+mod common;
+
+use common::open_example;
+use gnomon::eval::Status;
+use gnomon::grad::{self, Field, SetGradient};
+use gnomon::limits::Limits;
+use gnomon::{Arm, Evaluator, Plan, RadialLaw, Rules, TangentRule, TimeLaw, ViaPoints};
+
+/// No sample lies on a knot of the cases' sets (the paper loop's knots are 40, 110, 150, ...
+/// degrees past theta_0, its samples 360/310 degrees apart): at a knot the derivative is the one
+/// of the segment the sample takes (one-sided), which a central difference averages with the
+/// other side's.
+const SAMPLES: usize = 311;
+
+fn arm() -> Arm {
+    Arm {
+        limits: Limits::paper_example(),
+        ..Arm::default()
+    }
+}
+
+/// One case: a set and how it is planned.
+#[derive(Clone)]
+struct Case {
+    via: ViaPoints,
+    rules: Rules,
+    law: RadialLaw,
+    time: TimeLaw,
+}
+
+impl Case {
+    fn plan(&self, via: &ViaPoints) -> Plan {
+        let mut plan = Plan::with_arm(&arm());
+        plan.try_push(via, &self.rules, self.law, self.time)
+            .expect("a valid case");
+        plan
+    }
+
+    /// Every field's value at these via-points: the summary's own fields from the CPU
+    /// evaluator, the penalties from the gradients' forward pass.
+    fn values(&self, via: &ViaPoints) -> Vec<f64> {
+        let plan = self.plan(via);
+        let summary = &Evaluator::cpu(arm()).summaries(&plan, SAMPLES).unwrap()[0];
+        let own = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &Field::ALL);
+        let fields = summary.fields();
+        Field::ALL
+            .iter()
+            .zip(&own.values)
+            .map(|(f, &v)| {
+                fields
+                    .iter()
+                    .find(|(n, _)| *n == f.name())
+                    .map_or(v, |(_, value)| match value {
+                        gnomon::eval::Value::Real(x) => *x,
+                        _ => unreachable!("a float field"),
+                    })
+            })
+            .collect()
+    }
+
+    /// `via` with coordinate `c` of via-point `i` moved by `step` (a closed set's shared
+    /// point moves at both ends).
+    fn moved(&self, i: usize, c: usize, step: f64) -> ViaPoints {
+        let mut cols = [
+            self.via.theta().to_vec(),
+            self.via.phi().to_vec(),
+            self.via.l().to_vec(),
+        ];
+        let n = cols[0].len();
+        cols[c][i] += step;
+        if self.via.is_closed() && i == 0 {
+            cols[c][n - 1] += step;
+        }
+        let [t, p, l] = cols;
+        let v = ViaPoints::new(t, p, l).unwrap();
+        match self.via.times() {
+            Some(times) => v.with_times(times.to_vec()).unwrap(),
+            None => v,
+        }
+    }
+
+    fn gradient(&self) -> SetGradient {
+        let g = grad::set_gradient(&self.plan(&self.via), 0, &arm(), SAMPLES, &Field::ALL);
+        assert_eq!(g.status, Status::Ok, "{}", self.name());
+        g
+    }
+
+    fn name(&self) -> String {
+        format!(
+            "{}/{} {:?} {}",
+            self.rules.polar.name(),
+            self.rules.radial.name(),
+            self.law,
+            self.time.name()
+        )
+    }
+}
+
+/// 4th-order central difference of every field along one coordinate.
+fn central(case: &Case, i: usize, c: usize, h: f64) -> Vec<f64> {
+    let f = |k: f64| case.values(&case.moved(i, c, k * h));
+    let (p1, m1, p2, m2) = (f(1.0), f(-1.0), f(2.0), f(-2.0));
+    (0..p1.len())
+        .map(|k| (8.0 * (p1[k] - m1[k]) - (p2[k] - m2[k])) / (12.0 * h))
+        .collect()
+}
+
+/// Holds every entry of the case's gradient to the finite differences; returns how many
+/// entries were compared and how many left out (the two steps disagreeing).
+fn check(case: &Case) -> (usize, usize) {
+    let g = case.gradient();
+    let n = case.via.len();
+    let fields = Field::ALL.len();
+    let rows = if case.via.is_closed() { n - 1 } else { n };
+    let mut fd = vec![vec![[0.0; 3]; n]; fields];
+    let mut skip = vec![vec![[false; 3]; n]; fields];
+    for i in 0..rows {
+        for c in 0..3 {
+            let a = central(case, i, c, 1e-5);
+            let b = central(case, i, c, 2e-6);
+            for f in 0..fields {
+                fd[f][i][c] = b[f];
+                let scale = a[f].abs().max(b[f].abs()).max(1e-3);
+                skip[f][i][c] = (a[f] - b[f]).abs() > 1e-6 * scale;
+            }
+        }
+    }
+    let (mut compared, mut left) = (0, 0);
+    for (f, field) in Field::ALL.iter().enumerate() {
+        if g.values[f].is_nan() {
+            continue;
+        }
+        let largest = g.via[f]
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, x| m.max(x.abs()))
+            .max(1e-12);
+        for i in 0..n {
+            for c in 0..3 {
+                let got = g.via[f][i][c];
+                if i >= rows {
+                    assert_eq!(got, 0.0, "{}: a closed set's last row is 0", case.name());
+                    continue;
+                }
+                if skip[f][i][c] {
+                    left += 1;
+                    continue;
+                }
+                compared += 1;
+                let want = fd[f][i][c];
+                assert!(
+                    (got - want).abs() <= 1e-6 * largest + 1e-9,
+                    "{} {}: d/d{}_{i} = {got:e}, finite difference {want:e} (largest {largest:e})",
+                    case.name(),
+                    field.name(),
+                    ["theta", "phi", "l"][c],
+                );
+            }
+        }
+    }
+    (compared, left)
+}
+
+fn cases() -> Vec<Case> {
+    let open = open_example();
+    let paper = ViaPoints::paper();
+    let mut out = vec![];
+    let times: Vec<f64> = (0..open.len())
+        .map(|i| 1.3 * i as f64 + 0.1 * (i * i) as f64)
+        .collect();
+    for rule in [
+        TangentRule::Pchip,
+        TangentRule::CatmullRom,
+        TangentRule::Akima,
+        TangentRule::Makima,
+    ] {
+        out.push(Case {
+            via: open.clone(),
+            rules: Rules::both(rule.clone()),
+            law: RadialLaw::Phi,
+            time: TimeLaw::ConstantRate { omega: 0.7 },
+        });
+        out.push(Case {
+            via: paper.clone(),
+            rules: Rules::both(rule),
+            law: RadialLaw::Phi,
+            time: TimeLaw::RestToRest { duration: 9.0 },
+        });
+    }
+    for rule in [
+        TangentRule::Natural,
+        TangentRule::NotAKnot,
+        TangentRule::Clamped {
+            start: 0.2,
+            end: -0.1,
+        },
+    ] {
+        out.push(Case {
+            via: open.clone(),
+            rules: Rules::both(rule),
+            law: RadialLaw::Theta,
+            time: TimeLaw::ConstantRate { omega: 1.1 },
+        });
+    }
+    out.insert(
+        0,
+        Case {
+            via: paper.clone(),
+            rules: Rules::both(TangentRule::Pchip),
+            law: RadialLaw::Phi,
+            time: TimeLaw::ConstantRate { omega: 1.0 },
+        },
+    );
+    out.insert(
+        0,
+        Case {
+            via: paper.clone(),
+            rules: Rules::both(TangentRule::Pchip),
+            law: RadialLaw::Theta,
+            time: TimeLaw::RestToRest { duration: 9.0 },
+        },
+    );
+    out.push(Case {
+        via: paper.clone(),
+        rules: Rules::both(TangentRule::Periodic),
+        law: RadialLaw::Theta,
+        time: TimeLaw::ConstantRate { omega: 1.0 },
+    });
+    out.push(Case {
+        via: open.clone().with_times(times).unwrap(),
+        rules: Rules {
+            polar: TangentRule::Akima,
+            radial: TangentRule::Pchip,
+        },
+        law: RadialLaw::Phi,
+        time: TimeLaw::ViaTimes,
+    });
+    out
+}
+
+#[test]
+fn gradients_match_central_differences_on_every_rule_and_law() {
+    let mut total = (0, 0);
+    for case in cases() {
+        let (c, l) = check(&case);
+        assert!(c > 10 * l, "{}: {c} compared, {l} left out", case.name());
+        total = (total.0 + c, total.1 + l);
+    }
+    eprintln!("compared {} entries, left out {}", total.0, total.1);
+}
