@@ -29,16 +29,14 @@ impl Cubic {
 /// The coefficients of [`Cubic::hermite`] in any scalar that carries derivatives: the plan
 /// takes them in `f64`, the gradients (`grad`) in dual numbers, from this one formula.
 #[inline]
-pub(crate) fn hermite_coefficients<D>(h: D, y0: D, y1: D, m0: D, m1: D) -> [D; 4]
-where
-    D: num_dual::DualNum<f64> + Copy,
-{
+pub(crate) fn hermite_coefficients<T: Real>(h: T, y0: T, y1: T, m0: T, m1: T) -> [T; 4] {
     let dy = y1 - y0;
+    let (two, three) = (T::splat(2.0), T::splat(3.0));
     [
         y0,
         m0 * h,
-        dy * 3.0 - (m0 * 2.0 + m1) * h,
-        (m0 + m1) * h - dy * 2.0,
+        three * dy - (two * m0 + m1) * h,
+        (m0 + m1) * h - two * dy,
     ]
 }
 

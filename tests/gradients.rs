@@ -254,3 +254,200 @@ fn gradients_match_central_differences_on_every_rule_and_law() {
     }
     eprintln!("compared {} entries, left out {}", total.0, total.1);
 }
+
+/// The time laws' own parameters: d/d omega, d/d T and d/d t_i against central differences.
+#[test]
+fn time_law_derivatives_match_central_differences() {
+    let open = open_example();
+    let times: Vec<f64> = (0..open.len())
+        .map(|i| 1.1 * i as f64 + 0.07 * (i * i) as f64)
+        .collect();
+    let rules = Rules::default();
+    let value = |via: &ViaPoints, time: TimeLaw| -> Vec<f64> {
+        let mut plan = Plan::with_arm(&arm());
+        plan.try_push(via, &rules, RadialLaw::Phi, time).unwrap();
+        grad::set_gradient(&plan, 0, &arm(), SAMPLES, &Field::ALL).values
+    };
+    let d = |f: &dyn Fn(f64) -> Vec<f64>, h: f64| -> Vec<f64> {
+        let (p1, m1, p2, m2) = (f(h), f(-h), f(2.0 * h), f(-2.0 * h));
+        (0..p1.len())
+            .map(|k| (8.0 * (p1[k] - m1[k]) - (p2[k] - m2[k])) / (12.0 * h))
+            .collect()
+    };
+    // Relative to each field's largest time-law entry.
+    let largest = |g: &SetGradient| -> Vec<f64> {
+        g.time
+            .iter()
+            .map(|t| t.iter().fold(1e-6f64, |m, x| m.max(x.abs())))
+            .collect()
+    };
+    let compare = |what: &str, got: &[f64], fd: &[f64], largest: &[f64]| {
+        for (k, field) in Field::ALL.iter().enumerate() {
+            if got[k].is_nan() {
+                continue;
+            }
+            let scale = largest[k];
+            // (An absolute floor for the differences' rounding, 1e-16 / h.)
+            assert!(
+                (got[k] - fd[k]).abs() <= 1e-6 * scale + 1e-8,
+                "{what} {}: {} vs {}",
+                field.name(),
+                got[k],
+                fd[k]
+            );
+        }
+    };
+    for (law, make) in [
+        (
+            TimeLaw::ConstantRate { omega: 0.8 },
+            (|x| TimeLaw::ConstantRate { omega: 0.8 + x }) as fn(f64) -> TimeLaw,
+        ),
+        (TimeLaw::RestToRest { duration: 8.0 }, |x| {
+            TimeLaw::RestToRest { duration: 8.0 + x }
+        }),
+    ] {
+        let mut plan = Plan::with_arm(&arm());
+        plan.try_push(&open, &rules, RadialLaw::Phi, law).unwrap();
+        let g = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &Field::ALL);
+        let got: Vec<f64> = g.time.iter().map(|t| t[0]).collect();
+        compare(
+            law.name(),
+            &got,
+            &d(&|x| value(&open, make(x)), 1e-5),
+            &largest(&g),
+        );
+    }
+    let timed = open.clone().with_times(times.clone()).unwrap();
+    let mut plan = Plan::with_arm(&arm());
+    plan.try_push(&timed, &rules, RadialLaw::Phi, TimeLaw::ViaTimes)
+        .unwrap();
+    let g = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &Field::ALL);
+    // (t_0 is 0 by definition: the law takes no other.)
+    for i in 1..times.len() {
+        let moved = |x: f64| {
+            let mut t = times.clone();
+            t[i] += x;
+            value(&open.clone().with_times(t).unwrap(), TimeLaw::ViaTimes)
+        };
+        let got: Vec<f64> = g.time.iter().map(|t| t[i]).collect();
+        compare(
+            &format!("via-times t_{i}"),
+            &got,
+            &d(&moved, 1e-6),
+            &largest(&g),
+        );
+    }
+}
+
+/// L cancels (docs/model.md §2): the derivative through the plane alone is 0 to rounding, and a
+/// set planned on another plane has the same gradients.
+#[test]
+fn the_plane_contributes_nothing() {
+    let via = open_example();
+    let rules = Rules::default();
+    let at = |plane: Option<f64>| {
+        let mut plan = Plan::with_arm(&arm());
+        let law = TimeLaw::ConstantRate { omega: 1.0 };
+        match plane {
+            None => plan.push(&via, &rules, RadialLaw::Phi, law),
+            Some(p) => plan.push_with_plane(&via, &rules, RadialLaw::Phi, law, p),
+        };
+        grad::set_gradient(&plan, 0, &arm(), SAMPLES, &Field::ALL)
+    };
+    let (own, far) = (at(None), at(Some(3.7)));
+    for (k, field) in Field::ALL.iter().enumerate() {
+        let largest = own.via[k]
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(
+            own.plane[k].abs() <= 1e-12 * largest.max(1.0),
+            "{}: dF/dL = {}",
+            field.name(),
+            own.plane[k]
+        );
+        for (a, b) in own.via[k].iter().flatten().zip(far.via[k].iter().flatten()) {
+            assert!(
+                (a - b).abs() <= 1e-10 * largest.max(1.0),
+                "{}: {a} vs {b} on L = 3.7",
+                field.name()
+            );
+        }
+    }
+}
+
+/// A C2 rule on 10,000 via-points: one adjoint solve, not a dense Jacobian; entries across the
+/// set against central differences.
+#[test]
+fn a_c2_rule_on_ten_thousand_via_points() {
+    let via = gnomon::generate::long_smooth_set(10_000).unwrap();
+    let case = Case {
+        via,
+        rules: Rules::both(TangentRule::Natural),
+        law: RadialLaw::Theta,
+        time: TimeLaw::ConstantRate { omega: 1.0 },
+    };
+    let samples = 40_003;
+    let fields = [Field::Energy, Field::PathLength, Field::RmsQ(1)];
+    let value =
+        |via: &ViaPoints| grad::set_gradient(&case.plan(via), 0, &arm(), samples, &fields).values;
+    let g = grad::set_gradient(&case.plan(&case.via), 0, &arm(), samples, &fields);
+    for (i, c) in [(0, 1), (2_500, 2), (5_001, 1), (9_999, 2), (7_777, 0)] {
+        let h = 1e-5;
+        let f = |k: f64| value(&case.moved(i, c, k * h));
+        let (p1, m1, p2, m2) = (f(1.0), f(-1.0), f(2.0), f(-2.0));
+        for k in 0..fields.len() {
+            let fd = (8.0 * (p1[k] - m1[k]) - (p2[k] - m2[k])) / (12.0 * h);
+            let got = g.via[k][i][c];
+            assert!(
+                (got - fd).abs() <= 1e-6 * fd.abs().max(1e-3),
+                "{} at ({i}, {c}): {got} vs {fd}",
+                fields[k].name()
+            );
+        }
+    }
+}
+
+/// An invalid set keeps its place with its status and NaN gradients; the time-optimal law is
+/// refused with its own status.
+#[test]
+fn sets_without_gradients_say_why() {
+    let mut plan = Plan::with_arm(&arm());
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::default(),
+    );
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::both(TangentRule::Natural),
+        RadialLaw::Phi,
+        TimeLaw::default(),
+    );
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::TimeOptimal(gnomon::time::TimeOptimal::default()),
+    );
+    let g = grad::gradients(&plan, &arm(), 200, &[Field::Energy]).unwrap();
+    assert_eq!(g[0].status, Status::Ok);
+    for (i, kind) in [(1, "c2-rule-under-radial-phi"), (2, "no-gradient")] {
+        match &g[i].status {
+            Status::Invalid { kind: k, message } => {
+                assert_eq!(*k, kind, "{message}");
+                assert!(message.contains(&format!("set {i}")), "{message}");
+            }
+            Status::Ok => panic!("set {i} has gradients"),
+        }
+        assert!(g[i].values[0].is_nan() && g[i].via[0].iter().flatten().all(|x| x.is_nan()));
+        assert_eq!(g[i].via[0].len(), 8, "the set's via-point rows are kept");
+    }
+    assert!(matches!(
+        grad::gradients(&plan, &arm(), 1, &[Field::Energy]),
+        Err(gnomon::GnomonError::Input(
+            gnomon::error::InputError::TooFewSamples { .. }
+        ))
+    ));
+}

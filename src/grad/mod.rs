@@ -18,6 +18,7 @@
 
 mod chain;
 mod field;
+mod partials;
 mod samples;
 
 pub use field::Field;

@@ -4,13 +4,13 @@
 //! Each figure's sum or peak is kept as its value and, per segment, its derivative with respect
 //! to that segment's coefficients: the adjoint that `chain.rs` takes back to the via-points.
 
+use super::partials::Partials;
 use crate::arm::Arm;
 use crate::eval::{kinematics_of, segment_starts, Kin, SegmentConstants, SetConstants};
 use crate::hermite::{hermite_coefficients, Cubic};
 use crate::jet::Jet;
 use crate::plan::{Plan, Segment};
 use crate::real::Real;
-use crate::real::{derivatives, seed, Dual};
 use crate::time::{theta_offset, CONSTANT_RATE, REST_TO_REST};
 use crate::via::PHI_MAX;
 
@@ -147,17 +147,28 @@ pub(super) struct Figures {
     pub duration: (f64, Vec<f64>),
 }
 
+type Dual<const N: usize> = Partials<N>;
+
 fn constant<const N: usize>(x: f64) -> Dual<N> {
-    Dual::<N>::from_re(x)
+    Partials::constant(x)
+}
+
+/// `x` with derivative 1 in direction `k` (a plain value when there are no directions).
+fn seed<const N: usize>(x: f64, k: usize) -> Dual<N> {
+    if k < N {
+        Partials::seed(x, k)
+    } else {
+        Partials::constant(x)
+    }
 }
 
 /// `x` with derivative `+1` in direction `plus` and `-1` in `minus`.
 fn difference<const N: usize>(x: f64, plus: usize, minus: usize) -> Dual<N> {
     let mut d = constant::<N>(x);
-    let mut eps = nalgebra::SVector::<f64, N>::zeros();
-    eps[plus] += 1.0;
-    eps[minus] -= 1.0;
-    d.eps = num_dual::Derivative::some(eps);
+    if N > 0 {
+        d.eps[plus] += 1.0;
+        d.eps[minus] -= 1.0;
+    }
     d
 }
 
@@ -198,12 +209,10 @@ fn segment_constants<const N: usize>(seg: &Segment, theta0: usize) -> SegmentCon
     // d sin(theta_i) = cos(theta_i) d theta_i.
     let mut sin_theta = constant::<N>(seg.sin_theta);
     let mut cos_theta = constant::<N>(seg.cos_theta);
-    let mut e = nalgebra::SVector::<f64, N>::zeros();
-    e[0] = seg.cos_theta;
-    sin_theta.eps = num_dual::Derivative::some(e);
-    let mut e = nalgebra::SVector::<f64, N>::zeros();
-    e[0] = -seg.sin_theta;
-    cos_theta.eps = num_dual::Derivative::some(e);
+    if N > 0 {
+        sin_theta.eps[0] = seg.cos_theta;
+        cos_theta.eps[0] = -seg.sin_theta;
+    }
     let one = constant::<N>(1.0);
     SegmentConstants {
         // theta_i - theta_0.
@@ -306,7 +315,109 @@ fn limited<const N: usize>(k: &Kin<Dual<N>>) -> [Dual<N>; 9] {
     ]
 }
 
-/// The forward pass over the `samples` samples of valid set `set`.
+/// The peaked figures of a sample, in the order of [`PeakOf::index`].
+fn peak_figures<const N: usize>(kin: &Kin<Dual<N>>) -> [Dual<N>; PEAKS] {
+    let power = power(kin);
+    let l = kin.q[2];
+    [
+        norm(kin.v),
+        norm(kin.a),
+        norm(kin.j),
+        abs(kin.force[0]),
+        abs(kin.force[1]),
+        abs(kin.force[2]),
+        abs(power),
+        abs(kin.qd[0]),
+        abs(kin.qd[1]),
+        abs(kin.qd[2]),
+        abs(kin.qdd[0]),
+        abs(kin.qdd[1]),
+        abs(kin.qdd[2]),
+        l,
+        -l,
+    ]
+}
+
+/// `Q . q_d`.
+fn power<const N: usize>(kin: &Kin<Dual<N>>) -> Dual<N> {
+    kin.force[0] * kin.qd[0] + kin.force[1] * kin.qd[1] + kin.force[2] * kin.qd[2]
+}
+
+/// The samples of one set as duals of `N` directions (0: plain values, at the cost of f64).
+struct Sampler<'a, const N: usize> {
+    set_c: SetConstants<Dual<N>>,
+    segments: &'a [Segment],
+    starts: &'a [u32],
+    time: &'a TimeModel<'a>,
+    duration: Dual<N>,
+    samples: usize,
+    seg: usize,
+    seg_c: SegmentConstants<Dual<N>>,
+}
+
+impl<'a, const N: usize> Sampler<'a, N> {
+    fn new(
+        plan: &'a Plan,
+        set: usize,
+        starts: &'a [u32],
+        time: &'a TimeModel<'a>,
+        samples: usize,
+    ) -> Self {
+        let header = &plan.headers[set];
+        let segments = plan.segments_of(set);
+        Sampler {
+            set_c: SetConstants {
+                plane: seed::<N>(header.plane, 12),
+                theta0: seed::<N>(header.theta0, time.theta0()),
+            },
+            segments,
+            starts,
+            time,
+            duration: time.duration::<N>(),
+            samples,
+            seg: 0,
+            seg_c: segment_constants::<N>(&segments[0], time.theta0()),
+        }
+    }
+
+    /// Sample `k` (visited in increasing order): its segment, trapezoid weight and the time
+    /// law's `theta - theta_0` there.
+    #[inline(always)]
+    fn at(&mut self, k: usize) -> (usize, Dual<N>, Jet<Dual<N>>) {
+        while self
+            .starts
+            .get(self.seg + 1)
+            .is_some_and(|&s| s as usize <= k)
+        {
+            self.seg += 1;
+            self.seg_c = segment_constants::<N>(&self.segments[self.seg], self.time.theta0());
+        }
+        let (duration, last) = (self.duration, (self.samples - 1) as f64);
+        let t = if k + 1 == self.samples {
+            duration
+        } else {
+            constant::<N>(k as f64) * duration / constant(last)
+        };
+        let dt = duration / constant(last);
+        let w = if k == 0 || k + 1 == self.samples {
+            dt * constant(0.5)
+        } else {
+            dt
+        };
+        (self.seg, w, self.time.offset(self.seg, t, duration))
+    }
+
+    /// The kinematics at an offset from [`Sampler::at`] (on its segment).
+    #[inline(always)]
+    fn kinematics(&self, arm: &Arm, offset: Jet<Dual<N>>) -> Kin<Dual<N>> {
+        kinematics_of(&self.set_c, &self.seg_c, arm, offset)
+    }
+}
+
+/// The forward pass over the `samples` samples of valid set `set`, in duals: the sums and the
+/// peaks with their derivatives. (Finding the peaks' samples by value first and
+/// differentiating only there was slower: the dual pass computes the Cartesian jets for the
+/// speed anyway, and the extra pass cost more than the peaks' bookkeeping.)
 pub(super) fn figures<const N: usize>(
     plan: &Plan,
     set: usize,
@@ -314,19 +425,11 @@ pub(super) fn figures<const N: usize>(
     samples: usize,
     time: &TimeModel<'_>,
 ) -> Figures {
-    let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let per_segment = time.per_segment();
     let global = N - per_segment;
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
-    let set_c = SetConstants {
-        plane: seed::<N>(header.plane, 12),
-        theta0: seed::<N>(header.theta0, time.theta0()),
-    };
-    let duration = time.duration::<N>();
-    let last = (samples - 1) as f64;
-    let dt = duration / constant(last);
     let (reach_lo, reach_hi) = arm.reach();
     let limits = arm.limits.all();
     let mut sums: Vec<(f64, Adjoint)> =
@@ -339,27 +442,12 @@ pub(super) fn figures<const N: usize>(
         };
         PEAKS
     ];
-    let mut seg = 0;
-    let mut seg_c = segment_constants::<N>(&segments[0], time.theta0());
+    let mut sampler = Sampler::<N>::new(plan, set, &starts, time, samples);
     for k in 0..samples {
-        while starts.get(seg + 1).is_some_and(|&s| s as usize <= k) {
-            seg += 1;
-            seg_c = segment_constants::<N>(&segments[seg], time.theta0());
-        }
-        let t = if k + 1 == samples {
-            duration
-        } else {
-            constant::<N>(k as f64) * duration / constant(last)
-        };
-        let w = if k == 0 || k + 1 == samples {
-            dt * constant(0.5)
-        } else {
-            dt
-        };
-        let offset = time.offset(seg, t, duration);
-        let kin = kinematics_of(&set_c, &seg_c, arm, offset);
-        let power = kin.force[0] * kin.qd[0] + kin.force[1] * kin.qd[1] + kin.force[2] * kin.qd[2];
+        let (seg, w, offset) = sampler.at(k);
+        let kin = sampler.kinematics(arm, offset);
         let (phi, l) = (kin.q[1], kin.q[2]);
+        let speed = norm(kin.v);
         let reach = excess_sq(l - constant(reach_hi)) + excess_sq(constant::<N>(reach_lo) - l);
         let phi_pen = excess_sq(-phi) + excess_sq(phi - constant(PHI_MAX));
         let mut limit_pen = constant::<N>(0.0);
@@ -369,8 +457,8 @@ pub(super) fn figures<const N: usize>(
             }
         }
         let summed = [
-            (SumOf::Path, norm(kin.v)),
-            (SumOf::Energy, abs(power)),
+            (SumOf::Path, speed),
+            (SumOf::Energy, abs(power(&kin))),
             (SumOf::ForceSq(0), kin.force[0] * kin.force[0]),
             (SumOf::ForceSq(1), kin.force[1] * kin.force[1]),
             (SumOf::ForceSq(2), kin.force[2] * kin.force[2]),
@@ -382,38 +470,22 @@ pub(super) fn figures<const N: usize>(
             // d(w f) = w df + f dw.
             let (value, adjoint) = &mut sums[which.index()];
             *value += w.re * f.re;
-            adjoint.add(seg, 1.0, &derivatives(&(w * f)));
+            adjoint.add(seg, 1.0, &(w * f).eps);
         }
-        let peaked = [
-            (PeakOf::Speed, norm(kin.v)),
-            (PeakOf::Accel, norm(kin.a)),
-            (PeakOf::Jerk, norm(kin.j)),
-            (PeakOf::Force(0), abs(kin.force[0])),
-            (PeakOf::Force(1), abs(kin.force[1])),
-            (PeakOf::Force(2), abs(kin.force[2])),
-            (PeakOf::Power, abs(power)),
-            (PeakOf::Rate(0), abs(kin.qd[0])),
-            (PeakOf::Rate(1), abs(kin.qd[1])),
-            (PeakOf::Rate(2), abs(kin.qd[2])),
-            (PeakOf::JointAccel(0), abs(kin.qdd[0])),
-            (PeakOf::JointAccel(1), abs(kin.qdd[1])),
-            (PeakOf::JointAccel(2), abs(kin.qdd[2])),
-            (PeakOf::L, l),
-            (PeakOf::NegL, -l),
-        ];
-        for (which, f) in peaked {
-            let p = &mut peaks[which.index()];
+        for (i, f) in peak_figures(&kin).into_iter().enumerate() {
+            let p = &mut peaks[i];
             // The first sample that attains the peak (docs/model.md §13).
             if f.re > p.value {
                 p.value = f.re;
                 p.segment = seg;
-                p.eps.copy_from_slice(&derivatives(&f));
+                p.eps.copy_from_slice(&f.eps);
             }
         }
     }
+    let duration = sampler.duration;
     Figures {
         sums,
         peaks,
-        duration: (duration.re, derivatives(&duration)[per_segment..].to_vec()),
+        duration: (duration.re, duration.eps[per_segment..].to_vec()),
     }
 }
