@@ -47,6 +47,13 @@ struct Params {
     m3: f32,
     mp: f32,
     window_start: u32,   // dense: first sample of the window in its set
+    inv_velocity: vec4<f32>,     // the penalties' inverse limits, 0 where none (xyz)
+    inv_acceleration: vec4<f32>,
+    inv_force: vec4<f32>,
+    reach_lo: f32,       // l3
+    reach_hi: f32,       // l2 + l3
+    phi_max: f32,        // PHI_MAX
+    _pad: u32,
 }
 
 @group(0) @binding(0) var<uniform> params: Params;

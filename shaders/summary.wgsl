@@ -55,6 +55,14 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
             sums[SUM_Q1_SQ] += w * s.force.x * s.force.x;
             sums[SUM_Q2_SQ] += w * s.force.y * s.force.y;
             sums[SUM_Q3_SQ] += w * s.force.z * s.force.z;
+            // The penalties (docs/model.md §13; summary.rs slot_values!).
+            let l = s.q.z;
+            let phi = s.q.y;
+            sums[SUM_REACH_SQ] += w * (excess_sq(l - params.reach_hi) + excess_sq(params.reach_lo - l));
+            sums[SUM_PHI_SQ] += w * (excess_sq(-phi) + excess_sq(phi - params.phi_max));
+            sums[SUM_LIMIT_SQ] += w * (limit_excess(s.qd, params.inv_velocity)
+                + limit_excess(s.qdd, params.inv_acceleration)
+                + limit_excess(s.force, params.inv_force));
             sums[SUM_PROBE] += s.q.y + s.q.z + a2 + j2;
             maxs[MAX_SPEED] = max(maxs[MAX_SPEED], speed);
             maxs[MAX_ACCEL_SQ] = max(maxs[MAX_ACCEL_SQ], a2);
@@ -93,4 +101,22 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     if (lid == 0u) {
         partials[group] = Partial(shared_sums[0], shared_maxs[0]);
     }
+}
+
+// max(0, x)^2.
+fn excess_sq(x: f32) -> f32 {
+    let e = max(0.0, x);
+    return e * e;
+}
+
+// The sum over three limited values of max(0, |x| / limit - 1)^2, given the inverse limits
+// (0 where none is given, which adds nothing).
+fn limit_excess(x: vec3<f32>, inv: vec4<f32>) -> f32 {
+    var total = 0.0;
+    for (var i = 0u; i < 3u; i++) {
+        if (inv[i] > 0.0) {
+            total += excess_sq(abs(x[i]) * inv[i] - 1.0);
+        }
+    }
+    return total;
 }

@@ -145,6 +145,12 @@ slots! {
         Q2Sq = ("SUM_Q2_SQ", "integral Q2^2 dt", 0.0),
         /// `integral Q3^2 dt`.
         Q3Sq = ("SUM_Q3_SQ", "integral Q3^2 dt", 0.0),
+        /// `integral max(0, l - (l2 + l3))^2 + max(0, l3 - l)^2 dt` (docs/model.md §13).
+        ReachSq = ("SUM_REACH_SQ", "integral of the squared reach excess", 0.0),
+        /// `integral max(0, -phi)^2 + max(0, phi - PHI_MAX)^2 dt`.
+        PhiSq = ("SUM_PHI_SQ", "integral of the squared phi excess", 0.0),
+        /// `integral sum_limits max(0, |x| / limit - 1)^2 dt`.
+        LimitSq = ("SUM_LIMIT_SQ", "integral of the squared limit excess", 0.0),
         /// phi + l + |a|^2 + |j|^2: `max` drops NaN, sums keep it, so this sum sees every
         /// input of a peak that no other sum sees and a non-finite sample cannot go unnoticed.
         Probe = ("SUM_PROBE", "NaN probe", 0.0),

@@ -973,3 +973,86 @@ fn trajectory_view_on_the_gpu_matches_the_reference() {
         Widen::of(&plan, set, &arm, &cpu),
     );
 }
+
+/// The penalties (docs/model.md §13) on sets that leave the reach, tilt past phi = 0 and exceed
+/// every limit: the GPU against the reference, and the reference against the trapezoid rule
+/// over its own dense samples, computed here by hand.
+#[test]
+fn penalties_match_the_reference_and_the_trapezoid_rule() {
+    let arm = Arm {
+        limits: gnomon::Limits {
+            velocity: [Some(0.5), Some(0.3), Some(0.2)],
+            acceleration: [Some(0.4), Some(0.5), Some(0.3)],
+            force: [Some(1.0), Some(3.0), Some(8.0)],
+        },
+        ..Arm::default()
+    };
+    let sets = [
+        // Catmull-Rom overshoots: l past the reach (l2 + l3 = 1.3 m) between two via-points
+        // at 1.3 m, phi below 0 between two at 0.
+        (
+            &[0.0, 0.8, 1.6, 2.4][..],
+            &[0.3, 0.5, 0.4, 0.6][..],
+            &[1.0, 1.3, 1.3, 1.0][..],
+        ),
+        (
+            &[0.0, 0.5, 1.2, 2.0][..],
+            &[0.4, 0.0, 0.0, 0.4][..],
+            &[0.9, 1.0, 1.1, 1.0][..],
+        ),
+        (
+            &[0.0, 1.0, 2.5][..],
+            &[0.2, 0.9, 0.4][..],
+            &[0.8, 1.0, 0.9][..],
+        ),
+    ];
+    let mut plan = Plan::new();
+    for (t, p, l) in sets {
+        let via = ViaPoints::new(t.to_vec(), p.to_vec(), l.to_vec()).unwrap();
+        let rules = Rules::both(TangentRule::CatmullRom);
+        plan.try_push(&via, &rules, RadialLaw::Theta, RATE).unwrap();
+    }
+    let samples = 2001;
+    let cs = eval::summaries(&plan, &arm, samples).unwrap();
+    let (lo, hi) = arm.reach();
+    let limits = arm.limits.all();
+    let sq = |x: f64| x.max(0.0).powi(2);
+    for (i, c) in cs.iter().enumerate() {
+        let rows = eval::samples(&plan, i, &arm, samples).unwrap();
+        let dt = c.duration / (samples - 1) as f64;
+        let mut sums = [0.0; 3];
+        for (k, s) in rows.iter().enumerate() {
+            let w = if k == 0 || k + 1 == samples {
+                0.5 * dt
+            } else {
+                dt
+            };
+            let (phi, l) = (s.q[1], s.q[2]);
+            sums[0] += w * (sq(l - hi) + sq(lo - l));
+            sums[1] += w * (sq(-phi) + sq(phi - gnomon::via::PHI_MAX));
+            let x = [s.qd, s.qdd, s.force].concat();
+            sums[2] += w * x
+                .iter()
+                .zip(limits)
+                .map(|(x, lim)| lim.map_or(0.0, |lim| sq(x.abs() / lim - 1.0)))
+                .sum::<f64>();
+        }
+        for (got, want) in [c.reach_excess, c.phi_excess, c.limit_excess]
+            .iter()
+            .zip(sums.map(|s| s / c.duration))
+        {
+            assert!(
+                (got - want).abs() <= 1e-12 * want.abs().max(1e-12),
+                "set {i}: {got} vs {want}"
+            );
+        }
+    }
+    assert!(cs[0].reach_excess > 0.0 && !cs[0].l_in_reach, "{:?}", cs[0]);
+    assert!(cs[1].phi_excess > 0.0 && !cs[1].phi_in_range, "{:?}", cs[1]);
+    assert!(cs.iter().all(|c| c.limit_excess > 0.0 && !c.within_limits));
+    assert!(cs[2].reach_excess == 0.0 && cs[2].l_in_reach && cs[2].phi_excess == 0.0);
+    if skip_without_gpu() {
+        return;
+    }
+    summary_parity(gpu(), &plan, &arm, samples, "penalties");
+}

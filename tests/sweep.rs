@@ -159,8 +159,8 @@ fn parquet_and_npz_outputs_hold_the_same_rows() {
     for rb in reader {
         let rb = rb.unwrap();
         assert_eq!(rb.schema().field(0).name(), "set");
-        // The summary's 32 columns, then the via-point lists theta, phi, l.
-        assert_eq!(rb.num_columns(), 35);
+        // The summary's 35 columns, then the via-point lists theta, phi, l.
+        assert_eq!(rb.num_columns(), 38);
         energy_pq.extend(
             rb.column_by_name("energy")
                 .unwrap()

@@ -681,7 +681,7 @@ pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
         }
     }
     let mut sum = Sum {
-        acc: Accumulator::new(),
+        acc: Accumulator::new(arm),
         dt: header.duration / (samples - 1) as f64,
         samples,
     };

@@ -7,6 +7,7 @@ use crate::arm::Arm;
 use crate::contract::{max_neutral, Max, Sum, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, InputError};
 use crate::plan::{Plan, FLAG_CLOSED};
+use crate::via::PHI_MAX;
 use std::f64::consts::FRAC_PI_2;
 use wide::{f64x4, CmpLt};
 
@@ -101,6 +102,13 @@ pub struct Summary {
     /// The limit that attains `limit_ratio` (a name of [`crate::limits::LIMIT_NAMES`]; empty
     /// without limits).
     pub binding: &'static str,
+    /// `mean(max(0, l - (l2 + l3))^2 + max(0, l3 - l)^2)` over the motion (m^2): a smooth
+    /// penalty for optimisers (docs/model.md §13), 0 exactly when every sample is in reach.
+    pub reach_excess: f64,
+    /// `mean(max(0, -phi)^2 + max(0, phi - PHI_MAX)^2)` (rad^2).
+    pub phi_excess: f64,
+    /// `mean(sum over the given limits of max(0, |x| / limit - 1)^2)` (0 without limits).
+    pub limit_excess: f64,
 }
 
 impl Summary {
@@ -133,6 +141,9 @@ impl Summary {
             within_limits: false,
             limit_ratio: nan,
             binding: "",
+            reach_excess: nan,
+            phi_excess: nan,
+            limit_excess: nan,
         }
     }
 
@@ -155,7 +166,7 @@ impl Summary {
             return Summary::invalid(&GnomonError::Input(InputError::TooFewSamples { value: n }));
         }
         let dt = plan.headers[set].duration / (n - 1) as f64;
-        let mut acc = Accumulator::new();
+        let mut acc = Accumulator::new(arm);
         for (k, s) in samples.iter().enumerate() {
             acc.push(s, if k == 0 || k + 1 == n { 0.5 * dt } else { dt });
         }
@@ -163,7 +174,7 @@ impl Summary {
     }
 
     /// The fields by name, in the order of the summary outputs (after `set, status`).
-    pub fn fields(&self) -> [(&'static str, Value); 29] {
+    pub fn fields(&self) -> [(&'static str, Value); 32] {
         use Value::{Count, Flag, Real, Text};
         [
             ("via_points", Count(self.via_points as u64)),
@@ -198,6 +209,9 @@ impl Summary {
             ("within_limits", Flag(self.within_limits)),
             ("limit_ratio", Real(self.limit_ratio)),
             ("binding", Text(self.binding)),
+            ("reach_excess", Real(self.reach_excess)),
+            ("phi_excess", Real(self.phi_excess)),
+            ("limit_excess", Real(self.limit_excess)),
         ]
     }
 }
@@ -240,12 +254,7 @@ pub struct Accumulator {
     maxs: [[f64; 4]; MAX_SLOTS],
     count: usize,
     last_t: f64,
-}
-
-impl Default for Accumulator {
-    fn default() -> Self {
-        Self::new()
-    }
+    penalty: Penalty,
 }
 
 fn norm_sq(v: [f64; 3]) -> f64 {
@@ -287,8 +296,26 @@ struct SlotValues<T> {
 /// `$v2`, `$a2`, `$j2` are |v|^2, |a|^2 and |jerk|^2.
 /// `$weigh` applies a sample's trapezoid weight to a time integral's integrand.
 macro_rules! slot_values {
-    ($zero:expr, $weigh:expr, $q:expr, $qd:expr, $qdd:expr, $v2:expr, $a2:expr, $j2:expr, $f:expr) => {{
+    ($zero:expr, $splat:expr, $weigh:expr, $pen:expr, $q:expr, $qd:expr, $qdd:expr, $v2:expr, $a2:expr, $j2:expr, $f:expr) => {{
         let speed = $v2.sqrt();
+        // The penalties (docs/model.md §13): squared excesses, branch-free.
+        let excess_sq = |x| {
+            let e = $zero.max(x);
+            e * e
+        };
+        let pen: &Penalty = $pen;
+        let (phi, l) = ($q[1], $q[2]);
+        let reach = excess_sq(l - $splat(pen.reach.1)) + excess_sq($splat(pen.reach.0) - l);
+        let phi_excess = excess_sq($zero - phi) + excess_sq(phi - $splat(PHI_MAX));
+        let limited = [
+            $qd[0], $qd[1], $qd[2], $qdd[0], $qdd[1], $qdd[2], $f[0], $f[1], $f[2],
+        ];
+        let mut limit = $zero;
+        for (x, inv) in limited.into_iter().zip(pen.inverse_limits) {
+            if inv > 0.0 {
+                limit += excess_sq(x.abs() * $splat(inv) - $splat(1.0));
+            }
+        }
         let power = (($f[0] * $qd[0] + $f[1] * $qd[1]) + $f[2] * $qd[2]).abs();
         let (a2, j2) = ($a2, $j2);
         let mut x = SlotValues {
@@ -300,6 +327,9 @@ macro_rules! slot_values {
         x.sums[Sum::Q1Sq as usize] = $weigh($f[0] * $f[0]);
         x.sums[Sum::Q2Sq as usize] = $weigh($f[1] * $f[1]);
         x.sums[Sum::Q3Sq as usize] = $weigh($f[2] * $f[2]);
+        x.sums[Sum::ReachSq as usize] = $weigh(reach);
+        x.sums[Sum::PhiSq as usize] = $weigh(phi_excess);
+        x.sums[Sum::LimitSq as usize] = $weigh(limit);
         x.sums[Sum::Probe as usize] = $q[1] + $q[2] + a2 + j2;
         x.maxs[Max::Speed as usize] = speed;
         x.maxs[Max::AccelSq as usize] = a2;
@@ -323,7 +353,39 @@ macro_rules! slot_values {
 }
 
 /// The [`Sum`] slots that are time integrals (trapezoid-weighted).
-pub(super) const WEIGHTED: [Sum; 5] = [Sum::Path, Sum::Energy, Sum::Q1Sq, Sum::Q2Sq, Sum::Q3Sq];
+pub(super) const WEIGHTED: [Sum; 8] = [
+    Sum::Path,
+    Sum::Energy,
+    Sum::Q1Sq,
+    Sum::Q2Sq,
+    Sum::Q3Sq,
+    Sum::ReachSq,
+    Sum::PhiSq,
+    Sum::LimitSq,
+];
+
+/// What the penalties take of the arm (docs/model.md §13): its reach `(l3, l2 + l3)` and the
+/// inverse of each limit in the order of `Limits::all` (0 where none is given).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Penalty {
+    pub(crate) reach: (f64, f64),
+    pub(crate) inverse_limits: [f64; 9],
+}
+
+impl Penalty {
+    /// For an accumulator that is not pushed to (its sums were made elsewhere).
+    const NONE: Penalty = Penalty {
+        reach: (0.0, f64::INFINITY),
+        inverse_limits: [0.0; 9],
+    };
+
+    pub(crate) fn of(arm: &Arm) -> Self {
+        Penalty {
+            reach: arm.reach(),
+            inverse_limits: arm.limits.all().map(|l| l.map_or(0.0, |l| 1.0 / l)),
+        }
+    }
+}
 
 /// Adds the figures of four samples in lanes, of which the first `lanes` count (the others
 /// repeat a counted sample, so they leave every extreme as it is, and add nothing to the sums),
@@ -337,11 +399,14 @@ pub(super) fn push_lanes<const THETA_SLOTS: bool>(
     f: &Figures,
     w: Option<f64x4>,
     lanes: usize,
+    penalty: &Penalty,
 ) {
     let weigh = |x: f64x4| w.map_or(x, |w| w * x);
     let mut x = slot_values!(
         f64x4::ZERO,
+        f64x4::splat,
         weigh,
+        penalty,
         f.q,
         f.qd,
         f.qdd,
@@ -377,16 +442,18 @@ impl Accumulator {
             maxs: std::array::from_fn(|i| [maxs[i], neutral[i], neutral[i], neutral[i]]),
             count: 0,
             last_t: 0.0,
+            penalty: Penalty::NONE,
         }
     }
 
-    /// An empty accumulator.
-    pub fn new() -> Self {
+    /// An empty accumulator for samples of `arm` (whose reach and limits the penalties take).
+    pub fn new(arm: &Arm) -> Self {
         Accumulator {
             sums: [[0.0; 4]; SUM_SLOTS],
             maxs: max_neutral().map(|n| [n; 4]),
             count: 0,
             last_t: 0.0,
+            penalty: Penalty::of(arm),
         }
     }
 
@@ -396,7 +463,19 @@ impl Accumulator {
         let i = self.count % 4;
         self.count += 1;
         let (v2, a2, j2) = (norm_sq(s.v), norm_sq(s.a), norm_sq(s.j));
-        let x = slot_values!(0.0, |x| w * x, s.q, s.qd, s.qdd, v2, a2, j2, s.force);
+        let x = slot_values!(
+            0.0f64,
+            |x: f64| x,
+            |x| w * x,
+            &self.penalty,
+            s.q,
+            s.qd,
+            s.qdd,
+            v2,
+            a2,
+            j2,
+            s.force
+        );
         for (acc, x) in self.sums.iter_mut().zip(x.sums) {
             acc[i] += x;
         }
@@ -432,7 +511,7 @@ impl Accumulator {
     pub(super) fn push_figures4(&mut self, f: &Figures, w: f64x4, lanes: usize, t_last: f64) {
         let mut sums = self.sums.map(f64x4::from);
         let mut maxs = self.maxs.map(f64x4::from);
-        push_lanes::<true>(&mut sums, &mut maxs, f, Some(w), lanes);
+        push_lanes::<true>(&mut sums, &mut maxs, f, Some(w), lanes, &self.penalty);
         self.sums = sums.map(f64x4::to_array);
         self.maxs = maxs.map(f64x4::to_array);
         self.count += lanes;
@@ -452,6 +531,7 @@ impl Accumulator {
             maxs: maxs.map(f64x4::to_array),
             count,
             last_t,
+            penalty: Penalty::NONE,
         }
     }
 
@@ -538,6 +618,9 @@ impl Accumulator {
             within_limits: verdict.is_none_or(|(r, _)| crate::Limits::within(r)),
             limit_ratio: verdict.map_or(f64::NAN, |(r, _)| r),
             binding: verdict.map_or("", |(_, i)| crate::limits::LIMIT_NAMES[i]),
+            reach_excess: self.sum(Sum::ReachSq) / h.duration,
+            phi_excess: self.sum(Sum::PhiSq) / h.duration,
+            limit_excess: self.sum(Sum::LimitSq) / h.duration,
         }
     }
 }

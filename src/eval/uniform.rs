@@ -13,7 +13,7 @@
 //! ([`super::kinematics`], which the shaders mirror) gives the same values to rounding; the
 //! tests hold the two together.
 
-use super::summary::{push_lanes, Accumulator, Figures, WEIGHTED};
+use super::summary::{push_lanes, Accumulator, Figures, Penalty, WEIGHTED};
 use super::{segment_starts, Sample, Summary};
 use crate::arm::Arm;
 use crate::contract::dense::{self, COUNT};
@@ -497,6 +497,7 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
     let dt = duration / (samples - 1) as f64;
     let last = samples - 1;
     let forces = SteadyForces::new(arm, omega);
+    let penalty = Penalty::of(arm);
     let mut sums = [f64x4::ZERO; SUM_SLOTS];
     let mut maxs = max_neutral().map(f64x4::splat);
     for_each_quad(plan, set, samples, 0..samples, |k0, ks, lanes, _| {
@@ -515,10 +516,17 @@ pub(super) fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Sum
             }
             let f = figures(lanes, &forces, omega, f64x4::from(tl) * omega);
             let counted = (samples - k0).min(4);
-            push_lanes::<false>(&mut sums, &mut maxs, &f, Some(f64x4::from(wl)), counted);
+            push_lanes::<false>(
+                &mut sums,
+                &mut maxs,
+                &f,
+                Some(f64x4::from(wl)),
+                counted,
+                &penalty,
+            );
         } else {
             let f = figures(lanes, &forces, omega, t * omega);
-            push_lanes::<false>(&mut sums, &mut maxs, &f, None, 4);
+            push_lanes::<false>(&mut sums, &mut maxs, &f, None, 4, &penalty);
         }
     });
     for slot in WEIGHTED {

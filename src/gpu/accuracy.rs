@@ -212,6 +212,9 @@ pub fn summary_tolerance(field: &str) -> f64 {
         // The worst of the limited peaks over its limit: the widest of their tolerances.
         "limit_ratio" => 1e-4,
         "peak_power" | "energy" => 5e-5,
+        // Relative to the larger of the value and its root (times the unit: l for the reach),
+        // since an error of the excess enters a mean of its squares once.
+        "reach_excess" | "phi_excess" | "limit_excess" => 1e-4,
         _ => 1e-5,
     }
 }

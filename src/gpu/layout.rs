@@ -77,6 +77,17 @@ pub(crate) struct GpuParams {
     pub mp: f32,
     /// Dense: index of the window's first sample in its set (0 for the summary).
     pub window_start: u32,
+    /// The penalties' inverse limits (0 where none is given; docs/model.md §13): velocity,
+    /// acceleration and force, xyz (w unused).
+    pub inv_velocity: Vec4,
+    pub inv_acceleration: Vec4,
+    pub inv_force: Vec4,
+    /// The arm's reach `(l3, l2 + l3)`.
+    pub reach_lo: f32,
+    pub reach_hi: f32,
+    /// `PHI_MAX` (docs/model.md §10).
+    pub phi_max: f32,
+    pub _pad: u32,
 }
 
 /// WGSL `Partial` of `summary.wgsl`: the raw accumulator of one block of a set's samples (one
@@ -229,6 +240,12 @@ impl GpuSegment {
     }
 }
 
+/// Each limit's inverse (0 where none is given), as the penalties take them.
+fn inverse(limits: [Option<f64>; 3]) -> Vec4 {
+    let [x, y, z] = limits.map(|l| l.map_or(0.0, |l| (1.0 / l) as f32));
+    Vec4::new(x, y, z, 0.0)
+}
+
 impl GpuParams {
     pub(crate) fn new(
         arm: &Arm,
@@ -256,6 +273,13 @@ impl GpuParams {
             m3: s.mass as f32,
             mp: arm.payload as f32,
             window_start,
+            inv_velocity: inverse(arm.limits.velocity),
+            inv_acceleration: inverse(arm.limits.acceleration),
+            inv_force: inverse(arm.limits.force),
+            reach_lo: arm.reach().0 as f32,
+            reach_hi: arm.reach().1 as f32,
+            phi_max: crate::via::PHI_MAX as f32,
+            _pad: 0,
         }
     }
 }
@@ -333,7 +357,14 @@ mod tests {
                     m2_half_sq,
                     m3,
                     mp,
-                    window_start
+                    window_start,
+                    inv_velocity,
+                    inv_acceleration,
+                    inv_force,
+                    reach_lo,
+                    reach_hi,
+                    phi_max,
+                    _pad
                 }
             ),
             rust_layout!("Partial", GpuPartial { sums, maxs }),

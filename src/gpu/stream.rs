@@ -118,7 +118,11 @@ impl GpuEvaluator {
         };
         use wgpu::BufferUsages as U;
         let slot = Slot {
-            params: buffer("params", 64, U::UNIFORM | U::COPY_DST),
+            params: buffer(
+                "params",
+                size_of::<GpuParams>() as u64,
+                U::UNIFORM | U::COPY_DST,
+            ),
             sets: buffer("sets", caps.0, U::STORAGE | U::COPY_DST),
             segments: buffer("segments", caps.1, U::STORAGE | U::COPY_DST),
             output: buffer("output", caps.2, U::STORAGE | U::COPY_SRC),

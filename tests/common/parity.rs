@@ -210,6 +210,15 @@ pub fn compare_summaries_widened(g: &Summary, c: &Summary, ctx: &str, widen: Wid
             (Value::Real(a), Value::Real(b)) => {
                 let scale = if name.starts_with("l_") {
                     l_scale
+                } else if name.ends_with("_excess") {
+                    // A penalty is a mean of squared excesses: its error, from an error
+                    // of the excess, is relative to its root, and near 0 to the unit's square.
+                    let unit = if *name == "reach_excess" {
+                        l_scale
+                    } else {
+                        1.0
+                    };
+                    b.abs().max(b.abs().sqrt() * unit).max(1e-6 * unit * unit)
                 } else {
                     b.abs()
                 };
