@@ -165,6 +165,19 @@ impl Evaluator {
         }
     }
 
+    /// The derivatives of `fields` with respect to every set's via-points and time-law
+    /// parameters (docs/model.md §13, [`crate::grad`]): in f64 on the CPU reference, on all
+    /// cores, whatever the backend. A set that cannot be differentiated keeps its place with
+    /// its status.
+    pub fn gradients(
+        &self,
+        plan: &Plan,
+        samples: usize,
+        fields: &[crate::grad::Field],
+    ) -> Result<Vec<crate::grad::SetGradient>> {
+        crate::grad::gradients(plan, self.arm_for(plan)?, samples, fields)
+    }
+
     /// The summaries of the chosen sets of `plan`, in the order of `sets`.
     pub fn summaries_of(
         &self,

@@ -69,6 +69,7 @@ mod hermite;
 pub mod io;
 mod jet;
 pub mod limits;
+pub mod optimize;
 #[doc = include_str!("../docs/model.md")]
 pub mod model {}
 
