@@ -432,3 +432,87 @@ fn a_fault_late_in_a_long_job_is_the_one_line_answer() {
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
     assert_eq!(left.len(), 2, "only the two job files: {left:?}");
 }
+
+/// `gnomon optimize`: the written job evaluates, through `gnomon eval`, to exactly the summary
+/// it wrote; a set that cannot start keeps its via-points and says why; bad input is an error.
+#[test]
+fn optimize_writes_a_job_that_evaluates_to_its_summary() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(
+        dir.path(),
+        "j.json",
+        r#"{"angles": "deg", "samples": 400, "sets": [
+            {"theta": [20, 60, 130, 170, 225, 280, 335, 380], "phi": [39, 51, 37, 38, 28, 45, 36, 39],
+             "l": [1.0, 0.65, 0.9, 1.1, 1.3, 1.1, 0.8, 1.0]},
+            {"theta": [0, 60, 120], "phi": [10, 20, 30], "l": [1.0, 1.35, 1.0]}]}"#,
+    );
+    let (out, summary, report) = (
+        dir.path().join("o.json"),
+        dir.path().join("s.csv"),
+        dir.path().join("r.csv"),
+    );
+    let o = gnomon(&[
+        "optimize",
+        "--job",
+        job.to_str().unwrap(),
+        "--minimize",
+        "energy,rms_q2:0.1",
+        "--out",
+        out.to_str().unwrap(),
+        "--summary",
+        summary.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--phi-step",
+        "8",
+        "--l-step",
+        "0.1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let printed = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        printed.contains("set 0: converged") || printed.contains("set 0: iteration-limit"),
+        "{printed}"
+    );
+    assert!(
+        printed.contains("set 1: infeasible-start") && printed.contains("outside the reach"),
+        "{printed}"
+    );
+    let again = dir.path().join("s2.csv");
+    let e = eval_files(&out, None, Some(&again), &[]);
+    assert!(e.status.success(), "{}", stderr(&e));
+    assert_eq!(
+        std::fs::read(&summary).unwrap(),
+        std::fs::read(&again).unwrap()
+    );
+    let rows: Vec<String> = std::fs::read_to_string(&report)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(rows.len(), 3);
+    let before: f64 = rows[1].split(',').nth(2).unwrap().parse().unwrap();
+    let after: f64 = rows[1].split(',').nth(3).unwrap().parse().unwrap();
+    assert!(after < 0.6 * before, "{before} -> {after}");
+    // The set that could not start is written as it was.
+    let written = gnomon::io::Job::read(&out).unwrap();
+    assert_eq!(written.sets[1].l, vec![1.0, 1.35, 1.0]);
+    // Bad input: an unknown field, listing the known ones; nothing written.
+    let bad_out = dir.path().join("bad.json");
+    let o = gnomon(&[
+        "optimize",
+        "--job",
+        job.to_str().unwrap(),
+        "--minimize",
+        "energie",
+        "--out",
+        bad_out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown gradient field `energie`") && stderr(&o).contains("energy"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!bad_out.exists());
+}

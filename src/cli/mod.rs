@@ -1,8 +1,9 @@
-//! Subcommands: `paper`, `eval`, `bench`, `sweep`, `plot`, `info`.
+//! Subcommands: `paper`, `eval`, `optimize`, `bench`, `sweep`, `sets`, `merge`, `plot`, `info`.
 
 mod bench;
 mod evaluate;
 mod method;
+mod optimize;
 mod report;
 mod sets;
 mod sweep;
@@ -54,6 +55,9 @@ enum Command {
     Paper(PaperArgs),
     /// Evaluates a job file into sample and/or summary files (.csv, .parquet, .npz, .npy).
     Eval(EvalArgs),
+    /// Moves each set's via-points to minimise summary fields (exact gradients, PANOC), under
+    /// bounds; writes the optimised sets as a job and, optionally, their summaries.
+    Optimize(optimize::OptimizeArgs),
     /// Throughput of the CPU reference and the GPU, dense and summary-only, in samples/s.
     Bench(bench::BenchArgs),
     /// Summaries of many candidate sets (generated or from a file): resumable, shardable.
@@ -151,6 +155,7 @@ pub(crate) fn run() -> i32 {
     let result = match cli.command {
         Command::Paper(a) => paper(a),
         Command::Eval(a) => evaluate::eval_job(a),
+        Command::Optimize(a) => optimize::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Sets(a) => sets::run(a),

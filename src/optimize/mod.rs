@@ -278,14 +278,38 @@ pub fn optimize(
     bounds: Bounds,
     settings: Settings,
 ) -> Vec<Result<Optimized>> {
+    let problem = (objective, freedom, bounds, settings);
+    optimize_each(plan, arm, problem, |_| {})
+}
+
+/// [`optimize`], calling `done(set)` as each set finishes (from any thread: a progress bar).
+pub fn optimize_each(
+    plan: &Plan,
+    arm: &Arm,
+    (objective, freedom, bounds, settings): (&Objective, Freedom, Bounds, Settings),
+    done: impl Fn(usize) + Sync,
+) -> Vec<Result<Optimized>> {
     (0..plan.len())
         .into_par_iter()
-        .map(|set| match plan.input(set) {
-            Some(input) => optimize_set(set, &input, arm, objective, freedom, bounds, settings),
-            None => Err(plan
-                .status(set)
-                .cloned()
-                .unwrap_or_else(|| bad("minimize", "the set was not planned".into()))),
+        .with_max_len(1)
+        .map(|set| {
+            let r = match plan.input(set) {
+                Some(input) => optimize_set(
+                    plan.label(set),
+                    &input,
+                    arm,
+                    objective,
+                    freedom,
+                    bounds,
+                    settings,
+                ),
+                None => Err(plan
+                    .status(set)
+                    .cloned()
+                    .unwrap_or_else(|| bad("minimize", "the set was not planned".into()))),
+            };
+            done(set);
+            r
         })
         .collect()
 }
