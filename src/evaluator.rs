@@ -178,6 +178,17 @@ impl Evaluator {
         crate::grad::gradients(plan, self.arm_for(plan)?, samples, fields)
     }
 
+    /// [`Evaluator::gradients`] of the chosen sets, in the order of `sets`.
+    pub fn gradients_of(
+        &self,
+        plan: &Plan,
+        sets: &[usize],
+        samples: usize,
+        fields: &[crate::grad::Field],
+    ) -> Result<Vec<crate::grad::SetGradient>> {
+        crate::grad::gradients_of(plan, self.arm_for(plan)?, sets, samples, fields)
+    }
+
     /// The summaries of the chosen sets of `plan`, in the order of `sets`.
     pub fn summaries_of(
         &self,

@@ -336,8 +336,96 @@ class Evaluator:
         n = len(plan) if chosen is None else len(chosen)
         return {name: a.reshape(n, samples) for name, a in cols.items()}
 
+    def gradients(self, plan: Plan, samples: int = 1000, fields: Optional[Sequence[str]] = None,
+                  values: bool = False, time: bool = False) -> Any:
+        """Exact derivatives of summary fields with respect to every set's via-points
+        (docs/model.md §13), in f64 on all cores with the GIL released, whatever the backend.
+
+        Returns a dict field -> array of shape (sets, via_points, 3), columns (theta, phi, l) in
+        rad and m (a list of (via_points, 3) arrays when the sets differ in length). A closed
+        set reports its shared via-point on row 0 (row n-1 is 0). An invalid set's rows are NaN
+        (its status is plan.status(set)); so are those of a time-optimal set, which has no
+        gradients. fields: summary column names (default: every float field that has one).
+        values=True also returns the fields' values, a dict field -> (sets,) array: the pair a
+        gradient-based optimiser needs from one call. time=True also returns the derivatives
+        with respect to the time law's parameters, a dict field -> (sets, k) array: d/d omega
+        (constant rate, k = 1), d/d T (rest-to-rest), d/d t_i (via-times, k = via_points).
+        """
+        names = None if fields is None else [str(f) for f in ([fields] if isinstance(fields, str) else fields)]
+        r = self._ev.gradients(plan._plan, _count("samples", samples, 2), names)
+        fields_out = list(r["fields"])
+        f = len(fields_out)
+        sets = len(r["offsets"]) - 1
+        offsets, via = r["offsets"], r["via"].reshape(-1, f, 3)
+        lengths = np.diff(offsets)
+        ragged = len(set(lengths.tolist())) > 1
+        grads: Dict[str, Any] = {}
+        for k, name in enumerate(fields_out):
+            if ragged:
+                grads[name] = [via[offsets[i]:offsets[i + 1], k, :].copy() for i in range(sets)]
+            else:
+                n = int(lengths[0]) if sets else 0
+                grads[name] = via[:, k, :].reshape(sets, n, 3).copy()
+        out: list = [grads]
+        if values:
+            vals = r["values"].reshape(sets, f)
+            out.append({name: vals[:, k].copy() for k, name in enumerate(fields_out)})
+        if time:
+            t_off = r["time_offsets"]
+            t = r["time"].reshape(-1, f)
+            widths = np.diff(t_off)
+            width = int(widths.max()) if sets else 0
+            times = {}
+            for k, name in enumerate(fields_out):
+                a = np.full((sets, width), np.nan)
+                for i in range(sets):
+                    a[i, :widths[i]] = t[t_off[i]:t_off[i + 1], k]
+                times[name] = a
+            out.append(times)
+        return out[0] if len(out) == 1 else tuple(out)
+
     def __repr__(self) -> str:
         return f"<gnomon.Evaluator: {self.describe()}>"
+
+
+def optimize(plan: Plan, minimize: Union[str, Mapping[str, float], Sequence[str]],
+             free: Sequence[str] = ("theta", "phi", "l"), free_ends: bool = False,
+             phi_step: Optional[float] = None, l_step: Optional[float] = None,
+             min_gap: float = 0.02, penalty: float = 1e3, limits: str = "penalty",
+             samples: int = 1000, starts: int = 0, seed: int = 0, max_iter: int = 100,
+             tolerance: float = 1e-4) -> tuple:
+    """Moves each set's via-points to minimise summary fields, by PANOC on the exact gradients
+    (gnomon optimize, docs/model.md §13), every set a start, on all cores with the GIL released.
+
+    minimize: "energy", "energy,rms_q2:0.1", a list of names, or {name: weight}; plus `penalty`
+    times reach_excess + phi_excess + limit_excess. free: the coordinates that move (of the
+    interior via-points; of the ends too with free_ends: a closed loop stays closed). phi_step,
+    l_step: phi and l within their start +- these (rad, m), on top of [0, PHI_MAX] and the
+    arm's reach; min_gap: the least theta gap (rad), theta stays increasing. limits:
+    "penalty" (weighted) or "constraint" (the penalty method: the weight grows until they
+    hold). starts: perturbed starts per set besides the set itself (seeded by `seed`), the
+    best kept. Returns (Plan of the optimised sets, report dict: status per set of
+    "converged", "iteration-limit", "infeasible-start" or "invalid", message,
+    start_objective, objective, iterations, evaluations, start).
+    """
+    if isinstance(minimize, Mapping):
+        spec = ",".join(f"{k}:{float(w)!r}" for k, w in minimize.items())
+    elif isinstance(minimize, str):
+        spec = minimize
+    else:
+        spec = ",".join(str(k) for k in minimize)
+    free = [_choice("free", f, ("theta", "phi", "l")) for f in ([free] if isinstance(free, str) else free)]
+    out, report = _gnomon.optimize(
+        plan._plan, spec, free, bool(free_ends),
+        None if phi_step is None else float(phi_step), None if l_step is None else float(l_step),
+        float(min_gap), float(penalty), _choice("limits", limits, ("penalty", "constraint")) == "constraint",
+        _count("samples", samples, 2), _count("starts", starts), _count("seed", seed),
+        _count("max_iter", max_iter, 1), float(tolerance))
+    optimised = Plan.__new__(Plan)
+    optimised._plan = out
+    report = dict(report)
+    report["status"] = np.array(report["status"])
+    return optimised, report
 
 
 class SweepResult:

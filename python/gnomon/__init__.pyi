@@ -64,6 +64,31 @@ class Evaluator:
     def samples(
         self, plan: Plan, samples: int = 1000, sets: Optional[Sequence[int]] = None
     ) -> Columns: ...
+    def gradients(
+        self,
+        plan: Plan,
+        samples: int = 1000,
+        fields: Optional[Sequence[str]] = None,
+        values: bool = False,
+        time: bool = False,
+    ) -> Any: ...
+
+def optimize(
+    plan: Plan,
+    minimize: Union[str, Mapping[str, float], Sequence[str]],
+    free: Sequence[str] = ...,
+    free_ends: bool = False,
+    phi_step: Optional[float] = None,
+    l_step: Optional[float] = None,
+    min_gap: float = 0.02,
+    penalty: float = 1e3,
+    limits: str = "penalty",
+    samples: int = 1000,
+    starts: int = 0,
+    seed: int = 0,
+    max_iter: int = 100,
+    tolerance: float = 1e-4,
+) -> Tuple[Plan, Dict[str, Any]]: ...
 
 class SweepResult:
     complete: bool

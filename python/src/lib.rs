@@ -8,6 +8,7 @@
 use gnomon::contract::{dense, SAMPLE_COLUMNS};
 use gnomon::error::InputError as RsInputError;
 use gnomon::eval::Sample;
+use gnomon::grad::Field;
 use gnomon::io::job::{Job, SetSpec};
 use gnomon::io::table::{self, Batch, Values};
 use gnomon::{BackendChoice, Evaluator, GnomonError, Plan};
@@ -560,6 +561,77 @@ impl PyEvaluator {
         summaries_dict(py, &self.evaluator, &plan.plan, &all, samples)
     }
 
+    /// The gradients of `fields` (summary column names) for every set (docs/model.md §13), in
+    /// f64 on all cores with the GIL released, chunk by chunk: a dict of `fields`, `values`
+    /// (sets x fields), `via` (via-points of all sets x fields x 3, set after set), `offsets`
+    /// (sets + 1, into `via`'s rows), `time` (time-law parameters of all sets x fields) with
+    /// `time_offsets`, and `status` (a status name per set).
+    #[pyo3(signature = (plan, samples=1000, fields=None))]
+    fn gradients<'py>(
+        &self,
+        py: Python<'py>,
+        plan: &PyPlan,
+        samples: usize,
+        fields: Option<Vec<String>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let fields: Vec<Field> = match fields {
+            None => Field::ALL.to_vec(),
+            Some(names) => names
+                .iter()
+                .map(|n| Field::from_name(n))
+                .collect::<gnomon::Result<_>>()
+                .map_err(|e| to_py(py, e))?,
+        };
+        let plan = &plan.plan;
+        let mut all: Vec<gnomon::grad::SetGradient> = Vec::with_capacity(plan.len());
+        let sets: Vec<usize> = (0..plan.len()).collect();
+        for chunk in sets.chunks(CHUNK_SETS) {
+            let sub = py
+                .detach(|| self.evaluator.gradients_of(plan, chunk, samples, &fields))
+                .map_err(|e| to_py(py, e))?;
+            all.extend(sub);
+            py.check_signals()?;
+        }
+        let f = fields.len();
+        let mut values: Vec<f64> = Vec::with_capacity(all.len() * f);
+        let (mut via, mut offsets) = (Vec::new(), vec![0u64]);
+        let (mut time, mut time_offsets) = (Vec::new(), vec![0u64]);
+        let mut status = Vec::with_capacity(all.len());
+        for g in &all {
+            values.extend(&g.values);
+            let n = g.via.first().map_or(0, Vec::len);
+            for i in 0..n {
+                for k in 0..f {
+                    via.extend(g.via[k][i]);
+                }
+            }
+            offsets.push(offsets.last().unwrap() + n as u64);
+            let k_time = g.time.iter().map(Vec::len).max().unwrap_or(0);
+            for j in 0..k_time {
+                for k in 0..f {
+                    time.push(g.time[k].get(j).copied().unwrap_or(f64::NAN));
+                }
+            }
+            time_offsets.push(time_offsets.last().unwrap() + k_time as u64);
+            status.push(match &g.status {
+                gnomon::eval::Status::Ok => "ok",
+                gnomon::eval::Status::Invalid { kind, .. } => kind,
+            });
+        }
+        let dict = PyDict::new(py);
+        dict.set_item(
+            "fields",
+            fields.iter().map(|f| f.name()).collect::<Vec<_>>(),
+        )?;
+        dict.set_item("values", PyArray1::from_vec(py, values))?;
+        dict.set_item("via", PyArray1::from_vec(py, via))?;
+        dict.set_item("offsets", PyArray1::from_vec(py, offsets))?;
+        dict.set_item("time", PyArray1::from_vec(py, time))?;
+        dict.set_item("time_offsets", PyArray1::from_vec(py, time_offsets))?;
+        dict.set_item("status", status)?;
+        Ok(dict)
+    }
+
     /// Dense samples of the chosen sets (all when None), set-major 1-D arrays.
     #[pyo3(signature = (plan, samples=1000, sets=None))]
     fn samples<'py>(
@@ -704,6 +776,118 @@ pub extern "C" fn gnomon_cpu_missing() -> *const std::ffi::c_char {
     gnomon::cpu::missing_raw()
 }
 
+/// Optimises every set of `plan` (`gnomon::optimize`, PANOC on the exact gradients) with the
+/// GIL released: the optimised sets as a plan of the same method (a set that cannot start
+/// keeps its via-points, an invalid one its error), and a report dict (`status`, `message`,
+/// `start_objective`, `objective`, `iterations`, `evaluations`, `start`, one entry a set).
+/// `minimize`: `field[:weight],...`; `free`: of "theta", "phi", "l".
+#[pyfunction]
+#[pyo3(signature = (plan, minimize, free, free_ends, phi_step, l_step, min_gap, penalty, constraint, samples, starts, seed, max_iter, tolerance))]
+#[allow(clippy::too_many_arguments)]
+fn optimize<'py>(
+    py: Python<'py>,
+    plan: &PyPlan,
+    minimize: &str,
+    free: Vec<String>,
+    free_ends: bool,
+    phi_step: Option<f64>,
+    l_step: Option<f64>,
+    min_gap: f64,
+    penalty: f64,
+    constraint: bool,
+    samples: usize,
+    starts: usize,
+    seed: u64,
+    max_iter: usize,
+    tolerance: f64,
+) -> PyResult<(PyPlan, Bound<'py, PyDict>)> {
+    use gnomon::optimize::{
+        self as opt, Bounds, Freedom, LimitHandling, Objective, Outcome, Settings,
+    };
+    let limits = if constraint {
+        LimitHandling::Constraint
+    } else {
+        LimitHandling::Penalty
+    };
+    let objective = Objective::parse(minimize, penalty, limits).map_err(|e| to_py(py, e))?;
+    let freedom = Freedom {
+        theta: free.iter().any(|f| f == "theta"),
+        phi: free.iter().any(|f| f == "phi"),
+        l: free.iter().any(|f| f == "l"),
+        ends: free_ends,
+    };
+    let bounds = Bounds {
+        phi_step,
+        l_step,
+        min_gap,
+    };
+    let settings = Settings {
+        samples,
+        max_iterations: max_iter,
+        tolerance,
+        starts,
+        seed,
+    };
+    let source = &plan.plan;
+    let arm = source.arm().copied().unwrap_or_default();
+    let results = py.detach(|| opt::optimize(source, &arm, &objective, freedom, bounds, settings));
+    py.check_signals()?;
+    let mut out = Plan::with_arm(&arm);
+    let report = PyDict::new(py);
+    let (mut status, mut message) = (Vec::new(), Vec::new());
+    let (mut before, mut after) = (Vec::new(), Vec::new());
+    let (mut iterations, mut evaluations, mut start) = (Vec::new(), Vec::new(), Vec::new());
+    for (set, r) in results.iter().enumerate() {
+        let label = source.label(set);
+        match (r, source.input(set)) {
+            (Ok(o), Some(input)) => {
+                out.push_as(label, &o.via, &input.rules, input.law, input.time);
+                status.push(o.outcome.name());
+                message.push(match &o.outcome {
+                    Outcome::InfeasibleStart(m) => m.clone(),
+                    _ => String::new(),
+                });
+                before.push(o.start_objective);
+                after.push(o.objective);
+                iterations.push(o.iterations as u64);
+                evaluations.push(o.evaluations as u64);
+                start.push(o.start as u64);
+            }
+            (r, _) => {
+                let e = match r {
+                    Err(e) => e.clone(),
+                    Ok(_) => source
+                        .status(set)
+                        .cloned()
+                        .expect("an invalid set has its error"),
+                };
+                status.push("invalid");
+                message.push(e.to_string());
+                out.push_invalid_with(label, e, source.via_count(set));
+                before.push(f64::NAN);
+                after.push(f64::NAN);
+                iterations.push(0);
+                evaluations.push(0);
+                start.push(0);
+            }
+        }
+    }
+    report.set_item("status", status)?;
+    report.set_item("message", message)?;
+    report.set_item("start_objective", PyArray1::from_vec(py, before))?;
+    report.set_item("objective", PyArray1::from_vec(py, after))?;
+    report.set_item("iterations", PyArray1::from_vec(py, iterations))?;
+    report.set_item("evaluations", PyArray1::from_vec(py, evaluations))?;
+    report.set_item("start", PyArray1::from_vec(py, start))?;
+    Ok((
+        PyPlan {
+            plan: out,
+            law: plan.law,
+        },
+        report,
+    ))
+}
+
 #[pymodule]
 fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -715,6 +899,7 @@ fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(status_names, m)?)?;
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
+    m.add_function(wrap_pyfunction!(optimize, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     let extensions: Vec<&str> = gnomon::cpu::EXTENSIONS
         .split(',')

@@ -83,6 +83,23 @@ pub fn gradients(
         .collect())
 }
 
+/// [`gradients`] of the chosen sets, in the order of `sets`.
+pub fn gradients_of(
+    plan: &Plan,
+    arm: &Arm,
+    sets: &[usize],
+    samples: usize,
+    fields: &[Field],
+) -> Result<Vec<SetGradient>> {
+    check(samples, fields)?;
+    plan.check_sets(sets)?;
+    Ok(sets
+        .par_iter()
+        .with_min_len(4)
+        .map(|&set| set_gradient(plan, set, arm, samples, fields))
+        .collect())
+}
+
 fn check(samples: usize, fields: &[Field]) -> Result<()> {
     if samples < 2 {
         return Err(InputError::TooFewSamples { value: samples }.into());

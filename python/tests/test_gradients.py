@@ -1,0 +1,103 @@
+"""Evaluator.gradients and gnomon.optimize from Python: shapes, NaN rows for sets without
+gradients, agreement with central differences of the summaries, SciPy's L-BFGS-B driven by the
+gradients, and the batched optimiser on the paper loop."""
+
+import numpy as np
+import pytest
+
+import gnomon
+
+THETA = np.radians([20, 60, 130, 170, 225, 280, 335, 380])
+PHI = np.radians([39, 51, 37, 38, 28, 45, 36, 39])
+L = np.array([1.0, 0.65, 0.9, 1.1, 1.3, 1.1, 0.8, 1.0])
+OPEN = (np.radians([0, 40, 95, 150, 200]), np.radians([30, 50, 35, 42, 20]), np.array([0.9, 0.7, 1.2, 1.0, 0.8]))
+
+
+def summary(ev, theta, phi, l, field, samples=311):
+    return ev.summaries(gnomon.Plan(theta[None], phi[None], l[None]), samples)[field][0]
+
+
+def test_gradients_have_the_documented_shapes_and_values():
+    ev = gnomon.Evaluator("cpu")
+    plan = gnomon.Plan(np.stack([THETA, THETA + 0.1]), np.stack([PHI, PHI]), np.stack([L, L]))
+    g, v, t = ev.gradients(plan, 311, ["energy", "rms_q2"], values=True, time=True)
+    assert set(g) == {"energy", "rms_q2"} and g["energy"].shape == (2, 8, 3)
+    s = ev.summaries(plan, 311)
+    assert np.allclose(v["energy"], s["energy"], rtol=1e-12)
+    assert t["energy"].shape == (2, 1)  # d/d omega under constant rate
+    # A closed loop reports its shared via-point on row 0; row n-1 is 0.
+    assert np.all(g["energy"][:, 7, :] == 0)
+    # Every field by default, the penalties among them.
+    every = ev.gradients(plan, 311)
+    assert {"energy", "peak_q1", "limit_ratio", "reach_excess", "limit_excess"} <= set(every)
+
+
+def test_gradients_agree_with_central_differences_of_the_summary():
+    ev = gnomon.Evaluator("cpu")
+    theta, phi, l = OPEN
+    g = ev.gradients(gnomon.Plan(theta[None], phi[None], l[None]), 311, ["energy", "path_length"])
+    # Moving a theta moves the samples across the knots, where the energy's integrand jumps
+    # under pchip (docs/model.md §13): the energy is checked along phi and l, the path length
+    # (whose integrand is continuous) along all three.
+    for field, coords in (("energy", (1, 2)), ("path_length", (0, 1, 2))):
+        for i in range(5):
+            for c in coords:
+                h = 1e-6
+
+                def at(step):
+                    x = [theta.copy(), phi.copy(), l.copy()]
+                    x[c][i] += step
+                    return summary(ev, *x, field)
+
+                fd = (at(h) - at(-h)) / (2 * h)
+                scale = np.abs(g[field]).max()
+                assert abs(g[field][0, i, c] - fd) <= 1e-5 * scale, (field, i, c, g[field][0, i, c], fd)
+
+
+def test_ragged_plans_give_lists_and_invalid_sets_nan():
+    ev = gnomon.Evaluator("cpu")
+    theta, phi, l = OPEN
+    bad = np.radians([0, 50, 40])  # theta decreases
+    plan = gnomon.Plan([theta, THETA, bad], [phi, PHI, np.radians([20, 30, 40])], [l, L, np.array([1.0, 1.0, 1.0])])
+    g = ev.gradients(plan, 200, ["energy"])["energy"]
+    assert isinstance(g, list) and [a.shape for a in g] == [(5, 3), (8, 3), (3, 3)]
+    assert np.isnan(g[2]).all() and plan.status(2) == "theta-not-increasing"
+    opt = gnomon.Plan(THETA[None], PHI[None], L[None], time={"law": "time-optimal"},
+                      arm={"limits": {"velocity": [1.5, 2.0, 1.0]}})
+    g = gnomon.Evaluator("cpu", arm={"limits": {"velocity": [1.5, 2.0, 1.0]}}).gradients(opt, 200, ["duration"])
+    assert np.isnan(g["duration"]).all()
+    with pytest.raises(gnomon.InputError, match="unknown gradient field"):
+        ev.gradients(plan, 200, ["energie"])
+
+
+def test_scipy_lbfgsb_driven_by_the_gradients_lowers_the_energy():
+    scipy_optimize = pytest.importorskip("scipy.optimize")
+    ev = gnomon.Evaluator("cpu")
+    interior = slice(1, 7)
+
+    def energy(x):
+        phi, l = PHI.copy(), L.copy()
+        phi[interior] += x[:6]
+        l[interior] += x[6:]
+        plan = gnomon.Plan(THETA[None], phi[None], l[None])
+        g, v = ev.gradients(plan, 1000, ["energy", "reach_excess"], values=True)
+        value = v["energy"][0] + 1e3 * v["reach_excess"][0]
+        grad = g["energy"][0] + 1e3 * g["reach_excess"][0]
+        return value, np.concatenate([grad[interior, 1], grad[interior, 2]])
+
+    bounds = [(-0.15, 0.15)] * 6 + [(max(-0.1, 0.65 - x), min(0.1, 1.3 - x)) for x in L[interior]]
+    r = scipy_optimize.minimize(energy, np.zeros(12), jac=True, method="L-BFGS-B", bounds=bounds)
+    assert r.fun < 8.05, r
+    assert r.nfev < 787, r.nfev
+
+
+def test_optimize_returns_a_plan_and_a_report():
+    plan = gnomon.Plan(np.stack([THETA, THETA]), np.stack([PHI, PHI]), np.stack([L, L]))
+    opt, report = gnomon.optimize(plan, {"energy": 1.0}, free=("phi", "l"), phi_step=0.15, l_step=0.1,
+                                  starts=2, seed=3)
+    assert len(opt) == 2 and list(report["status"]) == ["converged", "converged"]
+    s = gnomon.Evaluator("cpu").summaries(opt, 1000)
+    assert np.all(s["energy"] <= 8.05) and np.all(s["l_in_reach"])
+    assert np.allclose(report["objective"], s["energy"] + 1e3 * (s["reach_excess"] + s["phi_excess"] + s["limit_excess"]), rtol=1e-9)
+    with pytest.raises(gnomon.InputError, match="limits"):
+        gnomon.optimize(plan, "energy", limits="hard")
