@@ -101,3 +101,17 @@ def test_optimize_returns_a_plan_and_a_report():
     assert np.allclose(report["objective"], s["energy"] + 1e3 * (s["reach_excess"] + s["phi_excess"] + s["limit_excess"]), rtol=1e-9)
     with pytest.raises(gnomon.InputError, match="limits"):
         gnomon.optimize(plan, "energy", limits="hard")
+
+
+def test_the_optimize_example_runs():
+    import pathlib
+    import subprocess
+    import sys
+    pytest.importorskip("scipy")
+    example = pathlib.Path(__file__).resolve().parents[1] / "examples" / "optimize.py"
+    out = subprocess.run([sys.executable, str(example), "--generations", "3", "--loop", "12",
+                          "--starts", "1", "--samples", "200"], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    for line in ("differential evolution:", "gnomon.optimize (PANOC, 2 starts):",
+                 "scipy L-BFGS-B on Evaluator.gradients:", "in the same wall time:"):
+        assert line in out.stdout, out.stdout
