@@ -451,3 +451,99 @@ fn sets_without_gradients_say_why() {
         ))
     ));
 }
+
+/// The dense Jacobians of q, P and Q at every sample against central differences of the dense
+/// samples themselves (two steps; entries where they disagree, a sample crossing a knot, are
+/// left out and counted).
+#[test]
+fn dense_jacobians_match_central_differences_of_the_samples() {
+    let open = open_example();
+    let times: Vec<f64> = (0..open.len())
+        .map(|i| 1.2 * i as f64 + 0.05 * (i * i) as f64)
+        .collect();
+    let cases = [
+        Case {
+            via: open.clone(),
+            rules: Rules::default(),
+            law: RadialLaw::Phi,
+            time: TimeLaw::ConstantRate { omega: 0.9 },
+        },
+        Case {
+            via: ViaPoints::paper(),
+            rules: Rules::both(TangentRule::Natural),
+            law: RadialLaw::Theta,
+            time: TimeLaw::RestToRest { duration: 7.0 },
+        },
+        Case {
+            via: open.clone().with_times(times).unwrap(),
+            rules: Rules::default(),
+            law: RadialLaw::Phi,
+            time: TimeLaw::ViaTimes,
+        },
+    ];
+    let samples = 97;
+    let columns = |via: &ViaPoints, case: &Case| -> Vec<[f64; 9]> {
+        let plan = case.plan(via);
+        gnomon::eval::samples(&plan, 0, &arm(), samples)
+            .unwrap()
+            .iter()
+            .map(|s| {
+                [
+                    s.q[0], s.q[1], s.q[2], s.p[0], s.p[1], s.p[2], s.force[0], s.force[1],
+                    s.force[2],
+                ]
+            })
+            .collect()
+    };
+    for case in &cases {
+        let j = grad::sample_jacobians(&case.plan(&case.via), 0, &arm(), samples).unwrap();
+        let base = columns(&case.via, case);
+        for (got, want) in j.values.iter().flatten().zip(base.iter().flatten()) {
+            assert!((got - want).abs() <= 1e-12 * want.abs().max(1.0));
+        }
+        let n = case.via.len();
+        let rows = if case.via.is_closed() { n - 1 } else { n };
+        let (mut compared, mut left) = (0, 0);
+        for i in 0..rows {
+            for coord in 0..3 {
+                let fd = |h: f64| -> Vec<[f64; 9]> {
+                    let f = |s: f64| columns(&case.moved(i, coord, s * h), case);
+                    let (p1, m1, p2, m2) = (f(1.0), f(-1.0), f(2.0), f(-2.0));
+                    (0..samples)
+                        .map(|k| {
+                            std::array::from_fn(|c| {
+                                (8.0 * (p1[k][c] - m1[k][c]) - (p2[k][c] - m2[k][c])) / (12.0 * h)
+                            })
+                        })
+                        .collect()
+                };
+                let (a, b) = (fd(1e-5), fd(2e-6));
+                for k in 0..samples {
+                    for c in 0..9 {
+                        let scale = (0..samples)
+                            .map(|q| base[q][c].abs())
+                            .fold(1.0f64, f64::max);
+                        if (a[k][c] - b[k][c]).abs() > 1e-6 * scale {
+                            left += 1;
+                            continue;
+                        }
+                        compared += 1;
+                        let got = j.at(k, c, i)[coord];
+                        assert!(
+                            (got - b[k][c]).abs() <= 1e-6 * scale,
+                            "{}: d{}[{k}]/d({i}, {coord}) = {got} vs {}",
+                            case.name(),
+                            grad::JACOBIAN_COLUMNS[c],
+                            b[k][c]
+                        );
+                    }
+                }
+            }
+        }
+        assert!(
+            compared > 20 * left,
+            "{}: {compared} compared, {left} left out",
+            case.name()
+        );
+    }
+}

@@ -384,6 +384,32 @@ class Evaluator:
             out.append(times)
         return out[0] if len(out) == 1 else tuple(out)
 
+    def jacobians(self, plan: Plan, samples: int = 1000,
+                  sets: Optional[Sequence[int]] = None) -> Dict[str, Any]:
+        """Dense Jacobians (docs/model.md §13): the derivative of q (theta, phi, l), P (x, y, z)
+        and Q (q1, q2, q3) at every sample with respect to every via-point coordinate, for the
+        chosen sets (all when None), in f64 with the GIL released. Returns a dict column ->
+        array of shape (len(sets), samples, via_points, 3), columns of the last axis (theta,
+        phi, l) in rad and m (a list of (samples, via_points, 3) arrays when the sets differ in
+        length), and "values": (len(sets), samples, 9) of the columns themselves. An invalid
+        or time-optimal set is an InputError (a set at a time: a Jacobian is large)."""
+        samples = _count("samples", samples, 2)
+        chosen = list(range(len(plan))) if sets is None else [_count("sets[i]", s) for s in sets]
+        r = self._ev.jacobians(plan._plan, samples, chosen)
+        cols, counts = list(r["columns"]), r["via_points"].astype(np.int64)
+        values = r["values"].reshape(len(chosen), samples, len(cols))
+        out: Dict[str, Any] = {"values": values}
+        blocks, start = [], 0
+        for n in counts:
+            size = samples * len(cols) * int(n) * 3
+            blocks.append(r["jacobian"][start:start + size].reshape(samples, len(cols), int(n), 3))
+            start += size
+        ragged = len(set(counts.tolist())) > 1
+        for c, name in enumerate(cols):
+            parts = [b[:, c] for b in blocks]
+            out[name] = parts if ragged else (np.stack(parts) if parts else np.zeros((0, samples, 0, 3)))
+        return out
+
     def __repr__(self) -> str:
         return f"<gnomon.Evaluator: {self.describe()}>"
 

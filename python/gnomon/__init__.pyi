@@ -72,6 +72,9 @@ class Evaluator:
         values: bool = False,
         time: bool = False,
     ) -> Any: ...
+    def jacobians(
+        self, plan: Plan, samples: int = 1000, sets: Optional[Sequence[int]] = None
+    ) -> Dict[str, Any]: ...
 
 def optimize(
     plan: Plan,

@@ -632,6 +632,41 @@ impl PyEvaluator {
         Ok(dict)
     }
 
+    /// The dense Jacobians of q, P and Q (docs/model.md §13) of the chosen sets, with the GIL
+    /// released: a dict of `columns` (their names), `values` (samples x 9 per set, set after
+    /// set), `jacobian` (samples x 9 x via-points x 3 per set, set after set) and `via_points`
+    /// (per set).
+    #[pyo3(signature = (plan, samples, sets))]
+    fn jacobians<'py>(
+        &self,
+        py: Python<'py>,
+        plan: &PyPlan,
+        samples: usize,
+        sets: Vec<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let plan = &plan.plan;
+        let (mut values, mut jacobian, mut counts): (Vec<f64>, Vec<f64>, Vec<u64>) =
+            (Vec::new(), Vec::new(), Vec::new());
+        for &set in &sets {
+            let j = py
+                .detach(|| {
+                    let arm = self.evaluator.arm_for(plan)?;
+                    gnomon::grad::sample_jacobians(plan, set, arm, samples)
+                })
+                .map_err(|e| to_py(py, e))?;
+            values.extend(j.values.iter().flatten());
+            jacobian.extend(j.jacobian);
+            counts.push(j.via_points as u64);
+            py.check_signals()?;
+        }
+        let dict = PyDict::new(py);
+        dict.set_item("columns", gnomon::grad::JACOBIAN_COLUMNS.to_vec())?;
+        dict.set_item("values", PyArray1::from_vec(py, values))?;
+        dict.set_item("jacobian", PyArray1::from_vec(py, jacobian))?;
+        dict.set_item("via_points", PyArray1::from_vec(py, counts))?;
+        Ok(dict)
+    }
+
     /// Dense samples of the chosen sets (all when None), set-major 1-D arrays.
     #[pyo3(signature = (plan, samples=1000, sets=None))]
     fn samples<'py>(

@@ -115,3 +115,24 @@ def test_the_optimize_example_runs():
     for line in ("differential evolution:", "gnomon.optimize (PANOC, 2 starts):",
                  "scipy L-BFGS-B on Evaluator.gradients:", "in the same wall time:"):
         assert line in out.stdout, out.stdout
+
+
+def test_dense_jacobians_match_differences_of_the_samples():
+    ev = gnomon.Evaluator("cpu")
+    theta, phi, l = OPEN
+    plan = gnomon.Plan(theta[None], phi[None], l[None])
+    j = ev.jacobians(plan, 50)
+    assert j["q2"].shape == (1, 50, 5, 3) and j["values"].shape == (1, 50, 9)
+    h = 1e-6
+    for i in range(5):
+        up, down = phi.copy(), phi.copy()
+        up[i] += h
+        down[i] -= h
+        s1 = ev.samples(gnomon.Plan(theta[None], up[None], l[None]), 50)
+        s0 = ev.samples(gnomon.Plan(theta[None], down[None], l[None]), 50)
+        for col in ("phi", "z", "q2"):
+            fd = (s1[col][0] - s0[col][0]) / (2 * h)
+            scale = max(np.abs(j[col]).max(), 1e-9)
+            assert np.abs(j[col][0, :, i, 1] - fd).max() <= 1e-5 * scale, col
+    with pytest.raises(gnomon.InputError):
+        ev.jacobians(gnomon.Plan([np.radians([0, 50, 40])], [np.radians([20, 30, 40])], [np.ones(3)]), 50)

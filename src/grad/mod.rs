@@ -201,6 +201,154 @@ fn differentiate(
     Ok(out)
 }
 
+/// The columns [`SampleJacobians`] differentiates, in its order.
+pub const JACOBIAN_COLUMNS: [&str; 9] = ["theta", "phi", "l", "x", "y", "z", "q1", "q2", "q3"];
+
+/// The largest dense Jacobian computed at once, in entries (2^27: 1 GiB of f64).
+pub const MAX_JACOBIAN_ENTRIES: usize = 1 << 27;
+
+/// One set's dense Jacobians (docs/model.md §13): the derivative of q, P and Q at every
+/// sample with respect to every via-point coordinate, what a trajectory optimiser with
+/// per-sample constraints needs.
+#[derive(Clone, Debug)]
+pub struct SampleJacobians {
+    /// Samples (uniform in time, both ends).
+    pub samples: usize,
+    /// Via-points of the set.
+    pub via_points: usize,
+    /// Each sample's [`JACOBIAN_COLUMNS`].
+    pub values: Vec<[f64; 9]>,
+    /// `d(column c at sample k)/d(coordinate j of via-point i)` at
+    /// `((k * 9 + c) * via_points + i) * 3 + j`, coordinates (theta, phi, l); a closed set's
+    /// shared via-point on row 0, row n-1 zero.
+    pub jacobian: Vec<f64>,
+}
+
+impl SampleJacobians {
+    /// The derivative of column `c` at sample `k` with respect to via-point `i`'s coordinates.
+    pub fn at(&self, k: usize, c: usize, i: usize) -> [f64; 3] {
+        let o = ((k * 9 + c) * self.via_points + i) * 3;
+        [self.jacobian[o], self.jacobian[o + 1], self.jacobian[o + 2]]
+    }
+}
+
+/// The dense Jacobians of set `set` over `samples` samples: the derivative of each segment
+/// coefficient and set-wide quantity with respect to the via-points first (one reverse pass
+/// each through the CPU stage), then each sample's dual q, P, Q times them.
+pub fn sample_jacobians(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+) -> Result<SampleJacobians> {
+    check(samples, &[Field::Duration])?;
+    plan.check_sets(&[set])?;
+    if let Some(e) = plan.status(set) {
+        return Err(e.clone());
+    }
+    let chain = Chain::new(plan, set)?;
+    let time = chain.input.time;
+    if let Some(why) = chain::refusal(&time) {
+        return Err(chain::no_gradient(plan.label(set), &time, why));
+    }
+    let n = chain.input.via.len();
+    let entries = samples.saturating_mul(9).saturating_mul(n * 3);
+    if entries > MAX_JACOBIAN_ENTRIES {
+        return Err(InputError::BadOption {
+            option: "samples",
+            message: format!(
+                "the dense Jacobians of set {} would hold {entries} entries ({samples} samples x 9                  columns x {n} via-points x 3), more than {MAX_JACOBIAN_ENTRIES}: take fewer samples",
+                plan.label(set)
+            ),
+        }
+        .into());
+    }
+    let header = &plan.headers[set];
+    let mut out = SampleJacobians {
+        samples,
+        via_points: n,
+        values: Vec::with_capacity(samples),
+        jacobian: vec![0.0; entries],
+    };
+    let segments = plan.segments_of(set).len();
+    match (&time, &chain.via_times) {
+        (TimeLaw::ViaTimes, Some((offsets, _, slopes))) => {
+            let times = chain.input.via.times().expect("via-times sets carry times");
+            let model = TimeModel::ViaTimes {
+                times,
+                offsets,
+                slopes,
+            };
+            fill_jacobians::<VIA_TIME_DIRS>(plan, set, arm, &chain, &model, segments, &mut out);
+        }
+        (&TimeLaw::ConstantRate { omega }, _) => {
+            let model = TimeModel::Formula {
+                code: CONSTANT_RATE,
+                span: header.span,
+                parameter: omega,
+            };
+            fill_jacobians::<FORMULA_DIRS>(plan, set, arm, &chain, &model, segments, &mut out);
+        }
+        (&TimeLaw::RestToRest { duration }, _) => {
+            let model = TimeModel::Formula {
+                code: REST_TO_REST,
+                span: header.span,
+                parameter: duration,
+            };
+            fill_jacobians::<FORMULA_DIRS>(plan, set, arm, &chain, &model, segments, &mut out);
+        }
+        _ => unreachable!("refused above"),
+    }
+    Ok(out)
+}
+
+fn fill_jacobians<const N: usize>(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    chain: &Chain,
+    model: &TimeModel<'_>,
+    segments: usize,
+    out: &mut SampleJacobians,
+) {
+    let per_segment = model.per_segment();
+    let global = N - per_segment;
+    let n = out.via_points;
+    // d(direction)/d(via-points): a reverse pass from each unit adjoint.
+    let unit = |seg: Option<usize>, dir: usize| {
+        let mut a = Adjoint::zeros(segments, per_segment, global);
+        match seg {
+            Some(i) => a.segments[i][dir] = 1.0,
+            None => a.global[dir] = 1.0,
+        }
+        chain.gradient(&a, None).via.concat()
+    };
+    let seg_rows: Vec<Vec<Vec<f64>>> = (0..segments)
+        .map(|i| (0..per_segment).map(|d| unit(Some(i), d)).collect())
+        .collect();
+    let global_rows: Vec<Vec<f64>> = (0..global).map(|d| unit(None, d)).collect();
+    let width = n * 3;
+    samples::columns::<N>(plan, set, arm, out.samples, model, |k, seg, cols| {
+        out.values.push(cols.map(|c| c.re));
+        for (c, col) in cols.iter().enumerate() {
+            let row = &mut out.jacobian[(k * 9 + c) * width..(k * 9 + c + 1) * width];
+            for (d, &e) in col.eps.iter().enumerate() {
+                if e == 0.0 {
+                    continue;
+                }
+                let basis = if d < per_segment {
+                    &seg_rows[seg][d]
+                } else {
+                    &global_rows[d - per_segment]
+                };
+                for (r, b) in row.iter_mut().zip(basis) {
+                    *r += e * b;
+                }
+            }
+        }
+    });
+}
+
 /// A field's value and adjoint from the forward pass's figures (the summary's own finishing:
 /// means over T, square roots, the extremes with the via-points, the limit ratio), and the
 /// via-point whose l it is, where an l extreme is attained at a via-point.

@@ -489,3 +489,38 @@ pub(super) fn figures<const N: usize>(
         duration: (duration.re, duration.eps[per_segment..].to_vec()),
     }
 }
+
+/// The columns of the dense Jacobians: q, P, Q.
+pub(super) const COLUMNS: usize = 9;
+
+/// Every sample's q, P and Q as duals (the segment and set-wide directions): `each(k, seg,
+/// columns)` in sample order.
+pub(super) fn columns<const N: usize>(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    time: &TimeModel<'_>,
+    mut each: impl FnMut(usize, usize, &[Dual<N>; COLUMNS]),
+) {
+    let segments = plan.segments_of(set);
+    let mut starts = Vec::with_capacity(segments.len());
+    segment_starts(plan, set, samples, &mut starts);
+    let mut sampler = Sampler::<N>::new(plan, set, &starts, time, samples);
+    for k in 0..samples {
+        let (seg, _, offset) = sampler.at(k);
+        let kin = sampler.kinematics(arm, offset);
+        let cols = [
+            kin.q[0],
+            kin.q[1],
+            kin.q[2],
+            kin.p[0],
+            kin.p[1],
+            kin.p[2],
+            kin.force[0],
+            kin.force[1],
+            kin.force[2],
+        ];
+        each(k, seg, &cols);
+    }
+}
