@@ -34,6 +34,9 @@
 //!    ([`gpu`], WGSL in `shaders/`): dense [`Sample`]s for chosen sets, or one [`Summary`] per set.
 //! 4. [`Plan::trajectory`] gives one set as a [`Trajectory`]: duration, knots, the state at any
 //!    time, samples and summary on either backend.
+//! 5. [`grad`] differentiates every summary field (and, per sample, q, P and Q) with respect to
+//!    the via-points, exactly for the figure as computed; [`optimize`] moves each set's
+//!    via-points to minimise summary fields on those gradients (PANOC).
 //!
 //! The CPU/GPU contract (sample columns, summary slots, the generated WGSL constants) is
 //! [`contract`]; errors come in layers ([`error::InputError`], [`error::GpuError`],
