@@ -547,3 +547,58 @@ fn dense_jacobians_match_central_differences_of_the_samples() {
         );
     }
 }
+
+/// Constant-rate sets take the pass in path coordinates unless |a| or |jerk| peaks are asked
+/// for: asked with and without peak_jerk, every rule's values and gradients agree.
+#[test]
+fn the_path_coordinate_pass_agrees_with_the_jet_pass() {
+    let fields: Vec<Field> = Field::ALL
+        .iter()
+        .copied()
+        .filter(|f| !matches!(f, Field::PeakAccel | Field::PeakJerk))
+        .collect();
+    let mut with_jerk = fields.clone();
+    with_jerk.push(Field::PeakJerk);
+    for case in cases()
+        .into_iter()
+        .filter(|c| matches!(c.time, TimeLaw::ConstantRate { .. }))
+    {
+        let plan = case.plan(&case.via);
+        let fast = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &fields);
+        let jets = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &with_jerk);
+        for (k, field) in fields.iter().enumerate() {
+            let (a, b) = (fast.values[k], jets.values[k]);
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1e-12) || (a.is_nan() && b.is_nan()),
+                "{} {}: {a} vs {b}",
+                case.name(),
+                field.name()
+            );
+            let largest = jets.via[k]
+                .iter()
+                .flatten()
+                .fold(1e-300f64, |m, x| m.max(x.abs()));
+            for (x, y) in fast.via[k]
+                .iter()
+                .flatten()
+                .zip(jets.via[k].iter().flatten())
+            {
+                assert!(
+                    (x - y).abs() <= 1e-9 * largest,
+                    "{} {}: {x} vs {y} (largest {largest})",
+                    case.name(),
+                    field.name()
+                );
+            }
+            // d/d omega, relative to the field's own size (some do not depend on omega: 0 to
+            // rounding).
+            let (x, y) = (fast.time[k][0], jets.time[k][0]);
+            assert!(
+                (x - y).abs() <= 1e-9 * (y.abs() + b.abs()) || b.is_nan(),
+                "{} {} d/d omega: {x} vs {y}",
+                case.name(),
+                field.name()
+            );
+        }
+    }
+}

@@ -20,6 +20,7 @@ mod chain;
 mod field;
 mod partials;
 mod samples;
+mod steady;
 
 pub use field::Field;
 
@@ -100,6 +101,14 @@ pub fn gradients_of(
         .collect())
 }
 
+/// Whether the constant-rate pass in path coordinates (`steady.rs`) computes every field of
+/// `fields`: all but the peaks of |a| and |jerk|, which need the Cartesian jets.
+fn path_coordinates_serve(fields: &[Field]) -> bool {
+    !fields
+        .iter()
+        .any(|f| matches!(f, Field::PeakAccel | Field::PeakJerk))
+}
+
 fn check(samples: usize, fields: &[Field]) -> Result<()> {
     if samples < 2 {
         return Err(InputError::TooFewSamples { value: samples }.into());
@@ -155,6 +164,9 @@ fn differentiate(
                 slopes,
             };
             samples::figures::<VIA_TIME_DIRS>(plan, set, arm, samples, &model)
+        }
+        (&TimeLaw::ConstantRate { omega }, _) if path_coordinates_serve(fields) => {
+            steady::figures(plan, set, arm, samples, omega)
         }
         (&TimeLaw::ConstantRate { omega }, _) => {
             let model = TimeModel::Formula {

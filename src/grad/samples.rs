@@ -173,7 +173,7 @@ fn difference<const N: usize>(x: f64, plus: usize, minus: usize) -> Dual<N> {
 }
 
 /// `|x|` with derivative `sign(x) dx`, 0 where x is exactly 0 (docs/model.md §13).
-fn abs<const N: usize>(x: Dual<N>) -> Dual<N> {
+pub(super) fn abs<const N: usize>(x: Dual<N>) -> Dual<N> {
     if x.re > 0.0 {
         x
     } else if x.re < 0.0 {
@@ -194,7 +194,7 @@ fn norm<const N: usize>(v: [Dual<N>; 3]) -> Dual<N> {
 }
 
 /// `max(0, x)^2`.
-fn excess_sq<const N: usize>(x: Dual<N>) -> Dual<N> {
+pub(super) fn excess_sq<const N: usize>(x: Dual<N>) -> Dual<N> {
     if x.re > 0.0 {
         x * x
     } else {

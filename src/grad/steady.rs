@@ -1,0 +1,305 @@
+//! The forward pass of the gradients for constant-rate sets, in path coordinates (docs/model.md
+//! §6, "Constant rate in path coordinates"; §13): what the sums and the joint-space peaks need,
+//! from the segment coordinate u, with 13 dual directions, no jets in time and no Cartesian
+//! motion. Under constant rate every time derivative is a power of `kappa = omega / h` times
+//! the derivative in u, and |v| is `sqrt(l_d^2 + (l phi_d)^2 + (l sin(phi) theta_d)^2)`. The
+//! peaks of |a| and |jerk| need the Cartesian jets: a request for them takes the general pass
+//! (`samples.rs`), which the tests hold this one to.
+//!
+//! Local directions: 0 s = theta - theta_i, 1 1/h, 2..5 the four of R(u), 6 phi_i, 7 1/h_phi,
+//! 8..11 the four of l(w), 12 omega, 13 the plane L (it cancels, docs/model.md §2, but the
+//! reverse pass takes R = L tan(phi) with it, so its share must be there to cancel). They are
+//! mapped at the end onto `samples.rs`'s layout.
+
+use super::partials::Partials;
+use super::samples::{
+    abs, excess_sq, Adjoint, Figures, Peak, PeakOf, SumOf, COEFFICIENT_DIRS, PEAKS, SUMS,
+};
+use crate::arm::Arm;
+use crate::eval::segment_starts;
+use crate::hermite::Cubic;
+use crate::plan::{Plan, Segment};
+use crate::real::Real;
+use crate::via::PHI_MAX;
+
+const LOCAL: usize = 14;
+type D = Partials<LOCAL>;
+
+/// A sample's joint-space figures.
+struct Steady<T> {
+    phi: T,
+    l: T,
+    qd: [T; 3],
+    qdd: [T; 3],
+    force: [T; 3],
+    speed_sq: T,
+}
+
+/// docs/model.md §4, §7 at offset `s` into a segment, under the rate `omega`, in u.
+#[inline(always)]
+fn steady<T: Real>(arm: &Arm, plane: T, seg: &SegmentDuals<T>, s: T, omega: T) -> Steady<T> {
+    let c = T::splat;
+    let u = s * seg.inv_h;
+    let r = Cubic(seg.r);
+    let rise = r.rise(u);
+    let rv = seg.r[0] + rise;
+    let [r_u, r_uu, _] = r.derivatives(u);
+    let inv_plane = c(1.0) / plane;
+    let (x, x_u, x_uu) = (rv * inv_plane, r_u * inv_plane, r_uu * inv_plane);
+    // The direction as the evaluator takes it: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i).
+    let dphi = (rise * plane).phase(plane * plane + rv * seg.r[0]);
+    let q = c(1.0) + x * x;
+    let inv_q = c(1.0) / q;
+    let phi_u = x_u * inv_q;
+    let phi_uu = (x_uu - c(2.0) * x * x_u * phi_u) * inv_q;
+    let (w, w_u, w_uu) = if seg.l_in_theta {
+        (u, c(1.0), c(0.0))
+    } else {
+        (
+            dphi * seg.inv_h_phi,
+            phi_u * seg.inv_h_phi,
+            phi_uu * seg.inv_h_phi,
+        )
+    };
+    let lc = Cubic(seg.l);
+    let l = lc.value(w);
+    let [l_w, l_ww, _] = lc.derivatives(w);
+    let (l_u, l_uu) = (l_w * w_u, l_ww * w_u * w_u + l_w * w_uu);
+    let inv_root = c(1.0) / q.sqrt();
+    let (sp, cp) = (x * inv_root, inv_root);
+    let kappa = omega * seg.inv_h;
+    let k2 = kappa * kappa;
+    let qd = [omega, kappa * phi_u, kappa * l_u];
+    let qdd = [c(0.0), k2 * phi_uu, k2 * l_uu];
+    let force = arm.forces_sc(sp, cp, l, qd, qdd);
+    let (lp, ls) = (l * qd[1], l * sp * omega);
+    Steady {
+        phi: seg.phi_i + dphi,
+        l,
+        qd,
+        qdd,
+        force,
+        speed_sq: qd[2] * qd[2] + lp * lp + ls * ls,
+    }
+}
+
+/// A segment's coefficients as local duals.
+struct SegmentDuals<T> {
+    inv_h: T,
+    r: [T; 4],
+    phi_i: T,
+    inv_h_phi: T,
+    l: [T; 4],
+    l_in_theta: bool,
+}
+
+fn duals(seg: &Segment) -> SegmentDuals<D> {
+    SegmentDuals {
+        inv_h: D::seed(1.0 / seg.h_theta, 1),
+        r: std::array::from_fn(|c| D::seed(seg.r[c], 2 + c)),
+        phi_i: D::seed(seg.phi_start, 6),
+        inv_h_phi: D::seed(1.0 / seg.h_phi, 7),
+        l: std::array::from_fn(|c| D::seed(seg.l[c], 8 + c)),
+        l_in_theta: seg.l_in_theta != 0,
+    }
+}
+
+/// A figure's derivative in local directions, per segment: the sum of the local derivatives
+/// and, for the offset s, the sum of `tau * ds` (s moves with theta_0 and theta_{n-1} by the
+/// sample's fraction tau of the span).
+#[derive(Clone)]
+struct Local {
+    eps: Vec<[f64; LOCAL]>,
+    tau_s: Vec<f64>,
+}
+
+impl Local {
+    fn zeros(segments: usize) -> Self {
+        Local {
+            eps: vec![[0.0; LOCAL]; segments],
+            tau_s: vec![0.0; segments],
+        }
+    }
+
+    fn add(&mut self, seg: usize, x: &D, tau: f64) {
+        for (a, e) in self.eps[seg].iter_mut().zip(&x.eps) {
+            *a += e;
+        }
+        self.tau_s[seg] += tau * x.eps[0];
+    }
+}
+
+/// `samples.rs`'s layout of a local derivative on segment `seg`: scaled by `k`, into `out`.
+fn map_into(
+    out: &mut Adjoint,
+    seg: usize,
+    segs: &[Segment],
+    eps: &[f64; LOCAL],
+    tau_s: f64,
+    k: f64,
+) {
+    let s = &segs[seg];
+    let a = &mut out.segments[seg];
+    // s = (1 - tau) theta_0 + tau theta_{n-1} - theta_i.
+    a[0] -= k * eps[0];
+    out.global[0] += k * (eps[0] - tau_s);
+    out.global[1] += k * tau_s;
+    let a = &mut out.segments[seg];
+    // 1/h and 1/h_phi: d(1/h) = -dh / h^2.
+    let inv_h = 1.0 / s.h_theta;
+    a[1] -= k * eps[1] * inv_h * inv_h;
+    for c in 0..4 {
+        a[2 + c] += k * eps[2 + c];
+        a[8 + c] += k * eps[8 + c];
+    }
+    a[6] += k * eps[6];
+    a[12] += k * eps[13];
+    let inv_h_phi = 1.0 / s.h_phi;
+    if eps[7] != 0.0 {
+        a[7] -= k * eps[7] * inv_h_phi * inv_h_phi;
+    }
+    out.global[2] += k * eps[12];
+}
+
+/// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
+/// and every peak but |a|'s and |jerk|'s (NaN), in `samples.rs`'s layout.
+pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega: f64) -> Figures {
+    let header = &plan.headers[set];
+    let segments = plan.segments_of(set);
+    let mut starts = Vec::with_capacity(segments.len());
+    segment_starts(plan, set, samples, &mut starts);
+    let (span, last) = (header.span, (samples - 1) as f64);
+    let omega_d = D::seed(omega, 12);
+    let plane = D::seed(header.plane, 13);
+    let (reach_lo, reach_hi) = arm.reach();
+    let limits = arm.limits.all();
+    let mut sums = vec![(0.0, Local::zeros(segments.len())); SUMS];
+    // (value, segment, local derivative, tau)
+    let mut peaks = vec![(f64::NEG_INFINITY, 0usize, [0.0; LOCAL], 0.0); PEAKS];
+    let mut seg = 0;
+    let mut seg_d = duals(&segments[0]);
+    for k in 0..samples {
+        while starts.get(seg + 1).is_some_and(|&s| s as usize <= k) {
+            seg += 1;
+            seg_d = duals(&segments[seg]);
+        }
+        // The offset as the evaluator computes it (`time::theta_offset` at t = k T / (S - 1)).
+        let tau = if k + 1 == samples {
+            1.0
+        } else {
+            k as f64 / last
+        };
+        let t = if k + 1 == samples {
+            header.duration
+        } else {
+            k as f64 * header.duration / last
+        };
+        let offset = span / header.duration * t;
+        let s = D::seed(offset - segments[seg].theta_start, 0);
+        let f = steady(arm, plane, &seg_d, s, omega_d);
+        let weight = if k == 0 || k + 1 == samples { 0.5 } else { 1.0 };
+        let speed = if f.speed_sq.re > 0.0 {
+            Real::sqrt(f.speed_sq)
+        } else {
+            D::constant(0.0)
+        };
+        let power = f.force[0] * f.qd[0] + f.force[1] * f.qd[1] + f.force[2] * f.qd[2];
+        let reach = excess_sq(f.l - D::constant(reach_hi)) + excess_sq(D::constant(reach_lo) - f.l);
+        let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - D::constant(PHI_MAX));
+        let limited = [
+            f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
+            f.force[2],
+        ];
+        let mut limit_pen = D::constant(0.0);
+        for (x, lim) in limited.into_iter().zip(limits) {
+            if let Some(lim) = lim {
+                limit_pen += excess_sq(abs(x) / D::constant(lim) - D::constant(1.0));
+            }
+        }
+        let summed = [
+            (SumOf::Path, speed),
+            (SumOf::Energy, abs(power)),
+            (SumOf::ForceSq(0), f.force[0] * f.force[0]),
+            (SumOf::ForceSq(1), f.force[1] * f.force[1]),
+            (SumOf::ForceSq(2), f.force[2] * f.force[2]),
+            (SumOf::Reach, reach),
+            (SumOf::Phi, phi_pen),
+            (SumOf::Limit, limit_pen),
+        ];
+        for (which, x) in summed {
+            let (value, local) = &mut sums[which.index()];
+            let x = if weight == 1.0 {
+                x
+            } else {
+                x * D::constant(weight)
+            };
+            *value += x.re;
+            local.add(seg, &x, tau);
+        }
+        let peaked = [
+            (PeakOf::Speed, speed),
+            (PeakOf::Force(0), abs(f.force[0])),
+            (PeakOf::Force(1), abs(f.force[1])),
+            (PeakOf::Force(2), abs(f.force[2])),
+            (PeakOf::Power, abs(power)),
+            (PeakOf::Rate(0), abs(f.qd[0])),
+            (PeakOf::Rate(1), abs(f.qd[1])),
+            (PeakOf::Rate(2), abs(f.qd[2])),
+            (PeakOf::JointAccel(0), abs(f.qdd[0])),
+            (PeakOf::JointAccel(1), abs(f.qdd[1])),
+            (PeakOf::JointAccel(2), abs(f.qdd[2])),
+            (PeakOf::L, f.l),
+            (PeakOf::NegL, -f.l),
+        ];
+        for (which, x) in peaked {
+            let p = &mut peaks[which.index()];
+            if x.re > p.0 {
+                *p = (x.re, seg, x.eps, tau);
+            }
+        }
+    }
+    // T = span / omega and the weights dt = T / (S - 1): S_f = dt G_f.
+    let duration = header.duration;
+    let dt = duration / last;
+    // dT / d(theta_0, theta_{n-1}, omega).
+    let d_duration = [-1.0 / omega, 1.0 / omega, -duration / omega];
+    let global = 3;
+    let adjoint = |local: &Local, k: f64| {
+        let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
+        for i in 0..segments.len() {
+            map_into(&mut a, i, segments, &local.eps[i], local.tau_s[i], k);
+        }
+        a
+    };
+    let sums = sums
+        .iter()
+        .map(|(g, local)| {
+            let mut a = adjoint(local, dt);
+            for (x, d) in a.global.iter_mut().zip(d_duration) {
+                *x += g / last * d;
+            }
+            (dt * g, a)
+        })
+        .collect();
+    let peaks = peaks
+        .iter()
+        .enumerate()
+        .map(|(i, &(value, seg, eps, tau))| {
+            let cartesian = i == PeakOf::Accel.index() || i == PeakOf::Jerk.index();
+            let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
+            map_into(&mut a, seg, segments, &eps, tau * eps[0], 1.0);
+            let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
+            flat.extend(&a.global);
+            Peak {
+                value: if cartesian { f64::NAN } else { value },
+                segment: seg,
+                eps: flat,
+            }
+        })
+        .collect();
+    Figures {
+        sums,
+        peaks,
+        duration: (duration, d_duration.to_vec()),
+    }
+}
