@@ -516,3 +516,68 @@ fn optimize_writes_a_job_that_evaluates_to_its_summary() {
     );
     assert!(!bad_out.exists());
 }
+
+/// `gnomon jacobians`: one row per set, sample and via-point; at t = 0 the motion is at the
+/// first via-point, so d(theta, phi, l)/d(its coordinates) is the identity, dx/dtheta_0 = -y
+/// and dy/dtheta_0 = x (a turn about z0), and no other via-point moves q or P there (Q, which
+/// takes the tangents, does).
+#[test]
+fn jacobians_writes_one_row_per_sample_and_via_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(
+        dir.path(),
+        "j.json",
+        r#"{"angles": "deg", "samples": 40, "sets": [
+            {"theta": [0, 50, 120, 150], "phi": [20, 35, 30, 10], "l": [0.7, 1.2, 0.9, 1.0]}]}"#,
+    );
+    let out = dir.path().join("j.csv");
+    let o = gnomon(&[
+        "jacobians",
+        "--job",
+        job.to_str().unwrap(),
+        "--sets",
+        "0",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 40 * 4);
+    let first = &rows[0];
+    assert_eq!(
+        &first[3..12],
+        &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    );
+    let (phi, l) = (20f64.to_radians(), 0.7);
+    let (x, y) = (l * phi.sin(), 0.0);
+    assert!(
+        (first[12] + y).abs() < 1e-12 && (first[15] - x).abs() < 1e-12,
+        "{first:?}"
+    );
+    for r in &rows[1..4] {
+        assert!(r[3..21].iter().all(|&v| v.abs() < 1e-12), "{r:?}");
+    }
+    // pchip's end slope at via-point 0 reads the secants to via-points 1 and 2, not 3.
+    assert!(
+        rows[1][21..].iter().any(|&v| v.abs() > 1e-3),
+        "{:?}",
+        rows[1]
+    );
+    assert!(rows[3][3..].iter().all(|&v| v == 0.0), "{:?}", rows[3]);
+    let o = gnomon(&[
+        "jacobians",
+        "--job",
+        job.to_str().unwrap(),
+        "--sets",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("set 3"), "{}", stderr(&o));
+}

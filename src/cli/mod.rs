@@ -1,7 +1,8 @@
-//! Subcommands: `paper`, `eval`, `optimize`, `bench`, `sweep`, `sets`, `merge`, `plot`, `info`.
+//! Subcommands: `paper`, `eval`, `optimize`, `jacobians`, `bench`, `sweep`, `sets`, `merge`, `plot`, `info`.
 
 mod bench;
 mod evaluate;
+mod jacobians;
 mod method;
 mod optimize;
 mod report;
@@ -58,6 +59,9 @@ enum Command {
     /// Moves each set's via-points to minimise summary fields (exact gradients, PANOC), under
     /// bounds; writes the optimised sets as a job and, optionally, their summaries.
     Optimize(optimize::OptimizeArgs),
+    /// The dense Jacobians of chosen sets of a job: d(q, P, Q at each sample)/d(via-points),
+    /// one row per set, sample and via-point (.csv, .parquet, .npz or .npy).
+    Jacobians(jacobians::JacobiansArgs),
     /// Throughput of the CPU reference and the GPU, dense and summary-only, in samples/s.
     Bench(bench::BenchArgs),
     /// Summaries of many candidate sets (generated or from a file): resumable, shardable.
@@ -156,6 +160,7 @@ pub(crate) fn run() -> i32 {
         Command::Paper(a) => paper(a),
         Command::Eval(a) => evaluate::eval_job(a),
         Command::Optimize(a) => optimize::run(a),
+        Command::Jacobians(a) => jacobians::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Sets(a) => sets::run(a),
