@@ -265,3 +265,41 @@ fn sets_that_cannot_start_say_why() {
     assert_eq!(e.kind(), "c2-rule-under-radial-phi");
     assert!(e.to_string().contains("set 2"), "{e}");
 }
+
+#[test]
+fn absolute_ranges_bound_phi_and_l() {
+    let plan = paper_plan();
+    let arm = Arm::default();
+    let bounds = Bounds {
+        phi_range: Some((0.55, 0.75)),
+        l_range: Some((0.8, 1.2)),
+        ..Bounds::default()
+    };
+    let objective = Objective::parse("energy", 1e3, LimitHandling::Penalty).unwrap();
+    let freedom = Freedom {
+        theta: false,
+        ..Freedom::default()
+    };
+    let r = optimize::optimize(
+        &plan,
+        &arm,
+        &objective,
+        freedom,
+        bounds,
+        Settings::default(),
+    );
+    let r = r[0].as_ref().unwrap();
+    for i in 1..7 {
+        assert!((0.55..=0.75).contains(&r.via.phi()[i]), "{:?}", r.via.phi());
+        assert!((0.8..=1.2).contains(&r.via.l()[i]), "{:?}", r.via.l());
+    }
+    // An empty range cannot start.
+    let empty = Bounds {
+        l_range: Some((1.2, 0.8)),
+        ..Bounds::default()
+    };
+    let r = optimize::optimize(&plan, &arm, &objective, freedom, empty, Settings::default());
+    assert!(
+        matches!(&r[0].as_ref().unwrap().outcome, Outcome::InfeasibleStart(m) if m.contains("empty"))
+    );
+}

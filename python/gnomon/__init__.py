@@ -414,9 +414,17 @@ class Evaluator:
         return f"<gnomon.Evaluator: {self.describe()}>"
 
 
+def _range(name: str, value: Any) -> Optional[tuple]:
+    if value is None:
+        return None
+    lo, hi = (float(v) for v in value)
+    return (lo, hi)
+
+
 def optimize(plan: Plan, minimize: Union[str, Mapping[str, float], Sequence[str]],
              free: Sequence[str] = ("theta", "phi", "l"), free_ends: bool = False,
              phi_step: Optional[float] = None, l_step: Optional[float] = None,
+             phi_range: Optional[Sequence[float]] = None, l_range: Optional[Sequence[float]] = None,
              min_gap: float = 0.02, penalty: float = 1e3, limits: str = "penalty",
              samples: int = 1000, starts: int = 0, seed: int = 0, max_iter: int = 100,
              tolerance: float = 1e-4) -> tuple:
@@ -427,7 +435,7 @@ def optimize(plan: Plan, minimize: Union[str, Mapping[str, float], Sequence[str]
     times reach_excess + phi_excess + limit_excess. free: the coordinates that move (of the
     interior via-points; of the ends too with free_ends: a closed loop stays closed). phi_step,
     l_step: phi and l within their start +- these (rad, m), on top of [0, PHI_MAX] and the
-    arm's reach; min_gap: the least theta gap (rad), theta stays increasing. limits:
+    arm's reach; phi_range, l_range: (lo, hi) boxes for every moving via-point's phi and l; min_gap: the least theta gap (rad), theta stays increasing. limits:
     "penalty" (weighted) or "constraint" (the penalty method: the weight grows until they
     hold). starts: perturbed starts per set besides the set itself (seeded by `seed`), the
     best kept. Returns (Plan of the optimised sets, report dict: status per set of
@@ -444,6 +452,7 @@ def optimize(plan: Plan, minimize: Union[str, Mapping[str, float], Sequence[str]
     out, report = _gnomon.optimize(
         plan._plan, spec, free, bool(free_ends),
         None if phi_step is None else float(phi_step), None if l_step is None else float(l_step),
+        _range("phi_range", phi_range), _range("l_range", l_range),
         float(min_gap), float(penalty), _choice("limits", limits, ("penalty", "constraint")) == "constraint",
         _count("samples", samples, 2), _count("starts", starts), _count("seed", seed),
         _count("max_iter", max_iter, 1), float(tolerance))

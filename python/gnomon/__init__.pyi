@@ -83,6 +83,8 @@ def optimize(
     free_ends: bool = False,
     phi_step: Optional[float] = None,
     l_step: Optional[float] = None,
+    phi_range: Optional[Sequence[float]] = None,
+    l_range: Optional[Sequence[float]] = None,
     min_gap: float = 0.02,
     penalty: float = 1e3,
     limits: str = "penalty",

@@ -817,7 +817,7 @@ pub extern "C" fn gnomon_cpu_missing() -> *const std::ffi::c_char {
 /// `start_objective`, `objective`, `iterations`, `evaluations`, `start`, one entry a set).
 /// `minimize`: `field[:weight],...`; `free`: of "theta", "phi", "l".
 #[pyfunction]
-#[pyo3(signature = (plan, minimize, free, free_ends, phi_step, l_step, min_gap, penalty, constraint, samples, starts, seed, max_iter, tolerance))]
+#[pyo3(signature = (plan, minimize, free, free_ends, phi_step, l_step, phi_range, l_range, min_gap, penalty, constraint, samples, starts, seed, max_iter, tolerance))]
 #[allow(clippy::too_many_arguments)]
 fn optimize<'py>(
     py: Python<'py>,
@@ -827,6 +827,8 @@ fn optimize<'py>(
     free_ends: bool,
     phi_step: Option<f64>,
     l_step: Option<f64>,
+    phi_range: Option<(f64, f64)>,
+    l_range: Option<(f64, f64)>,
     min_gap: f64,
     penalty: f64,
     constraint: bool,
@@ -854,6 +856,8 @@ fn optimize<'py>(
     let bounds = Bounds {
         phi_step,
         l_step,
+        phi_range,
+        l_range,
         min_gap,
     };
     let settings = Settings {

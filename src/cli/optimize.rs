@@ -54,6 +54,12 @@ pub(super) struct OptimizeArgs {
     /// l within its start +- this (m).
     #[arg(long)]
     l_step: Option<f64>,
+    /// phi within LO,HI too (the job's angle unit).
+    #[arg(long, value_delimiter = ',', num_args = 2)]
+    phi_range: Option<Vec<f64>>,
+    /// l within LO,HI too (m).
+    #[arg(long, value_delimiter = ',', num_args = 2)]
+    l_range: Option<Vec<f64>>,
     /// The least theta gap between consecutive via-points (the job's angle unit; default
     /// 0.02 rad).
     #[arg(long)]
@@ -112,6 +118,8 @@ pub(super) fn run(a: OptimizeArgs) -> Result<()> {
     let bounds = Bounds {
         phi_step: a.phi_step.map(angle),
         l_step: a.l_step,
+        phi_range: a.phi_range.as_deref().map(|r| (angle(r[0]), angle(r[1]))),
+        l_range: a.l_range.as_deref().map(|r| (r[0], r[1])),
         min_gap: a.min_gap.map_or(Bounds::default().min_gap, angle),
     };
     let settings = Settings {

@@ -131,6 +131,10 @@ pub struct Bounds {
     pub phi_step: Option<f64>,
     /// l within `start +- l_step` (m).
     pub l_step: Option<f64>,
+    /// phi within this range too (rad), for every moving via-point.
+    pub phi_range: Option<(f64, f64)>,
+    /// l within this range too (m).
+    pub l_range: Option<(f64, f64)>,
     /// The least theta gap between consecutive via-points (rad).
     pub min_gap: f64,
 }
@@ -140,6 +144,8 @@ impl Default for Bounds {
         Bounds {
             phi_step: None,
             l_step: None,
+            phi_range: None,
+            l_range: None,
             min_gap: 0.02,
         }
     }

@@ -113,15 +113,31 @@ impl Variables {
             gap_lower: vec![0.0; gaps],
         };
         let step = |s: Option<f64>| s.unwrap_or(f64::INFINITY);
+        let range = |r: Option<(f64, f64)>| r.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        let (phi_lo, phi_hi) = range(bounds.phi_range);
+        let (l_lo, l_hi) = range(bounds.l_range);
+        for (name, (lo, hi)) in [("phi", (phi_lo, phi_hi)), ("l", (l_lo, l_hi))] {
+            if lo.is_nan() || hi.is_nan() || lo > hi {
+                return Err(format!("the {name} range [{lo}, {hi}] is empty"));
+            }
+        }
         for &i in &v.phi_free {
             let s = step(bounds.phi_step);
-            v.lower.push((v.phi[i] - s).max(0.0));
-            v.upper.push((v.phi[i] + s).min(PHI_MAX));
+            v.lower.push((v.phi[i] - s).max(0.0).max(phi_lo));
+            v.upper.push((v.phi[i] + s).min(PHI_MAX).min(phi_hi));
         }
         for &i in &v.l_free {
             let s = step(bounds.l_step);
-            v.lower.push((v.l[i] - s).max(lo_reach));
-            v.upper.push((v.l[i] + s).min(hi_reach));
+            v.lower.push((v.l[i] - s).max(lo_reach).max(l_lo));
+            v.upper.push((v.l[i] + s).min(hi_reach).min(l_hi));
+        }
+        // A start outside a non-empty box is moved into it by PANOC's first projected step.
+        if let Some(k) = (0..v.lower.len()).find(|&k| v.lower[k] > v.upper[k]) {
+            return Err(format!(
+                "variable {k}'s bounds [{}, {}] are empty (a range that excludes the start by more \
+                 than its step)",
+                v.lower[k], v.upper[k]
+            ));
         }
         Ok(v)
     }
