@@ -84,6 +84,7 @@ pub mod plan;
 #[cfg(feature = "plot")]
 pub mod plot;
 mod real;
+pub mod robot;
 pub mod sweep;
 pub mod tangent;
 pub mod time;

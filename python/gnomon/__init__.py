@@ -414,6 +414,20 @@ class Evaluator:
         return f"<gnomon.Evaluator: {self.describe()}>"
 
 
+def arm_urdf(arm: Optional[Mapping[str, Any]] = None) -> str:
+    """The arm (the job schema's arm object; the default arm when None) as URDF: links base,
+    column, guide, slider, tip; joints theta (revolute about z0), phi (revolute about the pin
+    axis at the pivot, 0 = up), l (prismatic, its value the distance from the pivot to the tip);
+    gnomon's masses, centres of mass and inertias exactly (docs/model.md §1, §7)."""
+    return _gnomon.arm_urdf(None if arm is None else _json("arm", arm))
+
+
+def arm_mjcf(arm: Optional[Mapping[str, Any]] = None) -> str:
+    """The arm as MJCF (MuJoCo): the same tree and inertias as arm_urdf, gravity -g z0, no
+    contacts; the tip is the site "P"."""
+    return _gnomon.arm_mjcf(None if arm is None else _json("arm", arm))
+
+
 def _range(name: str, value: Any) -> Optional[tuple]:
     if value is None:
         return None

@@ -927,6 +927,31 @@ fn optimize<'py>(
     ))
 }
 
+/// The arm of `arm_json` (the job schema's arm object; default arm when None) as URDF.
+#[pyfunction]
+#[pyo3(signature = (arm_json=None))]
+fn arm_urdf(py: Python<'_>, arm_json: Option<&str>) -> PyResult<String> {
+    Ok(gnomon::robot::urdf(&parse_arm(py, arm_json)?))
+}
+
+/// The arm of `arm_json` as MJCF (MuJoCo).
+#[pyfunction]
+#[pyo3(signature = (arm_json=None))]
+fn arm_mjcf(py: Python<'_>, arm_json: Option<&str>) -> PyResult<String> {
+    Ok(gnomon::robot::mjcf(&parse_arm(py, arm_json)?))
+}
+
+fn parse_arm(py: Python<'_>, arm_json: Option<&str>) -> PyResult<gnomon::Arm> {
+    let arm: gnomon::Arm = match arm_json {
+        None => gnomon::Arm::default(),
+        Some(text) => {
+            serde_json::from_str(text).map_err(|e| input_error(py, format!("arm: {e}")))?
+        }
+    };
+    arm.validate().map_err(|e| to_py(py, e))?;
+    Ok(arm)
+}
+
 #[pymodule]
 fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -939,6 +964,8 @@ fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run_sweep, m)?)?;
     m.add_function(wrap_pyfunction!(merge, m)?)?;
     m.add_function(wrap_pyfunction!(optimize, m)?)?;
+    m.add_function(wrap_pyfunction!(arm_urdf, m)?)?;
+    m.add_function(wrap_pyfunction!(arm_mjcf, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     let extensions: Vec<&str> = gnomon::cpu::EXTENSIONS
         .split(',')

@@ -1,5 +1,6 @@
-//! Subcommands: `paper`, `eval`, `optimize`, `jacobians`, `bench`, `sweep`, `sets`, `merge`, `plot`, `info`.
+//! Subcommands: `paper`, `eval`, `optimize`, `jacobians`, `bench`, `sweep`, `sets`, `merge`, `plot`, `arm`, `info`.
 
+mod arm;
 mod bench;
 mod evaluate;
 mod jacobians;
@@ -73,6 +74,9 @@ enum Command {
     /// its OUT.sweep.json) into one file ordered by set, streaming; checks they are the shards
     /// of one sweep, each once, none missing.
     Merge(MergeArgs),
+    /// The arm as a robot description: URDF (Pinocchio, Drake, RViz) and MJCF (MuJoCo), with
+    /// gnomon's joints, masses and inertias exactly.
+    Arm(arm::ArmArgs),
     /// Version, the GPU adapter in use and its relevant limits, and the CPU thread count.
     Info,
     /// Pictures of one set of a job: gnomonic plane, 3D trajectory, time plots (SVG and PNG).
@@ -165,6 +169,7 @@ pub(crate) fn run() -> i32 {
         Command::Sweep(a) => sweep::run(a),
         Command::Sets(a) => sets::run(a),
         Command::Merge(a) => merge(a),
+        Command::Arm(a) => arm::run(a),
         Command::Info => info(),
         Command::Plot(a) => plot(a),
     };

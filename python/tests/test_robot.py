@@ -1,0 +1,88 @@
+"""The arm as URDF and MJCF, held to two independent rigid-body engines: Pinocchio's RNEA and
+MuJoCo's inverse dynamics on the loaded files give gnomon's Q1, Q2, Q3 from gnomon's own q,
+q_d, q_dd, and their forward kinematics gnomon's tip P, on random sets under every time law,
+with a payload and a non-default arm."""
+
+import numpy as np
+import pytest
+
+import gnomon
+
+pin = pytest.importorskip("pinocchio")
+mujoco = pytest.importorskip("mujoco")
+
+ARMS = [
+    None,
+    {"l1": 0.3, "l2": 0.8, "l3": 0.5, "gravity": 9.7, "payload": 0.4,
+     "guide": {"mass": 1.7, "ixx": 0.05, "iyy": 0.07, "izz": 0.03},
+     "slider": {"mass": 0.6, "radius": 0.03}, "column": {"izz": 0.01}},
+]
+LIMITS = {"velocity": [2.0, 3.0, 2.0], "acceleration": [6.0, 10.0, 8.0], "force": [20.0, 30.0, 60.0]}
+
+
+def random_sets(rng, n, reach):
+    steps = rng.uniform(0.3, 1.0, (n, 6))
+    theta = np.cumsum(np.column_stack([rng.uniform(0, 1, n), steps]), 1)
+    return theta, rng.uniform(0.2, 1.3, (n, 7)), rng.uniform(reach[0] + 0.02, reach[1] - 0.02, (n, 7))
+
+
+def samples_under(law, arm, rng):
+    arm_obj = dict(arm or {})
+    reach = (arm_obj.get("l3", 0.65), arm_obj.get("l2", 0.65) + arm_obj.get("l3", 0.65))
+    theta, phi, l = random_sets(rng, 3, reach)
+    kwargs = {}
+    if law == "via-times":
+        kwargs["times"] = [np.cumsum(np.r_[0, rng.uniform(0.5, 1.5, 6)]) for _ in range(3)]
+        time = {"law": "via-times"}
+    elif law == "rest-to-rest":
+        time = {"law": "rest-to-rest", "duration": 6.0}
+    elif law == "time-optimal":
+        arm_obj["limits"] = LIMITS
+        time = {"law": "time-optimal", "grid": 200}
+    else:
+        time = {"law": "constant-rate", "omega": 0.8}
+    plan = gnomon.Plan(theta, phi, l, time=time, arm=arm_obj or None, **kwargs)
+    ev = gnomon.Evaluator("cpu", arm=arm_obj or None)
+    return ev.samples(plan, 300)
+
+
+@pytest.mark.parametrize("arm", ARMS, ids=["default", "payload"])
+@pytest.mark.parametrize("law", ["constant-rate", "rest-to-rest", "via-times", "time-optimal"])
+def test_pinocchio_and_mujoco_give_gnomons_forces_and_tip(arm, law):
+    rng = np.random.default_rng(3)
+    s = samples_under(law, arm, rng)
+    model = pin.buildModelFromXML(gnomon.arm_urdf(arm))
+    data = model.createData()
+    g = (arm or {}).get("gravity", 9.81)
+    model.gravity.linear = np.array([0.0, 0.0, -g])
+    mj = mujoco.MjModel.from_xml_string(gnomon.arm_mjcf(arm))
+    md = mujoco.MjData(mj)
+    tip = model.getFrameId("tip", pin.FrameType.BODY)
+    for k in range(s["t"].shape[0]):
+        q = np.column_stack([s["theta"][k], s["phi"][k], s["l"][k]])
+        qd = np.column_stack([s["theta_d"][k], s["phi_d"][k], s["l_d"][k]])
+        qdd = np.column_stack([s["theta_dd"][k], s["phi_dd"][k], s["l_dd"][k]])
+        Q = np.column_stack([s["q1"][k], s["q2"][k], s["q3"][k]])
+        P = np.column_stack([s["x"][k], s["y"][k], s["z"][k]])
+        scale = np.abs(Q).max()
+        for j in range(len(q)):
+            tau = pin.rnea(model, data, q[j], qd[j], qdd[j])
+            assert np.abs(tau - Q[j]).max() <= 1e-10 * scale, ("pinocchio", law, k, j, tau, Q[j])
+            pin.framesForwardKinematics(model, data, q[j])
+            assert np.abs(data.oMf[tip].translation - P[j]).max() <= 1e-12, ("pinocchio P", law, k, j)
+            md.qpos[:], md.qvel[:], md.qacc[:] = q[j], qd[j], qdd[j]
+            mujoco.mj_inverse(mj, md)
+            assert np.abs(md.qfrc_inverse - Q[j]).max() <= 1e-10 * scale, ("mujoco", law, k, j, md.qfrc_inverse, Q[j])
+            assert np.abs(md.site_xpos[0] - P[j]).max() <= 1e-12, ("mujoco P", law, k, j)
+
+
+def test_the_files_carry_the_arms_limits_and_reach():
+    arm = {"limits": LIMITS}
+    model = pin.buildModelFromXML(gnomon.arm_urdf(arm))
+    assert list(model.names)[1:] == ["theta", "phi", "l"]
+    assert np.allclose(model.lowerPositionLimit[1:], [0.0, 0.65]) and np.allclose(model.upperPositionLimit[1:], [np.pi / 2, 1.3])
+    assert np.allclose(model.velocityLimit, LIMITS["velocity"]) and np.allclose(model.effortLimit, LIMITS["force"])
+    assert abs(sum(i.mass for i in model.inertias) - (2.0 + 1.2 + 0.9)) < 1e-12
+    mj = mujoco.MjModel.from_xml_string(gnomon.arm_mjcf(arm))
+    assert [mj.joint(i).name for i in range(mj.njnt)] == ["theta", "phi", "l"]
+    assert np.allclose(mj.jnt_range[2], [0.65, 1.3])
