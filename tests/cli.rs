@@ -581,3 +581,25 @@ fn jacobians_writes_one_row_per_sample_and_via_point() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("set 3"), "{}", stderr(&o));
 }
+
+/// `.mcap` takes dense samples (python/tests/test_robot.py reads them back as ROS 2 messages)
+/// and refuses summaries, leaving no file.
+#[test]
+fn mcap_holds_trajectories_not_summaries() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(
+        dir.path(),
+        "j.json",
+        r#"{"samples": 30, "sets": [{"theta": [0, 1, 2], "phi": [0.3, 0.5, 0.4], "l": [1.0, 1.1, 0.9]}]}"#,
+    );
+    let out = dir.path().join("t.mcap");
+    let o = eval_files(&job, Some(&out), None, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(&bytes[..8], b"\x89MCAP0\r\n", "the MCAP magic");
+    let summary = dir.path().join("s.mcap");
+    let o = eval_files(&job, None, Some(&summary), &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("trajectories"), "{}", stderr(&o));
+    assert!(!summary.exists());
+}

@@ -86,3 +86,48 @@ def test_the_files_carry_the_arms_limits_and_reach():
     mj = mujoco.MjModel.from_xml_string(gnomon.arm_mjcf(arm))
     assert [mj.joint(i).name for i in range(mj.njnt)] == ["theta", "phi", "l"]
     assert np.allclose(mj.jnt_range[2], [0.65, 1.3])
+
+
+def test_an_mcap_trajectory_reads_back_as_ros2_messages_equal_to_the_csv(tmp_path):
+    """`gnomon eval --out traj.mcap`: one JointState and one PointStamped topic per set, read
+    back with the mcap and mcap-ros2-support packages (no gnomon), equal to the CSV of the same
+    job value for value."""
+    import csv
+    import json
+    import os
+    import pathlib
+    import subprocess
+    reader = pytest.importorskip("mcap.reader")
+    decoder = pytest.importorskip("mcap_ros2.decoder")
+    repo = pathlib.Path(__file__).resolve().parents[2]
+    binary = os.environ.get("GNOMON_BIN", str(repo / "target" / "release" / "gnomon"))
+    job = tmp_path / "j.json"
+    job.write_text(json.dumps({"angles": "deg", "samples": 60, "time": {"law": "rest-to-rest", "duration": 4.0},
+                               "sets": [{"theta": [20, 60, 130, 170], "phi": [39, 51, 37, 38], "l": [1.0, 0.65, 0.9, 1.1]},
+                                        {"theta": [0, 50, 120], "phi": [20, 35, 30], "l": [0.7, 1.2, 0.9], "id": 7}]}))
+    for out in ("t.mcap", "t.csv"):
+        r = subprocess.run([binary, "eval", "--job", str(job), "--out", str(tmp_path / out)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+    rows = {}
+    with open(tmp_path / "t.csv") as f:
+        for row in csv.DictReader(f):
+            rows.setdefault(int(row["set"]), []).append(row)
+    seen = {}
+    with open(tmp_path / "t.mcap", "rb") as f:
+        for schema, channel, message, msg in reader.make_reader(f, decoder_factories=[decoder.DecoderFactory()]).iter_decoded_messages():
+            set_id = int(channel.topic.split("/")[2].removeprefix("set_"))
+            k = seen.setdefault(channel.topic, 0)
+            seen[channel.topic] = k + 1
+            row = rows[set_id][k]
+            t = float(row["t"])
+            assert message.log_time == round(t * 1e9)
+            assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == round(t * 1e9)
+            if schema.name == "sensor_msgs/msg/JointState":
+                assert list(msg.name) == ["theta", "phi", "l"]
+                assert list(msg.position) == [float(row[c]) for c in ("theta", "phi", "l")]
+                assert list(msg.velocity) == [float(row[c]) for c in ("theta_d", "phi_d", "l_d")]
+                assert list(msg.effort) == [float(row[c]) for c in ("q1", "q2", "q3")]
+            else:
+                assert schema.name == "geometry_msgs/msg/PointStamped" and msg.header.frame_id == "base"
+                assert [msg.point.x, msg.point.y, msg.point.z] == [float(row[c]) for c in ("x", "y", "z")]
+    assert seen == {f"/gnomon/set_{s}/{t}": 60 for s in (0, 7) for t in ("joint_states", "tip")}

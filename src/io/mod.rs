@@ -2,6 +2,7 @@
 
 pub mod csv;
 pub mod job;
+pub(crate) mod mcap;
 #[cfg(feature = "npy")]
 pub mod npy;
 #[cfg(feature = "parquet")]
@@ -169,12 +170,6 @@ impl AtomicFile {
         })
     }
 
-    #[cfg(feature = "npy")]
-    pub(crate) fn seek_inner(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
-        use std::io::Seek;
-        self.writer.seek(pos)
-    }
-
     /// Flushes what is written and syncs it to disk, so that the sync in [`AtomicFile::commit`]
     /// is left only the last of it (a writer that syncs as it goes spreads a large file's
     /// sync over its writing instead of waiting for it at the end).
@@ -207,6 +202,13 @@ impl AtomicFile {
         tmp.persist(&path)
             .map_err(|e| GnomonError::io(&path, e.error))?;
         Ok(())
+    }
+}
+
+/// (The NPY and MCAP writers seek back to patch their headers and offsets.)
+impl std::io::Seek for AtomicFile {
+    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+        self.writer.seek(pos)
     }
 }
 

@@ -5,7 +5,7 @@ use super::table::text_code;
 use super::table::{Batch, Column, Kind, TableWriter, Values};
 use super::{io_err, AtomicFile};
 use crate::error::{GnomonError, OutputError, Result};
-use std::io::{BufWriter, Read, Seek, Write};
+use std::io::{BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
 // ---- NumPy .npz ----
@@ -271,12 +271,6 @@ impl npyz::Serialize for RecordBytes {
             npyz::DType::Record(_) => Ok(RecordWriter),
             _ => Err(npyz::DTypeError::custom("a record dtype is needed")),
         }
-    }
-}
-
-impl Seek for AtomicFile {
-    fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
-        self.seek_inner(pos)
     }
 }
 

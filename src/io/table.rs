@@ -281,6 +281,8 @@ pub enum Format {
     Npz,
     /// `.npy`.
     Npy,
+    /// `.mcap`: dense samples as ROS 2 messages (`io::mcap`).
+    Mcap,
 }
 
 impl Format {
@@ -290,6 +292,7 @@ impl Format {
             Format::Csv => "default",
             Format::Parquet => "parquet",
             Format::Npz | Format::Npy => "npy",
+            Format::Mcap => "default",
         }
     }
 
@@ -300,10 +303,11 @@ impl Format {
             Some("parquet") => Ok(Format::Parquet),
             Some("npz") => Ok(Format::Npz),
             Some("npy") => Ok(Format::Npy),
+            Some("mcap") => Ok(Format::Mcap),
             other => Err(GnomonError::Input(InputError::Job {
                 path: path.to_path_buf(),
                 message: format!(
-                    "unknown output format {:?}: use .csv, .parquet, .npz or .npy",
+                    "unknown output format {:?}: use .csv, .parquet, .npz, .npy or .mcap (dense samples)",
                     other.unwrap_or("")
                 ),
             })),
@@ -338,6 +342,7 @@ pub fn create(path: &Path, schema: &[Column]) -> Result<Box<dyn TableWriter>> {
         Format::Npz => Box::new(super::npy::NpzTable::new(path, schema)?),
         #[cfg(feature = "npy")]
         Format::Npy => Box::new(super::npy::NpyTable::new(path, schema)?),
+        Format::Mcap => Box::new(super::mcap::McapTable::new(path, schema)?),
         #[allow(unreachable_patterns)]
         other => {
             return Err(GnomonError::Input(InputError::Job {
