@@ -171,16 +171,19 @@ class Output:
 
 
 def run(job: Union[Mapping[str, Any], str, "os.PathLike[str]"], backend: str = "cpu",
-        samples: bool = True) -> Output:
+        samples: bool = True, out: Union[str, "os.PathLike[str]", None] = None) -> Output:
     """Evaluates a job: a dict in the job-file schema, or the path of a job file.
 
     `samples=False` computes summaries only, with no per-sample work or memory.
     The results equal `gnomon eval --job ... --backend ...` bit for bit on the CPU.
+    `out`: also write the dense samples there, as `gnomon eval --out` does (.csv, .parquet,
+    .npz, .npy, or .mcap: ROS 2 JointState and PointStamped messages).
     """
+    dest = None if out is None else os.fspath(out)
     if isinstance(job, Mapping):
-        summary, dense = _gnomon.run_job(_json("job", job), None, backend, samples)
+        summary, dense = _gnomon.run_job(_json("job", job), None, backend, samples, dest)
     elif isinstance(job, (str, os.PathLike)):
-        summary, dense = _gnomon.run_job(None, os.fspath(job), backend, samples)
+        summary, dense = _gnomon.run_job(None, os.fspath(job), backend, samples, dest)
     else:
         raise InputError(f"job: a dict or a path, not {type(job).__name__}")
     return Output(_arrays(summary), None if dense is None else _arrays(dense))

@@ -31,6 +31,7 @@ def run(
     job: Union[Mapping[str, Any], str, "os.PathLike[str]"],
     backend: str = "cpu",
     samples: bool = True,
+    out: Union[str, "os.PathLike[str]", None] = None,
 ) -> Output: ...
 
 class Plan:

@@ -258,15 +258,17 @@ fn samples_dict<'py>(
 }
 
 /// Evaluates a job (its JSON text, or a job file's path): `(summary, samples)`, `samples`
-/// None when not asked for.
+/// None when not asked for; with `out`, its dense samples are also written there (as `gnomon
+/// eval --out` writes them).
 #[pyfunction]
-#[pyo3(signature = (job_json, job_path, backend, samples))]
+#[pyo3(signature = (job_json, job_path, backend, samples, out=None))]
 fn run_job<'py>(
     py: Python<'py>,
     job_json: Option<&str>,
     job_path: Option<std::path::PathBuf>,
     backend: &str,
     samples: bool,
+    out: Option<std::path::PathBuf>,
 ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
     let job = match (job_json, job_path) {
         (Some(text), None) => parse_job(py, text)?,
@@ -286,7 +288,36 @@ fn run_job<'py>(
     } else {
         None
     };
+    if let Some(path) = out {
+        py.detach(|| write_samples(&evaluator, &plan, job.samples, &path))
+            .map_err(|e| to_py(py, e))?;
+    }
     Ok((summary, dense))
+}
+
+/// The dense samples of every valid set of `plan` into the table at `path` (any format of
+/// `eval --out`, `.mcap` included), set by set; committed only when all are written.
+fn write_samples(
+    evaluator: &Evaluator,
+    plan: &Plan,
+    samples: usize,
+    path: &std::path::Path,
+) -> gnomon::Result<()> {
+    let schema = table::sample_schema();
+    let mut w = table::create(path, &schema)?;
+    let mut rows = vec![Sample::default(); samples];
+    for set in 0..plan.len() {
+        if plan.status(set).is_some() {
+            continue;
+        }
+        evaluator
+            .samples_into(plan, &[set], samples, &mut rows)?
+            .check()?;
+        let mut batch = Batch::with_capacity(&schema, samples);
+        table::push_samples(&mut batch, plan.label(set) as u64, &rows);
+        w.write(&batch)?;
+    }
+    w.finish()
 }
 
 /// Per-set tangents as the Python layer passes them: values end to end, offsets, and whether

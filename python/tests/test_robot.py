@@ -131,3 +131,19 @@ def test_an_mcap_trajectory_reads_back_as_ros2_messages_equal_to_the_csv(tmp_pat
                 assert schema.name == "geometry_msgs/msg/PointStamped" and msg.header.frame_id == "base"
                 assert [msg.point.x, msg.point.y, msg.point.z] == [float(row[c]) for c in ("x", "y", "z")]
     assert seen == {f"/gnomon/set_{s}/{t}": 60 for s in (0, 7) for t in ("joint_states", "tip")}
+
+
+def test_run_writes_the_same_mcap_as_the_cli(tmp_path):
+    import json
+    import os
+    import pathlib
+    import subprocess
+    repo = pathlib.Path(__file__).resolve().parents[2]
+    binary = os.environ.get("GNOMON_BIN", str(repo / "target" / "release" / "gnomon"))
+    job = {"samples": 40, "sets": [{"theta": [0, 1, 2], "phi": [0.3, 0.5, 0.4], "l": [1.0, 1.1, 0.9]}]}
+    path = tmp_path / "j.json"
+    path.write_text(json.dumps(job))
+    gnomon.run(job, out=tmp_path / "py.mcap", samples=False)
+    r = subprocess.run([binary, "eval", "--job", str(path), "--out", str(tmp_path / "cli.mcap")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "py.mcap").read_bytes() == (tmp_path / "cli.mcap").read_bytes()
