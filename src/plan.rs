@@ -221,12 +221,15 @@ struct Inputs {
     points: Vec<[f64; 4]>,
     /// Each set's first point.
     first: Vec<u32>,
-    /// Each set's rules, radial law and time law.
+    /// The distinct methods (rules, radial law, time law) in order of first use: the sets of a
+    /// batch share one as a rule (storing one a set was a third of planning at 100,000 sets).
     methods: Vec<(Rules, RadialLaw, TimeLaw)>,
+    /// Each set's index into `methods`.
+    method_of: Vec<u32>,
 }
 
 impl Inputs {
-    fn push(&mut self, via: Option<&ViaPoints>, method: (Rules, RadialLaw, TimeLaw)) {
+    fn push(&mut self, via: Option<&ViaPoints>, (rules, law, time): (&Rules, RadialLaw, TimeLaw)) {
         self.first.push(self.points.len() as u32);
         if let Some(via) = via {
             let times = via.times();
@@ -239,13 +242,20 @@ impl Inputs {
                 ]
             }));
         }
-        self.methods.push(method);
+        let same = |m: &(Rules, RadialLaw, TimeLaw)| m.1 == law && m.2 == time && &m.0 == rules;
+        if !self.methods.last().is_some_and(same) {
+            self.methods.push((rules.clone(), law, time));
+        }
+        self.method_of.push(self.methods.len() as u32 - 1);
     }
 
     fn append(&mut self, other: Inputs) {
         let base = self.points.len() as u32;
         self.first.extend(other.first.iter().map(|f| f + base));
         self.points.extend(other.points);
+        let method_base = self.methods.len() as u32;
+        self.method_of
+            .extend(other.method_of.iter().map(|m| m + method_base));
         self.methods.extend(other.methods);
     }
 }
@@ -452,7 +462,7 @@ impl Plan {
         } else {
             via.with_times(column(3)).ok()?
         };
-        let (rules, law, time) = self.inputs.methods[set].clone();
+        let (rules, law, time) = self.inputs.methods[self.inputs.method_of[set] as usize].clone();
         Some(SetInput {
             via,
             rules,
@@ -505,7 +515,10 @@ impl Plan {
         self.status.push(Some(error.in_set(label)));
         self.via_counts.push(0);
         self.labels.push(label);
-        self.inputs.push(None, Default::default());
+        self.inputs.push(
+            None,
+            (&Rules::default(), RadialLaw::default(), TimeLaw::default()),
+        );
         index
     }
 
@@ -663,7 +676,7 @@ impl Plan {
         self.status.push(None);
         self.via_counts.push(via.len() as u32);
         self.labels.push(set);
-        self.inputs.push(Some(via), (rules.clone(), law, time));
+        self.inputs.push(Some(via), (rules, law, time));
         index
     }
 

@@ -357,7 +357,14 @@ fn local<F: LocalFormula>(sec: &Secants, closed: bool, m: &mut Vec<f64>) {
     let (h, d) = (&sec.h, &sec.delta);
     let segs = h.len();
     m.clear();
-    m.extend((0..=segs).map(|i| local_at::<F, f64>(i, segs, closed, |j| h[j], |j| d[j])));
+    m.resize(segs + 1, 0.0);
+    // The interior knots in one tight loop (the planning hot path), the ends by their stencil.
+    for i in 1..segs {
+        m[i] = F::interior(h[i - 1], d[i - 1], h[i], d[i]);
+    }
+    for i in [0, segs] {
+        m[i] = local_at::<F, f64>(i, segs, closed, |j| h[j], |j| d[j]);
+    }
 }
 
 /// Fritsch–Carlson/Butland: weighted harmonic mean of same-signed secants, else 0.
