@@ -211,6 +211,8 @@ pub struct Plan {
     labels: Vec<usize>,
     /// What each set was planned from, for its derivatives ([`Plan::input`]).
     inputs: Inputs,
+    /// Set by [`Plan::without_inputs`]: `inputs` stays empty.
+    lean: bool,
 }
 
 /// The via-points, rules and laws each set was planned from, flat (no allocation a set): what
@@ -305,10 +307,21 @@ impl Plan {
     /// parallel and joined in order, so set `i` is set `i` of the result. This is the batched
     /// CPU stage: the time-optimal law's profiles are computed here, on every core.
     pub fn build_parallel(arm: &Arm, count: usize, push: impl Fn(&mut Plan, usize) + Sync) -> Self {
+        Self::build_parallel_with(arm, count, false, push)
+    }
+
+    /// [`Plan::build_parallel`], of a plan [`Plan::without_inputs`] when `lean`.
+    pub fn build_parallel_with(
+        arm: &Arm,
+        count: usize,
+        lean: bool,
+        push: impl Fn(&mut Plan, usize) + Sync,
+    ) -> Self {
         use rayon::prelude::*;
         let piece = |sets: std::ops::Range<usize>| {
             // Room for sets of up to 16 via-points without a reallocation.
             let mut plan = Plan::with_capacity(arm, sets.len(), 16);
+            plan.lean = lean;
             for i in sets {
                 push(&mut plan, i);
             }
@@ -362,6 +375,7 @@ impl Plan {
             headers,
             segments,
             arm: arm.copied(),
+            lean: parts.iter().any(|p| p.lean),
             ..Plan::default()
         };
         for p in parts {
@@ -369,9 +383,19 @@ impl Plan {
             plan.status.extend(p.status);
             plan.via_counts.extend(p.via_counts);
             plan.labels.extend(p.labels);
-            plan.inputs.append(p.inputs);
+            if !plan.lean {
+                plan.inputs.append(p.inputs);
+            }
         }
         plan
+    }
+
+    /// This plan keeps no inputs ([`Plan::input`] is `None`): for the batches that are only
+    /// evaluated (a sweep, `gnomon eval`), where copying every via-point cost a fifth of
+    /// planning. Call it before pushing sets.
+    pub fn without_inputs(mut self) -> Self {
+        self.lean = true;
+        self
     }
 
     /// The arm given to [`Plan::with_arm`].
@@ -447,10 +471,11 @@ impl Plan {
         self.via_counts[set] as usize
     }
 
-    /// What valid set `set` was planned from (`None` for an invalid set): its via-points, rules
-    /// and laws, as the gradients (`crate::grad`) need them.
+    /// What valid set `set` was planned from (`None` for an invalid set, or a plan made
+    /// [`Plan::without_inputs`]): its via-points, rules and laws, as the gradients
+    /// (`crate::grad`) need them.
     pub fn input(&self, set: usize) -> Option<SetInput> {
-        if self.status(set).is_some() {
+        if self.lean || self.status(set).is_some() {
             return None;
         }
         let first = self.inputs.first[set] as usize;
@@ -501,7 +526,12 @@ impl Plan {
         self.status.extend(other.status);
         self.via_counts.extend(other.via_counts);
         self.labels.extend(other.labels);
-        self.inputs.append(other.inputs);
+        if self.lean || other.lean {
+            self.lean = true;
+            self.inputs = Inputs::default();
+        } else {
+            self.inputs.append(other.inputs);
+        }
     }
 
     /// As [`Plan::push_invalid`], labelling the error with `label` (a sweep's own set index).
@@ -676,7 +706,9 @@ impl Plan {
         self.status.push(None);
         self.via_counts.push(via.len() as u32);
         self.labels.push(set);
-        self.inputs.push(Some(via), (rules, law, time));
+        if !self.lean {
+            self.inputs.push(Some(via), (rules, law, time));
+        }
         index
     }
 

@@ -602,3 +602,24 @@ fn the_path_coordinate_pass_agrees_with_the_jet_pass() {
         }
     }
 }
+
+/// A plan made without its inputs (a sweep's) has no gradients, and says so.
+#[test]
+fn a_plan_without_inputs_refuses_gradients() {
+    let mut plan = Plan::with_arm(&arm()).without_inputs();
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::default(),
+    );
+    assert!(plan.input(0).is_none());
+    let g = grad::set_gradient(&plan, 0, &arm(), 100, &[Field::Energy]);
+    match g.status {
+        Status::Invalid { kind, message } => {
+            assert_eq!(kind, "no-gradient");
+            assert!(message.contains("without its inputs"), "{message}");
+        }
+        Status::Ok => panic!("gradients of a plan without inputs"),
+    }
+}

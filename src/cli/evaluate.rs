@@ -187,9 +187,9 @@ fn plan_while_reading(
             // that law is planned on every core.
             let plan = match (&own, law) {
                 (Some(pool), law) if !matches!(law, gnomon::TimeLaw::TimeOptimal(_)) => {
-                    pool.install(|| chunk.plan_from(first + k * piece))
+                    pool.install(|| chunk.plan_from_without_inputs(first + k * piece))
                 }
-                _ => chunk.plan_from(first + k * piece),
+                _ => chunk.plan_from_without_inputs(first + k * piece),
             };
             let sent = sender.send(Chunk {
                 plan,

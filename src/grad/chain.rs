@@ -49,9 +49,14 @@ fn jacobian<const N: usize>(
 
 impl Chain {
     pub(super) fn new(plan: &Plan, set: usize) -> Result<Self> {
-        let input = plan
-            .input(set)
-            .expect("a valid set keeps what it was planned from");
+        let Some(input) = plan.input(set) else {
+            return Err(no_gradient(
+                plan.label(set),
+                &TimeLaw::default(),
+                "the plan was made without its inputs (Plan::without_inputs): plan it again to \
+                 differentiate",
+            ));
+        };
         let header = &plan.headers[set];
         let via = &input.via;
         let plane = header.plane;

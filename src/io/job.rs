@@ -665,8 +665,18 @@ impl Job {
         self.plan_numbered(0..self.sets.len(), first)
     }
 
+    /// [`Job::plan_from`] for a batch that is only evaluated (`gnomon eval`): the plan keeps
+    /// no inputs ([`Plan::without_inputs`]).
+    pub fn plan_from_without_inputs(&self, first: usize) -> Plan {
+        self.plan_with(0..self.sets.len(), first, true)
+    }
+
     fn plan_numbered(&self, sets: std::ops::Range<usize>, first: usize) -> Plan {
-        Plan::build_parallel(&self.arm, sets.len(), |plan, j| {
+        self.plan_with(sets, first, false)
+    }
+
+    fn plan_with(&self, sets: std::ops::Range<usize>, first: usize, lean: bool) -> Plan {
+        Plan::build_parallel_with(&self.arm, sets.len(), lean, |plan, j| {
             let i = sets.start + j;
             let label = self.sets[i].id.map_or(first + i, |id| id as usize);
             match self.via_points(i).and_then(|v| Ok((v, self.rules(i)?))) {

@@ -423,7 +423,9 @@ impl Sweep {
                 let j = job(vec![SetSpec::default()]);
                 // Generated sets carry no tangent data: one set of rules serves them all.
                 let rules = j.rules(0);
-                let mut plan = Plan::with_capacity(&self.arm, indices.len(), *via_points);
+                // A sweep only evaluates: its plans keep no inputs.
+                let mut plan =
+                    Plan::with_capacity(&self.arm, indices.len(), *via_points).without_inputs();
                 for &i in indices {
                     let label = self.id(i) as usize;
                     match (g.set(i), &rules) {
@@ -438,7 +440,7 @@ impl Sweep {
             }
             Source::Sets { sets, .. } => {
                 let j = job(indices.iter().map(|&i| sets[i as usize].clone()).collect());
-                let mut plan = Plan::with_arm(&self.arm);
+                let mut plan = Plan::with_arm(&self.arm).without_inputs();
                 for (pos, &i) in indices.iter().enumerate() {
                     let label = self.id(i) as usize;
                     match j.via_points(pos).and_then(|v| Ok((v, j.rules(pos)?))) {
