@@ -936,6 +936,18 @@ fn akima_vjp(sec: &Secants, closed: bool, modified: bool, m_bar: &[f64]) -> Vec<
     akima_extended_vjp(mm_bar, segs, closed)
 }
 
+/// A C2 rule's system from its secants, in any scalar.
+fn c2_system<D: Scalar>(rule: &TangentRule, h: &[D], d: &[D]) -> System<D> {
+    match rule {
+        TangentRule::Natural => spline_system(h, d, &EndCondition::Natural),
+        TangentRule::Clamped { start, end } => {
+            spline_system(h, d, &EndCondition::Clamped(*start, *end))
+        }
+        TangentRule::NotAKnot => not_a_knot_system(h, d),
+        _ => periodic_system(h, d),
+    }
+}
+
 /// The segments row `i` of a C2 rule's system reads (its h and delta).
 fn c2_stencil(rule: &TangentRule, i: usize, rows: usize, segs: usize) -> Vec<usize> {
     match rule {
@@ -969,41 +981,24 @@ fn c2_vjp(
 ) {
     let segs = sec.segments();
     let colour = |j: usize| if j + 1 == segs { 3 } else { j % 3 };
-    let assemble = |h: &[Dual<8>], d: &[Dual<8>]| match rule {
-        TangentRule::Natural => spline_system(h, d, &EndCondition::Natural),
-        TangentRule::Clamped { start, end } => {
-            spline_system(h, d, &EndCondition::Clamped(*start, *end))
-        }
-        TangentRule::NotAKnot => not_a_knot_system(h, d),
-        _ => periodic_system(h, d),
-    };
     let periodic = matches!(rule, TangentRule::Periodic);
     let rows = if periodic { segs } else { segs + 1 };
     let mut rhs = m_bar[..rows].to_vec();
     if periodic {
         rhs[0] += m_bar[segs]; // m_{n-1} is m_0
     }
-    let plain = |x: &[f64]| -> Vec<Dual<8>> { x.iter().map(|&v| Dual::<8>::from_re(v)).collect() };
-    let system = assemble(&plain(&sec.h), &plain(&sec.delta));
-    let band = |v: &[Dual<8>]| v.iter().map(|x| x.re).collect::<Vec<f64>>();
-    let plain_system = System {
-        band: Tridiagonal {
-            lower: band(&system.band.lower),
-            diag: band(&system.band.diag),
-            upper: band(&system.band.upper),
-        },
-        rhs: band(&system.rhs),
-        corners: (system.corners.0.re, system.corners.1.re),
-    };
     // The forward solve succeeded, so A (and A^T) is nonsingular.
-    let Ok(lambda) = plain_system.transposed().solve_with(&rhs) else {
+    let Ok(lambda) = c2_system(rule, &sec.h, &sec.delta)
+        .transposed()
+        .solve_with(&rhs)
+    else {
         return;
     };
     let h: Vec<Dual<8>> = (0..segs).map(|j| seed(sec.h[j], colour(j))).collect();
     let d: Vec<Dual<8>> = (0..segs)
         .map(|j| seed(sec.delta[j], 4 + colour(j)))
         .collect();
-    let residual = assemble(&h, &d).residual(&m[..rows]);
+    let residual = c2_system(rule, &h, &d).residual(&m[..rows]);
     for (i, (r, &l)) in residual.into_iter().zip(&lambda).enumerate() {
         let (_, g) = split(r);
         for j in c2_stencil(rule, i, rows, segs) {

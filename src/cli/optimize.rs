@@ -147,13 +147,14 @@ pub(super) fn run(a: OptimizeArgs) -> Result<()> {
     let out_job = optimised_job(&job, &results);
     // The summaries of the job as written: what `gnomon eval --job OUT` gives.
     let written = Job::parse(&out_job.to_json()).map_err(|e| bad("out", e.to_string()))?;
-    let summaries = Evaluator::cpu(written.arm).summaries(&written.plan(), written.samples)?;
+    let written_plan = written.plan();
+    let summaries = Evaluator::cpu(written.arm).summaries(&written_plan, written.samples)?;
     let mut file = AtomicFile::create(&a.out)?;
     writeln!(file, "{}", out_job.to_json()).map_err(|e| GnomonError::io(&a.out, e))?;
     if let Some(path) = &a.summary {
         let mut w = table::create(path, &table::summary_schema())?;
-        let labels: Vec<u64> = (0..written.plan().len())
-            .map(|i| written.plan().label(i) as u64)
+        let labels: Vec<u64> = (0..written_plan.len())
+            .map(|i| written_plan.label(i) as u64)
             .collect();
         w.write_summaries(&labels, &summaries)?;
         w.finish()?;

@@ -155,36 +155,19 @@ fn differentiate(
         return Err(chain::no_gradient(plan.label(set), &time, why));
     }
     let header = &plan.headers[set];
-    let figures = match (&time, &chain.via_times) {
-        (TimeLaw::ViaTimes, Some((offsets, _, slopes))) => {
-            let times = chain.input.via.times().expect("via-times sets carry times");
-            let model = TimeModel::ViaTimes {
-                times,
-                offsets,
-                slopes,
-            };
+    let model = time_model(&chain, header.span);
+    let figures = match model {
+        TimeModel::ViaTimes { .. } => {
             samples::figures::<VIA_TIME_DIRS>(plan, set, arm, samples, &model)
         }
-        (&TimeLaw::ConstantRate { omega }, _) if path_coordinates_serve(fields) => {
-            steady::figures(plan, set, arm, samples, omega)
-        }
-        (&TimeLaw::ConstantRate { omega }, _) => {
-            let model = TimeModel::Formula {
-                code: CONSTANT_RATE,
-                span: header.span,
-                parameter: omega,
-            };
+        TimeModel::Formula {
+            code: CONSTANT_RATE,
+            parameter: omega,
+            ..
+        } if path_coordinates_serve(fields) => steady::figures(plan, set, arm, samples, omega),
+        TimeModel::Formula { .. } => {
             samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, &model)
         }
-        (&TimeLaw::RestToRest { duration }, _) => {
-            let model = TimeModel::Formula {
-                code: REST_TO_REST,
-                span: header.span,
-                parameter: duration,
-            };
-            samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, &model)
-        }
-        _ => unreachable!("refused above"),
     };
     let mut out = SetGradient {
         status: Status::Ok,
@@ -253,7 +236,9 @@ pub fn sample_jacobians(
     arm: &Arm,
     samples: usize,
 ) -> Result<SampleJacobians> {
-    check(samples, &[Field::Duration])?;
+    if samples < 2 {
+        return Err(InputError::TooFewSamples { value: samples }.into());
+    }
     plan.check_sets(&[set])?;
     if let Some(e) = plan.status(set) {
         return Err(e.clone());
@@ -283,35 +268,39 @@ pub fn sample_jacobians(
         jacobian: vec![0.0; entries],
     };
     let segments = plan.segments_of(set).len();
-    match (&time, &chain.via_times) {
-        (TimeLaw::ViaTimes, Some((offsets, _, slopes))) => {
-            let times = chain.input.via.times().expect("via-times sets carry times");
-            let model = TimeModel::ViaTimes {
-                times,
-                offsets,
-                slopes,
-            };
+    let model = time_model(&chain, header.span);
+    match model {
+        TimeModel::ViaTimes { .. } => {
             fill_jacobians::<VIA_TIME_DIRS>(plan, set, arm, &chain, &model, segments, &mut out);
         }
-        (&TimeLaw::ConstantRate { omega }, _) => {
-            let model = TimeModel::Formula {
-                code: CONSTANT_RATE,
-                span: header.span,
-                parameter: omega,
-            };
+        TimeModel::Formula { .. } => {
             fill_jacobians::<FORMULA_DIRS>(plan, set, arm, &chain, &model, segments, &mut out);
         }
-        (&TimeLaw::RestToRest { duration }, _) => {
-            let model = TimeModel::Formula {
-                code: REST_TO_REST,
-                span: header.span,
-                parameter: duration,
-            };
-            fill_jacobians::<FORMULA_DIRS>(plan, set, arm, &chain, &model, segments, &mut out);
-        }
-        _ => unreachable!("refused above"),
     }
     Ok(out)
+}
+
+/// The time law of a set that has gradients (the time-optimal law is refused before), as the
+/// forward passes take it.
+fn time_model(chain: &Chain, span: f64) -> TimeModel<'_> {
+    match (chain.input.time, &chain.via_times) {
+        (TimeLaw::ConstantRate { omega }, _) => TimeModel::Formula {
+            code: CONSTANT_RATE,
+            span,
+            parameter: omega,
+        },
+        (TimeLaw::RestToRest { duration }, _) => TimeModel::Formula {
+            code: REST_TO_REST,
+            span,
+            parameter: duration,
+        },
+        (_, Some((offsets, _, slopes))) => TimeModel::ViaTimes {
+            times: chain.input.via.times().expect("via-times sets carry times"),
+            offsets,
+            slopes,
+        },
+        (law, None) => unreachable!("{} is refused before", law.name()),
+    }
 }
 
 fn fill_jacobians<const N: usize>(

@@ -153,22 +153,16 @@ fn constant<const N: usize>(x: f64) -> Dual<N> {
     Partials::constant(x)
 }
 
-/// `x` with derivative 1 in direction `k` (a plain value when there are no directions).
+/// `x` with derivative 1 in direction `k`.
 fn seed<const N: usize>(x: f64, k: usize) -> Dual<N> {
-    if k < N {
-        Partials::seed(x, k)
-    } else {
-        Partials::constant(x)
-    }
+    Partials::seed(x, k)
 }
 
 /// `x` with derivative `+1` in direction `plus` and `-1` in `minus`.
 fn difference<const N: usize>(x: f64, plus: usize, minus: usize) -> Dual<N> {
     let mut d = constant::<N>(x);
-    if N > 0 {
-        d.eps[plus] += 1.0;
-        d.eps[minus] -= 1.0;
-    }
+    d.eps[plus] += 1.0;
+    d.eps[minus] -= 1.0;
     d
 }
 
@@ -209,10 +203,8 @@ fn segment_constants<const N: usize>(seg: &Segment, theta0: usize) -> SegmentCon
     // d sin(theta_i) = cos(theta_i) d theta_i.
     let mut sin_theta = constant::<N>(seg.sin_theta);
     let mut cos_theta = constant::<N>(seg.cos_theta);
-    if N > 0 {
-        sin_theta.eps[0] = seg.cos_theta;
-        cos_theta.eps[0] = -seg.sin_theta;
-    }
+    sin_theta.eps[0] = seg.cos_theta;
+    cos_theta.eps[0] = -seg.sin_theta;
     let one = constant::<N>(1.0);
     SegmentConstants {
         // theta_i - theta_0.
@@ -343,7 +335,7 @@ fn power<const N: usize>(kin: &Kin<Dual<N>>) -> Dual<N> {
     kin.force[0] * kin.qd[0] + kin.force[1] * kin.qd[1] + kin.force[2] * kin.qd[2]
 }
 
-/// The samples of one set as duals of `N` directions (0: plain values, at the cost of f64).
+/// The samples of one set as duals of `N` directions.
 struct Sampler<'a, const N: usize> {
     set_c: SetConstants<Dual<N>>,
     segments: &'a [Segment],

@@ -46,7 +46,7 @@ float64 y
 float64 z
 ";
 
-#[derive(Serialize)]
+#[derive(Clone, Copy, Serialize)]
 struct Time {
     sec: i32,
     nanosec: u32,
@@ -205,11 +205,10 @@ impl TableWriter for McapTable {
             |first: usize, k: usize| vec![col(first)[k], col(first + 1)[k], col(first + 2)[k]];
         for (k, &set) in sets.iter().enumerate() {
             let (joint, tip) = self.channels_of(set)?;
-            let (stamp_joint, ns) = stamp(col(dense::T)[k]);
-            let (stamp_tip, _) = stamp(col(dense::T)[k]);
+            let (time, ns) = stamp(col(dense::T)[k]);
             let js = JointState {
                 header: Header {
-                    stamp: stamp_joint,
+                    stamp: time,
                     frame_id: "",
                 },
                 name: vec!["theta", "phi", "l"],
@@ -221,7 +220,7 @@ impl TableWriter for McapTable {
             let p = three(dense::P, k);
             let ps = PointStamped {
                 header: Header {
-                    stamp: stamp_tip,
+                    stamp: time,
                     frame_id: "base",
                 },
                 point: Point {
