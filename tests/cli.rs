@@ -603,3 +603,37 @@ fn mcap_holds_trajectories_not_summaries() {
     assert!(stderr(&o).contains("trajectories"), "{}", stderr(&o));
     assert!(!summary.exists());
 }
+
+/// A sweep's --out is its summary table: an .mcap there is refused with the flag that writes
+/// trajectories, which needs --top; a start past what a ROS 2 stamp holds is refused.
+#[test]
+fn a_sweeps_trajectories_have_their_own_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &[&str], &str); 3] = [
+        ("s.mcap", &["--top", "2"], "--trajectories"),
+        ("s.csv", &["--trajectories", "b.mcap"], "--top"),
+        (
+            "s.csv",
+            &[
+                "--top",
+                "2",
+                "--trajectories",
+                "b.mcap",
+                "--start-time",
+                "2200000000",
+            ],
+            "2038",
+        ),
+    ];
+    for (out, extra, said) in cases {
+        let o = command()
+            .args(["sweep", "--sets", "5", "--backend", "cpu", "--out", out])
+            .args(extra)
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{extra:?}");
+        assert!(stderr(&o).contains(said), "{extra:?}: {}", stderr(&o));
+        assert!(!dir.path().join(out).exists() && !dir.path().join("b.mcap").exists());
+    }
+}

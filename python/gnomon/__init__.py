@@ -147,6 +147,15 @@ def _count(name: str, value: Any, least: int = 0) -> int:
     return int(value)
 
 
+def _number(name: str, value: Any) -> float:
+    """A finite real number argument (NumPy scalars too)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(f"{name} = {value!r}: must be a number")
+    if not np.isfinite(float(value)):
+        raise InputError(f"{name} = {value!r}: must be a finite number")
+    return float(value)
+
+
 def _arrays(columns: Dict[str, Any]) -> Dict[str, np.ndarray]:
     """Text columns come from Rust as lists of str: make them NumPy arrays too."""
     for name in _TEXT_COLUMNS:
@@ -171,19 +180,23 @@ class Output:
 
 
 def run(job: Union[Mapping[str, Any], str, "os.PathLike[str]"], backend: str = "cpu",
-        samples: bool = True, out: Union[str, "os.PathLike[str]", None] = None) -> Output:
+        samples: bool = True, out: Union[str, "os.PathLike[str]", None] = None,
+        start_time: float = 0.0) -> Output:
     """Evaluates a job: a dict in the job-file schema, or the path of a job file.
 
     `samples=False` computes summaries only, with no per-sample work or memory.
     The results equal `gnomon eval --job ... --backend ...` bit for bit on the CPU.
     `out`: also write the dense samples there, as `gnomon eval --out` does (.csv, .parquet,
     .npz, .npy, or .mcap: ROS 2 JointState and PointStamped messages).
+    `start_time`: the instant of t = 0 in an .mcap's stamps, seconds since the Unix epoch (as
+    `eval --start-time`; a float holds it to about 0.2 us today).
     """
     dest = None if out is None else os.fspath(out)
+    start_time = _number("start_time", start_time)
     if isinstance(job, Mapping):
-        summary, dense = _gnomon.run_job(_json("job", job), None, backend, samples, dest)
+        summary, dense = _gnomon.run_job(_json("job", job), None, backend, samples, dest, start_time)
     elif isinstance(job, (str, os.PathLike)):
-        summary, dense = _gnomon.run_job(None, os.fspath(job), backend, samples, dest)
+        summary, dense = _gnomon.run_job(None, os.fspath(job), backend, samples, dest, start_time)
     else:
         raise InputError(f"job: a dict or a path, not {type(job).__name__}")
     return Output(_arrays(summary), None if dense is None else _arrays(dense))

@@ -32,6 +32,7 @@ def run(
     backend: str = "cpu",
     samples: bool = True,
     out: Union[str, "os.PathLike[str]", None] = None,
+    start_time: float = 0.0,
 ) -> Output: ...
 
 class Plan:

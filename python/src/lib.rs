@@ -259,9 +259,9 @@ fn samples_dict<'py>(
 
 /// Evaluates a job (its JSON text, or a job file's path): `(summary, samples)`, `samples`
 /// None when not asked for; with `out`, its dense samples are also written there (as `gnomon
-/// eval --out` writes them).
+/// eval --out` writes them), an .mcap's stamps from `start_time` (s since the Unix epoch).
 #[pyfunction]
-#[pyo3(signature = (job_json, job_path, backend, samples, out=None))]
+#[pyo3(signature = (job_json, job_path, backend, samples, out=None, start_time=0.0))]
 fn run_job<'py>(
     py: Python<'py>,
     job_json: Option<&str>,
@@ -269,7 +269,14 @@ fn run_job<'py>(
     backend: &str,
     samples: bool,
     out: Option<std::path::PathBuf>,
+    start_time: f64,
 ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
+    let start = table::StartTime::from_secs(start_time).map_err(|e| match e {
+        GnomonError::Input(RsInputError::BadOption { message, .. }) => {
+            input_error(py, format!("start_time = {start_time}: {message}"))
+        }
+        other => to_py(py, other),
+    })?;
     let job = match (job_json, job_path) {
         (Some(text), None) => parse_job(py, text)?,
         (None, Some(path)) => Job::read(&path).map_err(|e| to_py(py, e))?,
@@ -289,7 +296,7 @@ fn run_job<'py>(
         None
     };
     if let Some(path) = out {
-        py.detach(|| write_samples(&evaluator, &plan, job.samples, &path))
+        py.detach(|| write_samples(&evaluator, &plan, job.samples, &path, start))
             .map_err(|e| to_py(py, e))?;
     }
     Ok((summary, dense))
@@ -302,9 +309,10 @@ fn write_samples(
     plan: &Plan,
     samples: usize,
     path: &std::path::Path,
+    start: table::StartTime,
 ) -> gnomon::Result<()> {
     let schema = table::sample_schema();
-    let mut w = table::create(path, &schema)?;
+    let mut w = table::create_stamped(path, &schema, start)?;
     let mut rows = vec![Sample::default(); samples];
     for set in 0..plan.len() {
         if plan.status(set).is_some() {

@@ -94,13 +94,10 @@ def test_an_mcap_trajectory_reads_back_as_ros2_messages_equal_to_the_csv(tmp_pat
     job value for value."""
     import csv
     import json
-    import os
-    import pathlib
     import subprocess
     reader = pytest.importorskip("mcap.reader")
     decoder = pytest.importorskip("mcap_ros2.decoder")
-    repo = pathlib.Path(__file__).resolve().parents[2]
-    binary = os.environ.get("GNOMON_BIN", str(repo / "target" / "release" / "gnomon"))
+    binary = _binary()
     job = tmp_path / "j.json"
     job.write_text(json.dumps({"angles": "deg", "samples": 60, "time": {"law": "rest-to-rest", "duration": 4.0},
                                "sets": [{"theta": [20, 60, 130, 170], "phi": [39, 51, 37, 38], "l": [1.0, 0.65, 0.9, 1.1]},
@@ -135,11 +132,8 @@ def test_an_mcap_trajectory_reads_back_as_ros2_messages_equal_to_the_csv(tmp_pat
 
 def test_run_writes_the_same_mcap_as_the_cli(tmp_path):
     import json
-    import os
-    import pathlib
     import subprocess
-    repo = pathlib.Path(__file__).resolve().parents[2]
-    binary = os.environ.get("GNOMON_BIN", str(repo / "target" / "release" / "gnomon"))
+    binary = _binary()
     job = {"samples": 40, "sets": [{"theta": [0, 1, 2], "phi": [0.3, 0.5, 0.4], "l": [1.0, 1.1, 0.9]}]}
     path = tmp_path / "j.json"
     path.write_text(json.dumps(job))
@@ -147,3 +141,84 @@ def test_run_writes_the_same_mcap_as_the_cli(tmp_path):
     r = subprocess.run([binary, "eval", "--job", str(path), "--out", str(tmp_path / "cli.mcap")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "py.mcap").read_bytes() == (tmp_path / "cli.mcap").read_bytes()
+
+
+def _binary():
+    """The gnomon binary the CLI tests run: $GNOMON_BIN, else the release build."""
+    import os
+    import pathlib
+    repo = pathlib.Path(__file__).resolve().parents[2]
+    return os.environ.get("GNOMON_BIN", str(repo / "target" / "release" / "gnomon"))
+
+
+def _mcap_messages(path):
+    """Every message of an .mcap file as (topic, schema name, log time, decoded message)."""
+    reader = pytest.importorskip("mcap.reader")
+    decoder = pytest.importorskip("mcap_ros2.decoder")
+    with open(path, "rb") as f:
+        return [(channel.topic, schema.name, message.log_time, msg)
+                for schema, channel, message, msg in reader.make_reader(
+                    f, decoder_factories=[decoder.DecoderFactory()]).iter_decoded_messages()]
+
+
+def test_a_sweeps_best_trajectories_are_those_of_its_top_rows_stamped_from_the_start(tmp_path):
+    """`sweep --top 3 --trajectories best.mcap --start-time S`: one topic pair for each of the
+    three sets the ranking prints, no others; each joint state stamped S + t to the nanosecond
+    (t from the CSV of the same trajectories); and each set's peak tip speed from those samples
+    is its sweep row's peak_speed, so the trajectories are the ranked sets'."""
+    import csv
+    import subprocess
+    binary = _binary()
+    common = ["sweep", "--sets", "300", "--seed", "5", "--samples", "80", "--backend", "cpu", "--top", "3",
+              "--by", "energy", "--quiet"]
+    runs = {}
+    for name, extra in (("best.mcap", ["--start-time", "1734520000.25"]), ("best.csv", [])):
+        r = subprocess.run([binary, *common, "--out", str(tmp_path / f"s_{name}.csv"),
+                            "--trajectories", str(tmp_path / name), *extra], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        runs[name] = r.stdout
+    best = [int(line.split()[0]) for line in runs["best.mcap"].splitlines()[2:]]
+    assert len(best) == 3 and runs["best.csv"] == runs["best.mcap"]
+    with open(tmp_path / "s_best.csv.csv") as f:
+        summary = {int(r["set"]): r for r in csv.DictReader(f)}
+    rows = {}
+    with open(tmp_path / "best.csv") as f:
+        for row in csv.DictReader(f):
+            rows.setdefault(int(row["set"]), []).append(row)
+    assert sorted(rows) == sorted(best)
+    for s in best:
+        speed = max(np.hypot(np.hypot(float(r["vx"]), float(r["vy"])), float(r["vz"])) for r in rows[s])
+        assert abs(speed - float(summary[s]["peak_speed"])) <= 1e-12 * speed
+    start_ns = 1734520000 * 10**9 + 250_000_000
+    seen = {}
+    for topic, schema, log_time, msg in _mcap_messages(tmp_path / "best.mcap"):
+        set_id = int(topic.split("/")[2].removeprefix("set_"))
+        k = seen.setdefault(topic, 0)
+        seen[topic] = k + 1
+        row = rows[set_id][k]
+        assert log_time == start_ns + round(float(row["t"]) * 1e9)
+        assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == log_time
+        if schema == "sensor_msgs/msg/JointState":
+            assert list(msg.position) == [float(row[c]) for c in ("theta", "phi", "l")]
+            assert list(msg.effort) == [float(row[c]) for c in ("q1", "q2", "q3")]
+    assert seen == {f"/gnomon/set_{s}/{t}": 80 for s in best for t in ("joint_states", "tip")}
+
+
+def test_run_stamps_an_mcap_from_its_start_time_as_the_cli_does(tmp_path):
+    import json
+    import subprocess
+    binary = _binary()
+    job = {"samples": 30, "sets": [{"theta": [0, 1, 2], "phi": [0.3, 0.5, 0.4], "l": [1.0, 1.1, 0.9]}]}
+    path = tmp_path / "j.json"
+    path.write_text(json.dumps(job))
+    gnomon.run(job, out=tmp_path / "py.mcap", samples=False, start_time=np.float64(1700000000.5))
+    r = subprocess.run([binary, "eval", "--job", str(path), "--out", str(tmp_path / "cli.mcap"),
+                        "--start-time", "1700000000.5"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "py.mcap").read_bytes() == (tmp_path / "cli.mcap").read_bytes()
+    first = _mcap_messages(tmp_path / "py.mcap")[0]
+    assert first[2] == 1700000000 * 10**9 + 500_000_000  # t = 0 at the start
+    with pytest.raises(gnomon.InputError, match="start_time"):
+        gnomon.run(job, out=tmp_path / "x.mcap", samples=False, start_time=float("nan"))
+    with pytest.raises(gnomon.InputError, match="2038"):
+        gnomon.run(job, out=tmp_path / "x.mcap", samples=False, start_time=3e9)

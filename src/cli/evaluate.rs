@@ -11,7 +11,7 @@
 //! the first chunk's before a backend is chosen, then later chunks', then a failed
 //! evaluation.
 
-use super::{interrupted, report, write_dense, EvalArgs};
+use super::{interrupted, report, write_dense, DenseOut, EvalArgs};
 use gnomon::error::InputError;
 use gnomon::eval::{self, Summary};
 use gnomon::io::job::{Job, JobError, SetSpec};
@@ -411,7 +411,12 @@ fn evaluate(
         // The summary rows are the summary kernel's (the same bits as `--summary` alone).
         let mut summaries: Vec<(Vec<u64>, Vec<Summary>)> = vec![];
         let mut failure = None;
-        let dense_failed = write_dense(&evaluator, plans, n, path, a.precision == "f32", |plan| {
+        let out = DenseOut {
+            path,
+            f32_output: a.precision == "f32",
+            start: a.start_time.unwrap_or_default(),
+        };
+        let dense_failed = write_dense(&evaluator, plans, n, out, |plan| {
             if a.summary.is_some() {
                 let sums = evaluator.summaries(plan, n)?;
                 if failure.is_none() {

@@ -125,12 +125,16 @@ struct EvalArgs {
     /// The job file (JSON).
     #[arg(long)]
     job: PathBuf,
-    /// Per-sample output (.csv, .parquet, .npz or .npy).
+    /// Per-sample output (.csv, .parquet, .npz, .npy, or .mcap: ROS 2 messages).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Per-set summary output (.csv, .parquet, .npz or .npy).
     #[arg(long)]
     summary: Option<PathBuf>,
+    /// The instant of t = 0 in an .mcap output's stamps, seconds since the Unix epoch
+    /// (default 0: the stamps are the sample times).
+    #[arg(long, value_parser = start_time, requires = "out")]
+    start_time: Option<table::StartTime>,
     /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
     /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
@@ -316,8 +320,11 @@ fn paper(mut a: PaperArgs) -> Result<()> {
             &evaluator,
             std::iter::once(Ok(&plan)),
             n,
-            path,
-            false,
+            DenseOut {
+                path,
+                f32_output: false,
+                start: table::StartTime::default(),
+            },
             |_| Ok(()),
         )?;
         if let Some((_, e)) = failed.into_iter().next() {
@@ -392,20 +399,35 @@ const PLOT_SAMPLES: usize = 20_000;
 /// bounded whatever the sample count; the writer is returned uncommitted (`finish` puts the
 /// file in place), and on any error nothing is left at `path` (the temporary is removed).
 #[allow(clippy::type_complexity)]
+/// Parses `--start-time` (seconds since the Unix epoch, read to the nanosecond).
+fn start_time(s: &str) -> std::result::Result<table::StartTime, String> {
+    table::StartTime::parse(s).map_err(|e| match e {
+        GnomonError::Input(InputError::BadOption { message, .. }) => message,
+        other => other.to_string(),
+    })
+}
+
+/// Where and how dense samples are written: the path, f32 floats or f64, and the start instant
+/// of a stamped format's times.
+struct DenseOut<'a> {
+    path: &'a Path,
+    f32_output: bool,
+    start: table::StartTime,
+}
+
 fn write_dense<P: std::borrow::Borrow<Plan>>(
     evaluator: &Evaluator,
     plans: impl Iterator<Item = Result<P>>,
     n: usize,
-    path: &Path,
-    f32_output: bool,
+    out: DenseOut<'_>,
     mut each: impl FnMut(&Plan) -> Result<()>,
 ) -> Result<(Box<dyn table::TableWriter>, Vec<(usize, GnomonError)>)> {
-    let schema = if f32_output {
+    let schema = if out.f32_output {
         table::sample_schema_f32()
     } else {
         table::sample_schema()
     };
-    let mut w = table::create(path, &schema)?;
+    let mut w = table::create_stamped(out.path, &schema, out.start)?;
     let mut batch = Batch::new(&schema);
     let mut failed = vec![];
     for plan in plans {

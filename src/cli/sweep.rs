@@ -64,7 +64,8 @@ pub(super) struct SweepArgs {
     /// GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
-    /// Summary output: .csv, .parquet, .npz or .npy.
+    /// Summary output: .csv, .parquet, .npz or .npy (the best sets' trajectories go to
+    /// --trajectories).
     #[arg(long)]
     out: PathBuf,
     /// Evaluate only the sets with index % N == K (K/N).
@@ -76,6 +77,14 @@ pub(super) struct SweepArgs {
     /// Print the best K sets (by --by) at the end.
     #[arg(long)]
     top: Option<usize>,
+    /// With --top K: the best K sets' trajectories (dense samples at the sweep's sample count,
+    /// computed by the f64 CPU reference) into this file: .mcap (ROS 2 messages), .csv,
+    /// .parquet, .npz or .npy.
+    #[arg(long, requires = "top")]
+    trajectories: Option<PathBuf>,
+    /// The instant of t = 0 in an .mcap trajectory file's stamps, seconds since the Unix epoch.
+    #[arg(long, value_parser = super::start_time, requires = "trajectories")]
+    start_time: Option<gnomon::io::table::StartTime>,
     /// Summary column to rank by (ascending unless --desc).
     #[arg(long, default_value = "energy")]
     by: String,
@@ -175,7 +184,19 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         ("--input", a.from.input.as_ref()),
         ("--out", Some(&a.out)),
         ("--out's partial file", Some(&partial)),
+        ("--trajectories", a.trajectories.as_ref()),
     ])?;
+    if gnomon::io::table::Format::of(&a.out)? == gnomon::io::table::Format::Mcap {
+        return Err(GnomonError::Input(InputError::BadOption {
+            option: "out",
+            message: "a sweep's --out is its summary table (.csv, .parquet, .npz or .npy); \
+                      write the best sets' trajectories as MCAP with --top K --trajectories best.mcap"
+                .into(),
+        }));
+    }
+    if let Some(path) = &a.trajectories {
+        gnomon::io::table::Format::of(path)?;
+    }
     let mut sweep = describe(&a.from, a.shard)?;
     let evaluator = Evaluator::new(a.backend.into(), sweep.arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
@@ -297,6 +318,15 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
                     }
                 }
             }
+            if let Some(path) = &a.trajectories {
+                let start = a.start_time.unwrap_or_default();
+                write_trajectories(&sweep, &best, path, start)?;
+                eprintln!(
+                    "gnomon: the trajectories of the best {} sets -> {}",
+                    best.len(),
+                    path.display()
+                );
+            }
             Ok(())
         }
         Outcome::AlreadyComplete { rows } => {
@@ -314,6 +344,45 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
             std::process::exit(130);
         }
     }
+}
+
+/// The dense samples of the `best` rows of `sweep`, in their ranked order, into `path`: planned
+/// again from the sweep's own sets and method, evaluated by the f64 CPU reference (a few sets;
+/// the figures `gnomon eval` of the same sets gives). Rows are labelled with the sets' keys.
+fn write_trajectories(
+    sweep: &Sweep,
+    best: &[sweep::Ranked],
+    path: &std::path::Path,
+    start: gnomon::io::table::StartTime,
+) -> Result<()> {
+    let indices: Vec<u64> = best
+        .iter()
+        .map(|r| {
+            sweep
+                .index_of(r.set)
+                .expect("a ranked row is one of the sweep's sets")
+        })
+        .collect();
+    let job = sweep.job_of(&indices)?;
+    let plan = job.plan();
+    let evaluator = Evaluator::new(gnomon::BackendChoice::Cpu, sweep.arm)?;
+    let out = super::DenseOut {
+        path,
+        f32_output: false,
+        start,
+    };
+    let (w, failed) = super::write_dense(
+        &evaluator,
+        std::iter::once(Ok(&plan)),
+        sweep.samples,
+        out,
+        |_| Ok(()),
+    )?;
+    // A ranked row is a valid set whose summary was evaluated: its samples are too.
+    if let Some((_, e)) = failed.into_iter().next() {
+        return Err(e);
+    }
+    w.finish()
 }
 
 /// One line of progress for a log: sets done of the total, the rate of this run, the ETA.
