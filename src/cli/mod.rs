@@ -415,13 +415,16 @@ struct DenseOut<'a> {
     start: table::StartTime,
 }
 
+/// A dense table written but not yet committed, and the sets left out of it with their errors.
+type Written = (Box<dyn table::TableWriter>, Vec<(usize, GnomonError)>);
+
 fn write_dense<P: std::borrow::Borrow<Plan>>(
     evaluator: &Evaluator,
     plans: impl Iterator<Item = Result<P>>,
     n: usize,
     out: DenseOut<'_>,
     mut each: impl FnMut(&Plan) -> Result<()>,
-) -> Result<(Box<dyn table::TableWriter>, Vec<(usize, GnomonError)>)> {
+) -> Result<Written> {
     let schema = if out.f32_output {
         table::sample_schema_f32()
     } else {
