@@ -15,7 +15,9 @@ use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{kinematics, locate};
 use crate::jet::Jet;
 use crate::plan::{Segment, SetHeader};
+use crate::real::Real;
 use crate::time::{TimeOptimal, TimePiece};
+use wide::f64x4;
 
 /// `lo <= alpha u + beta x <= hi`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,23 +44,43 @@ pub struct PathPoint {
     pub c: [f64; 3],
 }
 
+/// The path's data at theta offset `s` on a segment, in a scalar or in lanes (one body for
+/// both): `[q', q'', M q', Q(q, q', q'') - c, c]`, [`PathPoint`]'s fields in order.
+#[inline(always)]
+fn path_terms<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, s: T) -> [[T; 3]; 5] {
+    let (one, zero) = (T::splat(1.0), T::splat(0.0));
+    // theta_d = 1, theta_dd = 0: the rates are q' and the accelerations q''.
+    let k = kinematics(header, seg, arm, Jet::new(s, one, zero, zero));
+    // phi's sine and cosine as the forces took them (no second trigonometric call).
+    let (sp, cp) = k.sin_cos_phi;
+    let l = k.q[2];
+    let c = arm.forces_sc(sp, cp, l, [zero; 3], [zero; 3]);
+    let mq = arm.forces_sc(sp, cp, l, [zero; 3], k.qd);
+    [
+        k.qd,
+        k.qdd,
+        std::array::from_fn(|i| mq[i] - c[i]),
+        std::array::from_fn(|i| k.force[i] - c[i]),
+        c,
+    ]
+}
+
 impl PathPoint {
     /// The path at theta offset `s` (theta - theta_0) on segment `seg`.
     pub fn at(header: &SetHeader, seg: &Segment, arm: &Arm, s: f64) -> Self {
-        // theta_d = 1, theta_dd = 0: the rates are q' and the accelerations q''.
-        let k = kinematics(header, seg, arm, Jet::new(s, 1.0, 0.0, 0.0));
-        // phi's sine and cosine as the forces took them (no second trigonometric call).
-        let (sp, cp) = k.sin_cos_phi;
-        let l = k.q[2];
-        let c = arm.forces_sc(sp, cp, l, [0.0; 3], [0.0; 3]);
-        let mq = arm.forces_sc(sp, cp, l, [0.0; 3], k.qd);
-        PathPoint {
-            qp: k.qd,
-            qpp: k.qdd,
-            a: std::array::from_fn(|i| mq[i] - c[i]),
-            b: std::array::from_fn(|i| k.force[i] - c[i]),
-            c,
-        }
+        let [qp, qpp, a, b, c] = path_terms(header, seg, arm, s);
+        PathPoint { qp, qpp, a, b, c }
+    }
+
+    /// [`PathPoint::at`] at four offsets on one segment at once, in `f64x4` lanes (the
+    /// evaluator's kernel: the same formulas, its lanes' atan within a few ulp of libm's).
+    fn at_four(header: &SetHeader, seg: &Segment, arm: &Arm, s: [f64; 4]) -> [Self; 4] {
+        let terms = path_terms(header, seg, arm, f64x4::from(s));
+        let lanes = terms.map(|t| t.map(f64x4::to_array));
+        std::array::from_fn(|j| {
+            let [qp, qpp, a, b, c] = lanes.map(|t| t.map(|v| v[j]));
+            PathPoint { qp, qpp, a, b, c }
+        })
     }
 
     /// The velocity limits, times `scale`, as a bound on x (infinite without one).
@@ -350,7 +372,8 @@ fn path_data(
     }
 }
 
-/// `out[k]` = the path at theta offset `at(k)` on segment `seg_of[k]`, for every k.
+/// `out[k]` = the path at theta offset `at(k)` on segment `seg_of[k]`, for every k: four
+/// points of a segment at a time ([`PathPoint::at_four`]), the rest of its run one by one.
 fn at_points(
     header: &SetHeader,
     segments: &[Segment],
@@ -360,12 +383,20 @@ fn at_points(
     out: &mut Vec<PathPoint>,
 ) {
     out.clear();
-    out.extend(
-        seg_of
-            .iter()
-            .enumerate()
-            .map(|(k, &g)| PathPoint::at(header, &segments[g as usize], arm, at(k))),
-    );
+    let mut k = 0;
+    while k < seg_of.len() {
+        let g = seg_of[k];
+        let seg = &segments[g as usize];
+        let run = seg_of[k..].iter().take_while(|&&h| h == g).count();
+        let mut j = 0;
+        while j + 4 <= run {
+            let s = std::array::from_fn(|i| at(k + j + i));
+            out.extend(PathPoint::at_four(header, seg, arm, s));
+            j += 4;
+        }
+        out.extend((j..run).map(|i| PathPoint::at(header, seg, arm, at(k + i))));
+        k += run;
+    }
 }
 
 /// A thread's working memory for [`profile`], kept between sets: a set at grid 1000 needs
@@ -419,31 +450,84 @@ const OVERSHOOT: f64 = 2.0;
 /// 1000 each term is about 1/100 of the one before.
 const CUBIC_MARGIN: f64 = 0.05;
 
+/// A scalar or four lanes of them: the fit of [`interval_peak`] runs on both, one body, so a
+/// lane's figure is the scalar's bit for bit.
+trait Lanes:
+    Copy + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self> + std::ops::Mul<Output = Self>
+{
+    fn splat(x: f64) -> Self;
+    fn abs(self) -> Self;
+}
+
+impl Lanes for f64 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+}
+
+impl Lanes for f64x4 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        f64x4::splat(x)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64x4::abs(self)
+    }
+}
+
+/// The cubic `p = f0 + b1 tau + c1 tau^2 + d tau^3` through a quantity's values at an
+/// interval's start, midpoint and end (`tau` 0, 1/2, 1) and, with `n = (tau_n, f_n, k)`, a
+/// neighbouring grid point (else the quadratic, `d = 0`; `k = 1 / (tau_n (tau_n - 1/2)
+/// (tau_n - 1))`), with [`CUBIC_MARGIN`] of its quadratic and cubic coefficients:
+/// `(b1, c1, d, margin)`.
+#[inline(always)]
+fn cubic_fit<T: Lanes>(f0: T, fm: T, f1: T, n: Option<(f64, T, f64)>) -> (T, T, T, T) {
+    // The quadratic through tau = 0, 1/2, 1: f0 + b tau + c tau^2.
+    let b = T::splat(-3.0) * f0 + T::splat(4.0) * fm - f1;
+    let c = T::splat(2.0) * (f0 - T::splat(2.0) * fm + f1);
+    // The cubic's term d tau (tau - 1/2) (tau - 1) through (tau_n, f_n).
+    let d = n.map_or(T::splat(0.0), |(tn, fn_, k)| {
+        let tn = T::splat(tn);
+        (fn_ - (f0 + tn * (b + tn * c))) * T::splat(k)
+    });
+    let (b1, c1) = (b + T::splat(0.5) * d, c - T::splat(1.5) * d);
+    let margin = T::splat(CUBIC_MARGIN) * (c.abs() + d.abs());
+    (b1, c1, d, margin)
+}
+
+/// The crude bound `(|f0| + |b1| + |c1| + |d| + margin) inv` of [`cubic_fit`]'s cubic on
+/// `[0, 1]`, a ratio to the limit.
+#[inline(always)]
+fn crude_bound<T: Lanes>(f0: T, (b1, c1, d, margin): (T, T, T, T), inv: T) -> T {
+    (f0.abs() + b1.abs() + c1.abs() + d.abs() + margin) * inv
+}
+
 /// An upper bound of `|f|` on an interval from its values at the ends, the midpoint and, where
 /// the interval's segment goes on, a neighbouring grid point `(tau_n, f_n)` (in units of the
 /// interval from its start: beyond 1, or below 0). Through four points the cubic `p`, through
-/// three the quadratic; its largest `|p|` on `[0, 1]` plus [`CUBIC_MARGIN`] of its quadratic
-/// and cubic coefficients, for the terms the points cannot see. The cubic is needed where the
-/// quantity turns inside the interval (its curvature small against its third derivative):
-/// there a quadratic, and a margin in proportion to its curvature, missed an excess of 4e-7.
+/// three the quadratic ([`cubic_fit`]); its largest `|p|` on `[0, 1]` plus [`CUBIC_MARGIN`] of
+/// its quadratic and cubic coefficients, for the terms the points cannot see. The cubic is
+/// needed where the quantity turns inside the interval (its curvature small against its third
+/// derivative): there a quadratic, and a margin in proportion to its curvature, missed an
+/// excess of 4e-7.
 ///
 /// Returned times `inv` (the reciprocal limit): a ratio to the limit. `n` carries
 /// `(tau_n, f_n, 1 / (tau_n (tau_n - 1/2) (tau_n - 1)))`. A quantity whose crude bound
 /// `|f0| + |b| + |c| + |d|` is within its limit (most of the nine on an interval) is answered
 /// by that, without the extremes.
 fn interval_peak(f0: f64, fm: f64, f1: f64, n: Option<(f64, f64, f64)>, inv: f64) -> f64 {
-    // The quadratic through tau = 0, 1/2, 1: f0 + b tau + c tau^2.
-    let b = -3.0 * f0 + 4.0 * fm - f1;
-    let c = 2.0 * (f0 - 2.0 * fm + f1);
-    // The cubic's term d tau (tau - 1/2) (tau - 1) through (tau_n, f_n).
-    let d = n.map_or(0.0, |(tn, fn_, k)| (fn_ - (f0 + tn * (b + tn * c))) * k);
-    // p = f0 + b1 tau + c1 tau^2 + d tau^3.
-    let (b1, c1) = (b + 0.5 * d, c - 1.5 * d);
-    let margin = CUBIC_MARGIN * (c.abs() + d.abs());
-    let crude = (f0.abs() + b1.abs() + c1.abs() + d.abs() + margin) * inv;
+    let fit = cubic_fit(f0, fm, f1, n);
+    let crude = crude_bound(f0, fit, inv);
     if crude <= 1.0 {
         return crude;
     }
+    let (b1, c1, d, margin) = fit;
     let p = |t: f64| f0 + t * (b1 + t * (c1 + t * d));
     let mut peak = f0.abs().max(f1.abs());
     // Extremes inside: the roots of p' = b1 + 2 c1 tau + 3 d tau^2 in (0, 1).
@@ -481,11 +565,15 @@ fn reciprocal_limits(arm: &Arm) -> [f64; 9] {
 /// rates at its ends and its u; `inv` from [`reciprocal_limits`]. Along the interval u is
 /// constant and x is linear in theta, so each limited quantity is a smooth function of theta
 /// there (squared for the velocities, whose square root is not smooth where x starts from 0).
+///
+/// Only the quantities `check` marks are bounded (the others, which [`crude_bounds`] found
+/// within their limits, are `(0, 0)`).
 fn interval_ratios(
     inv: &[f64; 9],
     (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
     (x0, x1): (f64, f64),
     u: f64,
+    check: [bool; 9],
 ) -> [(f64, f64); 9] {
     // x is linear in theta along the interval, and so extended to the neighbouring point.
     let x = [x0, 0.5 * (x0 + x1), x1];
@@ -495,43 +583,83 @@ fn interval_ratios(
     // Generic, not `dyn`: each quantity's three lines inline into the bound.
     let k = next.map_or(0.0, |(_, tn)| 1.0 / (tn * (tn - 0.5) * (tn - 1.0)));
     for i in 0..3 {
-        let g = |p: &PathPoint, x: f64| p.qp[i] * p.qp[i] * x;
-        let [g0, gm, g1] = std::array::from_fn(|j| g(points[j], x[j]));
-        // Of the squares, against the squared limit.
-        let sq = interval_peak(
-            g0,
-            gm,
-            g1,
-            next.map(|(p, tn)| (tn, g(p, xn), k)),
-            inv[i] * inv[i],
-        );
-        ratios[i] = (sq.max(0.0).sqrt(), ends(g0, g1).sqrt() * inv[i]);
-        let f = |p: &PathPoint, x: f64| p.qp[i] * u + p.qpp[i] * x;
-        let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], x[j]));
-        ratios[3 + i] = (
-            interval_peak(
-                f0,
-                fm,
-                f1,
-                next.map(|(p, tn)| (tn, f(p, xn), k)),
-                inv[3 + i],
-            ),
-            ends(f0, f1) * inv[3 + i],
-        );
-        let q = |p: &PathPoint, x: f64| p.a[i] * u + p.b[i] * x + p.c[i];
-        let [f0, fm, f1] = std::array::from_fn(|j| q(points[j], x[j]));
-        ratios[6 + i] = (
-            interval_peak(
-                f0,
-                fm,
-                f1,
-                next.map(|(p, tn)| (tn, q(p, xn), k)),
-                inv[6 + i],
-            ),
-            ends(f0, f1) * inv[6 + i],
-        );
+        if check[i] {
+            let g = |p: &PathPoint, x: f64| p.qp[i] * p.qp[i] * x;
+            let [g0, gm, g1] = std::array::from_fn(|j| g(points[j], x[j]));
+            // Of the squares, against the squared limit.
+            let sq = interval_peak(
+                g0,
+                gm,
+                g1,
+                next.map(|(p, tn)| (tn, g(p, xn), k)),
+                inv[i] * inv[i],
+            );
+            ratios[i] = (sq.max(0.0).sqrt(), ends(g0, g1).sqrt() * inv[i]);
+        }
+        if check[3 + i] {
+            let f = |p: &PathPoint, x: f64| p.qp[i] * u + p.qpp[i] * x;
+            let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], x[j]));
+            let n = next.map(|(p, tn)| (tn, f(p, xn), k));
+            ratios[3 + i] = (
+                interval_peak(f0, fm, f1, n, inv[3 + i]),
+                ends(f0, f1) * inv[3 + i],
+            );
+        }
+        if check[6 + i] {
+            let q = |p: &PathPoint, x: f64| p.a[i] * u + p.b[i] * x + p.c[i];
+            let [f0, fm, f1] = std::array::from_fn(|j| q(points[j], x[j]));
+            let n = next.map(|(p, tn)| (tn, q(p, xn), k));
+            ratios[6 + i] = (
+                interval_peak(f0, fm, f1, n, inv[6 + i]),
+                ends(f0, f1) * inv[6 + i],
+            );
+        }
     }
     ratios
+}
+
+/// Which of the nine quantities of [`interval_ratios`] may exceed their limits on an interval:
+/// those whose crude bound ([`crude_bound`]) is above 1. The three joints of a kind go in three
+/// lanes of an `f64x4` (velocity squared, acceleration, force), through the scalar's own
+/// operations in its order, so a lane's bound is the scalar's bit for bit and the profile does
+/// not depend on this screen; most quantities pass it and are not bounded one by one (it
+/// halved the certification's checks: docs/model.md §12).
+fn crude_bounds(
+    inv: &[f64; 9],
+    (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
+    (x0, x1): (f64, f64),
+    u: f64,
+) -> [bool; 9] {
+    let lanes = |v: [f64; 3]| f64x4::from([v[0], v[1], v[2], 0.0]);
+    let x = [x0, 0.5 * (x0 + x1), x1];
+    let xn = next.map_or(0.0, |(_, tn)| x0 + (x1 - x0) * tn);
+    let k = next.map_or(0.0, |(_, tn)| 1.0 / (tn * (tn - 0.5) * (tn - 1.0)));
+    let (xs, un) = (x.map(f64x4::splat), f64x4::splat(u));
+    let velocity = |p: &PathPoint, x: f64x4| lanes(p.qp) * lanes(p.qp) * x;
+    let accel = |p: &PathPoint, x: f64x4| lanes(p.qp) * un + lanes(p.qpp) * x;
+    let force = |p: &PathPoint, x: f64x4| lanes(p.a) * un + lanes(p.b) * x + lanes(p.c);
+    let inv_v = [inv[0] * inv[0], inv[1] * inv[1], inv[2] * inv[2]];
+    let bound = |f: &dyn Fn(&PathPoint, f64x4) -> f64x4, inv: [f64; 3]| {
+        let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], xs[j]));
+        let n = next.map(|(p, tn)| (tn, f(p, f64x4::splat(xn)), k));
+        crude_bound(f0, cubic_fit(f0, fm, f1, n), lanes(inv)).to_array()
+    };
+    let v = bound(&velocity, inv_v);
+    let a = bound(&accel, [inv[3], inv[4], inv[5]]);
+    let q = bound(&force, [inv[6], inv[7], inv[8]]);
+    // As the scalar's `crude <= 1.0` decides: a NaN is bounded one by one.
+    let over = |c: f64| c > 1.0 || c.is_nan();
+    [
+        over(v[0]),
+        over(v[1]),
+        over(v[2]),
+        over(a[0]),
+        over(a[1]),
+        over(a[2]),
+        over(q[0]),
+        over(q[1]),
+        over(q[2]),
+    ]
 }
 
 /// The scale an interval's limits need so that its bound comes within them, or `None` when it
@@ -567,6 +695,9 @@ struct Solved {
     controllable: Vec<[f64; 2]>,
     x: Vec<f64>,
     u: Vec<f64>,
+    /// Solving again: whether interval k's lines (its own limits, or its controllable-set
+    /// line) changed since the previous solve; the forward pass recomputes only from there.
+    changed: Vec<bool>,
 }
 
 fn profile_in(
@@ -624,7 +755,11 @@ fn profile_in(
                     None
                 };
                 let points = ([&start[k], &mid[k], &end[k]], next);
-                let ratios = interval_ratios(&inv, points, (x0, x1), u);
+                let check = crude_bounds(&inv, points, (x0, x1), u);
+                if !check.contains(&true) {
+                    continue;
+                }
+                let ratios = interval_ratios(&inv, points, (x0, x1), u, check);
                 if let Some(needed) = needed_scale(&ratios) {
                     // At least a rounding's worth down each time, so that it ends.
                     scale[k] = needed.min(scale[k] * (1.0 - CERTIFY_TOL)).max(0.0);
@@ -700,11 +835,18 @@ fn solve(
     let last = end[n - 1].alone(arm, scale[n - 1]).x_range();
     // A second solve reuses the first one's room, and its controllable sets where nothing
     // they depend on changed.
-    let Solved { controllable, x, u } = out;
+    let Solved {
+        controllable,
+        x,
+        u,
+        changed,
+    } = out;
     if again.is_none() {
         controllable.clear();
         controllable.resize(n + 1, [0.0; 2]);
     }
+    changed.clear();
+    changed.resize(n, again.is_none());
     match last {
         Some([a, b]) if feasible(a, x_end) && feasible(x_end, b) => controllable[n] = [x_end; 2],
         _ => return Err(infeasible(n, false)),
@@ -723,6 +865,7 @@ fn solve(
         if again.is_some_and(|tightened| !tightened[k]) && !next_changed {
             continue;
         }
+        changed[k] = true;
         let before = controllable[k];
         let d = s[k + 1] - s[k];
         let st = &mut stages[k];
@@ -757,13 +900,22 @@ fn solve(
     if !(feasible(k0lo, x_start) && feasible(x_start, k0hi)) {
         return Err(infeasible(0, true));
     }
-    x.clear();
-    x.resize(n + 1, 0.0);
-    u.clear();
-    u.resize(n, 0.0);
+    if again.is_none() {
+        x.clear();
+        x.resize(n + 1, 0.0);
+        u.clear();
+        u.resize(n, 0.0);
+    }
     // max/min, not clamp: never a panic, whatever the path's numbers.
-    x[0] = x_start.max(k0lo).min(k0hi);
+    let x0 = x_start.max(k0lo).min(k0hi);
+    // Solving again, x and u hold the previous solve's: an interval whose lines did not change,
+    // entered at the same x_k, gives the same x_{k+1} and u_k, and is passed by.
+    let mut moved = again.is_none() || x0 != x[0];
+    x[0] = x0;
     for k in 0..n {
+        if !moved && !changed[k] {
+            continue;
+        }
         let d = s[k + 1] - s[k];
         let [klo, khi] = controllable[k + 1];
         // Lines without u only bound x_k, which K_k already keeps.
@@ -772,7 +924,9 @@ fn solve(
         if !meets(lines, x[k], bounds) {
             return Err(infeasible(k, false));
         }
-        x[k + 1] = (x[k] + 2.0 * d * bounds.2).max(klo).min(khi.max(klo));
+        let x1 = (x[k] + 2.0 * d * bounds.2).max(klo).min(khi.max(klo));
+        moved = x1 != x[k + 1];
+        x[k + 1] = x1;
         // u consistent with the clamped x_{k+1} (a rounding-size change).
         u[k] = (x[k + 1] - x[k]) / (2.0 * d);
     }
@@ -820,4 +974,51 @@ pub fn binding_share(
         }
     }
     Ok(count.map(|c| c as f64 / (2 * n) as f64))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn point(rng: &mut impl Rng, size: f64) -> PathPoint {
+        let mut three = || std::array::from_fn(|_| size * rng.random_range(-1.0..1.0));
+        PathPoint {
+            qp: three(),
+            qpp: three(),
+            a: three(),
+            b: three(),
+            c: three(),
+        }
+    }
+
+    /// The lanes' screen clears a quantity only where the scalar bound would have found it
+    /// within its limit: on random intervals of every size against the limits, the scale an
+    /// interval needs is the same bits with the screen as with all nine bounded one by one.
+    #[test]
+    fn the_screen_changes_no_interval_s_verdict() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let inv = reciprocal_limits(&Arm {
+            limits: crate::Limits::paper_example(),
+            ..Arm::default()
+        });
+        let (mut screened, mut over) = (0, 0);
+        for _ in 0..20_000 {
+            let size = 10f64.powf(rng.random_range(-1.0..1.0));
+            let [p0, pm, p1, pn] = std::array::from_fn(|_| point(&mut rng, size));
+            let tn = if rng.random_bool(0.5) { 1.5 } else { -0.5 };
+            let next = rng.random_bool(0.8).then_some((&pn, tn));
+            let points = ([&p0, &pm, &p1], next);
+            let (x, u) = (rng.random_range(0.0..2.0), rng.random_range(-3.0..3.0));
+            let xs = (x, x + rng.random_range(-0.1..0.1f64).max(-x));
+            let check = crude_bounds(&inv, points, xs, u);
+            let all = needed_scale(&interval_ratios(&inv, points, xs, u, [true; 9]));
+            let some = needed_scale(&interval_ratios(&inv, points, xs, u, check));
+            assert_eq!(all.map(f64::to_bits), some.map(f64::to_bits));
+            screened += check.iter().filter(|&&c| !c).count();
+            over += usize::from(all.is_some());
+        }
+        // Both kinds are met: quantities cleared by the screen, intervals over a limit.
+        assert!(screened > 20_000 && over > 1_000, "{screened} {over}");
+    }
 }
