@@ -3,7 +3,7 @@
 //! (energy, path length, the three RMS and three peak torques, the three penalties) together,
 //! on all cores; and the CPU summary of the same sets beside it, for the ratio.
 //!
-//! `cargo bench --bench gradients`; the JAX peer is `bench/grad_compare.sh`.
+//! `cargo bench --bench gradients`; the JAX peer is `scripts/grad_compare.sh`.
 #![allow(missing_docs)] // criterion_group! defines an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};

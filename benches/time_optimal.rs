@@ -5,7 +5,7 @@
 //! the default certified one, for what keeping the limits between grid points costs.
 //!
 //! `cargo bench --bench time_optimal`; the side-by-side comparison with the `toppra` package
-//! is `bench/toppra_compare.py`.
+//! is `scripts/toppra_compare.py`.
 #![allow(missing_docs)] // criterion_group! defines an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};

@@ -1,6 +1,6 @@
 //! Arithmetic per sample of the GPU summary kernel, counted from its WGSL, and bytes per
 //! sample of the dense kernel; with the host's memory bandwidth measured here, for the
-//! device-limit ratios of the README (`cargo run --release --example shader_flops`).
+//! device-limit ratios of docs/performance.md (`cargo run --release --example shader_flops`).
 //!
 //! Counting (naga IR, after validation, so every expression's type is known): each add,
 //! subtract, multiply, divide and negation counts one flop per component; each math builtin

@@ -1,4 +1,4 @@
-//! Soak run (bench/soak.sh; not in CI): many generated sets of 200 samples through the CPU and
+//! Soak run (scripts/soak.sh; not in CI): many generated sets of 200 samples through the CPU and
 //! the GPU summary paths with mixed rules, radial laws, time laws, open and closed sets, wide
 //! phi and l ranges (so some sets are invalid or leave the reach). Prints the counts of
 //! non-finite values in ok rows, panics, invalid rows by class, and the worst CPU/GPU

@@ -76,10 +76,13 @@ pub mod optimize;
 #[doc = include_str!("../docs/model.md")]
 pub mod model {}
 
-// The README's Rust snippet is compiled and run as a doctest.
+// The Rust snippets of the README and the guide are compiled and run as doctests.
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
 mod readme {}
+#[cfg(doctest)]
+#[doc = include_str!("../docs/guide.md")]
+mod guide {}
 pub mod plan;
 #[cfg(feature = "plot")]
 pub mod plot;

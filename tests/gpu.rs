@@ -765,7 +765,7 @@ fn steep_and_zigzag_sets_stay_within_their_conditioning_bound() {
     }
     // R passing through 0 (phi leaves [0, pi/2) between via-points, l in reach): a closed
     // periodic set the soak found 2.4x over the targets before the factor covered phi's
-    // higher u-derivatives (bench/soak.sh, set 134061 of its mix).
+    // higher u-derivatives (scripts/soak.sh, set 134061 of its mix).
     let theta = [
         0.0,
         0.8470315880730871,

@@ -618,7 +618,7 @@ fn with_forces_above_the_static_load_every_set_is_feasible() {
 #[test]
 fn the_duration_agrees_with_the_toppra_package_on_a_c2_path() {
     // toppra 0.6.10, seidel solver, interpolation discretization, on gnomon's grid and path
-    // (bench/toppra_compare.py's `toppra_duration`): this open set, tangents natural, radial
+    // (scripts/toppra_compare.py's `toppra_duration`): this open set, tangents natural, radial
     // law theta (q'' continuous, so one value per grid point is the whole path), grid 200
     // (207 points with the via-points), velocity [1.5, 2, 1], acceleration [3, 8, 4], force
     // [3, 15, 15], rest to rest: 4.899145779873658 s. toppra's own tolerances are ~1e-8.

@@ -100,7 +100,7 @@ def test_summary_only_and_the_paper_figures():
     out = gnomon.run({"sets": [PAPER]}, samples=False)
     assert out.samples is None
     s = out.summary
-    # The paper example with the defaults (README): energy 16.2387 J, peak |Q2| 9.0372 N m.
+    # The paper example with the defaults (README, docs/guide.md): energy 16.2387 J, peak |Q2| 9.0372 N m.
     assert s["status"].tolist() == ["ok"]
     assert abs(s["energy"][0] - 16.2387) < 1e-4 and abs(s["peak_q2"][0] - 9.0372) < 1e-4
     assert abs(s["duration"][0] - 2 * math.pi) < 1e-12
@@ -325,12 +325,24 @@ def test_no_memory_growth_over_repeated_calls():
     assert grown < 8 << 20, f"RSS grew by {grown / 2**20:.1f} MiB over 1,000 calls"
 
 
-def test_the_readme_example_runs():
-    text = (REPO / "README.md").read_text()
-    section = text.split("## Python\n", 1)[1]
+def _first_python_block(path, after):
+    """The first ```python block of `path` after the heading `after`, run; its variables."""
+    text = (REPO / path).read_text()
+    section = text.split(after, 1)[1]
     block = section.split("```python\n", 1)[1].split("```", 1)[0]
     scope = {}
-    exec(compile(block, "README.md", "exec"), scope)
+    exec(compile(block, path, "exec"), scope)
+    return scope
+
+
+def test_the_readme_example_runs():
+    scope = _first_python_block("README.md", "## From Python\n")
+    assert scope["energy"].shape == (10_000,) and np.isfinite(scope["energy"]).all()
+    assert scope["grads"].shape == (10_000, 8, 3) and np.isfinite(scope["grads"]).all()
+
+
+def test_the_python_guide_example_runs():
+    scope = _first_python_block("docs/python.md", "# gnomon from Python\n")
     assert scope["rows"]["t"].shape == (1, 1000)
     assert abs(scope["out"].summary["energy"][0] - 16.2387) < 1e-4
 

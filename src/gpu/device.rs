@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex};
 #[derive(Clone, Debug)]
 pub struct GpuOptions {
     /// Invocations per workgroup, a power of two in 32..=128 (default 64, chosen by measurement:
-    /// see the README).
+    /// see docs/gpu.md).
     pub workgroup_size: u32,
     /// Upper bound on one chunk's largest buffer (bytes, default 32 MiB: small enough that
     /// reading back one chunk overlaps computing the next); the adapter's limits cap it too.

@@ -1,6 +1,6 @@
 """How a 10^9-set sweep splits over N nodes (or GPUs), estimated from figures measured here.
 
-    python bench/scale_out.py [--sets 20000] [--shards 4] [--backend auto] [--rate SETS_PER_S]
+    python scripts/scale_out.py [--sets 20000] [--shards 4] [--backend auto] [--rate SETS_PER_S]
 
 Measures, on this machine: one shard's sweep rate (sets/s, 8 via-points, pchip, radial law
 phi, constant rate, 1,000 samples), the bytes a row takes in the Parquet part (with its

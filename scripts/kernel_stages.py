@@ -1,7 +1,7 @@
 """The CPU summary kernel's cost a sample, stage by stage (item 1 of the performance work:
 "profile first and write down the cost per sample by stage").
 
-    python bench/kernel_stages.py [--sets 30000] [--target-dir /tmp/gnomon-lines]
+    python scripts/kernel_stages.py [--sets 30000] [--target-dir /tmp/gnomon-lines]
 
 It builds gnomon in release with line tables only (`CARGO_PROFILE_RELEASE_DEBUG=line-tables-only`,
 into its own target directory, so the project's build is left as it is; the code is the same,

@@ -1,7 +1,7 @@
 """The Python package against the CLI route and against the Rust library, side by side on
 this machine, one run.
 
-    python bench/python_calls.py [--calls 5000] [--sets 100000]
+    python scripts/python_calls.py [--calls 5000] [--sets 100000]
 
 1. Calls/s for one set of 1,000 samples (the paper loop, CPU): through the Python API, and the
    route a Python user had before the package (one `gnomon eval` process per call, CSV read

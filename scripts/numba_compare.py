@@ -2,8 +2,8 @@
 gnomon, then the peer, then gnomon again (the machine is noisy; the better gnomon run of the two
 is quoted, and both are printed).
 
-    python bench/numba_compare.py --peer PATH/fast_bench.py [--peer-python PY] [--sets 10000]
-    python bench/numba_compare.py            # the end-to-end rows alone
+    python scripts/numba_compare.py --peer PATH/fast_bench.py [--peer-python PY] [--sets 10000]
+    python scripts/numba_compare.py            # the end-to-end rows alone
 
 `--peer` is the peers' benchmark script (NumPy, JAX and Numba versions of gnomon's model, kept
 outside this repository; its README says how to make its venv), run with `--peer-python` (the

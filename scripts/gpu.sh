@@ -5,8 +5,8 @@
 # software rasterizer (lavapipe, llvmpipe, WARP, SwiftShader) or there is none, so a figure
 # from a software adapter is never taken for a GPU's.
 #
-#   bash bench/gpu.sh [--sets 1000,100000] [--samples 1000]   (extra flags go to gnomon bench)
-#   GNOMON_BIN=path/to/gnomon bash bench/gpu.sh ...            (a binary built elsewhere)
+#   bash scripts/gpu.sh [--sets 1000,100000] [--samples 1000]   (extra flags go to gnomon bench)
+#   GNOMON_BIN=path/to/gnomon bash scripts/gpu.sh ...            (a binary built elsewhere)
 #
 # GPU machines often have no Rust toolchain and no network: build on another x86-64 machine
 # (`cargo build --release --bin gnomon`; the build targets x86-64-v3, see .cargo/config.toml),
@@ -17,7 +17,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 if [[ -n "${GNOMON_BIN:-}" ]]; then
     bin="$GNOMON_BIN"
-    [[ -x "$bin" ]] || { echo "bench/gpu.sh: GNOMON_BIN=$bin is not an executable" >&2; exit 2; }
+    [[ -x "$bin" ]] || { echo "scripts/gpu.sh: GNOMON_BIN=$bin is not an executable" >&2; exit 2; }
 else
     cargo build --release --locked --bin gnomon >&2
     bin=./target/release/gnomon
@@ -29,10 +29,10 @@ printf '%s' "$out" | python3 -c '
 import json, sys
 rows = [r for r in json.load(sys.stdin) if r["backend"] == "gpu"]
 if not rows:
-    sys.exit("bench/gpu.sh: no GPU rows: no adapter")
+    sys.exit("scripts/gpu.sh: no GPU rows: no adapter")
 soft = [r["adapter"] for r in rows if r["software"]]
 if soft:
-    sys.exit(f"bench/gpu.sh: the adapter is a software one ({soft[0]}): not a GPU measurement")
+    sys.exit(f"scripts/gpu.sh: the adapter is a software one ({soft[0]}): not a GPU measurement")
 r = rows[0]
-print("bench/gpu.sh: measured on %s (%s, %s)" % (r["adapter"], r["adapter_backend"], r["driver"]), file=sys.stderr)
+print("scripts/gpu.sh: measured on %s (%s, %s)" % (r["adapter"], r["adapter_backend"], r["driver"]), file=sys.stderr)
 '

@@ -2,7 +2,7 @@
 against the `toppra` package (PyPI; seidel solver) on the same sets, the same path, the same
 constraints, the same grid and the same discretization.
 
-    python bench/toppra_compare.py [--sets 2000] [--toppra-sets 40] [--grid 1000]
+    python scripts/toppra_compare.py [--sets 2000] [--toppra-sets 40] [--grid 1000]
 
 Sets: 8 via-points, pchip, radial law phi, drawn like `gnomon sweep` draws them (theta steps
 20..70 deg, phi 10..60 deg, l in the reach [0.65, 1.3] m). Limits: velocity 1.5 rad/s, 2 rad/s,
@@ -36,7 +36,7 @@ import toppra.constraint as constraint
 LIMITS = {"velocity": [1.5, 2.0, 1.0], "acceleration": [3.0, 8.0, 4.0], "force": [3.0, 15.0, 15.0]}
 ARM = {"limits": LIMITS}
 
-# The default arm (docs/model.md §7, README "Job file"): solid cylinders.
+# The default arm (docs/model.md §7, docs/job-file.md): solid cylinders.
 L2 = L3 = 0.65
 M2, M3, MP, G = 1.2, 0.9, 0.0, 9.81
 I1Z = 2.0 * 0.04**2 / 2

@@ -2,7 +2,7 @@
 # Soak run (not in CI): 10^6 generated sets of 200 samples with mixed rules, radial laws, time
 # laws, open and closed sets, through the CPU and the GPU summary paths; prints NaN and panic
 # counts, invalid rows by class and the worst CPU/GPU disagreement per field.
-#   bash bench/soak.sh [SETS]
+#   bash scripts/soak.sh [SETS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export WGPU_BACKEND="${WGPU_BACKEND:-vulkan}"

@@ -2,7 +2,7 @@
 the same eight fields (energy, path length, the three RMS and the three peak torques), the same
 model (pchip for R(theta) and l(phi), radial law phi, constant rate 1 rad/s, gnomon's default arm).
 
-    python bench/grad_compare.py --peer PATH/grad_bench.py --peer-python PY [--sets 10000]
+    python scripts/grad_compare.py --peer PATH/grad_bench.py --peer-python PY [--sets 10000]
 
 `--peer` is the peers' gradient benchmark (the model in JAX, differentiable from the via-points;
 kept outside this repository, its README says how to make its venv), run with `--peer-python`.
