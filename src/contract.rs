@@ -96,21 +96,12 @@ pub mod dense {
     ];
 }
 
-// The sample struct is the columns in order, f64 each.
-const _: () = {
-    use crate::eval::Sample;
-    use std::mem::{offset_of, size_of};
-    assert!(size_of::<Sample>() == dense::COUNT * 8);
-    assert!(offset_of!(Sample, t) == dense::T * 8);
-    assert!(offset_of!(Sample, q) == dense::Q * 8);
-    assert!(offset_of!(Sample, qd) == dense::QD * 8);
-    assert!(offset_of!(Sample, qdd) == dense::QDD * 8);
-    assert!(offset_of!(Sample, p) == dense::P * 8);
-    assert!(offset_of!(Sample, v) == dense::V * 8);
-    assert!(offset_of!(Sample, a) == dense::A * 8);
-    assert!(offset_of!(Sample, j) == dense::J * 8);
-    assert!(offset_of!(Sample, force) == dense::FORCE * 8);
-};
+/// The shortest duration a set may have (s), on both backends: below it the jerk
+/// (`~ span / T^3`) and its square leave the f32 range of the GPU's summary.
+pub const MIN_DURATION: f64 = 1e-3;
+/// The longest duration a set may have (s), on both backends: past it the GPU's `1 / T` and
+/// sample times lose f32 range.
+pub const MAX_DURATION: f64 = 1e9;
 
 /// Defines a slot enum, its count and its table (WGSL name, what it holds, neutral value).
 macro_rules! slots {

@@ -247,7 +247,7 @@ pub enum InputError {
     #[error(
         "set {set}: the duration {} s is outside [{}, {}] s (the f32 range of the GPU's rates and jerks); \
          under the {law} law {}",
-        num(*duration), crate::time::MIN_DURATION, crate::time::MAX_DURATION,
+        num(*duration), crate::contract::MIN_DURATION, crate::contract::MAX_DURATION,
         duration_hint(law)
     )]
     DurationOutOfRange {
@@ -437,7 +437,7 @@ pub enum InputError {
         path: PathBuf,
         /// The cause.
         #[source]
-        source: Arc<crate::io::job::JobError>,
+        source: Arc<JobError>,
     },
     /// A caller-owned buffer has the wrong size.
     #[error("buffer of {got} samples given, {expected} needed")]
@@ -789,3 +789,17 @@ impl InputError {
 
 /// The crate's result type.
 pub type Result<T, E = GnomonError> = std::result::Result<T, E>;
+
+/// Why a job file's text is not a job (`crate::io::job` reads it).
+#[derive(Debug, thiserror::Error)]
+pub enum JobError {
+    /// Not JSON, or not this schema (serde's message names the line and column).
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+    /// JSON of the wrong shape.
+    #[error("{0}")]
+    Shape(&'static str),
+    /// A value the schema allows but the model refuses (a rule name, the arm, the time law).
+    #[error(transparent)]
+    Invalid(#[from] GnomonError),
+}

@@ -8,7 +8,7 @@ use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{self, Sample, Summary};
 #[cfg(feature = "gpu")]
 use crate::gpu::{GpuEvaluator, GpuOptions};
-use crate::plan::Plan;
+use crate::layout::Plan;
 use rayon::prelude::*;
 
 /// Which backend to use; `Auto` takes a hardware GPU if wgpu finds one, else the CPU reference

@@ -71,6 +71,7 @@ pub mod grad;
 mod hermite;
 pub mod io;
 mod jet;
+pub mod layout;
 pub mod limits;
 pub mod optimize;
 #[doc = include_str!("../docs/model.md")]

@@ -167,11 +167,7 @@ impl Default for TimeLaw {
     }
 }
 
-/// The shortest duration accepted (s): below it the jerk (`~ span / T^3`) and its square
-/// leave the f32 range of the GPU's summary.
-pub const MIN_DURATION: f64 = 1e-3;
-/// The longest duration accepted (s): past it the GPU's `1 / T` and sample times lose f32 range.
-pub const MAX_DURATION: f64 = 1e9;
+pub use crate::contract::{MAX_DURATION, MIN_DURATION};
 
 /// Code of each law in the packed layout (`SetHeader::time_law`, and in the shaders).
 pub const CONSTANT_RATE: u32 = 0;

@@ -14,7 +14,7 @@ use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{kinematics, locate};
 use crate::jet::Jet;
-use crate::plan::{Segment, SetHeader};
+use crate::layout::{Segment, SetHeader};
 use crate::real::Real;
 use crate::time::{TimeOptimal, TimePiece};
 use wide::f64x4;
@@ -951,7 +951,7 @@ pub fn max_x_curve(header: &SetHeader, segments: &[Segment], arm: &Arm, grid: &[
 /// samples of set `set` of `plan` at the grid times: the right limit at the start of each
 /// interval, the left limit at its end.
 pub fn binding_share(
-    plan: &crate::Plan,
+    plan: &crate::layout::Plan,
     set: usize,
     arm: &Arm,
     profile: &Profile,

@@ -6,7 +6,7 @@ use crate::arm::Arm;
 use crate::error::{GnomonError, Result};
 use crate::eval::{self, Sample, Summary};
 use crate::evaluator::Evaluator;
-use crate::plan::Plan;
+use crate::layout::Plan;
 
 /// A view of set `index` of a [`Plan`] ([`Plan::trajectory`]).
 #[derive(Clone, Copy, Debug)]

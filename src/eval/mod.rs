@@ -16,7 +16,7 @@ use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Result};
 use crate::hermite::Cubic;
 use crate::jet::Jet;
-use crate::plan::{Plan, Segment, SetHeader};
+use crate::layout::{Plan, Segment, SetHeader};
 use crate::real::Real;
 use crate::time::{sample_time, theta_offset, Timing};
 use rayon::prelude::*;
@@ -47,6 +47,21 @@ pub struct Sample {
     /// (Q1, Q2, Q3): base torque N m, pin torque N m, axial force N.
     pub force: [f64; 3],
 }
+
+// The sample struct is the contract's columns in order, f64 each.
+const _: () = {
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<Sample>() == crate::contract::dense::COUNT * 8);
+    assert!(offset_of!(Sample, t) == crate::contract::dense::T * 8);
+    assert!(offset_of!(Sample, q) == crate::contract::dense::Q * 8);
+    assert!(offset_of!(Sample, qd) == crate::contract::dense::QD * 8);
+    assert!(offset_of!(Sample, qdd) == crate::contract::dense::QDD * 8);
+    assert!(offset_of!(Sample, p) == crate::contract::dense::P * 8);
+    assert!(offset_of!(Sample, v) == crate::contract::dense::V * 8);
+    assert!(offset_of!(Sample, a) == crate::contract::dense::A * 8);
+    assert!(offset_of!(Sample, j) == crate::contract::dense::J * 8);
+    assert!(offset_of!(Sample, force) == crate::contract::dense::FORCE * 8);
+};
 
 impl Sample {
     /// Mechanical power `Q . q_d` (W).

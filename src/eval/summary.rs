@@ -6,7 +6,7 @@ use super::{Kin, Sample};
 use crate::arm::Arm;
 use crate::contract::{max_neutral, Max, Sum, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, InputError};
-use crate::plan::{Plan, FLAG_CLOSED};
+use crate::layout::{Plan, FLAG_CLOSED};
 use crate::via::PHI_MAX;
 use std::f64::consts::FRAC_PI_2;
 use wide::{f64x4, CmpLt};

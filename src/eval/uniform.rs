@@ -18,7 +18,7 @@ use super::{segment_starts, Sample, Summary};
 use crate::arm::Arm;
 use crate::contract::dense::{self, COUNT};
 use crate::contract::{max_neutral, Max, SUM_SLOTS};
-use crate::plan::{Plan, Segment};
+use crate::layout::{Plan, Segment};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 use wide::{f64x4, i64x4, CmpEq, CmpGe, CmpGt, CmpLt};
 

@@ -4,7 +4,7 @@
 
 use crate::arm::Arm;
 use crate::eval::Sample;
-use crate::plan::Plan;
+use crate::layout::Plan;
 
 /// The largest `|d^k phi / du^k|` and `|d^k l / du^k|`, k = 0..3, over the segments of a set
 /// (per unit of the local coordinate u to the k; sampled at 33 points a segment and where R

@@ -7,7 +7,7 @@
 use crate::arm::Arm;
 use crate::contract::{MAX_SLOTS, SUM_SLOTS};
 use crate::eval;
-use crate::plan::{Plan, Segment, SetHeader};
+use crate::layout::{Plan, Segment, SetHeader};
 use crate::time;
 use crate::time::Timing;
 use bytemuck::{Pod, Zeroable};

@@ -27,7 +27,7 @@ use crate::arm::Arm;
 use crate::contract::dense::COUNT as DENSE_COLUMNS;
 use crate::error::{GnomonError, GpuError, InputError, Result};
 use crate::eval::{self, Sample, Summary};
-use crate::plan::Plan;
+use crate::layout::Plan;
 use layout::GpuPartial;
 use std::sync::{Arc, Mutex};
 use stream::{check_samples, partials_to_accumulator, read_set, Chunk, Kernel, Slot};

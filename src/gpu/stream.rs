@@ -8,7 +8,7 @@ use crate::arm::Arm;
 use crate::contract::{dense::COUNT as DENSE_COLUMNS, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, GpuError, InputError, Result};
 use crate::eval::{Accumulator, Sample};
-use crate::plan::Plan;
+use crate::layout::Plan;
 use rayon::prelude::*;
 use std::sync::mpsc;
 use std::time::Duration;

@@ -2,6 +2,8 @@
 //! is an error rather than a silently ignored option; every field but `sets` has a default.
 
 use crate::arm::Arm;
+/// Why a job file's text is not a job (defined with the other errors, beneath every module).
+pub use crate::error::JobError;
 use crate::error::{GnomonError, InputError, Interpolant, Result};
 use crate::plan::{Plan, RadialLaw, Rules};
 use crate::tangent::TangentRule;
@@ -687,20 +689,6 @@ impl Job {
             };
         })
     }
-}
-
-/// Why a job file's text is not a job.
-#[derive(Debug, thiserror::Error)]
-pub enum JobError {
-    /// Not JSON, or not this schema (serde's message names the line and column).
-    #[error(transparent)]
-    Json(#[from] serde_json::Error),
-    /// JSON of the wrong shape.
-    #[error("{0}")]
-    Shape(&'static str),
-    /// A value the schema allows but the model refuses (a rule name, the arm, the time law).
-    #[error(transparent)]
-    Invalid(#[from] GnomonError),
 }
 
 #[cfg(test)]

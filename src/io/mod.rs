@@ -11,10 +11,47 @@ pub mod points;
 pub mod table;
 
 pub use job::Job;
+pub use mcap::StartTime;
 
-use crate::error::{GnomonError, Result};
+use crate::error::{GnomonError, InputError, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+/// A writer for `path` (any table: dense samples or summaries), its format chosen by the
+/// extension ([`table::Format`]).
+pub fn create(path: &Path, schema: &[table::Column]) -> Result<Box<dyn table::TableWriter>> {
+    create_stamped(path, schema, StartTime::default())
+}
+
+/// [`create`](fn@create), with the instant of t = 0 for a format that stamps its rows with absolute times
+/// (MCAP; the others hold t as it is).
+pub fn create_stamped(
+    path: &Path,
+    schema: &[table::Column],
+    start: StartTime,
+) -> Result<Box<dyn table::TableWriter>> {
+    use table::Format;
+    Ok(match Format::of(path)? {
+        Format::Csv => Box::new(csv::CsvTable::new(path, schema)?),
+        #[cfg(feature = "parquet")]
+        Format::Parquet => Box::new(parquet::ParquetTable::new(path, schema)?),
+        #[cfg(feature = "npy")]
+        Format::Npz => Box::new(npy::NpzTable::new(path, schema)?),
+        #[cfg(feature = "npy")]
+        Format::Npy => Box::new(npy::NpyTable::new(path, schema)?),
+        Format::Mcap => Box::new(mcap::McapTable::new(path, schema, start)?),
+        #[allow(unreachable_patterns)]
+        other => {
+            return Err(GnomonError::Input(InputError::Job {
+                path: path.to_path_buf(),
+                message: format!(
+                    "{other:?} output needs gnomon built with its `{}` feature",
+                    other.feature()
+                ),
+            }))
+        }
+    })
+}
 
 /// Files at least this large are read by two threads at once ([`read_file`]).
 const READ_IN_HALVES_FROM: u64 = 1 << 20;
@@ -253,7 +290,7 @@ pub fn refuse_same_paths(paths: &[(&'static str, Option<&PathBuf>)]) -> Result<(
                         pa.display()
                     )
                 };
-                return Err(GnomonError::Input(crate::error::InputError::BadOption {
+                return Err(GnomonError::Input(InputError::BadOption {
                     option: flag.map_or(na, |f| f.trim_start_matches('-')),
                     message,
                 }));

@@ -10,7 +10,8 @@
 //! | `.npz` | one `.npy` array per column, named after it (`np.load(f)["energy"]`); text columns become `<name>_code` (uint8, see [`status_code`]) |
 //! | `.npy` | one structured array, one field per column (`np.load(f)["energy"]`), the same names and types as `.npz` |
 
-pub use super::mcap::StartTime;
+// The writer of a path: defined beside the writers (`crate::io`), named here too.
+pub use super::{create, create_stamped, StartTime};
 use crate::contract::{dense, SAMPLE_COLUMNS};
 use crate::error::{GnomonError, InputError, Result};
 use crate::eval::{Sample, Status, Summary, Value};
@@ -331,40 +332,6 @@ pub trait TableWriter: Send {
     }
     /// Completes the file and moves it into place.
     fn finish(self: Box<Self>) -> Result<()>;
-}
-
-/// A writer for `path`, its format chosen by the extension.
-pub fn create(path: &Path, schema: &[Column]) -> Result<Box<dyn TableWriter>> {
-    create_stamped(path, schema, StartTime::default())
-}
-
-/// [`create`], with the instant of t = 0 for a format that stamps its rows with absolute times
-/// (MCAP; the others hold t as it is).
-pub fn create_stamped(
-    path: &Path,
-    schema: &[Column],
-    start: StartTime,
-) -> Result<Box<dyn TableWriter>> {
-    Ok(match Format::of(path)? {
-        Format::Csv => Box::new(super::csv::CsvTable::new(path, schema)?),
-        #[cfg(feature = "parquet")]
-        Format::Parquet => Box::new(super::parquet::ParquetTable::new(path, schema)?),
-        #[cfg(feature = "npy")]
-        Format::Npz => Box::new(super::npy::NpzTable::new(path, schema)?),
-        #[cfg(feature = "npy")]
-        Format::Npy => Box::new(super::npy::NpyTable::new(path, schema)?),
-        Format::Mcap => Box::new(super::mcap::McapTable::new(path, schema, start)?),
-        #[allow(unreachable_patterns)]
-        other => {
-            return Err(GnomonError::Input(InputError::Job {
-                path: path.to_path_buf(),
-                message: format!(
-                    "{other:?} output needs gnomon built with its `{}` feature",
-                    other.feature()
-                ),
-            }))
-        }
-    })
 }
 
 #[cfg(test)]
