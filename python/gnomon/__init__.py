@@ -28,6 +28,7 @@ import os
 from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
+import numpy.typing as npt
 
 
 def _refuse_an_unsupported_cpu() -> None:
@@ -66,7 +67,8 @@ from . import _gnomon  # noqa: E402  (after the CPU check, on purpose)
 from ._gnomon import GpuError, InputError  # noqa: E402
 
 __all__ = ["run", "Output", "Plan", "Evaluator", "sweep", "sweep_done", "merge", "SweepResult", "InputError",
-           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS"]
+           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS", "optimize", "arm_urdf", "arm_mjcf", "ArrayLike",
+           "Columns"]
 __version__ = _gnomon.__version__
 
 #: The CPU extensions beyond the x86-64 baseline this build uses (checked at import).
@@ -76,6 +78,11 @@ CPU_EXTENSIONS = tuple(_gnomon.CPU_EXTENSIONS)
 STATUS_NAMES = tuple(_gnomon.status_names())
 
 _TEXT_COLUMNS = ("status", "message", "binding")
+
+#: What the array arguments take: a NumPy array or anything `np.asarray` reads.
+ArrayLike = npt.ArrayLike
+#: A table as the package returns it: column name -> 1-D array.
+Columns = Dict[str, np.ndarray]
 
 
 def _plain(name: str, value: Any) -> Any:

@@ -6,6 +6,9 @@ from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
+__all__ = ["run", "Output", "Plan", "Evaluator", "sweep", "sweep_done", "merge", "SweepResult", "InputError",
+           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS", "optimize", "arm_urdf", "arm_mjcf", "ArrayLike",
+           "Columns"]
 __version__: str
 STATUS_NAMES: Tuple[str, ...]
 CPU_EXTENSIONS: Tuple[str, ...]
@@ -102,6 +105,7 @@ class SweepResult:
     rows: int
     resumed: int
     path: str
+    def __init__(self, complete: bool, rows: int, resumed: int, path: str) -> None: ...
 
 def sweep(
     out: Union[str, "os.PathLike[str]"],
