@@ -802,4 +802,7 @@ pub enum JobError {
     /// A value the schema allows but the model refuses (a rule name, the arm, the time law).
     #[error(transparent)]
     Invalid(#[from] GnomonError),
+    /// A streamed parse its receiver stopped (not a fault of the file).
+    #[error("the parse was stopped by its receiver")]
+    Stopped,
 }

@@ -119,11 +119,11 @@ pub struct Segment {
 #[derive(Debug, Default)]
 pub struct Plan {
     /// One header per set.
-    pub headers: Vec<SetHeader>,
+    pub(crate) headers: Vec<SetHeader>,
     /// Every set's segments, set after set.
-    pub segments: Vec<Segment>,
+    pub(crate) segments: Vec<Segment>,
     /// Every tabulated set's theta(t) pieces, set after set.
-    pub pieces: Vec<TimePiece>,
+    pub(crate) pieces: Vec<TimePiece>,
     /// The arm the time-optimal law plans for ([`Plan::with_arm`]).
     pub(crate) arm: Option<Arm>,
     pub(crate) status: Vec<Option<GnomonError>>,
@@ -325,6 +325,28 @@ impl Plan {
             law,
             time,
         })
+    }
+
+    /// The time law valid set `set` was planned with (`None` for an invalid set, or a plan made
+    /// [`Plan::without_inputs`]).
+    pub fn time_law(&self, set: usize) -> Option<TimeLaw> {
+        (!self.lean && self.status(set).is_none())
+            .then(|| self.inputs.methods[self.inputs.method_of[set] as usize].2)
+    }
+
+    /// The header of set `set` (its offsets into the tables, span, duration, flags).
+    pub fn header(&self, set: usize) -> &SetHeader {
+        &self.headers[set]
+    }
+
+    /// Every set's header, in order (the GPU uploads them as they are).
+    pub fn headers(&self) -> &[SetHeader] {
+        &self.headers
+    }
+
+    /// Every set's segments, set after set.
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
     }
 
     /// The segments of one set.

@@ -95,6 +95,32 @@ impl Interpolants {
 }
 
 impl Plan {
+    /// The time-optimal profile of set `set` (its grid, squared rates, accelerations,
+    /// controllable sets and times; docs/model.md §12), solved again from the set's own path,
+    /// arm and law: the profile its timing was planned from, bit for bit. The one place a profile
+    /// is derived from a plan (the CLI's report and phase plane, Python's `Plan.profile`).
+    pub fn profile(&self, set: usize) -> Result<crate::topp::Profile> {
+        self.check_sets(&[set])?;
+        if let Some(e) = self.status(set) {
+            return Err(e.clone());
+        }
+        let refuse = |message: &str| {
+            GnomonError::Input(InputError::BadOption {
+                option: "profile",
+                message: format!("set {set}: {message}"),
+            })
+        };
+        let law = match self.time_law(set) {
+            Some(TimeLaw::TimeOptimal(law)) => law,
+            Some(_) => return Err(refuse("its time law is not time-optimal")),
+            None => return Err(refuse("the plan was made without its inputs")),
+        };
+        let arm = self
+            .arm()
+            .ok_or_else(|| refuse("the plan has no arm (Plan::with_arm)"))?;
+        crate::topp::profile(&self.headers[set], self.segments_of(set), arm, &law)
+    }
+
     /// Plans `count` sets for `arm` on all cores: `push(plan, i)` pushes set `i` (valid or not,
     /// exactly one) onto a piece of the plan; pieces of consecutive sets are planned in
     /// parallel and joined in order, so set `i` is set `i` of the result. This is the batched

@@ -256,7 +256,7 @@ fn degenerate_segments_match() {
         plan.try_push(&via, &Rules::both(r), RadialLaw::Phi, RATE)
             .unwrap();
     }
-    assert!(plan.headers.iter().all(|h| h.degenerate == 2));
+    assert!(plan.headers().iter().all(|h| h.degenerate == 2));
     dense_parity(g, &plan, &arm, 700, "degenerate");
     summary_parity(g, &plan, &arm, 700, "degenerate");
     assert!(g

@@ -21,7 +21,7 @@ fn at(plan: &Plan, set: usize, arm: &Arm, t: f64) -> Sample {
 
 /// Evaluates set 0 on segment `seg` at time t (so a knot can be read from either side).
 fn on_segment(plan: &Plan, seg: usize, arm: &Arm, t: f64) -> Sample {
-    eval::evaluate(&plan.headers[0], &plan.segments_of(0)[seg], arm, t)
+    eval::evaluate(plan.header(0), &plan.segments_of(0)[seg], arm, t)
 }
 
 /// Every (rules, law) pair the model allows on an open set, and on a closed one.
@@ -183,7 +183,7 @@ fn trajectory_does_not_depend_on_the_projection_plane() {
         let set = b.push_with_plane(&via, &rules, law, RATE, 3.7);
         b.result(set).unwrap();
         for k in 0..=40 {
-            let t = f64::from(k) * a.headers[0].duration / 40.0;
+            let t = f64::from(k) * a.header(0).duration / 40.0;
             let (sa, sb) = (at(&a, 0, &arm, t), at(&b, 0, &arm, t));
             for i in 0..3 {
                 assert_close(sa.p[i], sb.p[i], 1e-12, &format!("{rules:?} P{i} t={t}"));
@@ -209,10 +209,10 @@ fn velocity_acceleration_and_jerk_match_finite_differences_of_p() {
         for (rules, law) in combos(false) {
             let plan = plan(&via, rules.clone(), law, time);
             let h = 1e-4;
-            let dur = plan.headers[0].duration;
+            let dur = plan.header(0).duration;
             // Interior times of the theta segments, mapped through the time law by bisection.
             let offset =
-                |t: f64| gnomon::time::theta_offset(time.code(), plan.headers[0].span, dur, t).v;
+                |t: f64| gnomon::time::theta_offset(time.code(), plan.header(0).span, dur, t).v;
             for target in interior_times(&via, 1.0) {
                 let (mut lo, mut hi) = (0.0, dur);
                 for _ in 0..80 {
@@ -435,7 +435,7 @@ fn degenerate_segment_falls_back_to_theta_and_stays_c1() {
     .unwrap();
     for r in local_rules() {
         let plan = plan(&via, Rules::both(r.clone()), RadialLaw::Phi, RATE);
-        assert_eq!(plan.headers[0].degenerate, 1);
+        assert_eq!(plan.header(0).degenerate, 1);
         check_via_points_hit(&via, &Rules::both(r.clone()), RadialLaw::Phi);
         check_continuity(&via, &Rules::both(r.clone()), RadialLaw::Phi, false);
         let sum = eval::summary(&plan, 0, &arm, 500);
@@ -790,7 +790,7 @@ proptest! {
         prop_assert!(via.is_closed());
         let arm = Arm::default();
         let plan = plan(&via, Rules::both(local_rules()[rule].clone()), RadialLaw::Phi, RATE);
-        let (a, b) = (at(&plan, 0, &arm, 0.0), at(&plan, 0, &arm, plan.headers[0].duration));
+        let (a, b) = (at(&plan, 0, &arm, 0.0), at(&plan, 0, &arm, plan.header(0).duration));
         // The two ends are evaluated on different segments (u = 0 of the first, u = 1 of the
         // last), so their rounding is relative to the rates' size along the set, which a steep
         // l(phi) (phi from 45 deg to 3 deg between knots) makes well above 1.
@@ -898,8 +898,8 @@ fn plans_joined_from_pieces_equal_one_plan() {
     let whole = build(0..30);
     let mut joined = build(0..11);
     joined.append(build(11..30));
-    assert_eq!(whole.headers, joined.headers);
-    assert_eq!(whole.segments, joined.segments);
+    assert_eq!(whole.headers(), joined.headers());
+    assert_eq!(whole.segments(), joined.segments());
     for i in 0..30 {
         assert_eq!(
             whole.status(i).map(ToString::to_string),
@@ -939,8 +939,8 @@ fn a_plan_built_in_parallel_or_on_one_thread_equals_one_built_set_by_set() {
         .unwrap()
         .install(|| Plan::build_parallel(&arm, sets.len(), push));
     for plan in [&parallel, &one_thread] {
-        assert_eq!(plan.headers, one_by_one.headers);
-        assert_eq!(plan.segments, one_by_one.segments);
+        assert_eq!(plan.headers(), one_by_one.headers());
+        assert_eq!(plan.segments(), one_by_one.segments());
         assert_eq!(plan.len(), 300);
         for i in 0..300 {
             assert_eq!(plan.label(i), i);

@@ -45,7 +45,7 @@ fn plan(via: &ViaPoints, radial: RadialLaw, arm: &Arm, law: TimeLaw) -> (Plan, O
     plan.try_push(via, &Rules::default(), radial, law).unwrap();
     let profile = match law {
         TimeLaw::TimeOptimal(o) => {
-            Some(topp::profile(&plan.headers[0], plan.segments_of(0), arm, &o).unwrap())
+            Some(topp::profile(plan.header(0), plan.segments_of(0), arm, &o).unwrap())
         }
         _ => None,
     };
@@ -90,7 +90,7 @@ fn every_limit_holds_at_both_ends_of_every_interval_to_1e_9() {
                 }
             }
             // theta(t_{k+1}) on piece k is the next grid point.
-            let theta = end.q[0] - plan.headers[0].theta0;
+            let theta = end.q[0] - plan.header(0).theta0;
             assert!((theta - p.grid[k + 1]).abs() <= 1e-12, "{name}: k {k}");
         }
         eprintln!("{name}: worst ratio at the grid {worst}, binding {binds:?}");
@@ -170,7 +170,7 @@ fn rest_to_rest_with_theta_limits_is_the_trapezoid_worked_by_hand() {
     let want = span / v + v / a;
     for grid in [1000, 4000] {
         let (plan, p) = plan(&via, RadialLaw::Phi, &arm, optimal(grid, 0.0, 0.0));
-        let t = plan.headers[0].duration;
+        let t = plan.header(0).duration;
         // The ramps end between grid points: the discrete optimum is slower by less than
         // the time of two grid steps at cruise.
         let step = span / grid as f64;
@@ -200,7 +200,7 @@ fn scaling_a_limit_scales_the_time_as_it_should() {
         ..arm_with(limits)
     };
     let duration =
-        |arm: &Arm, law: TimeLaw| plan(&via, RadialLaw::Phi, arm, law).0.headers[0].duration;
+        |arm: &Arm, law: TimeLaw| plan(&via, RadialLaw::Phi, arm, law).0.header(0).duration;
     let far = Some(1e6); // a theta rate limit that never binds
     let k = 2.7;
     // Forces only, no gravity: Q = a u + b x scales with x, so T scales as 1 / sqrt(k).
@@ -249,8 +249,8 @@ fn the_duration_converges_as_the_grid_is_refined() {
             optimal(grid, 0.0, 0.0),
         )
         .0
-        .headers[0]
-            .duration
+        .header(0)
+        .duration
     };
     let (t250, t1000, t4000) = (t(250), t(1000), t(4000));
     eprintln!("durations: grid 250 {t250}, 1000 {t1000}, 4000 {t4000}");
@@ -292,7 +292,7 @@ fn no_constant_rate_that_keeps_the_limits_is_faster() {
     // That constant rate is a candidate of the problem started and ended at it; the optimum
     // of that problem is at least as fast.
     let (fast, _) = plan(&via, RadialLaw::Phi, &arm, optimal(1000, lo, lo));
-    let t_opt = fast.headers[0].duration;
+    let t_opt = fast.header(0).duration;
     eprintln!(
         "best constant rate {lo} rad/s: {} s; time-optimal at that rate {t_opt} s",
         span / lo
@@ -306,7 +306,7 @@ fn no_constant_rate_that_keeps_the_limits_is_faster() {
     assert!(
         plan(&via, RadialLaw::Phi, &arm, optimal(1000, 0.0, 0.0))
             .0
-            .headers[0]
+            .header(0)
             .duration
             < span / lo
     );
@@ -474,7 +474,7 @@ fn via_times_follow_scipy_pchip_through_the_times() {
         .unwrap();
     let arm = Arm::default();
     let (plan, _) = plan(&via, RadialLaw::Phi, &arm, TimeLaw::ViaTimes);
-    assert_eq!(plan.headers[0].duration, 6.0);
+    assert_eq!(plan.header(0).duration, 6.0);
     for (t, th, td, tdd) in want {
         let s = eval::at(&plan, 0, &arm, t).unwrap();
         assert!(
@@ -635,7 +635,7 @@ fn the_duration_agrees_with_the_toppra_package_on_a_c2_path() {
         optimal(200, 0.0, 0.0),
     )
     .unwrap();
-    let t = plan.headers[0].duration;
+    let t = plan.header(0).duration;
     assert!((t / 4.899145779873658 - 1.0).abs() < 1e-7, "{t}");
 }
 
@@ -812,4 +812,54 @@ fn the_bound_sees_a_quantity_that_turns_inside_an_interval() {
             s.limit_ratio
         );
     }
+}
+
+/// `Plan::profile` is the profile the set was timed with: its duration is the plan's, its
+/// pieces the plan's pieces; a set under another law, an invalid set, and a plan without its
+/// inputs or its arm are refused by name.
+#[test]
+fn a_plans_profile_is_the_one_its_timing_came_from() {
+    let arm = arm_with(Limits::paper_example());
+    let mut plan = Plan::with_arm(&arm);
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::default(),
+        RadialLaw::Phi,
+        certified(400, 0.0, 0.0),
+    );
+    plan.push(
+        &ViaPoints::paper(),
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::default(),
+    );
+    plan.push_invalid(GnomonError::Input(InputError::NoSuchSet {
+        set: 9,
+        sets: 1,
+    }));
+    let p = plan.profile(0).unwrap();
+    let gnomon::time::Timing::Table { pieces, duration } = plan.timing(0) else {
+        panic!("a tabulated law")
+    };
+    assert_eq!(p.duration, duration);
+    assert_eq!(p.pieces.len(), pieces.len());
+    assert!(p.pieces.iter().zip(pieces).all(|(a, b)| a == b));
+    let said = |set: usize| plan.profile(set).unwrap_err().to_string();
+    assert!(said(1).contains("not time-optimal"), "{}", said(1));
+    assert!(said(2).contains("9"), "{}", said(2));
+    assert!(plan.profile(3).is_err());
+    let lean = plan.without_inputs();
+    assert!(lean
+        .profile(0)
+        .unwrap_err()
+        .to_string()
+        .contains("without its inputs"));
+    let mut armless = Plan::new();
+    armless.push(
+        &ViaPoints::paper(),
+        &Rules::default(),
+        RadialLaw::Phi,
+        certified(50, 0.0, 0.0),
+    );
+    assert!(armless.profile(0).is_err());
 }

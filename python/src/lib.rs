@@ -373,8 +373,6 @@ fn tangent_sets(
 #[pyclass(name = "Plan", module = "gnomon._gnomon", frozen)]
 struct PyPlan {
     plan: Plan,
-    /// The time law it was planned with (for `profile`).
-    law: gnomon::TimeLaw,
 }
 
 #[pymethods]
@@ -454,10 +452,7 @@ impl PyPlan {
             plan.append(py.detach(|| job.plan_of(start..end)));
             py.check_signals()?;
         }
-        Ok(PyPlan {
-            plan,
-            law: job.time_law(),
-        })
+        Ok(PyPlan { plan })
     }
 
     /// Set `set` at the times `t` (s), in f64 (the right limit at a knot), for the arm of
@@ -498,19 +493,13 @@ impl PyPlan {
     /// (theta_d^2), `u` (theta_dd per interval), `t` (s), `controllable_lo`/`_hi` (the
     /// controllable sets of x), `duration`.
     fn profile<'py>(&self, py: Python<'py>, set: usize) -> PyResult<Bound<'py, PyDict>> {
-        self.plan.check_sets(&[set]).map_err(|e| to_py(py, e))?;
-        let (gnomon::TimeLaw::TimeOptimal(law), Some(arm)) = (self.law, self.plan.arm()) else {
-            return Err(input_error(
-                py,
-                "profile: the plan's law is not time-optimal".into(),
-            ));
-        };
-        if let Some(e) = self.plan.status(set) {
-            return Err(to_py(py, e.clone()));
-        }
-        let h = &self.plan.headers[set];
-        let p = gnomon::topp::profile(h, self.plan.segments_of(set), arm, &law)
-            .map_err(|e| to_py(py, e))?;
+        let p = self.plan.profile(set).map_err(|e| match e {
+            GnomonError::Input(RsInputError::BadOption { message, .. }) => {
+                input_error(py, format!("profile: {message}"))
+            }
+            other => to_py(py, other),
+        })?;
+        let h = &self.plan.header(set);
         let dict = PyDict::new(py);
         let theta: Vec<f64> = p.grid.iter().map(|s| h.theta0 + s).collect();
         dict.set_item("theta", PyArray1::from_vec(py, theta))?;
@@ -544,7 +533,7 @@ impl PyPlan {
     fn durations<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         let d: Vec<f64> = (0..self.plan.len())
             .map(|i| match self.plan.status(i) {
-                None => self.plan.headers[i].duration,
+                None => self.plan.header(i).duration,
                 Some(_) => f64::NAN,
             })
             .collect();
@@ -957,13 +946,7 @@ fn optimize<'py>(
     report.set_item("iterations", PyArray1::from_vec(py, iterations))?;
     report.set_item("evaluations", PyArray1::from_vec(py, evaluations))?;
     report.set_item("start", PyArray1::from_vec(py, start))?;
-    Ok((
-        PyPlan {
-            plan: out,
-            law: plan.law,
-        },
-        report,
-    ))
+    Ok((PyPlan { plan: out }, report))
 }
 
 /// The arm of `arm_json` (the job schema's arm object; default arm when None) as URDF.

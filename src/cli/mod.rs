@@ -213,8 +213,8 @@ fn plot(a: PlotArgs) -> Result<()> {
     let samples = eval::samples(&plan, 0, &job.arm, job.samples.max(200))?;
     let fig = gnomon::plot::Figure::new(&via, &plan, 0, &samples, &job.arm);
     let mut files = gnomon::plot::write_all(&fig, &a.out)?;
-    if let gnomon::TimeLaw::TimeOptimal(o) = job.time_law() {
-        let p = gnomon::topp::profile(&plan.headers[0], plan.segments_of(0), &job.arm, &o)?;
+    if let gnomon::TimeLaw::TimeOptimal(_) = job.time_law() {
+        let p = plan.profile(0)?;
         let stem = a.out.join("phase_plane");
         files.extend(gnomon::plot::phase_plane(&stem, &plan, 0, &job.arm, &p)?);
     }
@@ -359,7 +359,7 @@ fn paper(mut a: PaperArgs) -> Result<()> {
     report::summary(&summary);
     let profile = match time {
         gnomon::TimeLaw::TimeOptimal(o) => {
-            let p = gnomon::topp::profile(&plan.headers[0], plan.segments_of(0), &arm, &o)?;
+            let p = plan.profile(0)?;
             report::time_optimal(&plan, &arm, &p, o.certify)?;
             Some(p)
         }

@@ -92,6 +92,15 @@ fn adapter_rank(t: wgpu::DeviceType) -> u8 {
     }
 }
 
+/// An error wgpu raised outside an error scope, as its variant says.
+#[derive(Clone, Debug)]
+pub(super) enum Caught {
+    /// `wgpu::Error::OutOfMemory`.
+    OutOfMemory,
+    /// Any other error, with wgpu's message.
+    Failed(String),
+}
+
 /// What [`open`] hands the evaluator.
 pub(super) struct Opened {
     pub(super) device: wgpu::Device,
@@ -99,7 +108,7 @@ pub(super) struct Opened {
     pub(super) info: wgpu::AdapterInfo,
     pub(super) limits: wgpu::Limits,
     pub(super) timestamps: bool,
-    pub(super) errors: Arc<Mutex<Vec<String>>>,
+    pub(super) errors: Arc<Mutex<Vec<Caught>>>,
     pub(super) lost: Arc<Mutex<Option<String>>>,
 }
 
@@ -143,8 +152,12 @@ pub(super) fn open() -> Result<Opened> {
     // Errors wgpu would otherwise panic on are collected and turned into typed errors.
     let errors = Arc::new(Mutex::new(Vec::new()));
     let sink = errors.clone();
+    // Kept typed: an out-of-memory error is told by its variant, never by its text.
     device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
-        sink.lock().unwrap().push(e.to_string());
+        sink.lock().unwrap().push(match e {
+            wgpu::Error::OutOfMemory { .. } => Caught::OutOfMemory,
+            other => Caught::Failed(other.to_string()),
+        });
     }));
     let lost = Arc::new(Mutex::new(None));
     let lost_sink = lost.clone();
@@ -170,19 +183,18 @@ impl GpuEvaluator {
             return Err(GnomonError::Gpu(GpuError::DeviceLost { message }));
         }
         let mut errors = self.errors.lock().unwrap();
-        if let Some(message) = errors.first().cloned() {
-            errors.clear();
-            if message.to_lowercase().contains("out of memory") {
-                return Err(GnomonError::Gpu(GpuError::OutOfMemory {
-                    while_doing,
-                    hint: "lower the chunk size or the sample count".into(),
-                }));
-            }
-            return Err(GnomonError::Gpu(GpuError::Failed {
+        let first = errors.first().cloned();
+        errors.clear();
+        match first {
+            None => Ok(()),
+            Some(Caught::OutOfMemory) => Err(GnomonError::Gpu(GpuError::OutOfMemory {
+                while_doing,
+                hint: "lower the chunk size or the sample count".into(),
+            })),
+            Some(Caught::Failed(message)) => Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing,
                 message,
-            }));
+            })),
         }
-        Ok(())
     }
 }

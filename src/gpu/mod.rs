@@ -76,7 +76,7 @@ pub struct GpuEvaluator {
     chunk_bytes: u64,
     max_dim: u32,
     slots: Mutex<Vec<Slot>>,
-    errors: Arc<Mutex<Vec<String>>>,
+    errors: Arc<Mutex<Vec<device::Caught>>>,
     lost: Arc<Mutex<Option<String>>>,
     kernel_ns: Mutex<Option<f64>>,
 }

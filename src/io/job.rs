@@ -304,12 +304,16 @@ struct SetStream<'a> {
     each: &'a mut dyn FnMut(&Job, usize, Vec<SetSpec>) -> bool,
     /// Sets handed on so far.
     count: usize,
+    /// Whether the receiver stopped the parse (the parse then ends with serde's error, whose
+    /// text nobody reads: [`Job::parse_streamed`] answers [`JobError::Stopped`]).
+    stopped: bool,
 }
 
 /// The most sets the first chunk of a streamed parse holds (and the tail of its last).
 pub const FIRST_CHUNK: usize = 256;
 
-/// Why a streamed parse ended early: its receiver stopped it (not a fault of the file).
+/// The message of the serde error that unwinds a streamed parse its receiver stopped (never
+/// shown: the parse answers [`JobError::Stopped`]).
 const STOPPED: &str = "stopped by its receiver";
 
 /// The visitor of a job object; with a stream, `sets` goes to it instead of into the job.
@@ -441,7 +445,9 @@ impl SetStream<'_> {
     fn hand_on(&mut self, method: &Job, sets: Vec<SetSpec>) -> bool {
         let first = self.count;
         self.count += sets.len();
-        (self.each)(method, first, sets)
+        let go_on = (self.each)(method, first, sets);
+        self.stopped |= !go_on;
+        go_on
     }
 }
 
@@ -495,6 +501,7 @@ impl Job {
             chunk,
             each,
             count: 0,
+            stopped: false,
         };
         let mut de = serde_json::Deserializer::from_slice(text);
         let job = de.deserialize_struct(
@@ -504,6 +511,9 @@ impl Job {
                 stream: Some(&mut stream),
             },
         );
+        if stream.stopped {
+            return Err(JobError::Stopped);
+        }
         let job = job.and_then(|j| de.end().map(|()| j))?;
         job.check_parsed(stream.count)?;
         Ok((job, stream.count))
@@ -542,7 +552,7 @@ impl Job {
 
     /// Whether `e` is a streamed parse stopped by its receiver rather than a fault of the file.
     pub fn is_stopped(e: &JobError) -> bool {
-        matches!(e, JobError::Json(j) if j.to_string().starts_with(STOPPED))
+        matches!(e, JobError::Stopped)
     }
 
     /// The job's fields other than `sets` are the same as `other`'s.

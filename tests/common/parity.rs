@@ -91,7 +91,7 @@ pub fn worst(a: Errors, b: Errors) -> Errors {
 pub const RUNAWAY_FACTOR: f64 = 10.0;
 
 pub fn runaway_l(plan: &Plan, set: usize, l_min: f64, l_max: f64, arm: &Arm) -> bool {
-    let h = &plan.headers[set];
+    let h = &plan.header(set);
     let margin = 0.25 * arm.l2;
     l_min < h.l_via_min - margin || l_max > h.l_via_max + margin
 }
