@@ -5,7 +5,7 @@
 //! | --- | --- |
 //! | [`crate::Sample`] | its field offsets, checked at compile time against [`dense`] |
 //! | CSV / Parquet / NPY writers | the sample column names ([`SAMPLE_COLUMNS`]) |
-//! | the summary [`Accumulator`](crate::eval::Accumulator) | its slots ([`Sum`], [`Max`]) |
+//! | the summary [`Accumulator`](crate::eval::Accumulator) and [`Slots`](crate::output::Slots) | its slots ([`Sum`], [`Max`]) |
 //! | the GPU | output offsets and buffer sizes, and the WGSL constants of [`wgsl_prelude`], joined to the shaders when the pipelines are built |
 //!
 //! Adding a summary figure is: a slot in [`Sum`] or [`Max`] (the WGSL constant follows), its

@@ -74,6 +74,7 @@ mod jet;
 pub mod layout;
 pub mod limits;
 pub mod optimize;
+pub mod output;
 #[doc = include_str!("../docs/model.md")]
 pub mod model {}
 
@@ -89,6 +90,7 @@ pub mod plan;
 pub mod plot;
 mod real;
 pub mod robot;
+pub mod sampling;
 pub mod sweep;
 pub mod tangent;
 pub mod time;

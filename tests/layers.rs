@@ -98,6 +98,10 @@ fn no_module_reaches_a_module_that_reaches_it_back() {
         assert!(deps.contains_key(m), "{m}");
     }
     assert!(deps["topp"].contains("eval") && deps["plan"].contains("topp"));
+    // The GPU fills the output types without the reference it is checked against.
+    for gpu in deps.keys().filter(|m| m.starts_with("gpu")) {
+        assert!(!deps[gpu].contains("eval"), "{gpu} -> eval");
+    }
     let cycles: Vec<Vec<String>> = deps
         .keys()
         .filter_map(|m| cycle_through(&deps, m))

@@ -10,7 +10,11 @@
 mod summary;
 mod uniform;
 
-pub use summary::{Accumulator, Status, Summary, Value, REACH_TOL};
+pub use crate::output::{
+    reject_non_finite, Sample, SetOutcomes, Status, Summary, Value, REACH_TOL,
+};
+pub use crate::sampling::{first_sample, locate, segment_starts};
+pub use summary::Accumulator;
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Result};
@@ -21,73 +25,6 @@ use crate::real::Real;
 use crate::time::{sample_time, theta_offset, Timing};
 use rayon::prelude::*;
 use wide::f64x4;
-
-/// One evaluated sample: time, joint coordinates and their derivatives, the end-effector in
-/// frame (0), and the generalized forces. SI units, radians. Its 25 `f64` fields are in the
-/// order of the sample CSV's columns after `set` (and of the GPU's dense output columns).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Sample {
-    /// s
-    pub t: f64,
-    /// (theta, phi, l): rad, rad, m
-    pub q: [f64; 3],
-    /// Joint rates (rad/s, rad/s, m/s).
-    pub qd: [f64; 3],
-    /// Joint accelerations (rad/s^2, rad/s^2, m/s^2).
-    pub qdd: [f64; 3],
-    /// End-effector position, velocity, acceleration, jerk (m, m/s, m/s², m/s³).
-    pub p: [f64; 3],
-    /// Tip velocity (m/s).
-    pub v: [f64; 3],
-    /// Tip acceleration (m/s^2).
-    pub a: [f64; 3],
-    /// Tip jerk (m/s^3).
-    pub j: [f64; 3],
-    /// (Q1, Q2, Q3): base torque N m, pin torque N m, axial force N.
-    pub force: [f64; 3],
-}
-
-// The sample struct is the contract's columns in order, f64 each.
-const _: () = {
-    use std::mem::{offset_of, size_of};
-    assert!(size_of::<Sample>() == crate::contract::dense::COUNT * 8);
-    assert!(offset_of!(Sample, t) == crate::contract::dense::T * 8);
-    assert!(offset_of!(Sample, q) == crate::contract::dense::Q * 8);
-    assert!(offset_of!(Sample, qd) == crate::contract::dense::QD * 8);
-    assert!(offset_of!(Sample, qdd) == crate::contract::dense::QDD * 8);
-    assert!(offset_of!(Sample, p) == crate::contract::dense::P * 8);
-    assert!(offset_of!(Sample, v) == crate::contract::dense::V * 8);
-    assert!(offset_of!(Sample, a) == crate::contract::dense::A * 8);
-    assert!(offset_of!(Sample, j) == crate::contract::dense::J * 8);
-    assert!(offset_of!(Sample, force) == crate::contract::dense::FORCE * 8);
-};
-
-impl Sample {
-    /// Mechanical power `Q . q_d` (W).
-    pub fn power(&self) -> f64 {
-        self.force
-            .iter()
-            .zip(&self.qd)
-            .map(|(f, v)| f * v)
-            .sum::<f64>()
-    }
-
-    /// Every field finite (an OR over the fields, which the compiler vectorizes).
-    pub fn is_finite(&self) -> bool {
-        let fields: &[f64; crate::contract::dense::COUNT] = bytemuck::cast_ref(self);
-        !fields.iter().fold(false, |bad, x| bad | !x.is_finite())
-    }
-}
-
-/// Index of the segment that holds theta offset `x` (theta - theta_0): a time on a knot takes
-/// the segment that starts there, one at or past the last knot the last segment (docs/model.md §3).
-pub fn locate(segments: &[Segment], x: f64) -> usize {
-    segments
-        .partition_point(|s| s.theta_start <= x)
-        .clamp(1, segments.len())
-        - 1
-}
 
 /// Evaluates one set at time `t` on segment `seg` (see [`locate`]).
 pub fn evaluate(header: &SetHeader, seg: &Segment, arm: &Arm, t: f64) -> Sample {
@@ -331,74 +268,6 @@ fn at_side(plan: &Plan, set: usize, arm: &Arm, t: f64, left: bool) -> Result<Sam
     Ok(row[0])
 }
 
-/// For each segment, the first sample index whose theta offset is at or past the segment's
-/// knot (the right limit of docs/model.md §3); for a tabulated law, the first sample at or
-/// past the start time of the segment's first piece (the same thing, decided in time, as the
-/// pieces decide it). Sample `k` belongs to the last segment whose start is `<= k`. The CPU
-/// and GPU both take a sample's segment from this table, so they agree on it even for a
-/// sample that lands within rounding of a knot, where a and Q jump.
-pub fn segment_starts(plan: &Plan, set: usize, samples: usize, out: &mut Vec<u32>) {
-    let segments = plan.segments_of(set);
-    let timing = plan.timing(set);
-    out.clear();
-    out.push(0);
-    match timing {
-        Timing::Formula { code, .. } => {
-            let reached = |k: usize, start: f64| timing.sample_offset(k, samples).v >= start;
-            for seg in &segments[1..] {
-                let start = seg.theta_start;
-                out.push(if code == crate::time::CONSTANT_RATE {
-                    // Offsets are proportional to k: the estimate is within a sample or two of
-                    // the answer, which a short walk then finds exactly as bisection would.
-                    let (span, last) = (plan.headers[set].span, samples - 1);
-                    let guess = (start / span * last as f64).ceil();
-                    let mut k = if guess.is_finite() {
-                        (guess.max(0.0) as usize).min(samples)
-                    } else {
-                        0
-                    };
-                    while k > 0 && reached(k - 1, start) {
-                        k -= 1;
-                    }
-                    while k < samples && !reached(k, start) {
-                        k += 1;
-                    }
-                    k as u32
-                } else {
-                    first_sample(samples, |k| reached(k, start))
-                });
-            }
-        }
-        Timing::Table { pieces, duration } => {
-            let mut p = 0;
-            for j in 1..segments.len() as u32 {
-                while pieces[p].segment < j {
-                    p += 1;
-                }
-                let t0 = pieces[p].t_start;
-                out.push(first_sample(samples, |k| {
-                    sample_time(k, samples, duration) >= t0
-                }));
-            }
-        }
-    }
-}
-
-/// The first sample index `k` in `0..samples` for which the monotone `reached(k)` holds
-/// (`samples` if none), by bisection.
-pub fn first_sample(samples: usize, reached: impl Fn(usize) -> bool) -> u32 {
-    let (mut lo, mut hi) = (0usize, samples);
-    while lo < hi {
-        let mid = (lo + hi) / 2;
-        if reached(mid) {
-            hi = mid;
-        } else {
-            lo = mid + 1;
-        }
-    }
-    lo as u32
-}
-
 /// Visits the `samples` uniform samples of set `set` in order: four at a time (`four(k0,
 /// kinematics, times)` for samples k0..k0+3, k0 a multiple of 4, all on one segment) where it
 /// can, one at a time (`one(k, sample)`) elsewhere. Which path a sample takes depends only on
@@ -561,23 +430,6 @@ pub fn samples_window_into(
     })
 }
 
-/// Never a NaN in output: rows with a non-finite value (only from absurd input magnitudes) are
-/// zeroed and the set gets an error naming the first such time.
-pub fn reject_non_finite(set: usize, rows: &mut [Sample], what: &'static str) -> Result<()> {
-    match rows.iter().find(|s| !s.is_finite()) {
-        Some(bad) => {
-            let t = bad.t;
-            rows.fill(Sample::default());
-            Err(GnomonError::Input(InputError::NonFiniteResult {
-                set,
-                what,
-                t,
-            }))
-        }
-        None => Ok(()),
-    }
-}
-
 /// Dense samples of one set, allocated.
 pub fn samples(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Result<Vec<Sample>> {
     check_samples(samples)?;
@@ -608,52 +460,6 @@ pub fn batch_samples_into(
         .map(|(set, rows)| samples_into(plan, set, arm, rows))
         .collect::<Vec<_>>()
         .into())
-}
-
-/// What a dense call did with each of its sets, in the order of the call: `None` where the
-/// set's rows were written, else the set's error (its rows are zeroed, the others unaffected).
-#[derive(Clone, Debug, Default)]
-pub struct SetOutcomes(Vec<Option<GnomonError>>);
-
-impl SetOutcomes {
-    /// The number of sets.
-    pub fn len(&self) -> usize {
-        self.0.len()
-    }
-
-    /// No sets at all.
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
-
-    /// The error of the `i`-th set of the call, if it failed.
-    pub fn error(&self, i: usize) -> Option<&GnomonError> {
-        self.0[i].as_ref()
-    }
-
-    /// Whether the `i`-th set's rows were written.
-    pub fn is_ok(&self, i: usize) -> bool {
-        self.0[i].is_none()
-    }
-
-    /// `Ok` if every set's rows were written, else the first error.
-    pub fn check(&self) -> Result<()> {
-        match self.0.iter().flatten().next() {
-            None => Ok(()),
-            Some(e) => Err(e.clone()),
-        }
-    }
-
-    /// Each set's error, in order.
-    pub fn iter(&self) -> impl Iterator<Item = Option<&GnomonError>> {
-        self.0.iter().map(Option::as_ref)
-    }
-}
-
-impl From<Vec<Result<()>>> for SetOutcomes {
-    fn from(results: Vec<Result<()>>) -> Self {
-        SetOutcomes(results.into_iter().map(Result::err).collect())
-    }
 }
 
 /// The summary of set `set` over `samples` uniform samples, writing nothing per sample.

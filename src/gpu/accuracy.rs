@@ -3,8 +3,8 @@
 //! cancellation between the terms of the acceleration and of the forces.
 
 use crate::arm::Arm;
-use crate::eval::Sample;
 use crate::layout::Plan;
+use crate::output::Sample;
 
 /// The largest `|d^k phi / du^k|` and `|d^k l / du^k|`, k = 0..3, over the segments of a set
 /// (per unit of the local coordinate u to the k; sampled at 33 points a segment and where R

@@ -6,8 +6,8 @@
 
 use crate::arm::Arm;
 use crate::contract::{MAX_SLOTS, SUM_SLOTS};
-use crate::eval;
 use crate::layout::{Plan, Segment, SetHeader};
+use crate::sampling;
 use crate::time;
 use crate::time::Timing;
 use bytemuck::{Pod, Zeroable};
@@ -132,7 +132,7 @@ impl GpuSegment {
                 span,
                 duration,
             } => {
-                eval::segment_starts(plan, set, samples, starts);
+                sampling::segment_starts(plan, set, samples, starts);
                 segs.iter()
                     .zip(starts.iter())
                     .map(|(g, &first)| {
@@ -154,7 +154,7 @@ impl GpuSegment {
                         let first = if p == 0 {
                             0
                         } else {
-                            eval::first_sample(samples, |k| {
+                            sampling::first_sample(samples, |k| {
                                 time::sample_time(k, samples, duration) >= piece.t_start
                             })
                         };

@@ -26,11 +26,11 @@ pub use accuracy::{
 use crate::arm::Arm;
 use crate::contract::dense::COUNT as DENSE_COLUMNS;
 use crate::error::{GnomonError, GpuError, InputError, Result};
-use crate::eval::{self, Sample, Summary};
 use crate::layout::Plan;
+use crate::output::{Sample, SetOutcomes, Summary};
 use layout::GpuPartial;
 use std::sync::{Arc, Mutex};
-use stream::{check_samples, partials_to_accumulator, read_set, Chunk, Kernel, Slot};
+use stream::{check_samples, partials_to_slots, read_set, Chunk, Kernel, Slot};
 
 /// The most samples of one long set a dense window takes (6.5 MB of f32 columns, 13 MB of
 /// f64 rows on the host).
@@ -58,7 +58,7 @@ impl SummaryShape {
         for (&set, p) in chunk.sets.iter().zip(parts.chunks(self.blocks)) {
             out.push(match plan.status(set) {
                 Some(e) => Summary::invalid_in(plan, set, e),
-                None => partials_to_accumulator(p).finish(plan, set, arm),
+                None => partials_to_slots(p).finish(plan, set, arm),
             });
         }
     }
@@ -288,7 +288,7 @@ impl GpuEvaluator {
         arm: &Arm,
         samples: usize,
         out: &mut [Sample],
-    ) -> Result<eval::SetOutcomes> {
+    ) -> Result<SetOutcomes> {
         let expected = sets.len() * samples;
         if out.len() != expected {
             return Err(GnomonError::Input(InputError::BufferSize {
@@ -363,7 +363,7 @@ impl GpuEvaluator {
                     continue;
                 }
                 read_set(cols, n, j * len, rows);
-                let result = eval::reject_non_finite(plan.label(set), rows, "GPU sample");
+                let result = crate::output::reject_non_finite(plan.label(set), rows, "GPU sample");
                 f(set, first, rows, result);
             }
         })

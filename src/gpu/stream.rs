@@ -5,10 +5,10 @@
 use super::layout::{GpuParams, GpuPartial, GpuSegment, GpuSet};
 use super::GpuEvaluator;
 use crate::arm::Arm;
-use crate::contract::{dense::COUNT as DENSE_COLUMNS, MAX_SLOTS, SUM_SLOTS};
+use crate::contract::{dense::COUNT as DENSE_COLUMNS, max_neutral, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, GpuError, InputError, Result};
-use crate::eval::{Accumulator, Sample};
 use crate::layout::Plan;
+use crate::output::{Sample, Slots};
 use rayon::prelude::*;
 use std::sync::mpsc;
 use std::time::Duration;
@@ -458,8 +458,8 @@ pub(super) fn read_set(cols: &[f32], n: usize, first: usize, rows: &mut [Sample]
     }
 }
 
-/// One set's accumulator from its blocks: sums added and extremes taken in f64.
-pub(super) fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
+/// One set's slots from its blocks: sums added and extremes taken in f64.
+pub(super) fn partials_to_slots(blocks: &[GpuPartial]) -> Slots {
     let mut sums = [0.0f64; SUM_SLOTS];
     let mut maxs = [f64::NEG_INFINITY; MAX_SLOTS];
     for p in blocks {
@@ -475,5 +475,13 @@ pub(super) fn partials_to_accumulator(blocks: &[GpuPartial]) -> Accumulator {
             };
         }
     }
-    Accumulator::from_slots(sums, maxs)
+    // Each extreme against its slot's neutral value, as the reference's accumulator combines
+    // its lanes (a NaN extreme yields to it: the probe sum holds the NaN and makes the set
+    // invalid).
+    let neutral = max_neutral();
+    Slots {
+        sums,
+        maxs: std::array::from_fn(|i| maxs[i].max(neutral[i])),
+        last_t: 0.0,
+    }
 }
