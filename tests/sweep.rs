@@ -386,13 +386,31 @@ fn paper_plots_draw_the_three_figures() {
         assert!(svg.starts_with("<svg"), "{name}");
         let png = std::fs::read(dir.path().join(format!("{name}.png"))).unwrap();
         assert_eq!(&png[1..4], b"PNG", "{name}");
+        // Print resolution: the PNG is the SVG's size twice over (IHDR's width and height).
+        let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]);
+        let shown = |key: &str| {
+            let at = svg.find(&format!("{key}=\"")).unwrap() + key.len() + 2;
+            svg[at..].split('"').next().unwrap().parse::<u32>().unwrap()
+        };
+        assert_eq!(
+            (be(&png[16..20]), be(&png[20..24])),
+            (2 * shown("width"), 2 * shown("height"))
+        );
+        // No tick reads "-0" (a rounding of a small negative value).
+        assert!(!svg.contains(">-0<") && !svg.contains(">-0.0<"), "{name}");
     }
     let time = std::fs::read_to_string(dir.path().join("time.svg")).unwrap();
     for label in ["theta [rad]", "l [m]", "Q3 axial force [N]", "t [s]"] {
         assert!(time.contains(label), "time plot lacks {label}");
     }
     let gn = std::fs::read_to_string(dir.path().join("gnomonic.svg")).unwrap();
-    assert!(gn.contains("x in N [m]") && gn.contains("P7"));
+    // A closed loop's shared via-point is named once, as both.
+    assert!(gn.contains("x in N [m]") && gn.contains("P0 = P7"));
+    // The paper's law turns at a constant rate: its theta_d panel says so and shows the value.
+    assert!(
+        time.contains("theta_d [rad/s] = 1.0000 (constant)"),
+        "constant panel"
+    );
 }
 
 #[test]
