@@ -1056,3 +1056,45 @@ fn penalties_match_the_reference_and_the_trapezoid_rule() {
     }
     summary_parity(gpu(), &plan, &arm, samples, "penalties");
 }
+
+/// A GPU sweep's best K are the f64 reference's: re-evaluated from a pool of the best screened
+/// rows, they print the CPU sweep's ranking (the same sets, the same figures to the digit), and
+/// stderr says so; `--no-recheck` prints the screening as it is.
+#[test]
+fn a_gpu_sweeps_top_k_is_rechecked_in_f64() {
+    if skip_without_gpu() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run = |backend: &str, extra: &[&str]| {
+        let o = bin::command()
+            .args([
+                "sweep",
+                "--sets",
+                "400",
+                "--seed",
+                "3",
+                "--samples",
+                "200",
+                "--top",
+                "4",
+            ])
+            .args(["--by", "peak_q2", "--quiet", "--backend", backend, "--out"])
+            .arg(dir.path().join(format!("{backend}{}.csv", extra.len())))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", bin::stderr(&o));
+        let said = bin::stderr(&o);
+        (String::from_utf8(o.stdout).unwrap(), said)
+    };
+    let (cpu, _) = run("cpu", &[]);
+    let (gpu, said) = run("gpu", &[]);
+    assert_eq!(gpu, cpu, "the rechecked ranking is the f64 one");
+    assert!(
+        said.contains("re-evaluated on the CPU reference (f64)"),
+        "{said}"
+    );
+    let (_, said) = run("gpu", &["--no-recheck"]);
+    assert!(!said.contains("re-evaluated"), "{said}");
+}

@@ -85,6 +85,10 @@ pub(super) struct SweepArgs {
     /// The instant of t = 0 in an .mcap trajectory file's stamps, seconds since the Unix epoch.
     #[arg(long, value_parser = super::start_time, requires = "trajectories")]
     start_time: Option<gnomon::io::table::StartTime>,
+    /// On a GPU (f32), print and write the best K as screened, without re-evaluating them on the
+    /// f64 CPU reference.
+    #[arg(long, requires = "top")]
+    no_recheck: bool,
     /// Summary column to rank by (ascending unless --desc).
     #[arg(long, default_value = "energy")]
     by: String,
@@ -258,9 +262,12 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
             );
         }
     };
+    // A GPU's figures are f32: its best K are taken from a pool of the best screened rows
+    // re-evaluated by the f64 reference, so that what is printed and written is the f64 top K.
+    let recheck = evaluator.is_gpu() && !a.no_recheck;
     let top = a.top.map(|k| sweep::TopK {
         by: a.by.clone(),
-        k,
+        k: if recheck { recheck_pool(k) } else { k },
         descending: a.desc,
     });
     let (outcome, best) = sweep::run(
@@ -277,6 +284,20 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
         top.as_ref(),
     )?;
     bar.finish_and_clear();
+    let best = match (&outcome, a.top) {
+        (Outcome::Complete { .. }, Some(k)) if recheck => {
+            let screened = best.len();
+            let (best, moved) = recheck_f64(&sweep, &best, k, &a.by, a.desc)?;
+            eprintln!(
+                "gnomon: the best {} of {screened} screened on the GPU (f32) re-evaluated on the CPU \
+                 reference (f64): {moved} of the f32 top {} left it (--no-recheck: as screened)",
+                best.len(),
+                k.min(screened),
+            );
+            best
+        }
+        _ => best,
+    };
     match outcome {
         Outcome::Complete { rows, resumed } => {
             // The rate counts only the sets this run evaluated.
@@ -344,6 +365,64 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
             std::process::exit(130);
         }
     }
+}
+
+/// How many of the best screened rows a GPU sweep re-evaluates in f64 for a top `k`: twice as
+/// many and 16 more, so that rows whose f32 figures ranked them just outside the top k (within
+/// the GPU's bound, docs/gpu.md) are in the pool.
+fn recheck_pool(k: usize) -> usize {
+    k.saturating_mul(2).saturating_add(16)
+}
+
+/// The f64 top `k` of the `screened` rows of `sweep`: their summaries by the CPU reference,
+/// ranked by `by` as the sweep ranks (`desc` largest first, flags true first, invalid rows
+/// never), and how many of the screened top `k` are not in it.
+fn recheck_f64(
+    sweep: &Sweep,
+    screened: &[sweep::Ranked],
+    k: usize,
+    by: &str,
+    desc: bool,
+) -> Result<(Vec<sweep::Ranked>, usize)> {
+    let indices: Vec<u64> = screened
+        .iter()
+        .map(|r| {
+            sweep
+                .index_of(r.set)
+                .expect("a ranked row is one of the sweep's sets")
+        })
+        .collect();
+    let plan = sweep.job_of(&indices)?.plan();
+    let cpu = Evaluator::new(gnomon::BackendChoice::Cpu, sweep.arm)?;
+    let sums = cpu.summaries(&plan, sweep.samples)?;
+    let value = |s: &gnomon::Summary| -> Option<f64> {
+        if s.status != gnomon::eval::Status::Ok {
+            return None;
+        }
+        match s.fields().into_iter().find(|(name, _)| *name == by)?.1 {
+            gnomon::eval::Value::Real(x) => (!x.is_nan()).then_some(x),
+            gnomon::eval::Value::Count(n) => Some(n as f64),
+            // As the sweep ranks a flag: true first.
+            gnomon::eval::Value::Flag(f) => Some(if f { 0.0 } else { 1.0 }),
+            gnomon::eval::Value::Text(_) => None,
+        }
+    };
+    let mut rows: Vec<sweep::Ranked> = screened
+        .iter()
+        .zip(&sums)
+        .filter_map(|(r, s)| value(s).map(|value| sweep::Ranked { set: r.set, value }))
+        .collect();
+    rows.sort_by(|a, b| {
+        let o = a.value.total_cmp(&b.value);
+        (if desc { o.reverse() } else { o }).then(a.set.cmp(&b.set))
+    });
+    rows.truncate(k);
+    let moved = screened
+        .iter()
+        .take(k)
+        .filter(|r| !rows.iter().any(|b| b.set == r.set))
+        .count();
+    Ok((rows, moved))
 }
 
 /// The dense samples of the `best` rows of `sweep`, in their ranked order, into `path`: planned
