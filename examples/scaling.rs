@@ -2,7 +2,9 @@
 //! reference (summaries and dense samples, all threads) and the GPU (summaries), written as
 //! `docs/scaling.csv` and three log-log charts `docs/scaling-{sets,samples,via}.{svg,png}`.
 //!
-//! `WGPU_BACKEND=vulkan cargo run --release --example scaling [-- --quick]`
+//! `WGPU_BACKEND=vulkan cargo run --release --example scaling [-- --quick]`; `-- --redraw` draws
+//! the charts again from `docs/scaling.csv` without measuring (the title names this machine's
+//! adapter: redraw where it was measured).
 //!
 //! 8 via-points, pchip, radial law phi, constant rate; the sets curve at 100 samples a set, the
 //! samples curve at 10^6 samples a call (10 to 10,000 sets), the via-points curve at 2,000 sets
@@ -37,14 +39,15 @@ fn rate(samples: f64, mut f: impl FnMut()) -> f64 {
 }
 
 struct Point {
-    curve: &'static str,
-    path: &'static str,
+    curve: String,
+    path: String,
     x: f64,
     rate: f64,
 }
 
 fn main() -> gnomon::Result<()> {
     let quick = std::env::args().any(|a| a == "--quick");
+    let redraw = std::env::args().any(|a| a == "--redraw");
     let arm = Arm::default();
     let cpu = Evaluator::cpu(arm);
     let gpu = GpuEvaluator::new(GpuOptions::default()).ok();
@@ -54,6 +57,9 @@ fn main() -> gnomon::Result<()> {
         let name = a.name.split(" (").next().unwrap_or(&a.name);
         format!("{name}{}", if a.software { ", software" } else { "" })
     });
+    if redraw {
+        return draw(&read_points()?, gpu_name.as_deref());
+    }
     let mut points = vec![];
     let mut measure =
         |curve: &'static str, x: f64, sets: usize, samples: usize, via: usize, gpu_too: bool| {
@@ -65,14 +71,14 @@ fn main() -> gnomon::Result<()> {
                 drop(cpu.samples_for_each(&p, &all, samples, |_, _, _, _| {}));
             });
             points.push(Point {
-                curve,
-                path: "cpu summary",
+                curve: curve.into(),
+                path: "cpu summary".into(),
                 x,
                 rate: summary,
             });
             points.push(Point {
-                curve,
-                path: "cpu dense",
+                curve: curve.into(),
+                path: "cpu dense".into(),
                 x,
                 rate: dense,
             });
@@ -80,8 +86,8 @@ fn main() -> gnomon::Result<()> {
                 drop(g.summaries(&plan(4, via, &arm), &arm, samples)); // compiles the kernel
                 let r = rate(n, || drop(g.summaries(&p, &arm, samples)));
                 points.push(Point {
-                    curve,
-                    path: "gpu summary",
+                    curve: curve.into(),
+                    path: "gpu summary".into(),
                     x,
                     rate: r,
                 });
@@ -118,6 +124,13 @@ fn main() -> gnomon::Result<()> {
     for p in &points {
         writeln!(csv, "{},{},{},{:.0}", p.curve, p.path, p.x, p.rate).map_err(io)?;
     }
+    draw(&points, gpu_name.as_deref())?;
+    eprintln!("wrote docs/scaling.csv and docs/scaling-{{sets,samples,via}}.{{svg,png}}");
+    Ok(())
+}
+
+/// The three charts of `points` as `docs/scaling-{sets,samples,via}.{svg,png}`.
+fn draw(points: &[Point], gpu_name: Option<&str>) -> gnomon::Result<()> {
     let labels = [
         (
             "sets",
@@ -146,7 +159,7 @@ fn main() -> gnomon::Result<()> {
             .collect();
         let title = format!(
             "throughput against {curve} (GPU: {})",
-            gpu_name.as_deref().unwrap_or("none")
+            gpu_name.unwrap_or("none")
         );
         gnomon::plot::line_chart(
             std::path::Path::new(&format!("docs/{stem}")),
@@ -156,6 +169,29 @@ fn main() -> gnomon::Result<()> {
             &series,
         )?;
     }
-    eprintln!("wrote docs/scaling.csv and docs/scaling-{{sets,samples,via}}.{{svg,png}}");
     Ok(())
+}
+
+/// The points of `docs/scaling.csv`, as this example wrote them.
+fn read_points() -> gnomon::Result<Vec<Point>> {
+    let path = "docs/scaling.csv";
+    let text = std::fs::read_to_string(path).map_err(|e| gnomon::GnomonError::io(path, e))?;
+    let bad = |line: &str| {
+        gnomon::GnomonError::io(path, std::io::Error::other(format!("not a point: {line}")))
+    };
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let f: Vec<&str> = line.split(',').collect();
+            match f[..] {
+                [curve, path, x, rate] => Ok(Point {
+                    curve: curve.into(),
+                    path: path.into(),
+                    x: x.parse().map_err(|_| bad(line))?,
+                    rate: rate.parse().map_err(|_| bad(line))?,
+                }),
+                _ => Err(bad(line)),
+            }
+        })
+        .collect()
 }

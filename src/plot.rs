@@ -180,6 +180,28 @@ fn tick_label(v: f64, decimals: usize) -> String {
     }
 }
 
+/// A tick label of a log axis (its values positive): a power of ten or a round value as it
+/// reads, whole numbers without decimals and with thousands separated (`1,000,000`).
+fn log_tick_label(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 1e15 {
+        let digits = format!("{}", v.abs() as u64);
+        let mut out = String::new();
+        for (i, c) in digits.chars().enumerate() {
+            if i > 0 && (digits.len() - i) % 3 == 0 {
+                out.push(',');
+            }
+            out.push(c);
+        }
+        if v < 0.0 {
+            out.insert(0, '-');
+        }
+        out
+    } else {
+        // The shortest text that reads back, after a tick's rounding in its 12th place.
+        format!("{}", (v * 1e12).round() / 1e12)
+    }
+}
+
 /// The y range a time panel shows for values in `[lo, hi]`, and whether the series is constant:
 /// a constant one gets a band about its value (so the ticks are round numbers around it, and
 /// its caption says the value) instead of a band of rounding.
@@ -538,6 +560,18 @@ fn chart(
     })
 }
 
+/// A log axis over `[lo, hi]` widened to whole decades, so that its labels are the powers of
+/// ten (a point on a power of ten sits on the edge).
+fn decades(lo: f64, hi: f64) -> std::ops::Range<f64> {
+    let down = 10f64.powf(lo.log10().floor());
+    let up = 10f64.powf(hi.log10().ceil());
+    if up > down {
+        down..up
+    } else {
+        down..10.0 * up
+    }
+}
+
 /// The chart of [`line_chart`] on one backend.
 fn draw_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -550,16 +584,15 @@ fn draw_chart<DB: DrawingBackend>(
         let mut b = ChartBuilder::on(root);
         b.caption(labels.0, ("sans-serif", px(22)))
             .margin(px(12))
+            // Room for the last x label, centred on the axis's end.
+            .margin_right(px(40))
             .x_label_area_size(px(44))
             .y_label_area_size(px(64));
         b
     };
     if log {
         let chart = builder()
-            .build_cartesian_2d(
-                (x0 / 1.5..x1 * 1.5).log_scale(),
-                (y0 / 1.5..y1 * 1.5).log_scale(),
-            )
+            .build_cartesian_2d(decades(x0, x1).log_scale(), decades(y0, y1).log_scale())
             .map_err(|e| e.to_string())?;
         draw_lines(chart, labels, series, None)
     } else {
@@ -590,12 +623,16 @@ where
     let (x_digits, y_digits) = (tick_decimals(x0, x1), tick_decimals(y0, y1));
     let x_ticks = |v: &f64| tick_label(*v, x_digits);
     let y_ticks = |v: &f64| tick_label(*v, y_digits);
+    let log_ticks = |v: &f64| log_tick_label(*v);
     let mut mesh = chart.configure_mesh();
     mesh.x_desc(x_label)
         .y_desc(y_label)
         .label_style(("sans-serif", px(14)));
     if spans.is_some() {
         mesh.x_label_formatter(&x_ticks).y_label_formatter(&y_ticks);
+    } else {
+        mesh.x_label_formatter(&log_ticks)
+            .y_label_formatter(&log_ticks);
     }
     mesh.draw().map_err(|e| e.to_string())?;
     for (i, (label, pts)) in series.iter().enumerate() {
@@ -657,6 +694,9 @@ mod tests {
         assert_eq!(tick_label(-0.0001, 1), "0.0");
         assert_eq!(tick_label(-0.0, 0), "0");
         assert_eq!(tick_label(-0.25, 2), "-0.25");
+        assert_eq!(log_tick_label(1e6), "1,000,000");
+        assert_eq!(log_tick_label(100.0), "100");
+        assert_eq!(log_tick_label(0.5), "0.5");
     }
 
     #[test]
