@@ -8,7 +8,8 @@
 //! [`GpuEvaluator::summaries_stream`], across the plans of a sweep. Host memory is bounded by
 //! two chunks (and the plans they are of).
 
-pub mod accuracy;
+// The accuracy bounds are the GPU's stated promise (docs/gpu.md): public by their re-exports.
+mod accuracy;
 mod device;
 pub(crate) mod layout;
 mod pipelines;

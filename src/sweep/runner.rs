@@ -16,6 +16,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Sets the CPU plans and evaluates at a time, in a sweep (a chunk goes through in pieces of
 /// this size; a GPU takes a chunk at once) and in `gnomon eval` (a job's chunks as read).
+/// Public with [`WRITES_AHEAD`] for the `gnomon` binary, a crate of its own, whose `eval`
+/// pipeline shares the sweep's tuning; neither is an API to build on.
 pub const CPU_PIECE: usize = 2048;
 
 /// Evaluated pieces that may wait for the writer. A sync of the file can take the disk 20 ms

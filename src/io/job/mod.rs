@@ -12,7 +12,6 @@ mod stream;
 /// Why a job file's text is not a job (defined with the other errors, beneath every module).
 pub use crate::error::JobError;
 pub use schema::{Angles, RadialName, SetSpec, TangentsSpec, TimeSpec};
-pub use stream::FIRST_CHUNK;
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Result};
@@ -407,7 +406,7 @@ mod tests {
                 (4744, 256)
             ]
         );
-        assert_eq!(FIRST_CHUNK, 256);
+        assert_eq!(stream::FIRST_CHUNK, 256);
     }
 
     #[test]

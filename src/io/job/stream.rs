@@ -39,7 +39,7 @@ struct SetStream<'a> {
 }
 
 /// The most sets the first chunk of a streamed parse holds (and the tail of its last).
-pub const FIRST_CHUNK: usize = 256;
+pub(crate) const FIRST_CHUNK: usize = 256;
 
 /// The message of the serde error that unwinds a streamed parse its receiver stopped (never
 /// shown: the parse answers [`JobError::Stopped`]).
