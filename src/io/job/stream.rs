@@ -176,8 +176,8 @@ impl SetStream<'_> {
 
 impl Job {
     /// Parses a job from JSON text, handing its sets to `each` in chunks of up to `chunk` (the
-    /// first of at most [`FIRST_CHUNK`], so that a receiver starts soon, the next ones twice
-    /// the one before, and the file's last chunk in two, its tail of at most [`FIRST_CHUNK`],
+    /// first of at most 256 (`FIRST_CHUNK`), so that a receiver starts soon, the next ones twice
+    /// the one before, and the file's last chunk in two, its tail of at most 256 (`FIRST_CHUNK`),
     /// so that a receiver has little left once the file's end is read) while the rest of the
     /// file is read (so that planning and evaluation need not wait for the whole
     /// file): `each(method, first, sets)` gets the job as read up to `sets` (fields that come
