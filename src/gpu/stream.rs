@@ -475,12 +475,12 @@ pub(super) fn partials_to_slots(blocks: &[GpuPartial]) -> Slots {
             };
         }
     }
-    // Each extreme against its slot's neutral value, as the reference's accumulator combines
-    // its lanes (a NaN extreme yields to it: the probe sum holds the NaN and makes the set
-    // invalid).
+    // As the reference's accumulator combines its lanes (`(a + 0) + (0 + 0)` and the max with
+    // the neutral value): a sum of -0 reads +0, and a NaN extreme yields to the neutral value
+    // (the probe sum holds the NaN and makes the set invalid).
     let neutral = max_neutral();
     Slots {
-        sums,
+        sums: sums.map(|x| x + 0.0),
         maxs: std::array::from_fn(|i| maxs[i].max(neutral[i])),
         last_t: 0.0,
     }
