@@ -639,27 +639,28 @@ fn crude_bounds(
     let accel = |p: &PathPoint, x: f64x4| lanes(p.qp) * un + lanes(p.qpp) * x;
     let force = |p: &PathPoint, x: f64x4| lanes(p.a) * un + lanes(p.b) * x + lanes(p.c);
     let inv_v = [inv[0] * inv[0], inv[1] * inv[1], inv[2] * inv[2]];
-    let bound = |f: &dyn Fn(&PathPoint, f64x4) -> f64x4, inv: [f64; 3]| {
+    // Generic, not `dyn`: each kind's value inlines into the fit.
+    fn bound(
+        f: impl Fn(&PathPoint, f64x4) -> f64x4,
+        (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
+        (xs, xn, k): ([f64x4; 3], f64, f64),
+        inv: f64x4,
+    ) -> [f64; 4] {
         let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], xs[j]));
         let n = next.map(|(p, tn)| (tn, f(p, f64x4::splat(xn)), k));
-        crude_bound(f0, cubic_fit(f0, fm, f1, n), lanes(inv)).to_array()
-    };
-    let v = bound(&velocity, inv_v);
-    let a = bound(&accel, [inv[3], inv[4], inv[5]]);
-    let q = bound(&force, [inv[6], inv[7], inv[8]]);
+        crude_bound(f0, cubic_fit(f0, fm, f1, n), inv).to_array()
+    }
+    let at = (xs, xn, k);
+    let crude = [
+        bound(velocity, (points, next), at, lanes(inv_v)),
+        bound(accel, (points, next), at, lanes([inv[3], inv[4], inv[5]])),
+        bound(force, (points, next), at, lanes([inv[6], inv[7], inv[8]])),
+    ];
     // As the scalar's `crude <= 1.0` decides: a NaN is bounded one by one.
-    let over = |c: f64| c > 1.0 || c.is_nan();
-    [
-        over(v[0]),
-        over(v[1]),
-        over(v[2]),
-        over(a[0]),
-        over(a[1]),
-        over(a[2]),
-        over(q[0]),
-        over(q[1]),
-        over(q[2]),
-    ]
+    std::array::from_fn(|i| {
+        let c = crude[i / 3][i % 3];
+        c > 1.0 || c.is_nan()
+    })
 }
 
 /// The scale an interval's limits need so that its bound comes within them, or `None` when it

@@ -1,6 +1,10 @@
 """Writes python/examples/gnomon.ipynb (outputs stripped) from the cells below: edit here, then
-    python python/examples/make_notebook.py   (from the repository root; needs nbformat)
+    python python/examples/make_notebook.py [OUT.ipynb]   (needs nbformat)
+python/tests/test_notebook.py checks that the notebook in git is what this writes.
 """
+import pathlib
+import sys
+
 import nbformat as nbf
 nb = nbf.v4.new_notebook()
 md = nbf.v4.new_markdown_cell
@@ -99,4 +103,4 @@ print("d energy / d phi_i (J/rad):", np.round(g[:, 1], 3))"""),
 ]
 nb["cells"] = cells
 nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-nbf.write(nb, "python/examples/gnomon.ipynb")
+nbf.write(nb, sys.argv[1] if len(sys.argv) > 1 else str(pathlib.Path(__file__).with_name("gnomon.ipynb")))

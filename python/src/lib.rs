@@ -77,6 +77,17 @@ fn input_error(py: Python<'_>, message: String) -> PyErr {
     )
 }
 
+/// `e` as Python sees it, a refused option named by the Python argument `name` (not the CLI
+/// flag the Rust error names).
+fn named_error(py: Python<'_>, name: &str, e: GnomonError) -> PyErr {
+    match e {
+        GnomonError::Input(RsInputError::BadOption { message, .. }) => {
+            input_error(py, format!("{name}: {message}"))
+        }
+        other => to_py(py, other),
+    }
+}
+
 fn backend_choice(py: Python<'_>, backend: &str) -> PyResult<BackendChoice> {
     match backend {
         "cpu" => Ok(BackendChoice::Cpu),
@@ -271,12 +282,8 @@ fn run_job<'py>(
     out: Option<std::path::PathBuf>,
     start_time: f64,
 ) -> PyResult<(Bound<'py, PyDict>, Option<Bound<'py, PyDict>>)> {
-    let start = table::StartTime::from_secs(start_time).map_err(|e| match e {
-        GnomonError::Input(RsInputError::BadOption { message, .. }) => {
-            input_error(py, format!("start_time = {start_time}: {message}"))
-        }
-        other => to_py(py, other),
-    })?;
+    let start = table::StartTime::from_secs(start_time)
+        .map_err(|e| named_error(py, &format!("start_time = {start_time}"), e))?;
     let job = match (job_json, job_path) {
         (Some(text), None) => parse_job(py, text)?,
         (None, Some(path)) => Job::read(&path).map_err(|e| to_py(py, e))?,
@@ -493,12 +500,10 @@ impl PyPlan {
     /// (theta_d^2), `u` (theta_dd per interval), `t` (s), `controllable_lo`/`_hi` (the
     /// controllable sets of x), `duration`.
     fn profile<'py>(&self, py: Python<'py>, set: usize) -> PyResult<Bound<'py, PyDict>> {
-        let p = self.plan.profile(set).map_err(|e| match e {
-            GnomonError::Input(RsInputError::BadOption { message, .. }) => {
-                input_error(py, format!("profile: {message}"))
-            }
-            other => to_py(py, other),
-        })?;
+        let p = self
+            .plan
+            .profile(set)
+            .map_err(|e| named_error(py, "profile", e))?;
         let h = &self.plan.header(set);
         let dict = PyDict::new(py);
         let theta: Vec<f64> = p.grid.iter().map(|s| h.theta0 + s).collect();

@@ -19,9 +19,14 @@ def _nb():
     return nbformat, nbclient
 
 
-def test_the_notebook_is_kept_without_outputs():
+def test_the_notebook_is_kept_without_outputs_as_its_generator_writes_it(tmp_path):
+    import subprocess
+    import sys
     nbformat, _ = _nb()
     nb = nbformat.read(NOTEBOOK, as_version=4)
+    made = tmp_path / "made.ipynb"
+    subprocess.run([sys.executable, str(NOTEBOOK.with_name("make_notebook.py")), str(made)], check=True)
+    assert [c.source for c in nbformat.read(made, as_version=4).cells] == [c.source for c in nb.cells]
     code = [c for c in nb.cells if c.cell_type == "code"]
     assert len(code) >= 6
     assert all(not c.outputs and c.execution_count is None for c in code)

@@ -384,7 +384,28 @@ fn recheck_f64(
     by: &str,
     desc: bool,
 ) -> Result<(Vec<sweep::Ranked>, usize)> {
-    let indices: Vec<u64> = screened
+    let plan = plan_of_ranked(sweep, screened)?;
+    let cpu = Evaluator::new(gnomon::BackendChoice::Cpu, sweep.arm)?;
+    let sums = cpu.summaries(&plan, sweep.samples)?;
+    let sets: Vec<u64> = screened.iter().map(|r| r.set).collect();
+    let top = sweep::TopK {
+        by: by.into(),
+        k,
+        descending: desc,
+    };
+    let rows = top.best_of(&sets, &sums)?;
+    let moved = screened
+        .iter()
+        .take(k)
+        .filter(|r| !rows.iter().any(|b| b.set == r.set))
+        .count();
+    Ok((rows, moved))
+}
+
+/// The plan of the sets of `rows` (ranked rows of `sweep`), in their order, planned again from
+/// the sweep's own sets and method.
+fn plan_of_ranked(sweep: &Sweep, rows: &[sweep::Ranked]) -> Result<gnomon::Plan> {
+    let indices: Vec<u64> = rows
         .iter()
         .map(|r| {
             sweep
@@ -392,37 +413,7 @@ fn recheck_f64(
                 .expect("a ranked row is one of the sweep's sets")
         })
         .collect();
-    let plan = sweep.job_of(&indices)?.plan();
-    let cpu = Evaluator::new(gnomon::BackendChoice::Cpu, sweep.arm)?;
-    let sums = cpu.summaries(&plan, sweep.samples)?;
-    let value = |s: &gnomon::Summary| -> Option<f64> {
-        if s.status != gnomon::eval::Status::Ok {
-            return None;
-        }
-        match s.fields().into_iter().find(|(name, _)| *name == by)?.1 {
-            gnomon::eval::Value::Real(x) => (!x.is_nan()).then_some(x),
-            gnomon::eval::Value::Count(n) => Some(n as f64),
-            // As the sweep ranks a flag: true first.
-            gnomon::eval::Value::Flag(f) => Some(if f { 0.0 } else { 1.0 }),
-            gnomon::eval::Value::Text(_) => None,
-        }
-    };
-    let mut rows: Vec<sweep::Ranked> = screened
-        .iter()
-        .zip(&sums)
-        .filter_map(|(r, s)| value(s).map(|value| sweep::Ranked { set: r.set, value }))
-        .collect();
-    rows.sort_by(|a, b| {
-        let o = a.value.total_cmp(&b.value);
-        (if desc { o.reverse() } else { o }).then(a.set.cmp(&b.set))
-    });
-    rows.truncate(k);
-    let moved = screened
-        .iter()
-        .take(k)
-        .filter(|r| !rows.iter().any(|b| b.set == r.set))
-        .count();
-    Ok((rows, moved))
+    Ok(sweep.job_of(&indices)?.plan())
 }
 
 /// The dense samples of the `best` rows of `sweep`, in their ranked order, into `path`: planned
@@ -434,16 +425,7 @@ fn write_trajectories(
     path: &std::path::Path,
     start: gnomon::io::table::StartTime,
 ) -> Result<()> {
-    let indices: Vec<u64> = best
-        .iter()
-        .map(|r| {
-            sweep
-                .index_of(r.set)
-                .expect("a ranked row is one of the sweep's sets")
-        })
-        .collect();
-    let job = sweep.job_of(&indices)?;
-    let plan = job.plan();
+    let plan = plan_of_ranked(sweep, best)?;
     let evaluator = Evaluator::new(gnomon::BackendChoice::Cpu, sweep.arm)?;
     let out = super::DenseOut {
         path,

@@ -15,37 +15,44 @@ use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
-const JOINT_STATE: &str = "std_msgs/Header header
+/// The ROS 2 definitions a message with a `std_msgs/Header` depends on, as `ros2msg` schemas
+/// append them (one macro, so that both schemas below are literals built from it).
+macro_rules! header_definitions {
+    () => {
+        "================================================================================
+MSG: std_msgs/Header
+builtin_interfaces/Time stamp
+string frame_id
+================================================================================
+MSG: builtin_interfaces/Time
+int32 sec
+uint32 nanosec
+"
+    };
+}
+
+const JOINT_STATE: &str = concat!(
+    "std_msgs/Header header
 string[] name
 float64[] position
 float64[] velocity
 float64[] effort
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-";
+",
+    header_definitions!()
+);
 
-const POINT_STAMPED: &str = "std_msgs/Header header
+const POINT_STAMPED: &str = concat!(
+    "std_msgs/Header header
 geometry_msgs/Point point
-================================================================================
-MSG: std_msgs/Header
-builtin_interfaces/Time stamp
-string frame_id
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec
-================================================================================
+",
+    header_definitions!(),
+    "================================================================================
 MSG: geometry_msgs/Point
 float64 x
 float64 y
 float64 z
-";
+"
+);
 
 #[derive(Clone, Copy, Serialize)]
 struct Time {

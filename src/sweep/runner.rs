@@ -399,6 +399,23 @@ impl Rows<'_> {
     }
 }
 
+impl TopK {
+    /// The best `k` of the summary rows `sums` of the sets keyed `sets`, ranked as a sweep ranks
+    /// its rows (ok rows only, flags true first, ties by key): a GPU sweep's f64 recheck of its
+    /// screened best.
+    pub fn best_of(&self, sets: &[u64], sums: &[Summary]) -> Result<Vec<Ranked>> {
+        let schema = table::summary_schema();
+        let c = self.column(&schema, Path::new("--by"))?;
+        let mut batch = Batch::with_capacity(&schema, sums.len());
+        for (&set, s) in sets.iter().zip(sums) {
+            table::push_summary(&mut batch, set, s);
+        }
+        let mut ranking = Ranking::new(self);
+        offer_batch(&mut ranking, &batch, c);
+        Ok(ranking.into_best())
+    }
+}
+
 /// Offers the ok rows of `batch` to the ranking by column `c`.
 fn offer_batch(r: &mut Ranking<'_>, batch: &Batch, c: usize) {
     use crate::io::table::Values;
