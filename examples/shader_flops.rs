@@ -95,7 +95,7 @@ impl Counter<'_> {
 
 fn main() {
     let mut flops = 0;
-    for (kernel, source) in gnomon::gpu::kernels() {
+    for (kernel, source) in gnomon::gpu::kernels(gnomon::gpu::Precision::F32) {
         let module = naga::front::wgsl::parse_str(&source).expect("the kernels parse");
         let info = naga::valid::Validator::new(
             naga::valid::ValidationFlags::all(),

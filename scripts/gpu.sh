@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
 # One short command that measures a real GPU: builds gnomon, runs `gnomon bench --json` (CPU
-# and GPU rows, dense and summary, end to end and kernel-only) on the adapter wgpu ranks first
-# (hardware before software), prints the rows, and exits non-zero when that adapter is a
-# software rasterizer (lavapipe, llvmpipe, WARP, SwiftShader) or there is none, so a figure
-# from a software adapter is never taken for a GPU's.
+# and GPU rows, dense and summary, end to end and kernel-only, the f32 kernels and, where the
+# adapter has f64 shaders, the f64 ones: `gpu64`) on the adapter wgpu ranks first (hardware
+# before software), prints the rows and the f64/f32 throughput ratios, then runs a GPU sweep
+# with `--top` (its best rows rechecked in f64) and prints what the recheck moved and the
+# f32 rows' error bounds. It exits non-zero when that adapter is a software rasterizer
+# (lavapipe, llvmpipe, WARP, SwiftShader) or there is none, so a figure from a software
+# adapter is never taken for a GPU's (GNOMON_ALLOW_SOFTWARE=1 runs it there anyway, to try
+# the script).
 #
 #   bash scripts/gpu.sh [--sets 1000,100000] [--samples 1000]   (extra flags go to gnomon bench)
 #   GNOMON_BIN=path/to/gnomon bash scripts/gpu.sh ...            (a binary built elsewhere)
@@ -27,12 +31,44 @@ out="$("$bin" bench --json --no-single-thread "$@")"
 printf '%s\n' "$out"
 printf '%s' "$out" | python3 -c '
 import json, sys
-rows = [r for r in json.load(sys.stdin) if r["backend"] == "gpu"]
+import os
+every = json.load(sys.stdin)
+rows = [r for r in every if r["backend"] == "gpu"]
 if not rows:
     sys.exit("scripts/gpu.sh: no GPU rows: no adapter")
 soft = [r["adapter"] for r in rows if r["software"]]
-if soft:
+if soft and not os.environ.get("GNOMON_ALLOW_SOFTWARE"):
     sys.exit(f"scripts/gpu.sh: the adapter is a software one ({soft[0]}): not a GPU measurement")
 r = rows[0]
 print("scripts/gpu.sh: measured on %s (%s, %s)" % (r["adapter"], r["adapter_backend"], r["driver"]), file=sys.stderr)
+by = {(r["sets"], r["path"]): r for r in every}
+for (sets, path), r in sorted(by.items()):
+    if path.startswith("gpu64"):
+        f32 = by.get((sets, path.replace("gpu64", "gpu", 1)))
+        if f32:
+            kernel = ""
+            if r["kernel_samples_per_s"] and f32["kernel_samples_per_s"]:
+                kernel = ", kernel-only %.3f" % (r["kernel_samples_per_s"] / f32["kernel_samples_per_s"])
+            print("scripts/gpu.sh: f64/f32 %s, %d sets: end to end %.3f%s"
+                  % (path[6:], sets, r["samples_per_s"] / f32["samples_per_s"], kernel), file=sys.stderr)
+if not any(r["backend"] == "gpu64" for r in every):
+    print("scripts/gpu.sh: no f64 rows: the adapter has no f64 shaders", file=sys.stderr)
 '
+
+# A GPU sweep whose best rows are rechecked in f64 (what --top does on the f32 path), and the
+# error bounds its f32 rows carry.
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+"$bin" sweep --sets 200000 --seed 24 --backend gpu --top 20 --out "$tmp/sweep.csv" 2>"$tmp/sweep.log" >/dev/null
+grep -i "recheck\|reference (f64)\|top" "$tmp/sweep.log" >&2 || true
+python3 - "$tmp/sweep.csv" <<'PY' >&2
+import csv, statistics, sys
+rows = list(csv.DictReader(open(sys.argv[1])))
+bounds = sorted(float(r["error_bound"]) for r in rows if r["error_bound"])
+if bounds:
+    q = lambda f: bounds[min(len(bounds) - 1, int(f * len(bounds)))]
+    print("scripts/gpu.sh: error_bound of %d f32 rows: min %.2e, median %.2e, 99%% %.2e, max %.2e"
+          % (len(bounds), bounds[0], statistics.median(bounds), q(0.99), bounds[-1]))
+print("scripts/gpu.sh: %d rows without a bound (rechecked in f64, or invalid)"
+      % sum(1 for r in rows if not r["error_bound"]))
+PY

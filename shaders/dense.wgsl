@@ -7,9 +7,9 @@
 
 override WG: u32 = 64u;
 
-@group(0) @binding(3) var<storage, read_write> columns: array<f32>;
+@group(0) @binding(3) var<storage, read_write> columns: array<real>;
 
-fn put3(col: u32, n: u32, i: u32, v: vec3<f32>) {
+fn put3(col: u32, n: u32, i: u32, v: vec3<real>) {
     columns[col * n + i] = v.x;
     columns[(col + 1u) * n + i] = v.y;
     columns[(col + 2u) * n + i] = v.z;

@@ -6,21 +6,23 @@
 // (at most window / WG terms an invocation) however many samples a set has.
 
 override WG: u32 = 64u;
-// MAX_WG (the prelude): 23 floats x 128 = 11.8 KB of workgroup memory (16 KB is the floor).
+// MAX_WG (the prelude): the largest power of two whose shared arrays (SUM_SLOTS + MAX_SLOTS
+// floats an invocation) fit 16 KB of workgroup memory, the floor every adapter offers: 128 in
+// f32, 64 in f64.
 
-// The accumulator: one f32 per slot of src/contract.rs (Sum: added; Max: maximum), the slot
+// The accumulator: one float per slot of src/contract.rs (Sum: added; Max: maximum), the slot
 // constants SUM_* and MAX_* from the generated prelude (GpuPartial in src/gpu/layout.rs).
 struct Partial {
-    sums: array<f32, SUM_SLOTS>,
-    maxs: array<f32, MAX_SLOTS>,
+    sums: array<real, SUM_SLOTS>,
+    maxs: array<real, MAX_SLOTS>,
 }
 
 @group(0) @binding(3) var<storage, read_write> partials: array<Partial>;
 
-var<workgroup> shared_sums: array<array<f32, SUM_SLOTS>, MAX_WG>;
-var<workgroup> shared_maxs: array<array<f32, MAX_SLOTS>, MAX_WG>;
+var<workgroup> shared_sums: array<array<real, SUM_SLOTS>, MAX_WG>;
+var<workgroup> shared_maxs: array<array<real, MAX_SLOTS>, MAX_WG>;
 
-fn norm_sq(v: vec3<f32>) -> f32 {
+fn norm_sq(v: vec3<real>) -> real {
     return dot(v, v);
 }
 
@@ -36,17 +38,17 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
     let k_begin = (group % blocks) * params.window;
     let k_end = min(n, k_begin + params.window);
     let header = sets[set_index];
-    var sums: array<f32, SUM_SLOTS>; // zero-initialized
+    var sums: array<real, SUM_SLOTS>; // zero-initialized
     var maxs = MAX_NEUTRAL;
     if (header.valid != 0u) {
-        let dt = header.duration / f32(n - 1u);
+        let dt = header.duration / real(n - 1u);
         for (var k = k_begin + lid; k < k_end; k += WG) {
             let s = evaluate(header, k);
             var w = dt;
             if (k == 0u || k == n - 1u) {
                 w = 0.5 * dt;
             }
-            let speed = length(s.v);
+            let speed = sqrt(norm_sq(s.v));
             let power = abs(dot(s.force, s.qd));
             let a2 = norm_sq(s.a);
             let j2 = norm_sq(s.j);
@@ -104,15 +106,15 @@ fn main(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index) 
 }
 
 // max(0, x)^2.
-fn excess_sq(x: f32) -> f32 {
+fn excess_sq(x: real) -> real {
     let e = max(0.0, x);
     return e * e;
 }
 
 // The sum over three limited values of max(0, |x| / limit - 1)^2, given the inverse limits
 // (0 where none is given, which adds nothing).
-fn limit_excess(x: vec3<f32>, inv: vec4<f32>) -> f32 {
-    var total = 0.0;
+fn limit_excess(x: vec3<real>, inv: vec4<real>) -> real {
+    var total = real(0.0);
     for (var i = 0u; i < 3u; i++) {
         if (inv[i] > 0.0) {
             total += excess_sq(abs(x[i]) * inv[i] - 1.0);

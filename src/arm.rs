@@ -313,6 +313,32 @@ impl Arm {
         ]
     }
 
+    /// Upper bounds of [`Arm::force_term_magnitudes`] over every sample of a motion whose l
+    /// stays in `l` (m) and whose joint rates and accelerations peak at `qd` and `qdd` (their
+    /// absolute values), whatever phi: each term's factors at their own peaks. `j` and `g`
+    /// are convex or linear in l, so their largest magnitudes on the range are at its ends;
+    /// `|a| <= i1z + max(j + ix, iz)` and `|k| <= j + |ix - iz|` for every phi.
+    pub fn force_term_bounds(&self, l: (f64, f64), qd: [f64; 3], qdd: [f64; 3]) -> Forces {
+        let ends = [l.0, l.1].map(|l| self.mass_terms(1.0f64, 0.0, l));
+        let down = self.mass_terms(0.0f64, 1.0, l.0);
+        let peak =
+            |f: fn(&MassTerms<f64>) -> f64| ends.iter().map(|m| f(m).abs()).fold(0.0, f64::max);
+        let j = peak(|m| m.j);
+        let jl = peak(|m| m.jl);
+        let g = peak(|m| m.g);
+        let a = peak(|m| m.a).max(down.a.abs());
+        let ix_iz = (ends[0].k - ends[0].j).abs();
+        let k = j + ix_iz;
+        let (iy, m_axial) = (ends[0].iy, ends[0].m_axial);
+        let [td, pd, ld] = qd;
+        let [tdd, pdd, ldd] = qdd;
+        [
+            a * tdd + k * pd * td + jl * ld * td,
+            (j + iy) * pdd + jl * ld * pd + 0.5 * k * td * td + g,
+            m_axial * ldd + 0.5 * jl * (td * td + pd * pd) + self.gravity * m_axial,
+        ]
+    }
+
     /// Kinetic energy `1/2 q_d^T M(q) q_d` (J).
     pub fn kinetic_energy(&self, q: [f64; 3], qd: [f64; 3]) -> f64 {
         let (s, c) = q[1].sin_cos();

@@ -497,6 +497,15 @@ pub enum GpuError {
         /// What is wrong, in words.
         message: String,
     },
+    /// f64 kernels were asked of an adapter without `SHADER_F64`.
+    #[error(
+        "the adapter {adapter} has no f64 shaders (SHADER_F64), which the gpu64 backend needs; \
+         use --backend gpu (f32, each row with its error bound) or cpu (f64)"
+    )]
+    NoF64 {
+        /// The adapter's name.
+        adapter: String,
+    },
 }
 
 /// A file could not be read or written; the cause is kept as the error's source.
@@ -616,6 +625,7 @@ impl GnomonError {
                 GpuError::OutOfMemory { .. } => "gpu-out-of-memory",
                 GpuError::Failed { .. } => "gpu-error",
                 GpuError::DeviceLost { .. } => "gpu-device-lost",
+                GpuError::NoF64 { .. } => "gpu-no-f64",
             },
             GnomonError::Output(e) => match e {
                 OutputError::Io { .. } => "io-error",

@@ -17,8 +17,12 @@ use rayon::prelude::*;
 pub enum BackendChoice {
     /// The f64 reference on all cores.
     Cpu,
-    /// The GPU evaluator on the best adapter wgpu finds, software ones included.
+    /// The GPU evaluator on the best adapter wgpu finds, software ones included (f32 kernels;
+    /// each summary row carries its error bound).
     Gpu,
+    /// The GPU's f64 kernels, on an adapter with `SHADER_F64` (an error otherwise): the f64
+    /// reference's figures to rounding.
+    GpuF64,
     /// A hardware GPU if there is one, else the CPU reference.
     #[default]
     Auto,
@@ -28,7 +32,8 @@ pub enum BackendChoice {
 pub enum Backend {
     /// The f64 reference on all cores.
     Cpu,
-    /// The f32 GPU evaluator (boxed: it holds the device, pipelines and buffer pool).
+    /// The GPU evaluator, f32 or f64 kernels (boxed: it holds the device, pipelines and
+    /// buffer pool).
     #[cfg(feature = "gpu")]
     Gpu(Box<GpuEvaluator>),
 }
@@ -57,7 +62,7 @@ impl Evaluator {
     #[cfg(feature = "gpu")]
     pub fn gpu(arm: Arm, opts: GpuOptions) -> Result<Self> {
         let gpu = GpuEvaluator::new(opts)?;
-        let note = format!("GPU (f32): {}", gpu.adapter());
+        let note = format!("GPU ({}): {}", gpu.precision().name(), gpu.adapter());
         Ok(Evaluator {
             arm,
             backend: Backend::Gpu(Box::new(gpu)),
@@ -65,13 +70,23 @@ impl Evaluator {
         })
     }
 
-    /// The GPU by choice, or why there is none in this build.
-    fn gpu_default(arm: Arm) -> Result<Self> {
+    /// The GPU by choice (f64 kernels when `f64`), or why there is none in this build.
+    fn gpu_default(arm: Arm, f64: bool) -> Result<Self> {
         #[cfg(feature = "gpu")]
-        return Self::gpu(arm, GpuOptions::default());
+        return Self::gpu(
+            arm,
+            GpuOptions {
+                precision: if f64 {
+                    crate::gpu::Precision::F64
+                } else {
+                    crate::gpu::Precision::F32
+                },
+                ..GpuOptions::default()
+            },
+        );
         #[cfg(not(feature = "gpu"))]
         {
-            let _ = arm;
+            let _ = (arm, f64);
             Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing: "choosing a backend",
                 message: "gnomon was built without its `gpu` feature".into(),
@@ -84,10 +99,11 @@ impl Evaluator {
         arm.validate()?;
         match choice {
             BackendChoice::Cpu => Ok(Self::cpu(arm)),
-            BackendChoice::Gpu => Self::gpu_default(arm),
+            BackendChoice::Gpu => Self::gpu_default(arm, false),
+            BackendChoice::GpuF64 => Self::gpu_default(arm, true),
             // A software adapter (lavapipe, WARP, SwiftShader) runs on the same cores as the CPU
             // reference and is several times slower than it: auto takes it only by name.
-            BackendChoice::Auto => match Self::gpu_default(arm) {
+            BackendChoice::Auto => match Self::gpu_default(arm, false) {
                 Ok(mut e) => {
                     let Some(name) = e.software_adapter() else {
                         e.note = format!("{} (auto: a hardware GPU)", e.note);
@@ -123,6 +139,23 @@ impl Evaluator {
     /// Whether this evaluator runs on a GPU.
     pub fn is_gpu(&self) -> bool {
         !matches!(self.backend, Backend::Cpu)
+    }
+
+    /// The backend as `--backend` names it: `cpu`, `gpu` (f32 kernels) or `gpu64`.
+    pub fn backend_name(&self) -> &'static str {
+        match &self.backend {
+            Backend::Cpu => "cpu",
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(g) if g.precision() == crate::gpu::Precision::F64 => "gpu64",
+            #[cfg(feature = "gpu")]
+            Backend::Gpu(_) => "gpu",
+        }
+    }
+
+    /// Whether its figures are f32 (the `gpu` backend): what a sweep's top rows are rechecked
+    /// for in f64.
+    pub fn is_f32(&self) -> bool {
+        self.backend_name() == "gpu"
     }
 
     /// The GPU evaluator, when the backend is a GPU.

@@ -22,7 +22,8 @@
 //! | Q | `(Q1, Q2, Q3)`: base torque about z0, pin torque about e_theta, axial force along e_r |
 //! | samples | `S` uniform in time, both ends included, `t_k = k T / (S - 1)`; a sample on a knot takes the segment that starts there |
 //! | packed layout | [`plan::SetHeader`] per set, [`plan::Segment`] per segment, `#[repr(C)]`, coefficients in the segment's local coordinate `u in [0, 1]` |
-//! | GPU | f32, checked against the f64 reference: q, P to 2e-6, v, a, Q to 1e-5, jerk to 1e-4 of each output's largest magnitude |
+//! | GPU, f32 (`gpu`) | checked against the f64 reference: each summary row carries its set's `error_bound` ([`gpu::row_bound`]), within which every figure of the row and every dense output of the set (relative to its largest magnitude) lies; on well-conditioned sets (factor 1, no cancellation) that is q, P to 2e-6, v, a, Q to 1e-5, jerk to 1e-4 |
+//! | GPU, f64 (`gpu64`, adapters with `SHADER_F64`) | the same kernels in f64 ([`gpu::Precision::F64`]): the reference's figures to 1e-12 of each output's largest magnitude |
 //!
 //! ## Pipeline
 //!

@@ -115,17 +115,18 @@ fn invalid_rows_have_missing_floats_not_zeros() {
                 let text = String::from_utf8_lossy(&bytes[..bytes.len().min(1000)]).into_owned();
                 assert!(text.contains("'energy'"), "{text}");
                 // Row 1 ends the file; after its energy (f8) come six joint peaks (f8),
-                // within_limits (b1), limit_ratio (f8), binding_code (u1) and the three
-                // penalties (f8): 82 bytes.
-                let end = bytes.len() - 82;
+                // within_limits (b1), limit_ratio (f8), binding_code (u1), the three
+                // penalties (f8) and error_bound (f8): 90 bytes.
+                let end = bytes.len() - 90;
                 let energy: [u8; 8] = bytes[end - 8..end].try_into().unwrap();
                 assert!(f64::from_le_bytes(energy).is_nan());
-                assert_eq!(bytes[bytes.len() - 25], 0, "no binding limit");
-                let last: [u8; 8] = bytes[bytes.len() - 8..].try_into().unwrap();
-                assert!(
-                    f64::from_le_bytes(last).is_nan(),
-                    "an invalid row's penalty is NaN"
-                );
+                assert_eq!(bytes[bytes.len() - 33], 0, "no binding limit");
+                let at = |k: usize| -> f64 {
+                    let end = bytes.len() - 8 * k;
+                    f64::from_le_bytes(bytes[end - 8..end].try_into().unwrap())
+                };
+                assert!(at(1).is_nan(), "an invalid row's penalty is NaN");
+                assert!(at(0).is_nan(), "an invalid row has no error bound");
             }
         }
     }

@@ -517,6 +517,69 @@ fn optimize_writes_a_job_that_evaluates_to_its_summary() {
     assert!(!bad_out.exists());
 }
 
+/// `optimize --fix`: held coordinates come out as they went in (in the job's own unit), the
+/// others move and the energy falls; a bad list is refused, naming it, with nothing written.
+#[test]
+fn optimize_holds_what_fix_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = write(
+        dir.path(),
+        "j.json",
+        r#"{"angles": "deg", "samples": 300, "sets": [
+            {"theta": [20, 60, 130, 170, 225, 280, 335, 380], "phi": [39, 51, 37, 38, 28, 45, 36, 39],
+             "l": [1.0, 0.65, 0.9, 1.1, 1.3, 1.1, 0.8, 1.0]}]}"#,
+    );
+    let (out, report) = (dir.path().join("o.json"), dir.path().join("r.csv"));
+    let run = |fix: &str, out: &std::path::Path| {
+        gnomon(&[
+            "optimize",
+            "--job",
+            job.to_str().unwrap(),
+            "--minimize",
+            "energy",
+            "--out",
+            out.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+            "--phi-step",
+            "8",
+            "--l-step",
+            "0.1",
+            "--fix",
+            fix,
+            "--quiet",
+        ])
+    };
+    let o = run("3,5:phi,2:theta+l", &out);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let start = gnomon::io::Job::read(&job).unwrap();
+    let done = gnomon::io::Job::read(&out).unwrap();
+    let (a, b) = (&start.sets[0], &done.sets[0]);
+    assert_eq!(
+        (b.theta[3], b.phi[3], b.l[3]),
+        (a.theta[3], a.phi[3], a.l[3])
+    );
+    assert_eq!(b.phi[5], a.phi[5]);
+    assert_eq!((b.theta[2], b.l[2]), (a.theta[2], a.l[2]));
+    assert!(
+        b.l[5] != a.l[5] && b.phi[2] != a.phi[2] && b.theta[4] != a.theta[4],
+        "{b:?}"
+    );
+    let rows = std::fs::read_to_string(&report).unwrap();
+    let fields: Vec<&str> = rows.lines().nth(1).unwrap().split(',').collect();
+    let (before, after): (f64, f64) = (fields[2].parse().unwrap(), fields[3].parse().unwrap());
+    assert!(after < 0.8 * before, "{before} -> {after}");
+    let bad = dir.path().join("bad.json");
+    let o = run("4:psi", &bad);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--fix") && stderr(&o).contains("psi"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!bad.exists());
+}
+
 /// `gnomon jacobians`: one row per set, sample and via-point; at t = 0 the motion is at the
 /// first via-point, so d(theta, phi, l)/d(its coordinates) is the identity, dx/dtheta_0 = -y
 /// and dy/dtheta_0 = x (a turn about z0), and no other via-point moves q or P there (Q, which

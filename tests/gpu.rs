@@ -516,7 +516,32 @@ fn cli_eval_gpu_csv_matches_cpu_csv() {
     };
     let (cpu, cpu_sum, _) = run("cpu");
     let (gpu, gpu_sum, note) = run("gpu");
-    assert!(note.contains("GPU"), "{note}");
+    let (gpu64, gpu64_sum, note64) = run("gpu64");
+    assert!(note.contains("GPU (f32)"), "{note}");
+    assert!(note64.contains("GPU (f64)"), "{note64}");
+    // The f32 rows carry their error bound, the f64 ones (CPU, gpu64) none.
+    let bound = cpu_sum[0].iter().position(|c| c == "error_bound").unwrap();
+    for row in &gpu_sum[1..] {
+        assert!(row[bound].parse::<f64>().unwrap() >= 1e-4, "{row:?}");
+    }
+    for row in cpu_sum[1..].iter().chain(&gpu64_sum[1..]) {
+        assert!(row[bound].is_empty(), "{row:?}");
+    }
+    // gpu64's samples are the reference's to 1e-12 of each column's largest magnitude.
+    assert_eq!(cpu[0], gpu64[0]);
+    for (col, name) in cpu[0].iter().enumerate().skip(1) {
+        let value = |t: &Vec<Vec<String>>, r: usize| -> f64 { t[r][col].parse().unwrap() };
+        let scale = (1..cpu.len())
+            .map(|r| value(&cpu, r).abs())
+            .fold(1e-30, f64::max);
+        let diff = (1..cpu.len())
+            .map(|r| (value(&cpu, r) - value(&gpu64, r)).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            diff <= 1e-12 * scale,
+            "gpu64 column {name}: {diff:e} / {scale:e}"
+        );
+    }
     assert_eq!(cpu[0], gpu[0], "same header");
     assert_eq!(cpu.len(), 1 + 600);
     // Each column relative to its largest magnitude in the set (the library's table).
@@ -630,8 +655,30 @@ fn bad_gpu_options_are_errors_not_panics() {
             "workgroup {wg}"
         );
     }
+    // The f64 kernels' shared arrays take 64 invocations at most (16 KB of workgroup memory).
+    let e = GpuEvaluator::new(GpuOptions {
+        workgroup_size: 128,
+        precision: gnomon::gpu::Precision::F64,
+        ..GpuOptions::default()
+    });
+    assert!(
+        matches!(&e, Err(gnomon::GnomonError::Gpu(gnomon::error::GpuError::Failed { message, .. })) if message.contains("32..=64 (f64")),
+        "{:?}",
+        e.err()
+    );
     let plan = Plan::single(&ViaPoints::paper(), &Rules::default(), RadialLaw::Phi, RATE).unwrap();
     assert!(gpu().summaries(&plan, &Arm::default(), 1).is_err());
+    // An adapter without f64 shaders (none here: lavapipe has them) is refused with its name
+    // and what to use instead, under its own status.
+    let e = gnomon::GnomonError::Gpu(gnomon::error::GpuError::NoF64 {
+        adapter: "some GPU".into(),
+    });
+    let text = e.to_string();
+    assert!(
+        text.contains("some GPU") && text.contains("gpu64") && text.contains("--backend gpu"),
+        "{text}"
+    );
+    assert_eq!(e.kind(), "gpu-no-f64");
 }
 
 /// A set whose dense samples do not fit one chunk is evaluated in windows (64 KiB chunks hold
@@ -1097,4 +1144,181 @@ fn a_gpu_sweeps_top_k_is_rechecked_in_f64() {
     );
     let (_, said) = run("gpu", &["--no-recheck"]);
     assert!(!said.contains("re-evaluated"), "{said}");
+}
+
+/// Every f32 row carries its `error_bound` (gpu::row_bound), and every figure of the row and
+/// every dense output of its set is within it of the f64 reference: on the held-out set of
+/// issue 24 (outside the fixed figures: q 8.8e-6, P 1.1e-5, v 4.0e-5 before), steep and
+/// zigzag sets, a set whose R passes through 0, and a random soak of every rule and both
+/// laws. Reference rows carry none (NaN, an empty cell).
+#[test]
+fn every_gpu_row_is_within_its_own_error_bound() {
+    if skip_without_gpu() {
+        return;
+    }
+    let g = gpu();
+    let arm = Arm::default();
+    let mut plan = Plan::new();
+    let fixed = steep_sets();
+    for via in &fixed {
+        plan.push(via, &Rules::default(), RadialLaw::Phi, RATE);
+        plan.push(via, &Rules::default(), RadialLaw::Theta, REST);
+    }
+    let soak = ragged_plan(120, 24);
+    let (mut checked, mut worst_share) = (0, 0.0f64);
+    for (plan, what) in [(&plan, "hard sets"), (&soak, "soak")] {
+        let (rows, share) = hold_to_reference(g, plan, &arm, 2000, what, |i, gsum| {
+            let bound = gsum.error_bound;
+            assert!(
+                bound.is_finite() && bound >= 1e-4,
+                "{what} {i}: bound {bound}"
+            );
+            if what == "hard sets" {
+                let cpu = eval::samples(plan, i, &arm, 2000).unwrap();
+                eprintln!(
+                    "{what} {i}: bound {bound:.3e}, factor {:.2}, cancellation bound {:?}, from samples {:?}",
+                    gnomon::gpu::tolerance_factor(plan, i),
+                    gnomon::gpu::cancellation_bound(&arm, gsum),
+                    gnomon::gpu::cancellation(&arm, &cpu)
+                );
+            }
+            bound
+        });
+        checked += rows;
+        worst_share = worst_share.max(share);
+    }
+    eprintln!(
+        "{checked} rows within their bounds; the worst error is {worst_share:.3} of its bound"
+    );
+    assert!(checked > 100);
+}
+
+/// The f64 kernels (`gpu64`, one WGSL source with the f32 ones, their sin, cos and atan
+/// written in WGSL) equal the f64 reference to 1e-12 of each output's largest magnitude, dense
+/// and summaries: on issue 24's held-out set, the steep and zigzag sets, every rule under both
+/// radial laws and three time laws, and a ragged soak. Their rows carry no error bound.
+#[test]
+fn gpu64_equals_the_reference_to_1e_12() {
+    let Some(g) = gpu64() else {
+        return;
+    };
+    assert_eq!(g.precision(), gnomon::gpu::Precision::F64);
+    let arm = Arm::default();
+    let mut plan = Plan::new();
+    let [held_out, zigzag, _] = steep_sets();
+    for via in [held_out, zigzag, ViaPoints::paper()] {
+        for time in [RATE, REST, TimeLaw::ConstantRate { omega: 2.5 }] {
+            plan.push(&via, &Rules::default(), RadialLaw::Phi, time);
+            plan.push(&via, &Rules::default(), RadialLaw::Theta, time);
+        }
+    }
+    for (rules, law, closed) in all_rules() {
+        let via = if closed {
+            ViaPoints::paper()
+        } else {
+            open_example()
+        };
+        plan.push(&via, &rules, law, REST);
+    }
+    let soak = ragged_plan(60, 64);
+    let (mut rows, mut worst) = (0, 0.0f64);
+    for (plan, what) in [(&plan, "gpu64 sets"), (&soak, "gpu64 soak")] {
+        let (n, share) = hold_to_reference(g, plan, &arm, 1500, what, |i, gsum| {
+            assert!(
+                gsum.error_bound.is_nan(),
+                "{what} {i}: an f64 row carries no bound"
+            );
+            1e-12
+        });
+        rows += n;
+        worst = worst.max(share * 1e-12);
+    }
+    eprintln!("gpu64: {rows} sets, the worst output or summary field off by {worst:.2e}");
+    assert!(rows > 80);
+}
+
+/// Holds every valid set of `plan` on `g` to the f64 reference: statuses equal, every summary
+/// field (scaled as `compare_summaries` scales it) and every dense output (relative to its
+/// largest magnitude in the set) within `bound(i, row)` of it. Reference rows carry no bound,
+/// nor do invalid rows. Returns the sets checked and the worst error as a share of its bound.
+fn hold_to_reference(
+    g: &GpuEvaluator,
+    plan: &Plan,
+    arm: &Arm,
+    samples: usize,
+    what: &str,
+    mut bound: impl FnMut(usize, &Summary) -> f64,
+) -> (usize, f64) {
+    let gs = g.summaries(plan, arm, samples).unwrap();
+    let cs = eval::summaries(plan, arm, samples).unwrap();
+    let sets: Vec<usize> = (0..plan.len()).collect();
+    let mut dense = vec![Sample::default(); sets.len() * samples];
+    let outcomes = g
+        .samples_into(plan, &sets, arm, samples, &mut dense)
+        .unwrap();
+    let (mut checked, mut worst) = (0, 0.0f64);
+    for (i, (gsum, csum)) in gs.iter().zip(&cs).enumerate() {
+        let ctx = format!("{what} {i}");
+        assert_eq!(gsum.status, csum.status, "{ctx}");
+        assert!(
+            csum.error_bound.is_nan(),
+            "{ctx}: a reference row has no bound"
+        );
+        if csum.status != Status::Ok {
+            assert!(
+                gsum.error_bound.is_nan(),
+                "{ctx}: an invalid row has no bound"
+            );
+            continue;
+        }
+        let bound = bound(i, gsum);
+        // No field tolerance of its own here, only the bound (counts and flags equal).
+        let field = compare_summaries_widened(gsum, csum, &ctx, Widen::uniform(f64::INFINITY));
+        assert!(
+            field <= bound,
+            "{ctx}: a summary field is off by {field:e} > {bound:e}"
+        );
+        assert!(outcomes.is_ok(i), "{ctx}: the GPU failed a valid set");
+        let cpu = eval::samples(plan, i, arm, samples).unwrap();
+        let e = errors(&dense[i * samples..(i + 1) * samples], &cpu);
+        for (name, got) in [
+            ("q", e.q),
+            ("P", e.p),
+            ("v", e.v),
+            ("a", e.a),
+            ("Q", e.force),
+            ("q_d", e.qd),
+            ("q_dd", e.qdd),
+            ("jerk", e.j),
+        ] {
+            assert!(got <= bound, "{ctx}: {name} off by {got:e} > {bound:e}");
+            worst = worst.max(got / bound);
+        }
+        worst = worst.max(field / bound);
+        checked += 1;
+    }
+    (checked, worst)
+}
+
+/// Issue 24's held-out set (theta 20/35/50/65, phi 89/2/89/2 deg: outside the fixed f32
+/// figures before the end anchoring), a longer 89/2 zigzag, and a 10/80 zigzag.
+fn steep_sets() -> [ViaPoints; 3] {
+    let deg = |t: &[f64], p: &[f64], l: &[f64]| ViaPoints::from_degrees(t, p, l).unwrap();
+    [
+        deg(
+            &[20.0, 35.0, 50.0, 65.0],
+            &[89.0, 2.0, 89.0, 2.0],
+            &[1.0, 0.8, 1.2, 0.9],
+        ),
+        deg(
+            &[0.0, 40.0, 80.0, 120.0, 160.0],
+            &[89.0, 2.0, 89.0, 2.0, 89.0],
+            &[0.8, 1.0, 1.2, 0.9, 1.1],
+        ),
+        deg(
+            &[0.0, 40.0, 80.0, 120.0, 160.0, 200.0],
+            &[10.0, 80.0, 10.0, 80.0, 10.0, 80.0],
+            &[0.7, 1.2, 0.8, 1.1, 0.9, 1.0],
+        ),
+    ]
 }

@@ -5,6 +5,16 @@ use gnomon::grad::Field;
 use gnomon::optimize::{self, Bounds, Freedom, LimitHandling, Objective, Outcome, Settings};
 use gnomon::{Arm, Evaluator, Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
 
+/// An open set of eight via-points whose thetas the energy moves.
+fn open_eight() -> ViaPoints {
+    ViaPoints::from_degrees(
+        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
+        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
+        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
+    )
+    .unwrap()
+}
+
 fn paper_plan() -> Plan {
     let mut plan = Plan::with_arm(&Arm::default());
     plan.try_push(
@@ -43,7 +53,7 @@ fn the_paper_loops_energy_beats_differential_evolution_with_a_tenth_of_its_evalu
         starts: 3,
         ..Settings::default()
     };
-    let r = optimize::optimize(&plan, &arm, &objective, freedom, bounds, settings);
+    let r = optimize::optimize(&plan, &arm, &objective, &freedom, bounds, settings);
     let r = r[0].as_ref().unwrap();
     eprintln!(
         "energy {} -> {} J, {:?} after {} iterations, {} evaluations (start {})",
@@ -93,12 +103,7 @@ fn summary_of(via: &ViaPoints, arm: &Arm, time: TimeLaw) -> gnomon::Summary {
 
 #[test]
 fn free_theta_keeps_its_order_its_least_gap_and_its_span() {
-    let via = ViaPoints::from_degrees(
-        &[0.0, 40.0, 95.0, 150.0, 200.0, 260.0, 300.0, 350.0],
-        &[30.0, 50.0, 35.0, 42.0, 20.0, 33.0, 47.0, 25.0],
-        &[0.9, 0.7, 1.2, 1.0, 0.8, 1.25, 0.66, 1.1],
-    )
-    .unwrap();
+    let via = open_eight();
     let arm = Arm::default();
     let mut plan = Plan::with_arm(&arm);
     plan.try_push(&via, &Rules::default(), RadialLaw::Phi, TimeLaw::default())
@@ -112,7 +117,7 @@ fn free_theta_keeps_its_order_its_least_gap_and_its_span() {
         &plan,
         &arm,
         &objective,
-        Freedom::default(),
+        &Freedom::default(),
         bounds,
         Settings::default(),
     );
@@ -158,7 +163,7 @@ fn a_closed_loop_stays_closed_when_its_ends_move() {
         &plan,
         &arm,
         &objective,
-        freedom,
+        &freedom,
         Bounds::default(),
         Settings::default(),
     );
@@ -201,7 +206,7 @@ fn limits_as_constraints_are_kept() {
         &plan,
         &arm,
         &objective,
-        Freedom::default(),
+        &Freedom::default(),
         Bounds::default(),
         Settings::default(),
     );
@@ -251,7 +256,7 @@ fn sets_that_cannot_start_say_why() {
         &plan,
         &arm,
         &objective,
-        Freedom::default(),
+        &Freedom::default(),
         Bounds::default(),
         Settings::default(),
     );
@@ -284,7 +289,7 @@ fn absolute_ranges_bound_phi_and_l() {
         &plan,
         &arm,
         &objective,
-        freedom,
+        &freedom,
         bounds,
         Settings::default(),
     );
@@ -298,8 +303,97 @@ fn absolute_ranges_bound_phi_and_l() {
         l_range: Some((1.2, 0.8)),
         ..Bounds::default()
     };
-    let r = optimize::optimize(&plan, &arm, &objective, freedom, empty, Settings::default());
+    let r = optimize::optimize(
+        &plan,
+        &arm,
+        &objective,
+        &freedom,
+        empty,
+        Settings::default(),
+    );
     assert!(
         matches!(&r[0].as_ref().unwrap().outcome, Outcome::InfeasibleStart(m) if m.contains("empty"))
+    );
+}
+
+/// theta's box (`Bounds::theta_step`): a penalty, since theta moves through its gaps, which the
+/// penalty method (`LimitHandling::Constraint`) grows until it holds. Without it the paper loop's
+/// thetas move by more than the step; with it every theta stays within the step (to the
+/// method's 1e-12 on the squared excess, 1e-6 rad), and the energy still falls.
+#[test]
+fn a_theta_step_bounds_every_theta() {
+    let start = open_eight();
+    let arm = Arm::default();
+    let mut plan = Plan::with_arm(&arm);
+    plan.try_push(
+        &start,
+        &Rules::default(),
+        RadialLaw::Phi,
+        TimeLaw::default(),
+    )
+    .unwrap();
+    let objective = Objective::parse("energy,rms_q2:0.1", 1e3, LimitHandling::Constraint).unwrap();
+    // theta alone moves, so that its bound is what holds it.
+    let theta_only = Freedom {
+        phi: false,
+        l: false,
+        ..Freedom::default()
+    };
+    let run = |bounds: Bounds| {
+        let r = optimize::optimize(
+            &plan,
+            &arm,
+            &objective,
+            &theta_only,
+            bounds,
+            Settings::default(),
+        );
+        let r = r[0].as_ref().unwrap().clone();
+        eprintln!(
+            "{:?}: {} -> {} J, theta {:?}",
+            r.outcome,
+            r.start_objective,
+            r.objective,
+            r.via.theta()
+        );
+        r
+    };
+    let moved = |via: &ViaPoints| {
+        via.theta()
+            .iter()
+            .zip(start.theta())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let free = run(Bounds::default());
+    assert!(
+        moved(&free.via) > 0.1,
+        "unbounded, theta moved {}",
+        moved(&free.via)
+    );
+    let bounded = run(Bounds {
+        theta_step: Some(0.05),
+        ..Bounds::default()
+    });
+    assert!(
+        moved(&bounded.via) <= 0.05 + 1e-6,
+        "theta moved {}",
+        moved(&bounded.via)
+    );
+    assert!(bounded.objective < bounded.start_objective);
+    // A range that holds no theta cannot start.
+    let none = optimize::optimize(
+        &plan,
+        &arm,
+        &objective,
+        &Freedom::default(),
+        Bounds {
+            theta_range: Some((2.0, 1.0)),
+            ..Bounds::default()
+        },
+        Settings::default(),
+    );
+    assert!(
+        matches!(&none[0].as_ref().unwrap().outcome, Outcome::InfeasibleStart(m) if m.contains("theta"))
     );
 }

@@ -159,8 +159,9 @@ fn parquet_and_npz_outputs_hold_the_same_rows() {
     for rb in reader {
         let rb = rb.unwrap();
         assert_eq!(rb.schema().field(0).name(), "set");
-        // The summary's 35 columns, then the via-point lists theta, phi, l.
-        assert_eq!(rb.num_columns(), 38);
+        // The summary's 36 columns (error_bound among them), then the via-point lists
+        // theta, phi, l.
+        assert_eq!(rb.num_columns(), 39);
         energy_pq.extend(
             rb.column_by_name("energy")
                 .unwrap()
@@ -426,6 +427,11 @@ fn info_names_the_threads_and_the_adapter() {
     assert!(found != none, "{text}");
     if std::env::var_os("CI").is_some() {
         assert!(found, "CI has lavapipe: {text}");
+        // lavapipe has f64 shaders: gpu64 runs there.
+        assert!(
+            text.contains("f64 shaders (--backend gpu64): yes"),
+            "{text}"
+        );
     }
 }
 

@@ -222,19 +222,50 @@ def test_gpu_results_within_the_stated_tolerances():
     plan = gnomon.Plan(theta, rng.uniform(0.2, 1.0, (50, 8)), rng.uniform(0.8, 1.1, (50, 8)))
     g, c = gpu.summaries(plan, 500), cpu.summaries(plan, 500)
     assert g["status"].tolist() == c["status"].tolist()
+    # Every f32 row carries its error bound (at least the widest stated tolerance, 1e-4);
+    # reference rows carry none.
+    assert np.isnan(c["error_bound"]).all() and (g["error_bound"] >= 1e-4).all()
     for name, col in c.items():
+        if name == "error_bound":
+            continue
         if col.dtype.kind == "f" and np.isnan(col).all():
             assert np.isnan(g[name]).all(), name  # limit_ratio without limits
         elif col.dtype.kind == "f":
             tol = GPU_TOLERANCE.get(name, 1e-5)
             err = np.abs(g[name] - col) / np.maximum(np.abs(col), 1e-30)
             assert np.nanmax(err) <= tol, (name, np.nanmax(err))
+            assert (err <= g["error_bound"]).all(), name  # each row within its own bound
         else:
             assert np.array_equal(g[name], col), name
     d = gpu.samples(plan, 200, sets=[3])
     e = cpu.samples(plan, 200, sets=[3])
     scale = np.abs(e["q3"]).max()
     assert np.abs(d["q3"] - e["q3"]).max() <= 1e-5 * scale
+
+
+def test_gpu64_equals_the_cpu_reference():
+    try:
+        gpu64 = gnomon.Evaluator("gpu64")
+    except gnomon.GpuError as e:
+        if os.environ.get("CI"):
+            raise  # CI's lavapipe has f64 shaders
+        pytest.skip(f"no f64 GPU adapter: {e}")
+    assert "GPU (f64)" in gpu64.describe() and gpu64.is_gpu
+    cpu = gnomon.Evaluator("cpu")
+    rng = np.random.default_rng(11)
+    theta = np.cumsum(rng.uniform(0.3, 1.0, (40, 6)), axis=1)
+    plan = gnomon.Plan(theta, rng.uniform(0.05, 1.5, (40, 6)), rng.uniform(0.8, 1.1, (40, 6)))
+    g, c = gpu64.summaries(plan, 700), cpu.summaries(plan, 700)
+    assert g["status"].tolist() == c["status"].tolist()
+    assert np.isnan(g["error_bound"]).all()  # f64 rows need no bound
+    for name, col in c.items():
+        if col.dtype.kind == "f" and not np.isnan(col).all():
+            err = np.abs(g[name] - col) / np.maximum(np.abs(col), 1e-300)
+            assert np.nanmax(err) <= 1e-12, (name, np.nanmax(err))
+    d, e = gpu64.samples(plan, 300, sets=[0, 7]), cpu.samples(plan, 300, sets=[0, 7])
+    for name in ("theta", "phi", "l", "x", "vz", "az", "jx", "q1", "q2", "q3"):
+        scale = np.abs(e[name]).max()
+        assert np.abs(d[name] - e[name]).max() <= 1e-12 * scale, name
 
 
 def test_tables_load_into_pandas_and_pyarrow():
@@ -295,14 +326,20 @@ def test_ctrl_c_raises_keyboard_interrupt_between_chunks():
         time.sleep(0.01)
         os.kill(os.getpid(), signal.SIGINT)
 
-    sender = threading.Thread(target=interrupt)
-    sender.start()
-    c0 = time.process_time()
-    with pytest.raises(KeyboardInterrupt):
-        started.set()
-        ev.summaries(plan, 5000)  # 4e8 samples
-    used = time.process_time() - c0
-    sender.join()
+    # Python's own SIGINT handler, whatever this process inherited: a shell starts background
+    # jobs with SIGINT ignored, and Python then installs none.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        sender = threading.Thread(target=interrupt)
+        sender.start()
+        c0 = time.process_time()
+        with pytest.raises(KeyboardInterrupt):
+            started.set()
+            ev.summaries(plan, 5000)  # 4e8 samples
+        used = time.process_time() - c0
+        sender.join()
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert used < whole / 4, (used, whole)
 
 

@@ -103,6 +103,22 @@ def test_optimize_returns_a_plan_and_a_report():
         gnomon.optimize(plan, "energy", limits="hard")
 
 
+def test_optimize_holds_the_coordinates_fix_names():
+    plan = gnomon.Plan(THETA[None], PHI[None], L[None])
+    opt, report = gnomon.optimize(plan, "energy", fix=[3, (5, "phi")], phi_step=0.15, l_step=0.1,
+                                  samples=400)
+    assert report["status"][0] in ("converged", "iteration-limit")
+    assert report["objective"][0] < report["start_objective"][0]
+    # At constant rate (1 rad/s) via-point k is passed at t = theta_k - theta_0: there the
+    # motion is at the held values (theta_3, phi_3 and l_3 all held, theta_5 not).
+    at = opt.at(0, [THETA[3] - THETA[0]])
+    assert np.allclose([at["theta"][0], at["phi"][0], at["l"][0]], [THETA[3], PHI[3], L[3]], atol=1e-12)
+    with pytest.raises(gnomon.InputError, match="psi"):
+        gnomon.optimize(plan, "energy", fix=[(2, "psi")])
+    with pytest.raises(gnomon.InputError, match="fix"):
+        gnomon.optimize(plan, "energy", fix="x")
+
+
 def test_the_optimize_example_runs():
     import pathlib
     import subprocess

@@ -4,7 +4,7 @@
 use clap::Args;
 use gnomon::eval;
 use gnomon::generate::Generator;
-use gnomon::gpu::{GpuEvaluator, GpuOptions};
+use gnomon::gpu::{GpuEvaluator, GpuOptions, Precision};
 use gnomon::{Arm, Plan, RadialLaw, Result, Rules, TimeLaw};
 use std::time::Instant;
 
@@ -25,7 +25,11 @@ pub(super) struct BenchArgs {
     /// Skip the one-thread CPU rows (slow at large sizes).
     #[arg(long)]
     no_single_thread: bool,
-    /// GPU workgroup size (power of two, 32..=128).
+    /// Skip the f64 GPU rows (`gpu64`, run where the adapter has f64 shaders).
+    #[arg(long)]
+    no_gpu64: bool,
+    /// GPU workgroup size (power of two, 32..=128; at most 64 for the f64 rows, which take
+    /// the smaller of the two).
     #[arg(long, default_value_t = 64)]
     workgroup: u32,
     /// Bench the sets, method and sample count of this job file instead of generated sets
@@ -64,18 +68,36 @@ fn rate(samples: f64, seconds: f64) -> String {
 
 pub(super) fn run(a: BenchArgs) -> Result<()> {
     let arm = Arm::default();
-    let gpu = if a.cpu_only {
-        None
-    } else {
-        Some(GpuEvaluator::new(GpuOptions {
+    // The f32 kernels, then the f64 ones where the adapter has f64 shaders.
+    let mut gpus: Vec<(&str, GpuEvaluator)> = vec![];
+    if !a.cpu_only {
+        let f32 = GpuEvaluator::new(GpuOptions {
             workgroup_size: a.workgroup,
             ..GpuOptions::default()
-        })?)
-    };
+        })?;
+        let f64 = f32.adapter().f64 && !a.no_gpu64;
+        gpus.push(("gpu", f32));
+        if f64 {
+            let most = gnomon::gpu::max_workgroup(Precision::F64.bytes());
+            gpus.push((
+                "gpu64",
+                GpuEvaluator::new(GpuOptions {
+                    workgroup_size: a.workgroup.min(most),
+                    precision: Precision::F64,
+                    ..GpuOptions::default()
+                })?,
+            ));
+        }
+    }
     if !a.json {
         println!("CPU threads: {}", rayon::current_num_threads());
-        if let Some(g) = &gpu {
-            println!("GPU: {} (workgroup {})", g.adapter(), g.workgroup_size());
+        for (name, g) in &gpus {
+            println!(
+                "{name}: {} (workgroup {}, {})",
+                g.adapter(),
+                g.workgroup_size(),
+                g.precision().name()
+            );
         }
         println!(
             "{:<12} {:<28} {:>14} {:>14}",
@@ -111,8 +133,9 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
         let mut row = |path: &str, secs: f64, kernel: Option<f64>| {
             if a.json {
                 let planning = path.starts_with("cpu plan");
-                let on_gpu = path.starts_with("gpu");
-                let adapter = gpu.as_ref().filter(|_| on_gpu).map(GpuEvaluator::adapter);
+                let backend = path.split_whitespace().next().unwrap_or("cpu");
+                let on_gpu = backend.starts_with("gpu");
+                let adapter = gpus.first().filter(|_| on_gpu).map(|(_, g)| g.adapter());
                 json_rows.push(serde_json::json!({
                     "path": path,
                     "sets": sets,
@@ -120,7 +143,7 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
                     "samples_per_s": total / secs,
                     "sets_per_s": planning.then(|| sets as f64 / secs),
                     "kernel_samples_per_s": kernel.map(|k| total / k),
-                    "backend": if on_gpu { "gpu" } else { "cpu" },
+                    "backend": backend,
                     "threads": if path.contains("1 thread") { 1 } else { rayon::current_num_threads() },
                     "adapter": adapter.map(|d| d.name.clone()),
                     "adapter_backend": adapter.map(|d| d.backend.clone()),
@@ -186,7 +209,7 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
             });
             row("cpu dense, 1 thread", s, None);
         }
-        if let Some(g) = &gpu {
+        for (name, g) in &gpus {
             // Warm-up: the first dispatch of each kernel compiles its shader.
             let warm = plan(4, a.via, &arm);
             g.summaries(&warm, &arm, a.samples)?;
@@ -194,12 +217,16 @@ pub(super) fn run(a: BenchArgs) -> Result<()> {
             let s = time(&mut || {
                 g.summaries(&p, &arm, a.samples).map(drop).ok();
             });
-            row("gpu summary", s, g.last_kernel_seconds());
+            row(&format!("{name} summary"), s, g.last_kernel_seconds());
             let s = time(&mut || {
                 g.samples_for_each(&p, &all, &arm, a.samples, |_, _, _, _| {})
                     .ok();
             });
-            row("gpu dense (readback to f64)", s, g.last_kernel_seconds());
+            row(
+                &format!("{name} dense (readback to f64)"),
+                s,
+                g.last_kernel_seconds(),
+            );
         }
     }
     if a.json {

@@ -165,8 +165,12 @@ impl MethodArgs {
 pub enum BackendArg {
     /// The f64 reference on all cores.
     Cpu,
-    /// The GPU evaluator, software adapters included.
+    /// The GPU evaluator (f32, each summary row with its error bound), software adapters
+    /// included.
     Gpu,
+    /// The GPU's f64 kernels, on an adapter with f64 shaders: the reference's figures.
+    #[value(name = "gpu64")]
+    Gpu64,
     /// A hardware GPU if there is one, else the CPU reference.
     Auto,
 }
@@ -176,6 +180,7 @@ impl From<BackendArg> for gnomon::BackendChoice {
         match b {
             BackendArg::Cpu => gnomon::BackendChoice::Cpu,
             BackendArg::Gpu => gnomon::BackendChoice::Gpu,
+            BackendArg::Gpu64 => gnomon::BackendChoice::GpuF64,
             BackendArg::Auto => gnomon::BackendChoice::Auto,
         }
     }

@@ -106,8 +106,9 @@ struct PaperArgs {
     out: Option<PathBuf>,
     #[command(flatten)]
     method: method::MethodArgs,
-    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
-    /// GPU if there is one, else the CPU.
+    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too; each summary
+    /// row with its error_bound); gpu64: the GPU's f64 kernels (adapters with f64 shaders);
+    /// auto: a hardware GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
     backend: BackendArg,
     /// Draw the figures (gnomonic plane, 3D trajectory, time plots) into this directory.
@@ -135,8 +136,9 @@ struct EvalArgs {
     /// (default 0: the stamps are the sample times).
     #[arg(long, value_parser = start_time, requires = "out")]
     start_time: Option<table::StartTime>,
-    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
-    /// GPU if there is one, else the CPU.
+    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too; each summary
+    /// row with its error_bound); gpu64: the GPU's f64 kernels (adapters with f64 shaders);
+    /// auto: a hardware GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Cpu)]
     backend: BackendArg,
     /// Precision of the per-sample output's floats: f64, or f32 (half the size; the GPU
@@ -275,6 +277,14 @@ fn info() -> Result<()> {
             println!(
                 "  timestamp queries: {}",
                 if a.timestamps { "yes" } else { "no" }
+            );
+            println!(
+                "  f64 shaders (--backend gpu64): {}",
+                if a.f64 {
+                    "yes"
+                } else {
+                    "no (gpu64 refused; gpu is f32 with per-row error bounds)"
+                }
             );
             println!("  workgroup size in use: {}", g.workgroup_size());
             if a.software {

@@ -7,7 +7,7 @@ use gnomon::error::InputError;
 use gnomon::io::job::Angles;
 use gnomon::io::{table, AtomicFile, Job};
 use gnomon::optimize::{
-    self, Bounds, Freedom, LimitHandling, Objective, Optimized, Outcome, Settings,
+    self, Bounds, Fix, Freedom, LimitHandling, Objective, Optimized, Outcome, Settings,
 };
 use gnomon::{Evaluator, GnomonError, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -48,6 +48,18 @@ pub(super) struct OptimizeArgs {
     /// span of an open set).
     #[arg(long)]
     free_ends: bool,
+    /// Hold single coordinates at their start, on top of --free: `K` (all of via-point K,
+    /// 0-based) or `K:coord[+coord]`, comma separated (e.g. `3,5:phi,7:theta+l`). A held
+    /// interior theta splits the gaps into runs that keep their sums.
+    #[arg(long)]
+    fix: Option<String>,
+    /// theta within its start +- this (the job's angle unit). theta moves through its gaps,
+    /// so its bounds are a penalty (with --penalty's weight; held under --limits constraint).
+    #[arg(long)]
+    theta_step: Option<f64>,
+    /// theta within LO,HI too (the job's angle unit), as --theta-step.
+    #[arg(long, value_delimiter = ',', num_args = 2)]
+    theta_range: Option<Vec<f64>>,
     /// phi within its start +- this (the job's angle unit).
     #[arg(long)]
     phi_step: Option<f64>,
@@ -114,8 +126,16 @@ pub(super) fn run(a: OptimizeArgs) -> Result<()> {
         phi: a.free.iter().any(|f| f == "phi"),
         l: a.free.iter().any(|f| f == "l"),
         ends: a.free_ends,
+        fixed: a
+            .fix
+            .as_deref()
+            .map(Fix::parse_list)
+            .transpose()?
+            .unwrap_or_default(),
     };
     let bounds = Bounds {
+        theta_step: a.theta_step.map(angle),
+        theta_range: a.theta_range.as_deref().map(|r| (angle(r[0]), angle(r[1]))),
         phi_step: a.phi_step.map(angle),
         l_step: a.l_step,
         phi_range: a.phi_range.as_deref().map(|r| (angle(r[0]), angle(r[1]))),
@@ -140,7 +160,7 @@ pub(super) fn run(a: OptimizeArgs) -> Result<()> {
     let results = optimize::optimize_each(
         &plan,
         &job.arm,
-        (&objective, freedom, bounds, settings),
+        (&objective, &freedom, bounds, settings),
         |_| bar.inc(1),
     );
     bar.finish_and_clear();

@@ -60,8 +60,9 @@ pub(super) struct GeneratorArgs {
 pub(super) struct SweepArgs {
     #[command(flatten)]
     from: GeneratorArgs,
-    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too); auto: a hardware
-    /// GPU if there is one, else the CPU.
+    /// cpu: the f64 reference; gpu: the f32 GPU path (a software adapter too; each summary
+    /// row with its error_bound); gpu64: the GPU's f64 kernels (adapters with f64 shaders);
+    /// auto: a hardware GPU if there is one, else the CPU.
     #[arg(long, value_enum, default_value_t = BackendArg::Auto)]
     backend: BackendArg,
     /// Summary output: .csv, .parquet, .npz or .npy (the best sets' trajectories go to
@@ -204,7 +205,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     let mut sweep = describe(&a.from, a.shard)?;
     let evaluator = Evaluator::new(a.backend.into(), sweep.arm)?;
     eprintln!("gnomon: {}", evaluator.describe());
-    sweep.backend = if evaluator.is_gpu() { "gpu" } else { "cpu" }.into();
+    sweep.backend = evaluator.backend_name().into();
     // Points on by default where the format has list columns (Parquet), off for CSV (where
     // they are `;`-joined if asked for); NumPy tables cannot hold them.
     let parquet = a.out.extension().and_then(|e| e.to_str()) == Some("parquet");
@@ -264,7 +265,7 @@ pub(super) fn run(a: SweepArgs) -> Result<()> {
     };
     // A GPU's figures are f32: its best K are taken from a pool of the best screened rows
     // re-evaluated by the f64 reference, so that what is printed and written is the f64 top K.
-    let recheck = evaluator.is_gpu() && !a.no_recheck;
+    let recheck = evaluator.is_f32() && !a.no_recheck;
     let top = a.top.map(|k| sweep::TopK {
         by: a.by.clone(),
         k: if recheck { recheck_pool(k) } else { k },

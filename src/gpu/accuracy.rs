@@ -4,7 +4,7 @@
 
 use crate::arm::Arm;
 use crate::layout::Plan;
-use crate::output::Sample;
+use crate::output::{Sample, Summary, Value};
 
 /// The largest `|d^k phi / du^k|` and `|d^k l / du^k|`, k = 0..3, over the segments of a set
 /// (per unit of the local coordinate u to the k; sampled at 33 points a segment and where R
@@ -231,5 +231,134 @@ pub fn summary_cancellation(field: &str, c: &Cancellation) -> f64 {
         "peak_q3" | "rms_q3" => q(2),
         "peak_power" | "energy" => q(0).max(q(1)).max(q(2)),
         _ => 1.0,
+    }
+}
+
+/// Sets whose l overshoots its via-points far (an overshooting rule extrapolating l(phi)
+/// beyond its knot interval, docs/model.md §4) are ill-conditioned in f32: l(w) is evaluated
+/// far from w in [0, 1], where the cubic's slope multiplies the rounding of w, and forces of
+/// thousands of N m come from cancelling terms of J ~ l^2. A set whose l leaves its
+/// via-points' range by more than a quarter of the slider's stroke l2 has its bound widened
+/// by this factor.
+pub const RUNAWAY_FACTOR: f64 = 10.0;
+
+/// Whether set `set`, whose l spans `l_min..l_max`, overshoots its via-points' l range by
+/// more than a quarter of the stroke (see [`RUNAWAY_FACTOR`]).
+pub fn runaway(plan: &Plan, set: usize, l_min: f64, l_max: f64, arm: &Arm) -> bool {
+    let h = plan.header(set);
+    let margin = 0.25 * arm.l2;
+    l_min < h.l_via_min - margin || l_max > h.l_via_max + margin
+}
+
+/// Upper bounds of a set's [`Cancellation`] from its summary alone: the peaks of the terms of
+/// a and Q bounded by the products of their factors' peaks (`Arm::force_term_bounds`), over
+/// the peaks of a and Q. Never below the ratios the samples give, at the cost of the f64
+/// samples that [`cancellation`] needs.
+pub fn cancellation_bound(arm: &Arm, s: &Summary) -> Cancellation {
+    let [td, pd, ld] = s.peak_rate;
+    let [tdd, pdd, ldd] = s.peak_joint_accel;
+    let l = s.l_min.abs().max(s.l_max.abs());
+    // docs/model.md §6: the terms of a in (e_r, e_phi, e_theta), each at its factors' peaks.
+    let radial = ldd + l * pd * pd + l * td * td;
+    let polar = l * pdd + 2.0 * ld * pd + 0.5 * l * td * td;
+    let azimuthal = l * tdd + 2.0 * ld * td + 2.0 * l * td * pd;
+    let a_terms = (radial * radial + polar * polar + azimuthal * azimuthal).sqrt();
+    let q_terms = arm.force_term_bounds((s.l_min, s.l_max), s.peak_rate, s.peak_joint_accel);
+    let ratio = |t: f64, p: f64| if p > 0.0 { (t / p).max(1.0) } else { 1.0 };
+    Cancellation {
+        accel: ratio(a_terms, s.peak_accel),
+        force: std::array::from_fn(|i| ratio(q_terms[i], s.peak_force[i])),
+    }
+}
+
+/// The relative error bound of an f32 GPU summary row of set `set` (its `error_bound`
+/// column): the widest, over the row's float fields, of the field's stated tolerance
+/// ([`summary_tolerance`]) times the set's [`tolerance_factor`], its [`cancellation_bound`]
+/// for the field, and [`RUNAWAY_FACTOR`] for a set whose l runs away. Each field of the row,
+/// and each dense output of the set relative to its largest magnitude, is within it of the
+/// f64 reference (docs/model.md §10). NaN for an invalid row.
+pub fn row_bound(plan: &Plan, set: usize, arm: &Arm, s: &Summary) -> f64 {
+    if s.status != crate::output::Status::Ok {
+        return f64::NAN;
+    }
+    let c = cancellation_bound(arm, s);
+    let widest = s
+        .fields()
+        .iter()
+        .filter(|(name, v)| matches!(v, Value::Real(_)) && *name != "error_bound")
+        .map(|(name, _)| summary_tolerance(name) * summary_cancellation(name, &c))
+        .fold(0.0, f64::max);
+    let runaway = if runaway(plan, set, s.l_min, s.l_max, arm) {
+        RUNAWAY_FACTOR
+    } else {
+        1.0
+    };
+    widest * tolerance_factor(plan, set) * runaway
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::generate::Generator;
+    use crate::{RadialLaw, Rules, TangentRule, TimeLaw};
+
+    /// The bound from a summary's peaks is never below the cancellation its own samples show
+    /// (each term at each sample is at most the product of its factors' peaks), on random
+    /// sets of several rules and both laws, open and closed, and an arm with a payload.
+    #[test]
+    fn the_summary_s_cancellation_bound_covers_the_samples() {
+        let arms = [
+            Arm::default(),
+            Arm {
+                payload: 2.5,
+                ..Arm::default()
+            },
+        ];
+        let rules = [
+            Rules::default(),
+            Rules::both(TangentRule::NotAKnot),
+            Rules::both(TangentRule::CatmullRom),
+        ];
+        let (mut tighter, mut sets) = (0, 0);
+        for (k, arm) in arms.iter().enumerate() {
+            for i in 0..60u64 {
+                let gen = Generator {
+                    closed: i % 3 == 0,
+                    ..Generator::new(11 + k as u64, 3 + (i as usize % 7), arm)
+                };
+                let via = gen.set(i).unwrap();
+                // A C2 rule (not-a-knot) needs l over theta.
+                let law = if i % 2 == 0 && i % 3 != 1 {
+                    RadialLaw::Phi
+                } else {
+                    RadialLaw::Theta
+                };
+                let time = if i % 4 == 0 {
+                    TimeLaw::RestToRest { duration: 3.0 }
+                } else {
+                    TimeLaw::ConstantRate { omega: 1.3 }
+                };
+                let plan = Plan::single(&via, &rules[i as usize % 3], law, time).unwrap();
+                let rows = crate::eval::samples(&plan, 0, arm, 400).unwrap();
+                let summary = crate::eval::summary(&plan, 0, arm, 400);
+                let (from_samples, bound) =
+                    (cancellation(arm, &rows), cancellation_bound(arm, &summary));
+                let ok = |b: f64, s: f64| b >= s * (1.0 - 1e-12);
+                assert!(
+                    ok(bound.accel, from_samples.accel),
+                    "set {i}: {bound:?} < {from_samples:?}"
+                );
+                for q in 0..3 {
+                    assert!(
+                        ok(bound.force[q], from_samples.force[q]),
+                        "set {i}: {bound:?} < {from_samples:?}"
+                    );
+                }
+                tighter += usize::from(bound.accel < 4.0 * from_samples.accel);
+                sets += 1;
+            }
+        }
+        // Not uselessly loose: on most sets within 4x of what the samples show for |a|.
+        assert!(tighter * 2 > sets, "{tighter} of {sets}");
     }
 }

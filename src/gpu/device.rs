@@ -1,7 +1,7 @@
 //! Opening the device: the adapter wgpu finds (hardware before software), its full limits,
 //! and error callbacks that turn what wgpu would panic on into typed errors.
 
-use super::GpuEvaluator;
+use super::{GpuEvaluator, Precision};
 use crate::error::{GnomonError, GpuError, Result};
 use std::sync::{Arc, Mutex};
 
@@ -15,6 +15,8 @@ pub struct GpuOptions {
     /// reading back one chunk overlaps computing the next); the adapter's limits cap it too.
     /// Tests lower it to force many chunks.
     pub max_chunk_bytes: u64,
+    /// The float the kernels compute in (f64 needs an adapter with `SHADER_F64`).
+    pub precision: Precision,
 }
 
 impl Default for GpuOptions {
@@ -22,6 +24,7 @@ impl Default for GpuOptions {
         GpuOptions {
             workgroup_size: 64,
             max_chunk_bytes: 32 << 20,
+            precision: Precision::F32,
         }
     }
 }
@@ -45,6 +48,8 @@ pub struct AdapterSummary {
     pub max_workgroups_per_dim: u32,
     /// Whether kernel times can be measured.
     pub timestamps: bool,
+    /// Whether the adapter runs f64 shaders (`SHADER_F64`: the `gpu64` backend).
+    pub f64: bool,
 }
 
 impl std::fmt::Display for AdapterSummary {
@@ -110,11 +115,13 @@ pub(super) struct Opened {
     pub(super) timestamps: bool,
     pub(super) errors: Arc<Mutex<Vec<Caught>>>,
     pub(super) lost: Arc<Mutex<Option<String>>>,
+    pub(super) f64: bool,
 }
 
 /// Picks the best adapter (hardware before software; `WGPU_BACKEND` and the other wgpu
-/// environment variables are honoured) and requests its full limits.
-pub(super) fn open() -> Result<Opened> {
+/// environment variables are honoured) and requests its full limits, and `SHADER_F64` where
+/// it has it (required for f64 kernels: an adapter without it is a typed error).
+pub(super) fn open(precision: Precision) -> Result<Opened> {
     let instance =
         wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let mut adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
@@ -127,11 +134,19 @@ pub(super) fn open() -> Result<Opened> {
     let info = adapter.get_info();
     let limits = adapter.limits();
     let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
-    let features = if timestamps {
-        wgpu::Features::TIMESTAMP_QUERY
-    } else {
-        wgpu::Features::empty()
-    };
+    let f64 = adapter.features().contains(wgpu::Features::SHADER_F64);
+    if precision == Precision::F64 && !f64 {
+        return Err(GnomonError::Gpu(GpuError::NoF64 {
+            adapter: info.name.clone(),
+        }));
+    }
+    let mut features = wgpu::Features::empty();
+    if timestamps {
+        features |= wgpu::Features::TIMESTAMP_QUERY;
+    }
+    if f64 {
+        features |= wgpu::Features::SHADER_F64;
+    }
     // The defaults are lower than what adapters offer (128 MiB storage bindings on lavapipe):
     // ask for the adapter's own limits explicitly.
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
@@ -173,6 +188,7 @@ pub(super) fn open() -> Result<Opened> {
         timestamps,
         errors,
         lost,
+        f64,
     })
 }
 

@@ -15,13 +15,44 @@ pub(crate) mod layout;
 mod pipelines;
 mod stream;
 
-pub use crate::contract::MAX_WORKGROUP;
+pub use crate::contract::{max_workgroup, MAX_WORKGROUP};
 pub use device::{AdapterSummary, GpuOptions};
+
+/// The float the kernels compute in: f32 (every adapter; each summary row carries its
+/// `error_bound`), or f64 on adapters with `SHADER_F64` (equal to the f64 reference to
+/// rounding; data-center GPUs run it at 1/2 to 1/4 of their f32 rate, consumer GPUs at 1/32
+/// to 1/64).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Precision {
+    /// f32 kernels.
+    #[default]
+    F32,
+    /// f64 kernels (their sin, cos and atan written in WGSL, `shaders/real_f64.wgsl`).
+    F64,
+}
+
+impl Precision {
+    /// `f32` or `f64`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F32 => "f32",
+            Precision::F64 => "f64",
+        }
+    }
+
+    /// Bytes of one float.
+    pub fn bytes(self) -> usize {
+        match self {
+            Precision::F32 => 4,
+            Precision::F64 => 8,
+        }
+    }
+}
 pub use pipelines::kernels;
 
 pub use accuracy::{
-    cancellation, sample_tolerance, summary_cancellation, summary_tolerance, tolerance_factor,
-    u_derivatives, Cancellation, UDerivatives,
+    cancellation, cancellation_bound, row_bound, runaway, sample_tolerance, summary_cancellation,
+    summary_tolerance, tolerance_factor, u_derivatives, Cancellation, UDerivatives, RUNAWAY_FACTOR,
 };
 
 use crate::arm::Arm;
@@ -29,7 +60,7 @@ use crate::contract::dense::COUNT as DENSE_COLUMNS;
 use crate::error::{GnomonError, GpuError, InputError, Result};
 use crate::layout::Plan;
 use crate::output::{Sample, SetOutcomes, Summary};
-use layout::GpuPartial;
+use layout::{GpuPartial, GpuReal};
 use std::sync::{Arc, Mutex};
 use stream::{check_samples, partials_to_slots, read_set, Chunk, Kernel, Slot};
 
@@ -43,26 +74,58 @@ pub const SUMMARY_ITERATIONS: usize = 256;
 
 /// The summary kernel's layout for one sample count.
 struct SummaryShape {
+    /// The kernels' float.
+    precision: Precision,
     /// Samples per block (one workgroup).
     block: usize,
-    /// Blocks per set.
-    blocks: usize,
     /// Readback bytes per set.
     per_set: u64,
 }
 
 impl SummaryShape {
-    /// A chunk's readback: each set's blocks folded into its summary, appended to `out`.
+    /// A chunk's readback: each set's blocks folded into its summary, appended to `out`, on
+    /// all cores: an f32 row's bound (`row_bound`, about 11 us a set of 8 via-points on one
+    /// core here) would otherwise cap a GPU sweep near 90,000 sets/s on the host.
     fn absorb(&self, plan: &Plan, arm: &Arm, chunk: &Chunk, bytes: &[u8], out: &mut Vec<Summary>) {
-        let parts: &[GpuPartial] =
-            bytemuck::cast_slice(&bytes[..chunk.sets.len() * self.per_set as usize]);
-        for (&set, p) in chunk.sets.iter().zip(parts.chunks(self.blocks)) {
-            out.push(match plan.status(set) {
+        use rayon::prelude::*;
+        let per_set = self.per_set as usize;
+        let rows = chunk.sets.par_iter().enumerate().map(|(i, &set)| {
+            let blocks = &bytes[i * per_set..(i + 1) * per_set];
+            match plan.status(set) {
                 Some(e) => Summary::invalid_in(plan, set, e),
-                None => partials_to_slots(p).finish(plan, set, arm),
-            });
-        }
+                None => match self.precision {
+                    Precision::F32 => {
+                        let s = slots_of::<f32>(blocks).finish(plan, set, arm);
+                        Summary {
+                            error_bound: row_bound(plan, set, arm, &s),
+                            ..s
+                        }
+                    }
+                    // f64 rows are the reference's to rounding: no bound, as on the CPU.
+                    Precision::F64 => slots_of::<f64>(blocks).finish(plan, set, arm),
+                },
+            }
+        });
+        out.par_extend(rows);
     }
+}
+
+/// One set's slots from its blocks' bytes in the float `R`.
+fn slots_of<R: GpuReal>(bytes: &[u8]) -> crate::output::Slots
+where
+    GpuPartial<R>: bytemuck::Pod,
+{
+    partials_to_slots::<R>(bytemuck::cast_slice(bytes))
+}
+
+/// A chunk's dense columns as f64 rows of one set (see [`stream::read_set`]).
+fn read_rows<R: GpuReal>(bytes: &[u8], n: usize, first: usize, rows: &mut [Sample]) {
+    read_set::<R>(
+        bytemuck::cast_slice(&bytes[..n * DENSE_COLUMNS * R::BYTES]),
+        n,
+        first,
+        rows,
+    );
 }
 
 /// The GPU batch evaluator: device, pipelines and buffer pool, made once and reused.
@@ -74,6 +137,7 @@ pub struct GpuEvaluator {
     query_set: Option<wgpu::QuerySet>,
     timestamp_period_ns: f64,
     workgroup_size: u32,
+    precision: Precision,
     chunk_bytes: u64,
     max_dim: u32,
     slots: Mutex<Vec<Slot>>,
@@ -87,11 +151,14 @@ impl GpuEvaluator {
     /// environment variables are honoured), requests its full limits, and builds the pipelines.
     pub fn new(opts: GpuOptions) -> Result<Self> {
         let wg = opts.workgroup_size;
-        if !(32..=MAX_WORKGROUP).contains(&wg) || !wg.is_power_of_two() {
+        let precision = opts.precision;
+        let most = max_workgroup(precision.bytes());
+        if !(32..=most).contains(&wg) || !wg.is_power_of_two() {
             return Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing: "configuring",
                 message: format!(
-                    "workgroup size {wg} is not a power of two in 32..={MAX_WORKGROUP}"
+                    "workgroup size {wg} is not a power of two in 32..={most} ({} kernels)",
+                    precision.name()
                 ),
             }));
         }
@@ -103,8 +170,9 @@ impl GpuEvaluator {
             timestamps,
             errors,
             lost,
-        } = device::open()?;
-        let pipelines = pipelines::Pipelines::build(&device, wg);
+            f64,
+        } = device::open(precision)?;
+        let pipelines = pipelines::Pipelines::build(&device, wg, precision);
         let query_set = timestamps.then(|| {
             device.create_query_set(&wgpu::QuerySetDescriptor {
                 label: Some("gnomon timestamps"),
@@ -127,6 +195,7 @@ impl GpuEvaluator {
                 max_storage_binding: max_binding,
                 max_workgroups_per_dim: limits.max_compute_workgroups_per_dimension,
                 timestamps,
+                f64,
             },
             timestamp_period_ns: queue.get_timestamp_period() as f64,
             device,
@@ -134,6 +203,7 @@ impl GpuEvaluator {
             pipelines,
             query_set,
             workgroup_size: wg,
+            precision,
             chunk_bytes: opts.max_chunk_bytes.min(max_binding).max(1 << 16),
             max_dim: limits.max_compute_workgroups_per_dimension.max(1),
             slots: Mutex::new(Vec::new()),
@@ -153,6 +223,11 @@ impl GpuEvaluator {
     /// Invocations per workgroup.
     pub fn workgroup_size(&self) -> u32 {
         self.workgroup_size
+    }
+
+    /// The float the kernels compute in.
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
     /// GPU time of the kernels of the last call (timestamp queries), if the adapter has them.
@@ -264,7 +339,7 @@ impl GpuEvaluator {
     fn summary_shape(&self, samples: usize) -> Result<SummaryShape> {
         let block = self.summary_block();
         let blocks = samples.div_ceil(block);
-        let per_set = (blocks * size_of::<GpuPartial>()) as u64;
+        let per_set = blocks as u64 * stream::Sizes::of(self.precision).partial;
         if per_set > self.chunk_bytes {
             return Err(GnomonError::Gpu(GpuError::Failed {
                 while_doing: "planning chunks",
@@ -274,8 +349,8 @@ impl GpuEvaluator {
             }));
         }
         Ok(SummaryShape {
+            precision: self.precision,
             block,
-            blocks,
             per_set,
         })
     }
@@ -332,7 +407,7 @@ impl GpuEvaluator {
         mut f: impl FnMut(usize, usize, &[Sample], Result<()>),
     ) -> Result<()> {
         check_samples(samples)?;
-        let per_sample = (DENSE_COLUMNS * 4) as u64;
+        let per_sample = (DENSE_COLUMNS * self.precision.bytes()) as u64;
         let chunks = if samples as u64 * per_sample <= self.chunk_bytes {
             self.chunks(plan, sets, samples as u64 * per_sample, (0, samples))
         } else {
@@ -356,14 +431,16 @@ impl GpuEvaluator {
             let (first, len) = chunk.window;
             let rows = &mut rows[..len];
             let n = chunk.sets.len() * len;
-            let cols: &[f32] = bytemuck::cast_slice(&bytes[..n * DENSE_COLUMNS * 4]);
             for (j, &set) in chunk.sets.iter().enumerate() {
                 if let Some(e) = plan.status(set) {
                     rows.fill(Sample::default());
                     f(set, first, rows, Err(e.clone()));
                     continue;
                 }
-                read_set(cols, n, j * len, rows);
+                match self.precision {
+                    Precision::F32 => read_rows::<f32>(bytes, n, j * len, rows),
+                    Precision::F64 => read_rows::<f64>(bytes, n, j * len, rows),
+                }
                 let result = crate::output::reject_non_finite(plan.label(set), rows, "GPU sample");
                 f(set, first, rows, result);
             }

@@ -2,8 +2,8 @@
 //! packed, uploaded, dispatched and read back with two chunks in flight, so upload, compute
 //! and readback overlap and host memory stays bounded by two chunks.
 
-use super::layout::{GpuParams, GpuPartial, GpuSegment, GpuSet};
-use super::GpuEvaluator;
+use super::layout::{GpuParams, GpuPartial, GpuReal, GpuSegment, GpuSet};
+use super::{GpuEvaluator, Precision};
 use crate::arm::Arm;
 use crate::contract::{dense::COUNT as DENSE_COLUMNS, max_neutral, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, GpuError, InputError, Result};
@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use std::sync::mpsc;
 use std::time::Duration;
 
-/// The f32 segments a set takes on the GPU: a tabulated law's pieces, else its segments.
+/// The segments a set takes on the GPU: a tabulated law's pieces, else its segments.
 fn gpu_segment_count(plan: &Plan, set: usize) -> u32 {
     let h = &plan.headers[set];
     if h.piece_count > 0 {
@@ -54,8 +54,8 @@ impl GpuEvaluator {
         per_set: u64,
         window: (usize, usize),
     ) -> Vec<Chunk> {
-        let seg_bytes = size_of::<GpuSegment>() as u64;
-        let set_bytes = size_of::<GpuSet>() as u64;
+        let sizes = Sizes::of(self.precision);
+        let (seg_bytes, set_bytes) = (sizes.segment, sizes.set);
         let empty = || Chunk {
             sets: vec![],
             window,
@@ -120,7 +120,7 @@ impl GpuEvaluator {
         let slot = Slot {
             params: buffer(
                 "params",
-                size_of::<GpuParams>() as u64,
+                Sizes::of(self.precision).params,
                 U::UNIFORM | U::COPY_DST,
             ),
             sets: buffer("sets", caps.0, U::STORAGE | U::COPY_DST),
@@ -262,43 +262,14 @@ impl<'g> Stream<'g> {
         let gpu = self.gpu;
         let index = self.count % 2;
         self.count += 1;
-        // Pack the chunk (on all cores): each set's f32 segments with the time law local to
-        // the call's sample count, then the sets rebased onto the chunk's own table.
-        let per_set: Vec<Vec<GpuSegment>> = chunk
-            .sets
-            .par_iter()
-            .map_init(Vec::new, |starts, &s| {
-                if plan.status(s).is_some() {
-                    return vec![];
-                }
-                GpuSegment::of_set(plan, s, samples, starts)
-            })
-            .collect();
-        let mut gsets = Vec::with_capacity(chunk.sets.len());
-        let mut gsegs = Vec::with_capacity(per_set.iter().map(Vec::len).sum());
-        for (&s, segs) in chunk.sets.iter().zip(per_set) {
-            let h = &plan.headers[s];
-            let first = gsegs.len() as u32;
-            gsets.push(GpuSet::new(
-                h,
-                plan.status(s).is_none(),
-                first,
-                segs.len() as u32,
-            ));
-            gsegs.extend(segs);
-        }
-        if gsegs.is_empty() {
-            gsegs.push(GpuSegment::default()); // bindings may not be empty
-        }
         let blocks = samples.div_ceil(chunk.window.1);
+        let sizes = Sizes::of(gpu.precision);
         let out_bytes = match kernel {
-            Kernel::Dense => (chunk.sets.len() * chunk.window.1 * DENSE_COLUMNS * 4) as u64,
-            Kernel::Summary => (chunk.sets.len() * blocks * size_of::<GpuPartial>()) as u64,
+            Kernel::Dense => {
+                (chunk.sets.len() * chunk.window.1 * DENSE_COLUMNS) as u64 * sizes.float
+            }
+            Kernel::Summary => (chunk.sets.len() * blocks) as u64 * sizes.partial,
         };
-        let set_bytes = size_of_val(&gsets[..]) as u64;
-        let seg_bytes = size_of_val(&gsegs[..]) as u64;
-        gpu.slot(&mut self.slots, index, (set_bytes, seg_bytes, out_bytes))?;
-        let slot = &self.slots[index];
         let groups = match kernel {
             Kernel::Dense => ((chunk.sets.len() * chunk.window.1) as u64)
                 .div_ceil(gpu.workgroup_size as u64) as u32,
@@ -306,13 +277,16 @@ impl<'g> Stream<'g> {
         };
         let (gx, gy) = gpu.fold(groups);
         let window = (chunk.window.0 as u32, chunk.window.1 as u32);
-        let params = GpuParams::new(arm, chunk.sets.len() as u32, samples as u32, gx, window);
-        gpu.queue
-            .write_buffer(&slot.params, 0, bytemuck::bytes_of(&params));
-        gpu.queue
-            .write_buffer(&slot.sets, 0, bytemuck::cast_slice(&gsets));
-        gpu.queue
-            .write_buffer(&slot.segments, 0, bytemuck::cast_slice(&gsegs));
+        let packed = match gpu.precision {
+            Precision::F32 => Packed::of::<f32>(plan, arm, samples, &chunk, gx, window),
+            Precision::F64 => Packed::of::<f64>(plan, arm, samples, &chunk, gx, window),
+        };
+        let (set_bytes, seg_bytes) = (packed.sets.len() as u64, packed.segments.len() as u64);
+        gpu.slot(&mut self.slots, index, (set_bytes, seg_bytes, out_bytes))?;
+        let slot = &self.slots[index];
+        gpu.queue.write_buffer(&slot.params, 0, &packed.params);
+        gpu.queue.write_buffer(&slot.sets, 0, &packed.sets);
+        gpu.queue.write_buffer(&slot.segments, 0, &packed.segments);
         let bind = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("gnomon chunk"),
             layout: &gpu.pipelines.layout,
@@ -414,6 +388,98 @@ impl Drop for Stream<'_> {
     }
 }
 
+/// Bytes of the twins in one precision.
+pub(super) struct Sizes {
+    pub(super) float: u64,
+    pub(super) set: u64,
+    pub(super) segment: u64,
+    pub(super) params: u64,
+    pub(super) partial: u64,
+}
+
+impl Sizes {
+    pub(super) fn of(precision: Precision) -> Self {
+        fn of<R: GpuReal>() -> Sizes {
+            Sizes {
+                float: R::BYTES as u64,
+                set: size_of::<GpuSet<R>>() as u64,
+                segment: size_of::<GpuSegment<R>>() as u64,
+                params: size_of::<GpuParams<R>>() as u64,
+                partial: size_of::<GpuPartial<R>>() as u64,
+            }
+        }
+        match precision {
+            Precision::F32 => of::<f32>(),
+            Precision::F64 => of::<f64>(),
+        }
+    }
+}
+
+/// One chunk packed for upload: its params, sets and segments as bytes.
+struct Packed {
+    params: Vec<u8>,
+    sets: Vec<u8>,
+    segments: Vec<u8>,
+}
+
+impl Packed {
+    /// Packs `chunk` of `plan` in the float `R` (on all cores): each set's segments with the
+    /// time law local to the call's sample count, then the sets rebased onto the chunk's own
+    /// table.
+    fn of<R: GpuReal>(
+        plan: &Plan,
+        arm: &Arm,
+        samples: usize,
+        chunk: &Chunk,
+        groups_x: u32,
+        window: (u32, u32),
+    ) -> Self
+    where
+        GpuSegment<R>: bytemuck::Pod,
+        GpuSet<R>: bytemuck::Pod,
+        GpuParams<R>: bytemuck::Pod,
+    {
+        let per_set: Vec<Vec<GpuSegment<R>>> = chunk
+            .sets
+            .par_iter()
+            .map_init(Vec::new, |starts, &s| {
+                if plan.status(s).is_some() {
+                    return vec![];
+                }
+                GpuSegment::of_set(plan, s, samples, starts)
+            })
+            .collect();
+        let mut gsets = Vec::with_capacity(chunk.sets.len());
+        let mut gsegs = Vec::with_capacity(per_set.iter().map(Vec::len).sum());
+        for (&s, segs) in chunk.sets.iter().zip(per_set) {
+            let h = &plan.headers[s];
+            let first = gsegs.len() as u32;
+            gsets.push(GpuSet::<R>::new(
+                h,
+                plan.status(s).is_none(),
+                first,
+                segs.len() as u32,
+            ));
+            gsegs.extend(segs);
+        }
+        if gsegs.is_empty() {
+            gsegs.push(GpuSegment::default()); // bindings may not be empty
+        }
+        let params = GpuParams::<R>::new(
+            arm,
+            chunk.sets.len() as u32,
+            samples as u32,
+            groups_x,
+            window,
+        );
+        Packed {
+            params: bytemuck::bytes_of(&params).to_vec(),
+            sets: bytemuck::cast_slice(&gsets).to_vec(),
+            segments: bytemuck::cast_slice(&gsegs).to_vec(),
+        }
+    }
+}
+
 #[derive(Clone, Copy)]
 pub(super) enum Kernel {
     Dense,
@@ -448,30 +514,30 @@ pub(super) fn check_samples(samples: usize) -> Result<()> {
 /// The rows of one set, starting at sample `first` of the chunk's `n`, from the
 /// struct-of-arrays columns (order of `dense.wgsl`, which is `Sample`'s field order): a
 /// transpose that reads each column's contiguous run once.
-pub(super) fn read_set(cols: &[f32], n: usize, first: usize, rows: &mut [Sample]) {
+pub(super) fn read_set<R: GpuReal>(cols: &[R], n: usize, first: usize, rows: &mut [Sample]) {
     let flat: &mut [[f64; DENSE_COLUMNS]] = bytemuck::cast_slice_mut(rows);
     for c in 0..DENSE_COLUMNS {
         let col = &cols[c * n + first..c * n + first + flat.len()];
         for (row, &x) in flat.iter_mut().zip(col) {
-            row[c] = x as f64;
+            row[c] = x.to_f64();
         }
     }
 }
 
 /// One set's slots from its blocks: sums added and extremes taken in f64.
-pub(super) fn partials_to_slots(blocks: &[GpuPartial]) -> Slots {
+pub(super) fn partials_to_slots<R: GpuReal>(blocks: &[GpuPartial<R>]) -> Slots {
     let mut sums = [0.0f64; SUM_SLOTS];
     let mut maxs = [f64::NEG_INFINITY; MAX_SLOTS];
     for p in blocks {
         for (acc, &x) in sums.iter_mut().zip(&p.sums) {
-            *acc += x as f64;
+            *acc += x.to_f64();
         }
         for (acc, &x) in maxs.iter_mut().zip(&p.maxs) {
             // NaN must survive (the probe sum catches it too, but a NaN peak must not vanish).
-            *acc = if x.is_nan() || acc.is_nan() {
+            *acc = if x.to_f64().is_nan() || acc.is_nan() {
                 f64::NAN
             } else {
-                acc.max(x as f64)
+                acc.max(x.to_f64())
             };
         }
     }

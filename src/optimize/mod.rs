@@ -99,7 +99,7 @@ fn bad(option: &'static str, message: String) -> GnomonError {
 }
 
 /// Which coordinates move.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Freedom {
     /// theta of the interior via-points.
     pub theta: bool,
@@ -110,6 +110,63 @@ pub struct Freedom {
     /// The first and last via-points move too (their phi and l; theta_0 and the span of an
     /// open set). Default: fixed.
     pub ends: bool,
+    /// Single coordinates held at their start on top of the above (`--fix`): a via-point's
+    /// theta, phi or l. A fixed interior theta splits the gaps into runs that keep their sums.
+    pub fixed: Vec<Fix>,
+}
+
+/// Coordinates of one via-point held at their start.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fix {
+    /// The via-point (0-based; a closed set's last is its first).
+    pub via_point: usize,
+    /// Which of (theta, phi, l) are held.
+    pub coords: [bool; 3],
+}
+
+impl Fix {
+    /// Parses `--fix`'s list: `K` (all of via-point K) or `K:coord[+coord...]` (theta, phi, l),
+    /// comma separated, e.g. `3,5:phi,7:theta+l`.
+    pub fn parse_list(list: &str) -> Result<Vec<Fix>> {
+        list.split(',')
+            .filter(|t| !t.trim().is_empty())
+            .map(|t| {
+                let (k, coords) = match t.split_once(':') {
+                    Some((k, c)) => (k, Some(c)),
+                    None => (t, None),
+                };
+                let via_point = k.trim().parse::<usize>().map_err(|_| {
+                    bad(
+                        "fix",
+                        format!("`{t}`: `{}` is not a via-point index", k.trim()),
+                    )
+                })?;
+                let coords = match coords {
+                    None => [true; 3],
+                    Some(c) => {
+                        Fix::coords(c.split('+')).map_err(|m| bad("fix", format!("`{t}`: {m}")))?
+                    }
+                };
+                Ok(Fix { via_point, coords })
+            })
+            .collect()
+    }
+
+    /// Which of (theta, phi, l) the names say.
+    pub fn coords<'a>(
+        names: impl IntoIterator<Item = &'a str>,
+    ) -> std::result::Result<[bool; 3], String> {
+        let mut c = [false; 3];
+        for name in names {
+            match name.trim() {
+                "theta" => c[0] = true,
+                "phi" => c[1] = true,
+                "l" => c[2] = true,
+                other => return Err(format!("`{other}` is not theta, phi or l")),
+            }
+        }
+        Ok(c)
+    }
 }
 
 impl Default for Freedom {
@@ -119,6 +176,7 @@ impl Default for Freedom {
             phi: true,
             l: true,
             ends: false,
+            fixed: vec![],
         }
     }
 }
@@ -127,6 +185,14 @@ impl Default for Freedom {
 /// increasing).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bounds {
+    /// theta within `start +- theta_step` (rad), held by a penalty (see [`Bounds::theta_range`]).
+    pub theta_step: Option<f64>,
+    /// theta within this range too (rad), for every via-point. theta moves through its gaps,
+    /// where a box on theta is not a box: its bounds enter as a penalty,
+    /// `sum max(0, theta_i - hi_i)^2 + max(0, lo_i - theta_i)^2`, with the weight of the
+    /// others ([`Objective::penalty`]), which grows until it vanishes under
+    /// [`LimitHandling::Constraint`].
+    pub theta_range: Option<(f64, f64)>,
     /// phi within `start +- phi_step` (rad).
     pub phi_step: Option<f64>,
     /// l within `start +- l_step` (m).
@@ -142,6 +208,8 @@ pub struct Bounds {
 impl Default for Bounds {
     fn default() -> Self {
         Bounds {
+            theta_step: None,
+            theta_range: None,
             phi_step: None,
             l_step: None,
             phi_range: None,
@@ -229,12 +297,36 @@ struct SetProblem<'a> {
     objective: &'a Objective,
     fields: Vec<Field>,
     samples: usize,
+    /// Each via-point's theta box (empty: none), held by a penalty.
+    theta_box: Vec<(f64, f64)>,
+}
+
+/// Each via-point's theta box from the start and the bounds (empty where none is given), or
+/// why there is none.
+fn theta_box(theta: &[f64], bounds: &Bounds) -> std::result::Result<Vec<(f64, f64)>, String> {
+    if bounds.theta_step.is_none() && bounds.theta_range.is_none() {
+        return Ok(vec![]);
+    }
+    let step = bounds.theta_step.unwrap_or(f64::INFINITY);
+    let (lo, hi) = bounds
+        .theta_range
+        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+    if step.is_nan() || step < 0.0 || lo.is_nan() || hi.is_nan() || lo > hi {
+        return Err(format!(
+            "the theta bounds (step {step}, range [{lo}, {hi}]) are empty"
+        ));
+    }
+    Ok(theta
+        .iter()
+        .map(|&t| ((t - step).max(lo), (t + step).min(hi)))
+        .collect())
 }
 
 impl SetProblem<'_> {
     /// The objective and its gradient with respect to the via-points, at `via`, with
     /// penalty weight `mu`.
-    fn evaluate(&self, via: &ViaPoints, mu: f64) -> Result<(f64, Vec<[f64; 3]>, [f64; 3])> {
+    /// Returns the penalties too: the three summary ones and the theta box's.
+    fn evaluate(&self, via: &ViaPoints, mu: f64) -> Result<(f64, Vec<[f64; 3]>, [f64; 4])> {
         let mut plan = Plan::with_arm(self.arm);
         let i = &self.input;
         plan.try_push(via, &i.rules, i.law, i.time)?;
@@ -261,12 +353,22 @@ impl SetProblem<'_> {
                 w,
             );
         }
-        let penalties: [f64; 3] = std::array::from_fn(|j| g.values[self.fields.len() - 3 + j]);
+        let mut penalties: [f64; 4] = std::array::from_fn(|j| match j {
+            3 => 0.0,
+            _ => g.values[self.fields.len() - 3 + j],
+        });
         if mu > 0.0 {
             for j in 0..3 {
                 add(self.fields.len() - 3 + j, mu);
             }
         }
+        // The theta box: squared excesses over each via-point's bounds.
+        for (i, (&t, &(lo, hi))) in via.theta().iter().zip(&self.theta_box).enumerate() {
+            let (over, under) = ((t - hi).max(0.0), (lo - t).max(0.0));
+            penalties[3] += over * over + under * under;
+            gradient[i][0] += mu * 2.0 * (over - under);
+        }
+        value += mu * penalties[3];
         if !value.is_finite() || gradient.iter().flatten().any(|x| !x.is_finite()) {
             return Err(bad("minimize", "the objective is not finite here".into()));
         }
@@ -280,7 +382,7 @@ pub fn optimize(
     plan: &Plan,
     arm: &Arm,
     objective: &Objective,
-    freedom: Freedom,
+    freedom: &Freedom,
     bounds: Bounds,
     settings: Settings,
 ) -> Vec<Result<Optimized>> {
@@ -292,7 +394,7 @@ pub fn optimize(
 pub fn optimize_each(
     plan: &Plan,
     arm: &Arm,
-    (objective, freedom, bounds, settings): (&Objective, Freedom, Bounds, Settings),
+    (objective, freedom, bounds, settings): (&Objective, &Freedom, Bounds, Settings),
     done: impl Fn(usize) + Sync,
 ) -> Vec<Result<Optimized>> {
     (0..plan.len())
@@ -326,7 +428,7 @@ pub fn optimize_set(
     input: &SetInput,
     arm: &Arm,
     objective: &Objective,
-    freedom: Freedom,
+    freedom: &Freedom,
     bounds: Bounds,
     settings: Settings,
 ) -> Result<Optimized> {
@@ -336,12 +438,14 @@ pub fn optimize_set(
         }
         .into());
     }
+    let boxes = theta_box(input.via.theta(), &bounds);
     let problem = SetProblem {
         input,
         arm,
         objective,
         fields: objective.fields(),
         samples: settings.samples,
+        theta_box: boxes.clone().unwrap_or_default(),
     };
     let infeasible = |why: String| Optimized {
         via: input.via.clone(),
@@ -354,6 +458,9 @@ pub fn optimize_set(
     };
     if let Some(why) = grad_refusal(input) {
         return Ok(infeasible(why.into()));
+    }
+    if let Err(why) = boxes {
+        return Ok(infeasible(why));
     }
     let vars = match Variables::new(&input.via, arm, freedom, bounds) {
         Ok(v) => v,
@@ -490,7 +597,7 @@ fn solve(
                 .via(&x)
                 .ok()
                 .and_then(|v| problem.evaluate(&v, mu).ok())
-                .map_or([f64::INFINITY; 3], |r| r.2);
+                .map_or([f64::INFINITY; 4], |r| r.2);
             if pen.iter().all(|&p| p <= 1e-12) {
                 break;
             }

@@ -3,10 +3,13 @@
 //! set PANOC projects onto.
 //!
 //! `x = [theta part, free phi, free l]`. The theta part is the gaps between consecutive
-//! via-points less the least gap (each >= 0), preceded by theta_0 where the ends move; with the
-//! span fixed (the ends fixed, or a closed loop) the gaps keep their sum, a simplex.
+//! via-points less the least gap (each >= 0), in blocks: the gaps between two held thetas
+//! (the fixed ends, a `--fix`ed via-point) keep their sum, a simplex; so do a closed loop's
+//! gaps around its seam (its span is kept); the others are free (each >= 0). Where no theta is
+//! held, theta_0 is a variable of its own and precedes the gaps; else the thetas are summed
+//! from the first held one.
 
-use super::{Bounds, Freedom};
+use super::{Bounds, Fix, Freedom};
 use crate::arm::Arm;
 use crate::error::Result;
 use crate::via::{ViaPoints, PHI_MAX};
@@ -21,96 +24,194 @@ pub struct Variables {
     l: Vec<f64>,
     closed: bool,
     min_gap: f64,
-    /// How theta moves: not at all, or by its gaps (with theta_0 too where the ends move).
-    theta_mode: ThetaMode,
+    /// How theta moves (None: not at all).
+    theta_part: Option<ThetaPart>,
     /// Via-points whose phi (l) moves, and their boxes.
     phi_free: Vec<usize>,
     l_free: Vec<usize>,
     lower: Vec<f64>,
     upper: Vec<f64>,
-    /// The gaps' lower bounds (0: each gap's excess over the least gap) where theta is free.
-    gap_lower: Vec<f64>,
+    /// Zeros, as many as gaps: the free gaps' lower bounds, a closed-up simplex's both bounds.
+    zeros: Vec<f64>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum ThetaMode {
-    Fixed,
-    /// The gaps, their sum `alpha` (less the least gaps) kept.
-    Simplex {
-        alpha: f64,
-        theta0_free: bool,
-    },
-    /// The gaps, each >= the least gap, and theta_0 (an open set whose ends move).
-    Free,
+/// The theta part of `x`: theta_0 (where no theta is held), then the gaps in `order`, in
+/// `blocks`.
+#[derive(Clone, Debug, PartialEq)]
+struct ThetaPart {
+    theta0: bool,
+    /// The first held theta, from which the others are summed.
+    anchor: Option<usize>,
+    /// Held thetas, restored exactly after summing.
+    held: Vec<usize>,
+    /// Gap indices as `x` holds them.
+    order: Vec<usize>,
+    /// Consecutive runs of `order`: their length, and their sum (less the least gaps) where
+    /// it is kept (a simplex; `Some(0)`: the run cannot move), None where each gap is free.
+    blocks: Vec<(usize, Option<f64>)>,
+    /// A closed loop's span, kept: theta_{n-1} = theta_0 + span exactly.
+    span: Option<f64>,
+}
+
+impl ThetaPart {
+    /// The theta part of `theta` (closed or not) with `held` thetas (sorted, unique; a closed
+    /// loop's 0 and n-1 together).
+    fn new(theta: &[f64], closed: bool, held: Vec<usize>, min_gap: f64) -> Self {
+        let n = theta.len();
+        let gaps = n - 1;
+        let excess = |a: usize, b: usize| theta[b] - theta[a] - (b - a) as f64 * min_gap;
+        let span = closed.then(|| theta[n - 1] - theta[0]);
+        let (mut order, mut blocks) = (vec![], vec![]);
+        let Some((&first, &last)) = held.first().zip(held.last()) else {
+            // No theta held: theta_0 moves; a closed loop's gaps keep the span.
+            order.extend(0..gaps);
+            blocks.push((gaps, closed.then(|| excess(0, n - 1))));
+            return ThetaPart {
+                theta0: true,
+                anchor: None,
+                held,
+                order,
+                blocks,
+                span,
+            };
+        };
+        for w in held.windows(2) {
+            order.extend(w[0]..w[1]);
+            blocks.push((w[1] - w[0], Some(excess(w[0], w[1]))));
+        }
+        // The gaps outside the held ones: around a closed loop's seam (their sum is what the
+        // span leaves), or free at an open set's moving ends.
+        let outside: Vec<usize> = (last..gaps).chain(0..first).collect();
+        if !outside.is_empty() {
+            let kept = closed.then(|| {
+                theta[n - 1]
+                    - theta[0]
+                    - (theta[last] - theta[first])
+                    - outside.len() as f64 * min_gap
+            });
+            blocks.push((outside.len(), kept));
+            order.extend(outside);
+        }
+        ThetaPart {
+            theta0: false,
+            anchor: Some(first),
+            held,
+            order,
+            blocks,
+            span,
+        }
+    }
+
+    fn len(&self) -> usize {
+        usize::from(self.theta0) + self.order.len()
+    }
 }
 
 impl Variables {
     /// The variables of `via` for `arm` (the reach bounds l): an error message where the set
-    /// cannot start (a gap below the least one, an l outside the reach).
+    /// cannot start (a gap below the least one, an l outside the reach, a held via-point that
+    /// is not there).
     pub fn new(
         via: &ViaPoints,
         arm: &Arm,
-        freedom: Freedom,
+        freedom: &Freedom,
         bounds: Bounds,
     ) -> std::result::Result<Self, String> {
         let n = via.len();
         let closed = via.is_closed();
         let (theta, phi, l) = (via.theta().to_vec(), via.phi().to_vec(), via.l().to_vec());
         let gaps = n - 1;
-        let span = theta[n - 1] - theta[0];
         let min_gap = bounds.min_gap;
         if !(min_gap.is_finite() && min_gap >= 0.0) {
             return Err(format!("the least gap {min_gap} must be finite and >= 0"));
         }
-        let theta_mode = if !freedom.theta || n < 3 && !freedom.ends {
-            ThetaMode::Fixed
-        } else if let Some((i, g)) = theta
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .enumerate()
-            .find(|&(_, g)| g < min_gap)
-        {
+        // A closed loop's last via-point is its first.
+        let point = |k: usize| if closed && k == n - 1 { 0 } else { k };
+        if let Some(f) = freedom.fixed.iter().find(|f| f.via_point >= n) {
             return Err(format!(
-                "the theta gap after via-point {i} is {g} rad, below the least gap {min_gap}"
+                "--fix names via-point {}, the set has {n} (0 to {})",
+                f.via_point,
+                n - 1
             ));
-        } else if !freedom.ends || closed {
-            ThetaMode::Simplex {
-                alpha: span - gaps as f64 * min_gap,
-                theta0_free: freedom.ends,
-            }
+        }
+        let held_coord = |c: usize| -> Vec<usize> {
+            freedom
+                .fixed
+                .iter()
+                .filter(|f: &&Fix| f.coords[c])
+                .map(|f| point(f.via_point))
+                .collect()
+        };
+        let theta_part = if !freedom.theta {
+            None
         } else {
-            ThetaMode::Free
+            let mut held = held_coord(0);
+            if !freedom.ends {
+                held.extend([0, n - 1]);
+            }
+            if closed && held.contains(&0) {
+                held.push(n - 1);
+            }
+            held.sort_unstable();
+            held.dedup();
+            let part = ThetaPart::new(&theta, closed, held, min_gap);
+            // Nothing moves where every gap lies between two held thetas next to each other.
+            let moves = part.theta0
+                || part
+                    .blocks
+                    .iter()
+                    .any(|&(len, kept)| len > 1 || kept.is_none());
+            if let Some((i, g)) = theta
+                .windows(2)
+                .map(|w| w[1] - w[0])
+                .enumerate()
+                .find(|&(_, g)| g < min_gap)
+                .filter(|_| moves)
+            {
+                return Err(format!(
+                    "the theta gap after via-point {i} is {g} rad, below the least gap {min_gap}"
+                ));
+            }
+            moves.then_some(part)
         };
         // Which via-points' phi and l move: the interior, or all (a closed set's last is its
-        // first).
+        // first), less those held.
         let movable: Vec<usize> = match (freedom.ends, closed) {
             (false, _) => (1..n - 1).collect(),
             (true, false) => (0..n).collect(),
             (true, true) => (0..n - 1).collect(),
         };
+        let free_of = |on: bool, c: usize| -> Vec<usize> {
+            let held = held_coord(c);
+            movable
+                .iter()
+                .copied()
+                .filter(|i| on && !held.contains(i))
+                .collect()
+        };
+        let phi_free = free_of(freedom.phi, 1);
+        let l_free = free_of(freedom.l, 2);
         let (lo_reach, hi_reach) = arm.reach();
-        for &i in &movable {
-            if freedom.l && !(lo_reach..=hi_reach).contains(&l[i]) {
+        for &i in &l_free {
+            if !(lo_reach..=hi_reach).contains(&l[i]) {
                 return Err(format!(
                     "via-point {i}: l = {} m is outside the reach [{lo_reach}, {hi_reach}]",
                     l[i]
                 ));
             }
         }
-        let phi_free = if freedom.phi { movable.clone() } else { vec![] };
-        let l_free = if freedom.l { movable } else { vec![] };
         let mut v = Variables {
             theta,
             phi,
             l,
             closed,
             min_gap,
-            theta_mode,
+            theta_part,
             phi_free,
             l_free,
             lower: vec![],
             upper: vec![],
-            gap_lower: vec![0.0; gaps],
+            zeros: vec![0.0; gaps],
         };
         let step = |s: Option<f64>| s.unwrap_or(f64::INFINITY);
         let range = |r: Option<(f64, f64)>| r.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -144,23 +245,11 @@ impl Variables {
 
     /// Length of the theta part of `x`.
     fn theta_len(&self) -> usize {
-        let gaps = self.theta.len() - 1;
-        match self.theta_mode {
-            ThetaMode::Fixed => 0,
-            ThetaMode::Simplex { theta0_free, .. } => gaps + usize::from(theta0_free),
-            ThetaMode::Free => gaps + 1,
-        }
+        self.theta_part.as_ref().map_or(0, ThetaPart::len)
     }
 
     fn theta0_free(&self) -> bool {
-        matches!(
-            self.theta_mode,
-            ThetaMode::Free
-                | ThetaMode::Simplex {
-                    theta0_free: true,
-                    ..
-                }
-        )
+        self.theta_part.as_ref().is_some_and(|p| p.theta0)
     }
 
     /// The number of variables.
@@ -176,11 +265,12 @@ impl Variables {
     /// `x` of the set as given.
     pub fn start(&self) -> Vec<f64> {
         let mut x = Vec::with_capacity(self.len());
-        if self.theta_len() > 0 {
-            if self.theta0_free() {
+        if let Some(part) = &self.theta_part {
+            if part.theta0 {
                 x.push(self.theta[0]);
             }
-            x.extend(self.theta.windows(2).map(|w| w[1] - w[0] - self.min_gap));
+            let gap = |j: usize| self.theta[j + 1] - self.theta[j] - self.min_gap;
+            x.extend(part.order.iter().map(|&j| gap(j)));
         }
         x.extend(self.phi_free.iter().map(|&i| self.phi[i]));
         x.extend(self.l_free.iter().map(|&i| self.l[i]));
@@ -193,18 +283,29 @@ impl Variables {
         let mut theta = self.theta.clone();
         let (mut phi, mut l) = (self.phi.clone(), self.l.clone());
         let t = self.theta_len();
-        if t > 0 {
-            let first = usize::from(self.theta0_free());
-            if first == 1 {
+        if let Some(part) = &self.theta_part {
+            let first = usize::from(part.theta0);
+            let mut excess = vec![0.0; n - 1];
+            for (k, &j) in part.order.iter().enumerate() {
+                excess[j] = x[first + k];
+            }
+            // Summed from theta_0 (a variable) or from the first held theta, both ways.
+            let a = part.anchor.unwrap_or(0);
+            if part.theta0 {
                 theta[0] = x[0];
             }
-            for j in 0..n - 1 {
-                theta[j + 1] = theta[j] + self.min_gap + x[first + j];
+            for j in a + 1..n {
+                theta[j] = theta[j - 1] + self.min_gap + excess[j - 1];
             }
-            // With the span kept, the last theta is the first's plus the span exactly (the
-            // gaps' sum is the span to rounding).
-            if matches!(self.theta_mode, ThetaMode::Simplex { .. }) {
-                theta[n - 1] = theta[0] + (self.theta[n - 1] - self.theta[0]);
+            for j in (0..a).rev() {
+                theta[j] = theta[j + 1] - self.min_gap - excess[j];
+            }
+            // Held thetas and a kept span exactly (the runs' sums are theirs to rounding).
+            for &h in &part.held {
+                theta[h] = self.theta[h];
+            }
+            if let Some(span) = part.span {
+                theta[n - 1] = theta[0] + span;
             }
         }
         for (k, &i) in self.phi_free.iter().enumerate() {
@@ -226,28 +327,40 @@ impl Variables {
     pub fn gradient(&self, rows: &[[f64; 3]]) -> Vec<f64> {
         let n = self.theta.len();
         let mut g = Vec::with_capacity(self.len());
-        if self.theta_len() > 0 {
-            if self.theta0_free() {
+        if let Some(part) = &self.theta_part {
+            if part.theta0 {
                 g.push(rows.iter().map(|r| r[0]).sum());
             }
-            // Gap j moves theta_{j+1}.. (the last too only where the span moves).
-            let moved_last = self.theta_mode == ThetaMode::Free;
-            let top = if moved_last { n } else { n - 1 };
+            // As `via` sums them: a gap at or after the anchor moves every theta after it, one
+            // before the anchor every theta up to it (the other way).
+            let a = part.anchor.unwrap_or(0);
+            let mut by_gap = vec![0.0; n - 1];
             let mut tail = 0.0;
-            let mut gaps = vec![0.0; n - 1];
-            for j in (0..n - 1).rev() {
-                if j + 1 < top {
-                    tail += rows[j + 1][0];
-                }
-                gaps[j] = tail;
+            for j in (a..n - 1).rev() {
+                tail += rows[j + 1][0];
+                by_gap[j] = tail;
             }
-            if let ThetaMode::Simplex { .. } = self.theta_mode {
-                // The gaps keep their sum: only the part of the gradient along the simplex's
-                // plane is defined.
-                let mean = gaps.iter().sum::<f64>() / gaps.len() as f64;
-                gaps.iter_mut().for_each(|x| *x -= mean);
+            let mut head = 0.0;
+            for j in 0..a {
+                head += rows[j][0];
+                by_gap[j] = -head;
             }
-            g.extend(gaps);
+            let mut at = 0;
+            for &(len, kept) in &part.blocks {
+                let block: Vec<f64> = part.order[at..at + len]
+                    .iter()
+                    .map(|&j| by_gap[j])
+                    .collect();
+                at += len;
+                // A run that keeps its sum: only the part of the gradient along its plane is
+                // defined (what moves a held theta, or the span, is the same for every gap).
+                let mean = if kept.is_some() {
+                    block.iter().sum::<f64>() / len as f64
+                } else {
+                    0.0
+                };
+                g.extend(block.iter().map(|x| x - mean));
+            }
         }
         g.extend(self.phi_free.iter().map(|&i| rows[i][1]));
         g.extend(self.l_free.iter().map(|&i| rows[i][2]));
@@ -258,22 +371,20 @@ impl Variables {
     pub fn constraints(&self) -> CartesianProduct<'_> {
         let mut c = CartesianProduct::new();
         let mut end = 0;
-        let gaps = self.theta.len() - 1;
-        match self.theta_mode {
-            ThetaMode::Fixed => {}
-            ThetaMode::Simplex { alpha, theta0_free } => {
-                if theta0_free {
-                    end += 1;
-                    c = c.add_constraint(end, NoConstraints::new());
-                }
-                end += gaps;
-                c = c.add_constraint(end, Simplex::new(alpha));
-            }
-            ThetaMode::Free => {
+        if let Some(part) = &self.theta_part {
+            if part.theta0 {
                 end += 1;
                 c = c.add_constraint(end, NoConstraints::new());
-                end += gaps;
-                c = c.add_constraint(end, Rectangle::new(Some(&self.gap_lower), None));
+            }
+            for &(len, kept) in &part.blocks {
+                end += len;
+                let zeros = &self.zeros[..len];
+                c = match kept {
+                    // A run already at its least gaps cannot move (a simplex needs a sum > 0).
+                    Some(alpha) if alpha > 0.0 => c.add_constraint(end, Simplex::new(alpha)),
+                    Some(_) => c.add_constraint(end, Rectangle::new(Some(zeros), Some(zeros))),
+                    None => c.add_constraint(end, Rectangle::new(Some(zeros), None)),
+                };
             }
         }
         if !self.lower.is_empty() {
@@ -285,7 +396,7 @@ impl Variables {
 
     /// A perturbed start: phi and l uniform in their boxes (within 0.1 rad and 0.05 m of the
     /// start where no step bounds them), each gap scaled by a factor in [0.7, 1.3] (then put
-    /// back on the simplex), theta_0 moved by up to 0.05 rad.
+    /// back on its simplex), theta_0 moved by up to 0.05 rad.
     pub fn perturb(&self, x: &mut [f64], rng: &mut impl Rng) {
         let t = self.theta_len();
         if t > 0 {
@@ -312,5 +423,166 @@ impl Variables {
         use optimization_engine::constraints::Constraint;
         // Back on the simplex (a projection cannot fail for these finite values).
         let _ = self.constraints().project(x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::optimize::Fix;
+    use rand::SeedableRng;
+
+    fn open_set() -> ViaPoints {
+        ViaPoints::new(
+            vec![0.1, 0.6, 1.3, 1.9, 2.8, 3.2, 4.0],
+            vec![0.5, 0.7, 0.6, 0.8, 0.55, 0.65, 0.6],
+            vec![1.0, 0.9, 1.1, 1.2, 0.95, 1.05, 1.0],
+        )
+        .unwrap()
+    }
+
+    fn held(points: &[(usize, [bool; 3])]) -> Vec<Fix> {
+        points
+            .iter()
+            .map(|&(via_point, coords)| Fix { via_point, coords })
+            .collect()
+    }
+
+    /// For a linear J = sum r_i . (theta_i, phi_i, l_i), the change of J between x and a point
+    /// x + d of the constraint set is `gradient . d` exactly (to rounding) for every move `d`
+    /// that keeps the runs' sums: the gradient is the chain rule through `via`, held
+    /// coordinates stay put, and theta stays increasing by the least gap at least.
+    #[test]
+    fn the_gradient_is_the_chain_rule_through_the_via_points() {
+        use optimization_engine::constraints::Constraint;
+        let cases: Vec<(ViaPoints, Freedom)> = vec![
+            (open_set(), Freedom::default()),
+            (
+                open_set(),
+                Freedom {
+                    ends: true,
+                    ..Freedom::default()
+                },
+            ),
+            (
+                open_set(),
+                Freedom {
+                    fixed: held(&[(3, [true, false, false]), (5, [false, true, true])]),
+                    ..Freedom::default()
+                },
+            ),
+            (
+                open_set(),
+                Freedom {
+                    ends: true,
+                    fixed: held(&[(2, [true, true, true])]),
+                    ..Freedom::default()
+                },
+            ),
+            (ViaPoints::paper(), Freedom::default()),
+            (
+                ViaPoints::paper(),
+                Freedom {
+                    ends: true,
+                    ..Freedom::default()
+                },
+            ),
+            (
+                ViaPoints::paper(),
+                Freedom {
+                    ends: true,
+                    fixed: held(&[(4, [true, false, false])]),
+                    ..Freedom::default()
+                },
+            ),
+            (
+                ViaPoints::paper(),
+                Freedom {
+                    fixed: held(&[(2, [true, false, false]), (5, [true, true, false])]),
+                    ..Freedom::default()
+                },
+            ),
+        ];
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (case, (via, freedom)) in cases.iter().enumerate() {
+            let v = Variables::new(via, &Arm::default(), freedom, Bounds::default()).unwrap();
+            let n = via.len();
+            let rows: Vec<[f64; 3]> = (0..n)
+                .map(|i| {
+                    // A closed set reports its shared via-point on row 0 (row n-1 is 0).
+                    if via.is_closed() && i == n - 1 {
+                        [0.0; 3]
+                    } else {
+                        std::array::from_fn(|_| rng.random_range(-1.0..1.0))
+                    }
+                })
+                .collect();
+            let j = |p: &ViaPoints| -> f64 {
+                (0..n)
+                    .map(|i| {
+                        rows[i][0] * p.theta()[i] + rows[i][1] * p.phi()[i] + rows[i][2] * p.l()[i]
+                    })
+                    .sum()
+            };
+            let x0 = v.start();
+            let g = v.gradient(&rows);
+            assert_eq!(g.len(), v.len(), "case {case}");
+            for _ in 0..20 {
+                // A random small move, projected onto the constraint set.
+                let mut x1: Vec<f64> = x0
+                    .iter()
+                    .map(|x| x + rng.random_range(-0.01..0.01))
+                    .collect();
+                v.constraints().project(&mut x1).unwrap();
+                let d: Vec<f64> = x1.iter().zip(&x0).map(|(a, b)| a - b).collect();
+                let (p0, p1) = (v.via(&x0).unwrap(), v.via(&x1).unwrap());
+                let want = j(&p1) - j(&p0);
+                let got: f64 = g.iter().zip(&d).map(|(a, b)| a * b).sum();
+                assert!((got - want).abs() <= 1e-12, "case {case}: {got} vs {want}");
+                // Held coordinates stay put, theta keeps its least gap, a loop stays closed.
+                for f in &freedom.fixed {
+                    for c in 0..3 {
+                        if f.coords[c] {
+                            let at = |p: &ViaPoints| [p.theta(), p.phi(), p.l()][c][f.via_point];
+                            assert_eq!(at(&p1), at(via), "case {case}: held {f:?}");
+                        }
+                    }
+                }
+                assert!(
+                    p1.theta().windows(2).all(|w| w[1] - w[0] >= 0.02 - 1e-12),
+                    "case {case}"
+                );
+                assert_eq!(p1.is_closed(), via.is_closed(), "case {case}");
+                if !freedom.ends {
+                    assert_eq!(p1.theta()[0], via.theta()[0]);
+                    assert_eq!(p1.theta()[n - 1], via.theta()[n - 1]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fix_lists_parse_and_bad_ones_are_named() {
+        let f = Fix::parse_list("3, 5:phi,7:theta+l").unwrap();
+        assert_eq!(
+            f,
+            held(&[
+                (3, [true; 3]),
+                (5, [false, true, false]),
+                (7, [true, false, true])
+            ])
+        );
+        for bad in ["x", "2:psi", "-1"] {
+            let e = Fix::parse_list(bad).unwrap_err().to_string();
+            assert!(e.contains("fix") && e.contains(bad), "{e}");
+        }
+        // A held via-point past the set cannot start.
+        let freedom = Freedom {
+            fixed: held(&[(9, [true; 3])]),
+            ..Freedom::default()
+        };
+        let e =
+            Variables::new(&open_set(), &Arm::default(), &freedom, Bounds::default()).unwrap_err();
+        assert!(e.contains("via-point 9"), "{e}");
     }
 }

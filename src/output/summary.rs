@@ -106,6 +106,10 @@ pub struct Summary {
     pub phi_excess: f64,
     /// `mean(sum over the given limits of max(0, |x| / limit - 1)^2)` (0 without limits).
     pub limit_excess: f64,
+    /// For a row of the f32 GPU path, the relative error bound its set's conditioning gives
+    /// every float field of the row (`gpu::row_bound`, docs/model.md §10); NaN (an empty
+    /// cell) for rows of the f64 reference, which need none.
+    pub error_bound: f64,
 }
 
 impl Summary {
@@ -141,6 +145,7 @@ impl Summary {
             reach_excess: nan,
             phi_excess: nan,
             limit_excess: nan,
+            error_bound: nan,
         }
     }
 
@@ -154,7 +159,7 @@ impl Summary {
     }
 
     /// The fields by name, in the order of the summary outputs (after `set, status`).
-    pub fn fields(&self) -> [(&'static str, Value); 32] {
+    pub fn fields(&self) -> [(&'static str, Value); 33] {
         use Value::{Count, Flag, Real, Text};
         [
             ("via_points", Count(self.via_points as u64)),
@@ -192,6 +197,7 @@ impl Summary {
             ("reach_excess", Real(self.reach_excess)),
             ("phi_excess", Real(self.phi_excess)),
             ("limit_excess", Real(self.limit_excess)),
+            ("error_bound", Real(self.error_bound)),
         ]
     }
 }
@@ -324,6 +330,7 @@ impl Slots {
             reach_excess: self.sum(Sum::ReachSq) / h.duration,
             phi_excess: self.sum(Sum::PhiSq) / h.duration,
             limit_excess: self.sum(Sum::LimitSq) / h.duration,
+            error_bound: f64::NAN,
         }
     }
 }

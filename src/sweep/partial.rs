@@ -157,8 +157,15 @@ pub(crate) fn check_row(
         let ok = match c.kind {
             Kind::U64 => field.parse::<u64>().is_ok(),
             Kind::Bool => field == "true" || field == "false",
-            // Without limits an ok row has no limit_ratio.
-            Kind::F64 if status == "ok" && c.name == "limit_ratio" && field.is_empty() => true,
+            // Without limits an ok row has no limit_ratio; a row of the f64 reference has no
+            // error_bound (only f32 GPU rows carry one).
+            Kind::F64
+                if status == "ok"
+                    && matches!(c.name, "limit_ratio" | "error_bound")
+                    && field.is_empty() =>
+            {
+                true
+            }
             Kind::F64 if status == "ok" => field.parse::<f64>().is_ok_and(f64::is_finite),
             Kind::F64 => field.is_empty() || field.parse::<f64>().is_ok(),
             Kind::Str if c.name == "binding" => {

@@ -206,6 +206,32 @@ pub fn gpu() -> Option<&'static gnomon::gpu::GpuEvaluator> {
     .as_ref()
 }
 
+/// The f64-kernel GPU evaluator (`gpu64`) the tests share, made once, on the same terms as
+/// [`gpu`]: CI's lavapipe has f64 shaders, so there a missing one is a failure.
+#[cfg(feature = "gpu")]
+pub fn gpu64() -> Option<&'static gnomon::gpu::GpuEvaluator> {
+    use gnomon::gpu::{GpuEvaluator, GpuOptions, Precision};
+    static GPU64: std::sync::OnceLock<Option<GpuEvaluator>> = std::sync::OnceLock::new();
+    GPU64
+        .get_or_init(|| {
+            let opts = GpuOptions {
+                precision: Precision::F64,
+                ..GpuOptions::default()
+            };
+            match GpuEvaluator::new(opts) {
+                Ok(g) => Some(g),
+                Err(e) if std::env::var_os("CI").is_some() => {
+                    panic!("CI is set and the f64 GPU tests found no f64 adapter: {e}")
+                }
+                Err(e) => {
+                    eprintln!("skipping f64 GPU tests ({e}); with CI=1 this is a failure");
+                    None
+                }
+            }
+        })
+        .as_ref()
+}
+
 /// True when this GPU test must stop early (no adapter outside CI); see [`gpu`].
 #[cfg(feature = "gpu")]
 pub fn skip_without_gpu() -> bool {

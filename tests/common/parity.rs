@@ -82,18 +82,13 @@ pub fn worst(a: Errors, b: Errors) -> Errors {
     }
 }
 
-/// Sets whose l overshoots its via-points far (an overshooting rule extrapolating l(phi)
-/// beyond its knot interval, docs/model.md §4) are ill-conditioned in f32: l(w) is evaluated far from
-/// w in [0, 1], where the cubic's slope multiplies the rounding of w, and forces of thousands of
-/// N m come from cancelling terms of J ~ l^2. Those sets, whose l leaves the via-points' range
-/// by more than a quarter of the slider's stroke l2, are held to `RUNAWAY_FACTOR` times the
-/// tolerances; every other set to the tolerances themselves.
-pub const RUNAWAY_FACTOR: f64 = 10.0;
+/// Sets whose l overshoots its via-points far are held to `RUNAWAY_FACTOR` times the
+/// tolerances (the library's `gpu::runaway`, docs/model.md §10); every other set to the
+/// tolerances themselves.
+pub const RUNAWAY_FACTOR: f64 = gnomon::gpu::RUNAWAY_FACTOR;
 
 pub fn runaway_l(plan: &Plan, set: usize, l_min: f64, l_max: f64, arm: &Arm) -> bool {
-    let h = &plan.header(set);
-    let margin = 0.25 * arm.l2;
-    l_min < h.l_via_min - margin || l_max > h.l_via_max + margin
+    gnomon::gpu::runaway(plan, set, l_min, l_max, arm)
 }
 
 pub fn runaway(plan: &Plan, set: usize, cpu: &[Sample], arm: &Arm) -> bool {
@@ -204,6 +199,9 @@ pub fn compare_summaries_widened(g: &Summary, c: &Summary, ctx: &str, widen: Wid
     let l_scale = c.l_min.abs().max(c.l_max.abs());
     let mut worst: f64 = 0.0;
     for ((name, gv), (_, cv)) in g.fields().iter().zip(c.fields()) {
+        if *name == "error_bound" {
+            continue; // the GPU row's bound itself, not a figure of the motion
+        }
         match (gv, cv) {
             // Missing on both (limit_ratio without limits).
             (Value::Real(a), Value::Real(b)) if a.is_nan() && b.is_nan() => {}
