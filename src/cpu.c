@@ -14,7 +14,8 @@
 static char missing[512];
 static pthread_once_t filled = PTHREAD_ONCE_INIT;
 
-static void add(const char *name) {
+/* Unused in a baseline build, whose header is empty. */
+__attribute__((unused)) static void add(const char *name) {
     size_t used = strlen(missing), more = strlen(name);
     if (used + more + 2 > sizeof missing) {
         return;
@@ -61,7 +62,7 @@ void gnomon_cpu_exit_if_unsupported_c(void) {
     }
     say("gnomon: this build uses the CPU extensions");
     say(lacking);
-    say(", which this CPU lacks; rebuild gnomon for this CPU (without -C target-cpu=x86-64-v3:"
-        " delete .cargo/config.toml)\n");
+    say(", which this CPU lacks; rebuild gnomon for this CPU (without -C target-cpu in RUSTFLAGS"
+        " or .cargo/config.toml: the default build runs on any x86-64 CPU)\n");
     _exit(2);
 }

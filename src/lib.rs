@@ -72,6 +72,7 @@ pub mod grad;
 mod hermite;
 pub mod io;
 mod jet;
+mod lanes;
 pub mod layout;
 pub mod limits;
 pub mod optimize;

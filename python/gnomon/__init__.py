@@ -36,7 +36,7 @@ import numpy.typing as npt
 def _refuse_an_unsupported_cpu() -> None:
     """Raise ImportError on a CPU that lacks an extension the compiled module uses.
 
-    A build for x86-64-v3 (AVX2, FMA) on an older CPU would kill the interpreter with an
+    A build for a CPU model (RUSTFLAGS="-C target-cpu=...") on an older CPU would kill the interpreter with an
     illegal instruction as soon as code compiled for those extensions runs (at import, or at
     the first call). The module's `gnomon_cpu_missing` answers with C compiled for the x86-64
     baseline, and loading the library through ctypes (unlike importing it) runs none of the
@@ -58,8 +58,8 @@ def _refuse_an_unsupported_cpu() -> None:
         raise ImportError(
             "this build of gnomon uses the CPU extensions "
             + ", ".join(lacking.decode().split())
-            + ", which this CPU lacks; rebuild it for this CPU (without -C target-cpu=x86-64-v3:"
-            " delete .cargo/config.toml in the source tree)"
+            + ", which this CPU lacks; rebuild it for this CPU (without -C target-cpu in RUSTFLAGS"
+            " or .cargo/config.toml: the default build runs on any x86-64 CPU)"
         )
 
 
@@ -67,6 +67,7 @@ _refuse_an_unsupported_cpu()
 
 from ._gnomon import (  # noqa: E402  (after the CPU check, on purpose)
     CPU_EXTENSIONS,
+    CPU_PATH,
     STATUS_NAMES,
     Evaluator,
     GpuError,
@@ -90,5 +91,5 @@ ArrayLike = npt.ArrayLike
 Columns = Dict[str, np.ndarray]
 
 __all__ = ["run", "Output", "Plan", "Evaluator", "sweep", "sweep_done", "merge", "SweepResult", "InputError",
-           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS", "optimize", "arm_urdf", "arm_mjcf", "ArrayLike",
+           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS", "CPU_PATH", "optimize", "arm_urdf", "arm_mjcf", "ArrayLike",
            "Columns"]

@@ -9,11 +9,13 @@ import numpy.typing as npt
 from typing_extensions import Self
 
 __all__ = ["run", "Output", "Plan", "Evaluator", "sweep", "sweep_done", "merge", "SweepResult", "InputError",
-           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS", "optimize", "arm_urdf", "arm_mjcf", "ArrayLike",
+           "GpuError", "STATUS_NAMES", "CPU_EXTENSIONS", "CPU_PATH", "optimize", "arm_urdf", "arm_mjcf", "ArrayLike",
            "Columns"]
 __version__: str
 STATUS_NAMES: Tuple[str, ...]
 CPU_EXTENSIONS: Tuple[str, ...]
+#: The instructions the f64 kernels run on here: "avx2" or "baseline" (GNOMON_CPU forces one).
+CPU_PATH: str
 
 ArrayLike = npt.ArrayLike
 Columns = Dict[str, np.ndarray]

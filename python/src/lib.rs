@@ -26,7 +26,7 @@ use pyo3::types::PyTuple;
 
 /// For `gnomon/__init__.py`, which calls it through ctypes before this module is
 /// initialised: the CPU extensions this build uses that the CPU lacks (`" avx avx2 fma"`), or
-/// null. A build for x86-64-v3 on an older CPU would die of an illegal instruction as soon as
+/// null. A build for a CPU model's extensions on an older CPU would die of an illegal instruction as soon as
 /// code compiled for those extensions runs; only C runs to answer (`gnomon::cpu`), so Python
 /// can raise ImportError instead.
 #[no_mangle]
@@ -60,5 +60,10 @@ fn _gnomon(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .filter(|e| !e.is_empty())
         .collect();
     m.add("CPU_EXTENSIONS", PyTuple::new(py, extensions)?)?;
+    // The path the f64 kernels take on this CPU ("avx2" or "baseline"); a GNOMON_CPU it
+    // cannot follow fails the import, as it fails the command line at start.
+    let path = gnomon::cpu::Path::check()
+        .map_err(|e| pyo3::exceptions::PyImportError::new_err(e.to_string()))?;
+    m.add("CPU_PATH", path.name())?;
     Ok(())
 }

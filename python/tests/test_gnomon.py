@@ -459,7 +459,7 @@ def test_an_infeasible_set_keeps_its_place():
 
 
 # What each qemu CPU model lacks, from Intel's documentation of those CPUs (not from the check):
-# Westmere (2010) has SSE4.2 and POPCNT but no AVX; Haswell (2013) has all of x86-64-v3.
+# Westmere (2010) has SSE4.2 and POPCNT but no AVX; Haswell (2013) has AVX2 and FMA (all of x86-64-v3).
 WESTMERE_LACKS = {"avx", "avx2", "bmi1", "bmi2", "f16c", "fma", "lzcnt", "movbe", "xsave"}
 
 
@@ -491,6 +491,39 @@ def test_a_cpu_without_the_builds_extensions_gets_an_import_error_naming_them():
     new = under_qemu("Haswell-noTSX", "import gnomon; print(gnomon.__version__)")
     assert new.returncode == 0, new.stderr
     assert new.stdout.strip() == gnomon.__version__
+
+
+# A summary's float figures, printed in full: what the two CPU paths are compared on.
+PATH_PROBE = """
+import gnomon, json, numpy as np
+plan = gnomon.Plan([[0.0, 0.7, 1.5, 2.2, 3.0], [0.1, 0.9, 2.0]], [[0.3, 0.9, 0.5, 1.1, 0.4], [0.5, 0.2, 0.8]],
+                   [[1.0, 0.8, 1.3, 0.9, 1.1], [0.9, 1.2, 1.0]])
+s = gnomon.Evaluator("cpu").summaries(plan, 997)
+print(gnomon.CPU_PATH)
+print(json.dumps({k: np.asarray(v, dtype=float).tolist() for k, v in s.items() if np.asarray(v).dtype.kind == "f"}))
+"""
+
+
+@pytest.mark.skipif(os.uname().machine != "x86_64", reason="x86-64 CPU models")
+def test_the_baseline_path_on_a_cpu_without_avx_gives_the_avx2_paths_figures():
+    # Both CPU models emulated, so that the AVX2 path is compared whatever the host has.
+    old = under_qemu("Westmere", PATH_PROBE)
+    new = under_qemu("Haswell-noTSX", PATH_PROBE)
+    for run in (old, new):
+        assert run.returncode == 0, run.stderr
+    path, figures = old.stdout.strip().splitlines()
+    new_path, native = new.stdout.strip().splitlines()
+    assert (path, new_path) == ("baseline", "avx2")
+    figures, native = json.loads(figures), json.loads(native)
+    assert figures.keys() == native.keys() and "energy" in figures
+    for name, want in native.items():
+        got, want = np.array(figures[name]), np.array(want)
+        scale = np.nanmax(np.abs(want)) if np.isfinite(want).any() else 1.0
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * max(scale, 1e-300), err_msg=name)
+    # Forcing the AVX2 path where the CPU has no AVX2 is refused at import, by name.
+    forced = under_qemu("Westmere", "import os; os.environ['GNOMON_CPU'] = 'avx2'; import gnomon")
+    assert forced.returncode == 1, forced.stderr
+    assert "GNOMON_CPU=avx2 asks for the avx2 path, but this CPU lacks avx2, fma" in forced.stderr
 
 
 INFEASIBLE_JOB = {

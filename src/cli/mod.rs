@@ -247,6 +247,17 @@ fn merge(a: MergeArgs) -> Result<()> {
 fn info() -> Result<()> {
     println!("gnomon {}", env!("CARGO_PKG_VERSION"));
     println!("CPU threads: {}", rayon::current_num_threads());
+    let path = gnomon::cpu::Path::current();
+    let forced = std::env::var("GNOMON_CPU").is_ok_and(|v| !v.trim().is_empty());
+    println!(
+        "CPU path of the f64 kernels: {path} ({}; this CPU's best: {})",
+        if forced {
+            "forced by GNOMON_CPU"
+        } else {
+            "detected"
+        },
+        gnomon::cpu::Path::detected()
+    );
     if !gnomon::cpu::EXTENSIONS.is_empty() {
         println!(
             "CPU extensions this build uses (checked at start): {}",

@@ -17,6 +17,7 @@ pub use crate::sampling::{first_sample, locate, segment_starts};
 pub use summary::Accumulator;
 
 use crate::arm::Arm;
+use crate::cpu::Path;
 use crate::error::{GnomonError, InputError, Result};
 use crate::hermite::Cubic;
 use crate::jet::Jet;
@@ -421,7 +422,7 @@ pub fn samples_window_into(
     }
     fill_rows(plan, set, out, |out| {
         if is_constant_rate(plan, set) {
-            uniform::rows_into(plan, set, arm, samples, first, out)
+            uniform::rows_on(Path::current(), plan, set, arm, samples, first, out)
         } else {
             let range = first..first + out.len();
             for_each_sample_in(plan, set, arm, samples, range, &mut Rows(out, first));
@@ -473,7 +474,7 @@ pub fn summary(plan: &Plan, set: usize, arm: &Arm, samples: usize) -> Summary {
         }));
     }
     if is_constant_rate(plan, set) {
-        return uniform::summary(plan, set, arm, samples);
+        return uniform::summary_on(Path::current(), plan, set, arm, samples);
     }
     let header = &plan.headers[set];
     /// Summary only: lanes go straight into the accumulator's lanes.

@@ -6,10 +6,11 @@ use super::{Kin, Sample};
 use crate::arm::Arm;
 use crate::contract::{max_neutral, Max, Sum, MAX_SLOTS, SUM_SLOTS};
 use crate::error::{GnomonError, InputError};
+use crate::lanes::Lanes;
 use crate::layout::Plan;
 use crate::output::{Slots, Summary};
 use crate::via::PHI_MAX;
-use wide::{f64x4, CmpLt};
+use wide::f64x4;
 
 impl Summary {
     /// The summary of already evaluated dense samples of `set` (uniform in time, both ends).
@@ -61,14 +62,14 @@ fn max4(a: [f64; 4]) -> f64 {
 
 /// What the slots take of four samples, in lanes: joint coordinates, rates and accelerations,
 /// the squared magnitudes of the tip's velocity, acceleration and jerk, and the forces.
-pub(super) struct Figures {
-    pub(super) q: [f64x4; 3],
-    pub(super) qd: [f64x4; 3],
-    pub(super) qdd: [f64x4; 3],
-    pub(super) v2: f64x4,
-    pub(super) a2: f64x4,
-    pub(super) j2: f64x4,
-    pub(super) force: [f64x4; 3],
+pub(super) struct Figures<V> {
+    pub(super) q: [V; 3],
+    pub(super) qd: [V; 3],
+    pub(super) qdd: [V; 3],
+    pub(super) v2: V,
+    pub(super) a2: V,
+    pub(super) j2: V,
+    pub(super) force: [V; 3],
 }
 
 /// The values of one sample that go into the slots, in f64 or four lanes of it.
@@ -179,18 +180,18 @@ impl Penalty {
 /// for weight 1 (the caller scales those sums once at the end). With `THETA_SLOTS` false the
 /// theta rate and acceleration peaks are left to the caller (constant under constant rate).
 #[inline(always)]
-pub(super) fn push_lanes<const THETA_SLOTS: bool>(
-    sums: &mut [f64x4; SUM_SLOTS],
-    maxs: &mut [f64x4; MAX_SLOTS],
-    f: &Figures,
-    w: Option<f64x4>,
+pub(super) fn push_lanes<V: Lanes, const THETA_SLOTS: bool>(
+    sums: &mut [V; SUM_SLOTS],
+    maxs: &mut [V; MAX_SLOTS],
+    f: &Figures<V>,
+    w: Option<V>,
     lanes: usize,
     penalty: &Penalty,
 ) {
-    let weigh = |x: f64x4| w.map_or(x, |w| w * x);
+    let weigh = |x: V| w.map_or(x, |w| w * x);
     let mut x = slot_values!(
-        f64x4::ZERO,
-        f64x4::splat,
+        V::ZERO,
+        V::splat,
         weigh,
         penalty,
         f.q,
@@ -202,9 +203,13 @@ pub(super) fn push_lanes<const THETA_SLOTS: bool>(
         f.force
     );
     if lanes < 4 {
-        let counted = f64x4::from(std::array::from_fn::<f64, 4, _>(|i| i as f64))
-            .cmp_lt(f64x4::splat(lanes as f64));
-        x.sums = x.sums.map(|s| counted.blend(s, f64x4::ZERO));
+        let counted =
+            V::from(std::array::from_fn::<f64, 4, _>(|i| i as f64)).cmp_lt(V::splat(lanes as f64));
+        // A loop, not `map`: `map`'s closure would run inside core's `try_map`, compiled
+        // without the AVX2 path's target features (see `uniform::VisitQuads`).
+        for s in &mut x.sums {
+            *s = counted.blend(*s, V::ZERO);
+        }
     }
     for (acc, x) in sums.iter_mut().zip(x.sums) {
         *acc += x;
@@ -281,10 +286,16 @@ impl Accumulator {
     /// the others repeat a counted sample (so they leave every extreme as it is) and add
     /// nothing to the sums.
     #[inline(always)]
-    pub(super) fn push_figures4(&mut self, f: &Figures, w: f64x4, lanes: usize, t_last: f64) {
+    pub(super) fn push_figures4(
+        &mut self,
+        f: &Figures<f64x4>,
+        w: f64x4,
+        lanes: usize,
+        t_last: f64,
+    ) {
         let mut sums = self.sums.map(f64x4::from);
         let mut maxs = self.maxs.map(f64x4::from);
-        push_lanes::<true>(&mut sums, &mut maxs, f, Some(w), lanes, &self.penalty);
+        push_lanes::<_, true>(&mut sums, &mut maxs, f, Some(w), lanes, &self.penalty);
         self.sums = sums.map(f64x4::to_array);
         self.maxs = maxs.map(f64x4::to_array);
         self.count += lanes;
@@ -293,15 +304,15 @@ impl Accumulator {
 
     /// An accumulator from lanes that [`push_lanes`] filled with `count` samples, the last at
     /// `last_t`.
-    pub(super) fn from_lanes(
-        sums: [f64x4; SUM_SLOTS],
-        maxs: [f64x4; MAX_SLOTS],
+    pub(super) fn from_lanes<V: Lanes>(
+        sums: [V; SUM_SLOTS],
+        maxs: [V; MAX_SLOTS],
         count: usize,
         last_t: f64,
     ) -> Self {
         Accumulator {
-            sums: sums.map(f64x4::to_array),
-            maxs: maxs.map(f64x4::to_array),
+            sums: sums.map(V::to_array),
+            maxs: maxs.map(V::to_array),
             count,
             last_t,
             penalty: Penalty::NONE,

@@ -1,0 +1,402 @@
+//! Four f64 lanes on the instructions this CPU has: what the constant-rate kernel
+//! (`eval/uniform.rs`, the sweep's hot path) computes in, chosen at run time ([`crate::cpu::Path`]).
+//!
+//! The kernel is written once, generic over [`Lanes`], and compiled twice:
+//! - [`Avx2`]: one AVX register, fused multiply-adds; entered only through a
+//!   `#[target_feature(enable = "avx2,fma")]` function, once the CPU was found to have both, so
+//!   that every inlined operation below it compiles to those instructions.
+//! - `wide::f64x4` as the crate is built (for the x86-64 baseline: two SSE2 registers, a
+//!   multiply and an add where the other path fuses them).
+//!
+//! The two give the same figures to a few ulp (FMA rounds once where the baseline rounds
+//! twice); `tests/cpu_paths.rs` holds them together. Every operation is `#[inline(always)]`:
+//! a call left standing would be compiled without the entry's extensions.
+
+use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Sub};
+
+/// Four f64 lanes and the operations the constant-rate kernel takes of them, named as `wide`
+/// names them. Masks are lanes with all bits set (true) or clear (false).
+pub(crate) trait Lanes:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + MulAssign
+    + BitAnd<Output = Self>
+    + BitOr<Output = Self>
+    + From<[f64; 4]>
+    + bytemuck::Pod
+{
+    const ZERO: Self;
+    const ONE: Self;
+    fn splat(x: f64) -> Self;
+    fn to_array(self) -> [f64; 4];
+    /// Lanes from their bit patterns.
+    fn from_bits(bits: [u64; 4]) -> Self;
+    fn abs(self) -> Self;
+    fn sqrt(self) -> Self;
+    /// Rounded to the nearest integer, ties to even.
+    fn round(self) -> Self;
+    /// The larger, or `self` where `rhs` is NaN (as `f64::max`).
+    fn max(self, rhs: Self) -> Self;
+    /// The larger, `rhs` where either is NaN (the instruction's own rule).
+    fn fast_max(self, rhs: Self) -> Self;
+    /// `self m + a`.
+    fn mul_add(self, m: Self, a: Self) -> Self;
+    /// `self m - a`.
+    fn mul_sub(self, m: Self, a: Self) -> Self;
+    /// `a - self m`.
+    fn mul_neg_add(self, m: Self, a: Self) -> Self;
+    /// `t` where the mask `self` is set, `f` where it is clear.
+    fn blend(self, t: Self, f: Self) -> Self;
+    fn cmp_eq(self, rhs: Self) -> Self;
+    fn cmp_ge(self, rhs: Self) -> Self;
+    fn cmp_gt(self, rhs: Self) -> Self;
+    fn cmp_lt(self, rhs: Self) -> Self;
+    /// Set where the sign bit is (-0.0 included).
+    fn sign_mask(self) -> Self;
+    /// Flips the sign of the lanes where `signs` has its sign bit set.
+    fn flip_signs(self, signs: Self) -> Self;
+
+    /// `(sin x, cos x)`: Agner Fog's vector-class polynomials with a three-part Cody-Waite
+    /// reduction, as `wide` has them (within a few ulp of libm's for |x| < 1e5).
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        sin_cos(self)
+    }
+}
+
+/// The Cephes coefficients of sin and cos on [-pi/4, pi/4], digit for digit as published.
+#[allow(clippy::excessive_precision)]
+const SIN: [f64; 6] = [
+    -1.66666666666666307295E-1,
+    8.33333333332211858878E-3,
+    -1.98412698295895385996E-4,
+    2.75573136213857245213E-6,
+    -2.50507477628578072866E-8,
+    1.58962301576546568060E-10,
+];
+#[allow(clippy::excessive_precision)]
+const COS: [f64; 6] = [
+    4.16666666666665929218E-2,
+    -1.38888888888730564116E-3,
+    2.48015872888517045348E-5,
+    -2.75573141792967388112E-7,
+    2.08757008419747316778E-9,
+    -1.13585365213876817300E-11,
+];
+
+/// `c0 + c1 x + ... + c5 x^5` in Estrin's scheme, as `wide`'s `polynomial_5!`.
+#[inline(always)]
+fn polynomial_5<V: Lanes>(x: V, c: &[f64; 6]) -> V {
+    let k = V::splat;
+    let (x2, x4) = (x * x, x * x * (x * x));
+    k(c[3]).mul_add(x, k(c[2])).mul_add(
+        x2,
+        k(c[5])
+            .mul_add(x, k(c[4]))
+            .mul_add(x4, k(c[1]).mul_add(x, k(c[0]))),
+    )
+}
+
+/// [`Lanes::sin_cos`], the same steps as `wide::f64x4::sin_cos`; the quadrant's integer
+/// arithmetic is done lane by lane (as `wide` does its `round_int`).
+#[inline(always)]
+fn sin_cos<V: Lanes>(x: V) -> (V, V) {
+    // pi/2 in three parts (Cephes' DP1..3 for pi/4, doubled), written as the shortest
+    // decimals of the same f64 values.
+    const DP1: f64 = 7.853_981_554_508_209E-1 * 2.;
+    const DP2: f64 = 7.946_627_356_147_928E-9 * 2.;
+    const DP3: f64 = 3.061_616_997_868_383E-17 * 2.;
+    let k = V::splat;
+    let xa = x.abs();
+    let y = (xa * k(2.0 / std::f64::consts::PI)).round();
+    let q = y.to_array().map(|y| y as i64);
+    let r = y.mul_neg_add(k(DP3), y.mul_neg_add(k(DP2), y.mul_neg_add(k(DP1), xa)));
+    let r2 = r * r;
+    let mut s = (r * r2).mul_add(polynomial_5(r2, &SIN), r);
+    let mut c = (r2 * r2).mul_add(polynomial_5(r2, &COS), r2.mul_neg_add(k(0.5), V::ONE));
+    // Past 2^53 the quadrant is lost: sin 0, cos 1 there (NaN and infinity stay NaN).
+    let overflow = V::from_bits(std::array::from_fn(|i| {
+        if q[i] > 0x80000000000000 && xa.to_array()[i].is_finite() {
+            u64::MAX
+        } else {
+            0
+        }
+    }));
+    s = overflow.blend(V::ZERO, s);
+    c = overflow.blend(V::ONE, c);
+    let swap = V::from_bits(q.map(|q| if q & 1 != 0 { u64::MAX } else { 0 }));
+    let x_bits = x.to_array().map(f64::to_bits);
+    let sin_signs = V::from_bits(std::array::from_fn(|i| ((q[i] as u64) << 62) ^ x_bits[i]));
+    let cos_signs = V::from_bits(q.map(|q| ((q.wrapping_add(1) & 2) as u64) << 62));
+    (
+        swap.blend(c, s).flip_signs(sin_signs),
+        swap.blend(s, c).flip_signs(cos_signs),
+    )
+}
+
+impl Lanes for wide::f64x4 {
+    const ZERO: Self = wide::f64x4::ZERO;
+    const ONE: Self = wide::f64x4::ONE;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        wide::f64x4::splat(x)
+    }
+    #[inline(always)]
+    fn to_array(self) -> [f64; 4] {
+        wide::f64x4::to_array(self)
+    }
+    #[inline(always)]
+    fn from_bits(bits: [u64; 4]) -> Self {
+        bytemuck::cast(bits)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        wide::f64x4::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        wide::f64x4::sqrt(self)
+    }
+    #[inline(always)]
+    fn round(self) -> Self {
+        wide::f64x4::round(self)
+    }
+    #[inline(always)]
+    fn max(self, rhs: Self) -> Self {
+        wide::f64x4::max(self, rhs)
+    }
+    #[inline(always)]
+    fn fast_max(self, rhs: Self) -> Self {
+        wide::f64x4::fast_max(self, rhs)
+    }
+    #[inline(always)]
+    fn mul_add(self, m: Self, a: Self) -> Self {
+        wide::f64x4::mul_add(self, m, a)
+    }
+    #[inline(always)]
+    fn mul_sub(self, m: Self, a: Self) -> Self {
+        wide::f64x4::mul_sub(self, m, a)
+    }
+    #[inline(always)]
+    fn mul_neg_add(self, m: Self, a: Self) -> Self {
+        wide::f64x4::mul_neg_add(self, m, a)
+    }
+    #[inline(always)]
+    fn blend(self, t: Self, f: Self) -> Self {
+        wide::f64x4::blend(self, t, f)
+    }
+    #[inline(always)]
+    fn cmp_eq(self, rhs: Self) -> Self {
+        wide::CmpEq::cmp_eq(self, rhs)
+    }
+    #[inline(always)]
+    fn cmp_ge(self, rhs: Self) -> Self {
+        wide::CmpGe::cmp_ge(self, rhs)
+    }
+    #[inline(always)]
+    fn cmp_gt(self, rhs: Self) -> Self {
+        wide::CmpGt::cmp_gt(self, rhs)
+    }
+    #[inline(always)]
+    fn cmp_lt(self, rhs: Self) -> Self {
+        wide::CmpLt::cmp_lt(self, rhs)
+    }
+    #[inline(always)]
+    fn sign_mask(self) -> Self {
+        let bits: wide::i64x4 = bytemuck::cast(self);
+        bytemuck::cast(wide::CmpLt::cmp_lt(bits, wide::i64x4::ZERO))
+    }
+    #[inline(always)]
+    fn flip_signs(self, signs: Self) -> Self {
+        wide::f64x4::flip_signs(self, signs)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        wide::f64x4::sin_cos(self)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use avx2::Avx2;
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::Lanes;
+    use std::arch::x86_64::*;
+    use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Sub};
+
+    /// Four lanes in one AVX register.
+    ///
+    /// Its operations are AVX, AVX2 and FMA instructions: a value of this type may only be
+    /// made where `crate::cpu::Path::Avx2Fma` was found available, and is, only under the
+    /// kernel entries that `eval/uniform.rs` takes on that path (the `SAFETY` of each
+    /// `unsafe` block here).
+    #[derive(Clone, Copy)]
+    #[repr(transparent)]
+    pub(crate) struct Avx2(__m256d);
+
+    // SAFETY: four f64, any bit pattern valid, no padding.
+    unsafe impl bytemuck::Zeroable for Avx2 {}
+    // SAFETY: as above.
+    unsafe impl bytemuck::Pod for Avx2 {}
+
+    /// One operation on the path's instructions; see [`Avx2`] for why this is sound.
+    macro_rules! avx {
+        ($e:expr) => {
+            // SAFETY: an `Avx2` exists only on a CPU with AVX2 and FMA ([`Avx2`]).
+            unsafe { $e }
+        };
+    }
+
+    macro_rules! binary {
+        ($tr:ident, $f:ident, $op:ident) => {
+            impl $tr for Avx2 {
+                type Output = Avx2;
+                #[inline(always)]
+                fn $f(self, rhs: Avx2) -> Avx2 {
+                    Avx2(avx!($op(self.0, rhs.0)))
+                }
+            }
+        };
+    }
+    binary!(Add, add, _mm256_add_pd);
+    binary!(Sub, sub, _mm256_sub_pd);
+    binary!(Mul, mul, _mm256_mul_pd);
+    binary!(Div, div, _mm256_div_pd);
+    binary!(BitAnd, bitand, _mm256_and_pd);
+    binary!(BitOr, bitor, _mm256_or_pd);
+
+    impl Mul<f64> for Avx2 {
+        type Output = Avx2;
+        #[inline(always)]
+        fn mul(self, rhs: f64) -> Avx2 {
+            self * Avx2::splat(rhs)
+        }
+    }
+    impl Neg for Avx2 {
+        type Output = Avx2;
+        #[inline(always)]
+        fn neg(self) -> Avx2 {
+            Avx2(avx!(_mm256_xor_pd(self.0, _mm256_set1_pd(-0.0))))
+        }
+    }
+    impl AddAssign for Avx2 {
+        #[inline(always)]
+        fn add_assign(&mut self, rhs: Avx2) {
+            *self = *self + rhs;
+        }
+    }
+    impl MulAssign for Avx2 {
+        #[inline(always)]
+        fn mul_assign(&mut self, rhs: Avx2) {
+            *self = *self * rhs;
+        }
+    }
+    impl From<[f64; 4]> for Avx2 {
+        #[inline(always)]
+        fn from(a: [f64; 4]) -> Avx2 {
+            Avx2(avx!(_mm256_loadu_pd(a.as_ptr())))
+        }
+    }
+
+    impl Avx2 {
+        #[inline(always)]
+        fn cmp<const OP: i32>(self, rhs: Avx2) -> Avx2 {
+            Avx2(avx!(_mm256_cmp_pd::<OP>(self.0, rhs.0)))
+        }
+    }
+
+    impl Lanes for Avx2 {
+        // SAFETY (of the two): plain bits, no instruction runs.
+        const ZERO: Self = unsafe { std::mem::transmute::<[f64; 4], Avx2>([0.0; 4]) };
+        const ONE: Self = unsafe { std::mem::transmute::<[f64; 4], Avx2>([1.0; 4]) };
+        #[inline(always)]
+        fn splat(x: f64) -> Self {
+            Avx2(avx!(_mm256_set1_pd(x)))
+        }
+        #[inline(always)]
+        fn to_array(self) -> [f64; 4] {
+            bytemuck::cast(self)
+        }
+        #[inline(always)]
+        fn from_bits(bits: [u64; 4]) -> Self {
+            bytemuck::cast(bits)
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Avx2(avx!(_mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0)))
+        }
+        #[inline(always)]
+        fn sqrt(self) -> Self {
+            Avx2(avx!(_mm256_sqrt_pd(self.0)))
+        }
+        #[inline(always)]
+        fn round(self) -> Self {
+            Avx2(avx!(_mm256_round_pd::<
+                { _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC },
+            >(self.0)))
+        }
+        #[inline(always)]
+        fn max(self, rhs: Self) -> Self {
+            // maxpd gives its second operand where either is NaN: keep self where rhs is.
+            let is_nan = rhs.cmp::<_CMP_UNORD_Q>(rhs);
+            is_nan.blend(self, self.fast_max(rhs))
+        }
+        #[inline(always)]
+        fn fast_max(self, rhs: Self) -> Self {
+            Avx2(avx!(_mm256_max_pd(self.0, rhs.0)))
+        }
+        #[inline(always)]
+        fn mul_add(self, m: Self, a: Self) -> Self {
+            Avx2(avx!(_mm256_fmadd_pd(self.0, m.0, a.0)))
+        }
+        #[inline(always)]
+        fn mul_sub(self, m: Self, a: Self) -> Self {
+            Avx2(avx!(_mm256_fmsub_pd(self.0, m.0, a.0)))
+        }
+        #[inline(always)]
+        fn mul_neg_add(self, m: Self, a: Self) -> Self {
+            Avx2(avx!(_mm256_fnmadd_pd(self.0, m.0, a.0)))
+        }
+        #[inline(always)]
+        fn blend(self, t: Self, f: Self) -> Self {
+            Avx2(avx!(_mm256_blendv_pd(f.0, t.0, self.0)))
+        }
+        #[inline(always)]
+        fn cmp_eq(self, rhs: Self) -> Self {
+            self.cmp::<_CMP_EQ_OQ>(rhs)
+        }
+        #[inline(always)]
+        fn cmp_ge(self, rhs: Self) -> Self {
+            self.cmp::<_CMP_GE_OQ>(rhs)
+        }
+        #[inline(always)]
+        fn cmp_gt(self, rhs: Self) -> Self {
+            self.cmp::<_CMP_GT_OQ>(rhs)
+        }
+        #[inline(always)]
+        fn cmp_lt(self, rhs: Self) -> Self {
+            self.cmp::<_CMP_LT_OQ>(rhs)
+        }
+        #[inline(always)]
+        fn sign_mask(self) -> Self {
+            Avx2(avx!(_mm256_castsi256_pd(_mm256_cmpgt_epi64(
+                _mm256_setzero_si256(),
+                _mm256_castpd_si256(self.0)
+            ))))
+        }
+        #[inline(always)]
+        fn flip_signs(self, signs: Self) -> Self {
+            Avx2(avx!(_mm256_xor_pd(
+                self.0,
+                _mm256_and_pd(signs.0, _mm256_set1_pd(-0.0))
+            )))
+        }
+    }
+}
