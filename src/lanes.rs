@@ -9,7 +9,7 @@
 //!   multiply and an add where the other path fuses them).
 //!
 //! The two give the same figures to a few ulp (FMA rounds once where the baseline rounds
-//! twice); `tests/cpu_paths.rs` holds them together. Every operation is `#[inline(always)]`:
+//! twice); `eval::uniform`'s tests and `tests/cpu_guard.rs` (under qemu's CPU models) hold them together. Every operation is `#[inline(always)]`:
 //! a call left standing would be compiled without the entry's extensions.
 
 use std::ops::{Add, AddAssign, BitAnd, BitOr, Div, Mul, MulAssign, Neg, Sub};

@@ -25,6 +25,7 @@ mod steady;
 pub use field::Field;
 
 use crate::arm::Arm;
+use crate::cpu::Path;
 use crate::error::{GnomonError, InputError, Result};
 use crate::eval::Status;
 use crate::plan::{Plan, FLAG_CLOSED};
@@ -156,18 +157,13 @@ fn differentiate(
     }
     let header = &plan.headers[set];
     let model = time_model(&chain, header.span);
-    let figures = match model {
-        TimeModel::ViaTimes { .. } => {
-            samples::figures::<VIA_TIME_DIRS>(plan, set, arm, samples, &model)
+    let figures = match Path::current() {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma if Path::Avx2Fma.available() => {
+            // SAFETY: the CPU has AVX2 and FMA (just asked).
+            unsafe { forward_avx2(plan, set, arm, samples, fields, &model) }
         }
-        TimeModel::Formula {
-            code: CONSTANT_RATE,
-            parameter: omega,
-            ..
-        } if path_coordinates_serve(fields) => steady::figures(plan, set, arm, samples, omega),
-        TimeModel::Formula { .. } => {
-            samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, &model)
-        }
+        _ => forward(plan, set, arm, samples, fields, &model),
     };
     let mut out = SetGradient {
         status: Status::Ok,
@@ -194,6 +190,52 @@ fn differentiate(
     }
     debug_assert_eq!(header.flags & FLAG_CLOSED != 0, chain.input.via.is_closed());
     Ok(out)
+}
+
+/// The forward pass of valid set `set` under time model `model`: in path coordinates for
+/// constant-rate sets whose fields allow it, in jets of duals otherwise.
+#[inline(always)]
+fn forward(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    fields: &[Field],
+    model: &TimeModel<'_>,
+) -> Figures {
+    match *model {
+        TimeModel::ViaTimes { .. } => {
+            samples::figures::<VIA_TIME_DIRS>(plan, set, arm, samples, model)
+        }
+        TimeModel::Formula {
+            code: CONSTANT_RATE,
+            parameter: omega,
+            ..
+        } if path_coordinates_serve(fields) => steady::figures(plan, set, arm, samples, omega),
+        TimeModel::Formula { .. } => {
+            samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, model)
+        }
+    }
+}
+
+/// [`forward`] compiled for AVX2 and FMA (`crate::cpu::Path`): the duals' arrays of
+/// directions become 256-bit lanes. The arithmetic is the same, operation for operation (Rust
+/// never fuses a multiply and an add by itself), so the gradients equal the baseline path's
+/// bit for bit.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn forward_avx2(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    fields: &[Field],
+    model: &TimeModel<'_>,
+) -> Figures {
+    forward(plan, set, arm, samples, fields, model)
 }
 
 /// The columns [`SampleJacobians`] differentiates, in its order.
@@ -482,4 +524,82 @@ fn negated(a: Adjoint) -> Adjoint {
     let mut out = Adjoint::zeros(a.segments.len(), a.per_segment(), a.global.len());
     out.add_scaled(-1.0, &a);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{RadialLaw, Rules, TangentRule, ViaPoints};
+
+    /// Every number the forward pass leaves, in order.
+    fn flat(f: &Figures) -> Vec<f64> {
+        let mut out = vec![f.duration.0];
+        out.extend(&f.duration.1);
+        for (value, a) in &f.sums {
+            out.push(*value);
+            out.extend(a.segments.iter().flatten());
+            out.extend(&a.global);
+        }
+        for p in &f.peaks {
+            out.push(p.value);
+            out.push(p.segment as f64);
+            out.extend(&p.eps);
+        }
+        out
+    }
+
+    /// The AVX2 entry runs the same operations as the baseline one (it only lets the compiler
+    /// use wider registers for the directions), so the two are equal bit for bit, for each
+    /// time law and both passes. Without AVX2 there is nothing to compare: the test says so.
+    #[test]
+    fn both_cpu_paths_give_the_same_forward_pass() {
+        if !Path::Avx2Fma.available() {
+            eprintln!("this CPU has no AVX2: only the baseline path runs here");
+            return;
+        }
+        let via = ViaPoints::from_degrees(
+            &[20.0, 60.0, 130.0, 170.0, 225.0],
+            &[39.0, 51.0, 37.0, 38.0, 28.0],
+            &[1.0, 0.65, 0.9, 1.1, 1.3],
+        )
+        .unwrap();
+        let timed = via
+            .clone()
+            .with_times(vec![0.0, 0.9, 2.1, 2.8, 4.0])
+            .unwrap();
+        let arm = Arm::default();
+        let cases = [
+            (&via, TimeLaw::ConstantRate { omega: 1.3 }),
+            (&via, TimeLaw::RestToRest { duration: 5.0 }),
+            (&timed, TimeLaw::ViaTimes),
+        ];
+        let all = [
+            Field::Energy,
+            Field::PeakAccel,
+            Field::PeakJerk,
+            Field::RmsQ(1),
+        ];
+        let steady = [Field::Energy, Field::PathLength, Field::PeakQ(2)];
+        let mut compared = 0;
+        for (via, time) in cases {
+            let rules = Rules::both(TangentRule::Pchip);
+            let plan = Plan::single(via, &rules, RadialLaw::Phi, time).unwrap();
+            let chain = Chain::new(&plan, 0).unwrap();
+            let model = time_model(&chain, plan.headers[0].span);
+            for fields in [&all[..], &steady[..]] {
+                let base = flat(&forward(&plan, 0, &arm, 333, fields, &model));
+                // SAFETY: the CPU has AVX2 and FMA (asked above).
+                let fast = flat(&unsafe { forward_avx2(&plan, 0, &arm, 333, fields, &model) });
+                assert_eq!(base.len(), fast.len());
+                for (i, (a, b)) in base.iter().zip(&fast).enumerate() {
+                    assert!(
+                        a.to_bits() == b.to_bits(),
+                        "{time:?} {fields:?} #{i}: {a} vs {b}"
+                    );
+                }
+                compared += base.len();
+            }
+        }
+        assert!(compared > 1000, "{compared} numbers compared");
+    }
 }

@@ -410,6 +410,7 @@ impl<'a, const N: usize> Sampler<'a, N> {
 /// peaks with their derivatives. (Finding the peaks' samples by value first and
 /// differentiating only there was slower: the dual pass computes the Cartesian jets for the
 /// speed anyway, and the extra pass cost more than the peaks' bookkeeping.)
+#[inline(always)] // into `grad::forward`'s two paths (`grad::forward_avx2`)
 pub(super) fn figures<const N: usize>(
     plan: &Plan,
     set: usize,

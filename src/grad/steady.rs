@@ -163,6 +163,7 @@ fn map_into(
 
 /// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
 /// and every peak but |a|'s and |jerk|'s (NaN), in `samples.rs`'s layout.
+#[inline(always)] // into `grad::forward`'s two paths (`grad::forward_avx2`)
 pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega: f64) -> Figures {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
