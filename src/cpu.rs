@@ -2,8 +2,10 @@
 //!
 //! # The kernel's path, chosen at run time
 //! The build targets the x86-64 baseline, so the binary and the Python wheel run on any x86-64
-//! CPU. The constant-rate kernel (`eval/uniform.rs`, the sweep's hot path) is compiled twice
-//! over its lane type (`crate::lanes`): for AVX2 and FMA, and for the baseline (SSE2). The
+//! CPU. The f64 kernels are compiled twice, for AVX2 and FMA and for the baseline (SSE2): the
+//! constant-rate kernel (`eval/uniform.rs`, the sweep's hot path) and the jet kernel of the
+//! other time laws (`eval/mod.rs`) over their lane type (`crate::lanes`), the gradients'
+//! forward pass (`grad::forward`) as it is (its arrays of directions become 256-bit lanes). The
 //! first call to [`Path::current`] asks the CPU which it has (std's `is_x86_feature_detected!`,
 //! which reads CPUID and, for AVX, whether the operating system saves the registers) and keeps
 //! the answer. `GNOMON_CPU=avx2|baseline` forces a path, for tests and benchmarks; forcing one
@@ -33,7 +35,7 @@
 
 use std::sync::OnceLock;
 
-/// The instructions the constant-rate kernel runs on.
+/// The instructions the f64 kernels run on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Path {
     /// Four f64 lanes in one AVX register, fused multiply-adds (x86-64 CPUs from 2013 on:

@@ -1,5 +1,7 @@
 //! Four f64 lanes on the instructions this CPU has: what the constant-rate kernel
-//! (`eval/uniform.rs`, the sweep's hot path) computes in, chosen at run time ([`crate::cpu::Path`]).
+//! (`eval/uniform.rs`, the sweep's hot path) and the jet kernel of the other time laws
+//! (`eval/mod.rs`, through [`crate::real::Real`]) compute in, chosen at run time
+//! ([`crate::cpu::Path`]).
 //!
 //! The kernel is written once, generic over [`Lanes`], and compiled twice:
 //! - [`Avx2`]: one AVX register, fused multiply-adds; entered only through a
@@ -68,6 +70,98 @@ pub(crate) trait Lanes:
     fn sin_cos(self) -> (Self, Self) {
         sin_cos(self)
     }
+
+    /// `atan x`: the vector-class rational approximation with its three ranges, as `wide`
+    /// has it.
+    #[inline(always)]
+    fn atan(self) -> Self {
+        let (z, offset) = atan_reduce(self.abs());
+        let re = atan_core(z) + offset;
+        self.sign_mask().blend(-re, re)
+    }
+
+    /// `atan2(self, x)` (self the ordinate): the same steps as `wide`'s `atan2`, quadrant by
+    /// quadrant (atan2(0, 0) is 0; both infinite give the octant's diagonal).
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        let y = self;
+        let k = Self::splat;
+        let (x1, y1) = (x.abs(), y.abs());
+        let swap = y1.cmp_gt(x1);
+        let (mut x2, mut y2) = (swap.blend(y1, x1), swap.blend(x1, y1));
+        let infinite = |v: Self| v.abs().cmp_eq(k(f64::INFINITY));
+        let both_infinite = infinite(x) & infinite(y);
+        if both_infinite.to_array().iter().any(|b| b.to_bits() != 0) {
+            x2 = both_infinite.blend(x2 & -Self::ONE, x2);
+            y2 = both_infinite.blend(y2 & -Self::ONE, y2);
+        }
+        let (z, offset) = atan_reduce(y2 / x2);
+        let mut re = atan_core(z) + offset;
+        re = swap.blend(k(std::f64::consts::FRAC_PI_2) - re, re);
+        re = (x | y).cmp_eq(Self::ZERO).blend(Self::ZERO, re);
+        re = x.sign_mask().blend(k(std::f64::consts::PI) - re, re);
+        y.sign_mask().blend(-re, re)
+    }
+}
+
+/// `atan` of `t >= 0` as `atan z + offset`: `z = t` below 0.66, `(t - 1) / (t + 1)` up to
+/// `1 + sqrt 2` (offset pi/4), `-1 / t` above (offset pi/2); the offsets carry pi's next bits.
+#[inline(always)]
+fn atan_reduce<V: Lanes>(t: V) -> (V, V) {
+    const MORE_BITS: f64 = 6.123_233_995_736_766E-17;
+    let k = V::splat;
+    let not_big = k(std::f64::consts::SQRT_2 + 1.0).cmp_ge(t);
+    let not_small = t.cmp_ge(k(0.66));
+    let s = not_small
+        & not_big.blend(
+            k(std::f64::consts::FRAC_PI_4),
+            k(std::f64::consts::FRAC_PI_2),
+        );
+    let fac = not_small & not_big.blend(k(MORE_BITS * 0.5), k(MORE_BITS));
+    let a = not_big & t;
+    let a = not_small.blend(a - V::ONE, a);
+    let b = not_big & V::ONE;
+    let b = not_small.blend(b + t, b);
+    (a / b, s + fac)
+}
+
+/// Cephes' atan numerator `P` and denominator `Q` (its leading coefficient 1) on
+/// `|z| <= 0.66`, digit for digit as published (and as `wide` has them).
+#[allow(clippy::excessive_precision)]
+pub(crate) const ATAN_P: [f64; 5] = [
+    -6.485021904942025371773E1,
+    -1.228866684490136173410E2,
+    -7.500855792314704667340E1,
+    -1.615753718733365076637E1,
+    -8.750608600031904122785E-1,
+];
+/// See [`ATAN_P`].
+#[allow(clippy::excessive_precision)]
+pub(crate) const ATAN_Q: [f64; 5] = [
+    1.945506571482613964425E2,
+    4.853903996359136964868E2,
+    4.328810604912902668951E2,
+    1.650270098316988542046E2,
+    2.485846490142306297962E1,
+];
+
+/// `atan z` for `|z| <= 0.66` (the Cephes rational function).
+#[inline(always)]
+fn atan_core<V: Lanes>(z: V) -> V {
+    use crate::lanes::{ATAN_P as P, ATAN_Q as Q};
+    let k = V::splat;
+    let zz = z * z;
+    let (x2, x4) = (zz * zz, zz * zz * (zz * zz));
+    // wide's polynomial_4! and polynomial_5n! (the latter's leading coefficient 1).
+    let px = k(P[3])
+        .mul_add(zz, k(P[2]))
+        .mul_add(x2, k(P[1]).mul_add(zz, k(P[0])))
+        + k(P[4]) * x4;
+    let qx = x2.mul_add(
+        zz.mul_add(k(Q[3]), k(Q[2])),
+        x4.mul_add(k(Q[4]) + zz, zz.mul_add(k(Q[1]), k(Q[0]))),
+    );
+    (px / qx).mul_add(z * zz, z)
 }
 
 /// The Cephes coefficients of sin and cos on [-pi/4, pi/4], digit for digit as published.
@@ -235,7 +329,8 @@ mod avx2 {
     ///
     /// Its operations are AVX, AVX2 and FMA instructions: a value of this type may only be
     /// made where `crate::cpu::Path::Avx2Fma` was found available, and is, only under the
-    /// kernel entries that `eval/uniform.rs` takes on that path (the `SAFETY` of each
+    /// `#[target_feature(enable = "avx2,fma")]` entries that `eval/uniform.rs` and
+    /// `eval/mod.rs` take on that path, and in tests that ask first (the `SAFETY` of each
     /// `unsafe` block here).
     #[derive(Clone, Copy)]
     #[repr(transparent)]
@@ -397,6 +492,103 @@ mod avx2 {
                 self.0,
                 _mm256_and_pd(signs.0, _mm256_set1_pd(-0.0))
             )))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const VALUES: [f64; 16] = [
+        0.0,
+        1e-300,
+        1e-9,
+        0.3,
+        0.65,
+        0.66,
+        0.67,
+        1.0,
+        2.41,
+        2.42,
+        7.0,
+        1e9,
+        1e300,
+        f64::INFINITY,
+        f64::NAN,
+        0.5,
+    ];
+
+    /// Every pair of `VALUES` with every sign, four at a time.
+    fn quads() -> Vec<([f64; 4], [f64; 4])> {
+        let mut pairs = vec![];
+        for &a in &VALUES {
+            for &b in &VALUES {
+                for (sy, sx) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
+                    pairs.push((sy * a, sx * b));
+                }
+            }
+        }
+        pairs
+            .chunks(4)
+            .map(|c| {
+                (
+                    std::array::from_fn(|i| c[i].0),
+                    std::array::from_fn(|i| c[i].1),
+                )
+            })
+            .collect()
+    }
+
+    /// The generic atan and atan2 on `wide`'s lanes are `wide`'s own, bit for bit.
+    #[test]
+    fn atan_and_atan2_are_wides() {
+        use wide::f64x4;
+        for (y, x) in quads() {
+            let (y, x) = (f64x4::from(y), f64x4::from(x));
+            let same = |a: f64x4, b: f64x4| {
+                a.to_array()
+                    .iter()
+                    .zip(b.to_array())
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            };
+            assert!(same(Lanes::atan2(y, x), f64x4::atan2(y, x)), "{y:?} {x:?}");
+            assert!(same(Lanes::atan(y), f64x4::atan(y)), "{y:?}");
+        }
+    }
+
+    /// On the AVX2 lanes (fused multiply-adds), within 4 ulp of libm's, NaN where it is NaN,
+    /// at the axes, the octants' edges and the infinities.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_atan_and_atan2_match_libm() {
+        if !crate::cpu::Path::Avx2Fma.available() {
+            eprintln!("this CPU has no AVX2: the baseline's lanes are tested above");
+            return;
+        }
+        #[target_feature(enable = "avx2,fma")]
+        fn both(y: [f64; 4], x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+            let (y, x) = (Avx2::from(y), Avx2::from(x));
+            (Lanes::atan2(y, x).to_array(), Lanes::atan(y).to_array())
+        }
+        let close = |got: f64, want: f64| {
+            (got.is_nan() && want.is_nan())
+                || got == want
+                || (got - want).abs() <= 4.0 * f64::EPSILON * want.abs()
+        };
+        for (y, x) in quads() {
+            // SAFETY: the CPU has AVX2 and FMA (asked above).
+            let (atan2, atan) = unsafe { both(y, x) };
+            for i in 0..4 {
+                assert!(
+                    close(atan2[i], y[i].atan2(x[i])),
+                    "atan2({}, {}) = {}",
+                    y[i],
+                    x[i],
+                    atan2[i]
+                );
+                assert!(close(atan[i], y[i].atan()), "atan({}) = {}", y[i], atan[i]);
+            }
         }
     }
 }

@@ -82,6 +82,36 @@ impl Real for f64x4 {
     }
 }
 
+/// The AVX2 path's lanes (`crate::lanes`): the same functions as `wide`'s, written over
+/// [`crate::lanes::Lanes`], with fused multiply-adds.
+#[cfg(target_arch = "x86_64")]
+impl Real for crate::lanes::Avx2 {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        <Self as crate::lanes::Lanes>::splat(x)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        crate::lanes::Lanes::sqrt(self)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        crate::lanes::Lanes::sin_cos(self)
+    }
+    #[inline(always)]
+    fn atan(self) -> Self {
+        crate::lanes::Lanes::atan(self)
+    }
+    #[inline(always)]
+    fn atan2(self, x: Self) -> Self {
+        crate::lanes::Lanes::atan2(self, x)
+    }
+    #[inline(always)]
+    fn phase(self, den: Self) -> Self {
+        crate::lanes::Lanes::atan2(self, den)
+    }
+}
+
 /// Below this magnitude the lanes' argument reduction (three-part pi/2, Cody and Waite) is
 /// exact to the last bits; beyond it the scalar libm functions take over.
 const LANE_REDUCTION_LIMIT: f64 = 1e5;

@@ -185,25 +185,13 @@ fn forcing_the_avx2_path_on_a_cpu_without_it_is_refused_by_name() {
     assert!(common::bin::stderr(&o).contains("\"avx512\" is not a CPU path"));
 }
 
-/// A sweep's summary table (CSV, every float in full) under `model`.
-fn sweep_under(model: &str, dir: &std::path::Path) -> Option<Vec<Vec<String>>> {
-    let out = dir.join(format!("{model}.csv"));
-    let o = under(
-        model,
-        &[
-            "sweep",
-            "--sets",
-            "60",
-            "--seed",
-            "11",
-            "--samples",
-            "333",
-            "--backend",
-            "cpu",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    )?;
+/// A sweep's summary table (CSV, every float in full) under `model`, with `extra` flags.
+fn sweep_under(model: &str, dir: &std::path::Path, extra: &[&str]) -> Option<Vec<Vec<String>>> {
+    let out = dir.join(format!("{model}{}.csv", extra.join("")));
+    let mut args = vec!["sweep", "--sets", "60", "--seed", "11", "--samples", "333"];
+    args.extend(["--backend", "cpu", "--out", out.to_str().unwrap()]);
+    args.extend(extra);
+    let o = under(model, &args)?;
     assert!(o.status.success(), "{model}: {}", common::bin::stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
     Some(
@@ -213,12 +201,23 @@ fn sweep_under(model: &str, dir: &std::path::Path) -> Option<Vec<Vec<String>>> {
     )
 }
 
+/// The constant-rate kernel (`eval/uniform.rs`) and the jet kernel of the other time laws
+/// (`eval/mod.rs`) each run on both paths.
 #[test]
 fn a_sweep_on_the_baseline_path_gives_the_avx2_paths_figures() {
+    sweeps_agree(&[]);
+}
+
+#[test]
+fn a_rest_to_rest_sweep_on_the_baseline_path_gives_the_avx2_paths_figures() {
+    sweeps_agree(&["--duration", "6"]);
+}
+
+fn sweeps_agree(extra: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let (Some(old), Some(new)) = (
-        sweep_under("Westmere", dir.path()),
-        sweep_under("Haswell-noTSX", dir.path()),
+        sweep_under("Westmere", dir.path(), extra),
+        sweep_under("Haswell-noTSX", dir.path(), extra),
     ) else {
         return;
     };

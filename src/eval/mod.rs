@@ -21,6 +21,9 @@ use crate::cpu::Path;
 use crate::error::{GnomonError, InputError, Result};
 use crate::hermite::Cubic;
 use crate::jet::Jet;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::Avx2;
+use crate::lanes::Lanes;
 use crate::layout::{Plan, Segment, SetHeader};
 use crate::real::Real;
 use crate::time::{sample_time, theta_offset, Timing};
@@ -283,8 +286,63 @@ fn for_each_sample(plan: &Plan, set: usize, arm: &Arm, samples: usize, visit: &m
 }
 
 /// [`for_each_sample`] for the samples `range` only. With `range.start` a multiple of 4 every
-/// sample takes the path it takes in a whole-set visit, so windows join bit for bit.
+/// sample takes the path it takes in a whole-set visit, so windows join bit for bit. Four
+/// samples' kinematics are computed on this CPU's path (`crate::cpu::Path`).
 fn for_each_sample_in(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    range: std::ops::Range<usize>,
+    visit: &mut impl Visit,
+) {
+    match Path::current() {
+        #[cfg(target_arch = "x86_64")]
+        Path::Avx2Fma if Path::Avx2Fma.available() => {
+            // SAFETY: the CPU has AVX2 and FMA (just asked).
+            unsafe { for_each_sample_avx2(plan, set, arm, samples, range, visit) }
+        }
+        _ => for_each_sample_on::<f64x4>(plan, set, arm, samples, range, visit),
+    }
+}
+
+/// [`for_each_sample_on`] compiled for AVX2 and FMA, in [`Avx2`] lanes.
+///
+/// # Safety
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn for_each_sample_avx2(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    range: std::ops::Range<usize>,
+    visit: &mut impl Visit,
+) {
+    for_each_sample_on::<Avx2>(plan, set, arm, samples, range, visit);
+}
+
+/// Four lanes of kinematics as `wide`'s lanes, which the visitors take.
+#[inline(always)]
+fn to_wide<V: Lanes>(k: &Kin<V>) -> Kin<f64x4> {
+    let w = |v: [V; 3]| v.map(|x| f64x4::from(x.to_array()));
+    let (s, c) = k.sin_cos_phi;
+    Kin {
+        q: w(k.q),
+        qd: w(k.qd),
+        qdd: w(k.qdd),
+        p: w(k.p),
+        v: w(k.v),
+        a: w(k.a),
+        j: w(k.j),
+        force: w(k.force),
+        sin_cos_phi: (f64x4::from(s.to_array()), f64x4::from(c.to_array())),
+    }
+}
+
+#[inline(always)]
+fn for_each_sample_on<V: Lanes + Real>(
     plan: &Plan,
     set: usize,
     arm: &Arm,
@@ -307,7 +365,7 @@ fn for_each_sample_in(
         }
         if k % 4 == 0 && k + 4 <= end && next_start(seg) >= k + 4 {
             let o = [offset(k), offset(k + 1), offset(k + 2), offset(k + 3)];
-            let pack = |f: fn(&Jet) -> f64| f64x4::from([f(&o[0]), f(&o[1]), f(&o[2]), f(&o[3])]);
+            let pack = |f: fn(&Jet) -> f64| V::from([f(&o[0]), f(&o[1]), f(&o[2]), f(&o[3])]);
             let jet = Jet::new(
                 pack(|j| j.v),
                 pack(|j| j.d1),
@@ -315,7 +373,8 @@ fn for_each_sample_in(
                 pack(|j| j.d3),
             );
             let t = std::array::from_fn(|i| sample_time(k + i, samples, header.duration));
-            visit.four(k, &kinematics(header, &segments[seg], arm, jet), t);
+            let kin = kinematics(header, &segments[seg], arm, jet);
+            visit.four(k, &to_wide(&kin), t);
             k += 4;
         } else {
             let t = sample_time(k, samples, header.duration);

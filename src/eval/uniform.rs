@@ -212,23 +212,9 @@ impl SteadyForces {
 /// reduction and Cephes coefficients as wide's (Agner Fog's) `atan2`; the tests hold it to
 /// libm's `atan2`.
 #[inline(always)]
-// Cephes's coefficients, digit for digit as published (and as wide has them).
-#[allow(clippy::excessive_precision)]
 fn atan2_and_reciprocal<V: Lanes>(y: V, x: V, s: V) -> (V, V) {
-    const P: [f64; 5] = [
-        -6.485021904942025371773E1,
-        -1.228866684490136173410E2,
-        -7.500855792314704667340E1,
-        -1.615753718733365076637E1,
-        -8.750608600031904122785E-1,
-    ];
-    const Q: [f64; 5] = [
-        1.945506571482613964425E2,
-        4.853903996359136964868E2,
-        4.328810604912902668951E2,
-        1.650270098316988542046E2,
-        2.485846490142306297962E1,
-    ];
+    // Cephes's coefficients (`crate::lanes`).
+    use crate::lanes::{ATAN_P as P, ATAN_Q as Q};
     let c = V::splat;
     let (ay, ax) = (y.abs(), x.abs());
     // Into the first octant (n <= d); the blends carry a NaN through.
