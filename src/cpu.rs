@@ -94,6 +94,24 @@ impl Path {
         }
     }
 
+    /// The extensions of the path this CPU does not have (`target_feature` names).
+    fn lacks(self) -> Vec<&'static str> {
+        match self {
+            #[cfg(target_arch = "x86_64")]
+            Path::Avx2Fma => [
+                ("avx2", std::arch::is_x86_feature_detected!("avx2")),
+                ("fma", std::arch::is_x86_feature_detected!("fma")),
+            ]
+            .into_iter()
+            .filter(|&(_, has)| !has)
+            .map(|(name, _)| name)
+            .collect(),
+            #[cfg(not(target_arch = "x86_64"))]
+            Path::Avx2Fma => vec!["avx2", "fma"],
+            Path::Baseline => vec![],
+        }
+    }
+
     /// The best path this CPU has.
     pub fn detected() -> Path {
         Path::ALL
@@ -145,7 +163,7 @@ fn parse(value: Option<&str>) -> Result<Path, PathError> {
     } else {
         Err(PathError::Unavailable {
             path,
-            lacks: "avx2, fma".to_owned(),
+            lacks: path.lacks().join(", "),
             best: Path::detected(),
         })
     }
@@ -243,8 +261,14 @@ mod tests {
         match parse(Some("avx2")) {
             Ok(p) => assert!(p == Path::Avx2Fma && p.available()),
             Err(e) => {
-                assert!(!Path::Avx2Fma.available());
-                assert!(e.to_string().contains("lacks avx2, fma"), "{e}");
+                // (Westmere under qemu, where both are missing: tests/cpu_guard.rs.)
+                let lacks = Path::Avx2Fma.lacks();
+                assert!(!Path::Avx2Fma.available() && !lacks.is_empty());
+                assert!(
+                    e.to_string()
+                        .contains(&format!("lacks {}", lacks.join(", "))),
+                    "{e}"
+                );
             }
         }
     }
