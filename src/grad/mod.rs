@@ -163,7 +163,7 @@ fn differentiate(
             // SAFETY: the CPU has AVX2 and FMA (just asked).
             unsafe { forward_avx2(plan, set, arm, samples, fields, &model) }
         }
-        _ => forward(plan, set, arm, samples, fields, &model),
+        _ => forward::<false>(plan, set, arm, samples, fields, &model),
     };
     let mut out = SetGradient {
         status: Status::Ok,
@@ -193,9 +193,10 @@ fn differentiate(
 }
 
 /// The forward pass of valid set `set` under time model `model`: in path coordinates for
-/// constant-rate sets whose fields allow it, in jets of duals otherwise.
+/// constant-rate sets whose fields allow it, in jets of duals otherwise. `F`: whether the
+/// path-coordinate duals fuse their multiply-adds (only where the CPU has FMA).
 #[inline(always)]
-fn forward(
+fn forward<const F: bool>(
     plan: &Plan,
     set: usize,
     arm: &Arm,
@@ -211,7 +212,7 @@ fn forward(
             code: CONSTANT_RATE,
             parameter: omega,
             ..
-        } if path_coordinates_serve(fields) => steady::figures(plan, set, arm, samples, omega),
+        } if path_coordinates_serve(fields) => steady::figures::<F>(plan, set, arm, samples, omega),
         TimeModel::Formula { .. } => {
             samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, model)
         }
@@ -219,9 +220,9 @@ fn forward(
 }
 
 /// [`forward`] compiled for AVX2 and FMA (`crate::cpu::Path`): the duals' arrays of
-/// directions become 256-bit lanes. The arithmetic is the same, operation for operation (Rust
-/// never fuses a multiply and an add by itself), so the gradients equal the baseline path's
-/// bit for bit.
+/// directions become 256-bit lanes, and the path-coordinate pass fuses its multiply-adds, so
+/// its gradients round differently from the baseline path's (within 1e-13 of them); the
+/// other laws' passes run the same operations as the baseline and equal it bit for bit.
 ///
 /// # Safety
 /// The CPU must have AVX2 and FMA.
@@ -235,7 +236,7 @@ unsafe fn forward_avx2(
     fields: &[Field],
     model: &TimeModel<'_>,
 ) -> Figures {
-    forward(plan, set, arm, samples, fields, model)
+    forward::<true>(plan, set, arm, samples, fields, model)
 }
 
 /// The columns [`SampleJacobians`] differentiates, in its order.
@@ -483,17 +484,12 @@ fn finish(
         }
         Field::LimitRatio => {
             let limits = arm.limits.all();
-            let peaks = [
-                PeakOf::Rate(0),
-                PeakOf::Rate(1),
-                PeakOf::Rate(2),
-                PeakOf::JointAccel(0),
-                PeakOf::JointAccel(1),
-                PeakOf::JointAccel(2),
-                PeakOf::Force(0),
-                PeakOf::Force(1),
-                PeakOf::Force(2),
-            ];
+            // The order of `Limits::all`: the rates and joint accelerations, then the forces.
+            let peaks: Vec<PeakOf> = PeakOf::ALL[7..13]
+                .iter()
+                .chain(&PeakOf::ALL[3..6])
+                .copied()
+                .collect();
             let mut best: Option<(f64, usize)> = None;
             for (i, lim) in limits.iter().enumerate() {
                 if let Some(lim) = lim {
@@ -549,8 +545,10 @@ mod tests {
     }
 
     /// The AVX2 entry runs the same operations as the baseline one (it only lets the compiler
-    /// use wider registers for the directions), so the two are equal bit for bit, for each
-    /// time law and both passes. Without AVX2 there is nothing to compare: the test says so.
+    /// use wider registers for the directions), so the two are equal bit for bit for each time
+    /// law, except the constant-rate pass in path coordinates, which fuses its multiply-adds
+    /// there: it agrees to 1e-13 of the pass's largest number. Without AVX2 there is nothing
+    /// to compare: the test says so.
     #[test]
     fn both_cpu_paths_give_the_same_forward_pass() {
         if !Path::Avx2Fma.available() {
@@ -587,16 +585,22 @@ mod tests {
             let chain = Chain::new(&plan, 0).unwrap();
             let model = time_model(&chain, plan.headers[0].span);
             for fields in [&all[..], &steady[..]] {
-                let base = flat(&forward(&plan, 0, &arm, 333, fields, &model));
+                let base = flat(&forward::<false>(&plan, 0, &arm, 333, fields, &model));
                 // SAFETY: the CPU has AVX2 and FMA (asked above).
                 let fast = flat(&unsafe { forward_avx2(&plan, 0, &arm, 333, fields, &model) });
                 assert_eq!(base.len(), fast.len());
+                let fused =
+                    matches!(time, TimeLaw::ConstantRate { .. }) && path_coordinates_serve(fields);
+                let largest = base.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let tol = if fused { 1e-13 * largest } else { 0.0 };
+                let mut rounded = 0;
                 for (i, (a, b)) in base.iter().zip(&fast).enumerate() {
-                    assert!(
-                        a.to_bits() == b.to_bits(),
-                        "{time:?} {fields:?} #{i}: {a} vs {b}"
-                    );
+                    let same = a.to_bits() == b.to_bits() || (a - b).abs() <= tol;
+                    assert!(same, "{time:?} {fields:?} #{i}: {a} vs {b} (tol {tol:e})");
+                    rounded += usize::from(a.to_bits() != b.to_bits());
                 }
+                // The fused pass does round differently, so the check above is not vacuous.
+                assert_eq!(fused, rounded > 0, "{time:?} {fields:?}: {rounded} differ");
                 compared += base.len();
             }
         }

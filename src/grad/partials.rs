@@ -6,18 +6,33 @@
 //! 63% of the per-sample kernel's time went to calls of `Derivative::mul` and `add` (perf,
 //! `cargo bench --bench gradients`). This type is the same forward mode on a plain array, every
 //! operation inlined, which the compiler turns into AVX2 lanes over the directions.
+//!
+//! `F` says whether the product and quotient rules fuse their multiply-adds: the AVX2+FMA path
+//! (`crate::cpu::Path`) takes `true` (13% faster there, `cargo bench --bench gradients`), the
+//! baseline path `false`, where a fused multiply-add would be a call into libm's software fma.
+//! The two round differently, within 1e-13 of each other (`grad`'s tests).
 
 use crate::real::Real;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
 /// `re + sum_k eps[k] dx_k`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct Partials<const N: usize> {
+pub(crate) struct Partials<const N: usize, const F: bool = false> {
     pub re: f64,
     pub eps: [f64; N],
 }
 
-impl<const N: usize> Partials<N> {
+/// `a * b + c`, fused where `F` says so.
+#[inline(always)]
+fn mul_add<const F: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if F {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+impl<const N: usize, const F: bool> Partials<N, F> {
     /// A constant.
     #[inline(always)]
     pub(crate) fn constant(re: f64) -> Self {
@@ -42,7 +57,7 @@ impl<const N: usize> Partials<N> {
     }
 }
 
-impl<const N: usize> Add for Partials<N> {
+impl<const N: usize, const F: bool> Add for Partials<N, F> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
@@ -53,14 +68,14 @@ impl<const N: usize> Add for Partials<N> {
     }
 }
 
-impl<const N: usize> AddAssign for Partials<N> {
+impl<const N: usize, const F: bool> AddAssign for Partials<N, F> {
     #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
     }
 }
 
-impl<const N: usize> Sub for Partials<N> {
+impl<const N: usize, const F: bool> Sub for Partials<N, F> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
@@ -73,19 +88,19 @@ impl<const N: usize> Sub for Partials<N> {
 
 // The product and quotient rules add and subtract inside `*` and `/`.
 #[allow(clippy::suspicious_arithmetic_impl)]
-impl<const N: usize> Mul for Partials<N> {
+impl<const N: usize, const F: bool> Mul for Partials<N, F> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
         Partials {
             re: self.re * o.re,
-            eps: std::array::from_fn(|k| self.eps[k] * o.re + self.re * o.eps[k]),
+            eps: std::array::from_fn(|k| mul_add::<F>(self.eps[k], o.re, self.re * o.eps[k])),
         }
     }
 }
 
 #[allow(clippy::suspicious_arithmetic_impl)]
-impl<const N: usize> Div for Partials<N> {
+impl<const N: usize, const F: bool> Div for Partials<N, F> {
     type Output = Self;
     #[inline(always)]
     fn div(self, o: Self) -> Self {
@@ -93,12 +108,12 @@ impl<const N: usize> Div for Partials<N> {
         let q = self.re * inv;
         Partials {
             re: self.re / o.re,
-            eps: std::array::from_fn(|k| (self.eps[k] - q * o.eps[k]) * inv),
+            eps: std::array::from_fn(|k| mul_add::<F>(-q, o.eps[k], self.eps[k]) * inv),
         }
     }
 }
 
-impl<const N: usize> Neg for Partials<N> {
+impl<const N: usize, const F: bool> Neg for Partials<N, F> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
@@ -109,7 +124,7 @@ impl<const N: usize> Neg for Partials<N> {
     }
 }
 
-impl<const N: usize> Real for Partials<N> {
+impl<const N: usize, const F: bool> Real for Partials<N, F> {
     #[inline(always)]
     fn splat(x: f64) -> Self {
         Self::constant(x)

@@ -68,6 +68,25 @@ pub(super) enum PeakOf {
 pub(super) const PEAKS: usize = 15;
 
 impl PeakOf {
+    /// Every peak, in the order of [`PeakOf::index`].
+    pub(super) const ALL: [PeakOf; PEAKS] = [
+        PeakOf::Speed,
+        PeakOf::Accel,
+        PeakOf::Jerk,
+        PeakOf::Force(0),
+        PeakOf::Force(1),
+        PeakOf::Force(2),
+        PeakOf::Power,
+        PeakOf::Rate(0),
+        PeakOf::Rate(1),
+        PeakOf::Rate(2),
+        PeakOf::JointAccel(0),
+        PeakOf::JointAccel(1),
+        PeakOf::JointAccel(2),
+        PeakOf::L,
+        PeakOf::NegL,
+    ];
+
     pub(super) fn index(self) -> usize {
         match self {
             PeakOf::Speed => 0,
@@ -167,13 +186,13 @@ fn difference<const N: usize>(x: f64, plus: usize, minus: usize) -> Dual<N> {
 }
 
 /// `|x|` with derivative `sign(x) dx`, 0 where x is exactly 0 (docs/model.md §13).
-pub(super) fn abs<const N: usize>(x: Dual<N>) -> Dual<N> {
+pub(super) fn abs<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<N, F> {
     if x.re > 0.0 {
         x
     } else if x.re < 0.0 {
         -x
     } else {
-        constant(0.0)
+        Partials::constant(0.0)
     }
 }
 
@@ -188,11 +207,11 @@ fn norm<const N: usize>(v: [Dual<N>; 3]) -> Dual<N> {
 }
 
 /// `max(0, x)^2`.
-pub(super) fn excess_sq<const N: usize>(x: Dual<N>) -> Dual<N> {
+pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<N, F> {
     if x.re > 0.0 {
         x * x
     } else {
-        constant(0.0)
+        Partials::constant(0.0)
     }
 }
 

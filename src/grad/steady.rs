@@ -23,9 +23,11 @@ use crate::real::Real;
 use crate::via::PHI_MAX;
 
 const LOCAL: usize = 14;
-type D = Partials<LOCAL>;
+/// A local dual; `F`: whether its arithmetic fuses multiply-adds (`partials.rs`).
+type D<const F: bool> = Partials<LOCAL, F>;
 
 /// A sample's joint-space figures.
+#[derive(Clone, Copy)]
 struct Steady<T> {
     phi: T,
     l: T,
@@ -93,7 +95,7 @@ struct SegmentDuals<T> {
     l_in_theta: bool,
 }
 
-fn duals(seg: &Segment) -> SegmentDuals<D> {
+fn duals<const F: bool>(seg: &Segment) -> SegmentDuals<D<F>> {
     SegmentDuals {
         inv_h: D::seed(1.0 / seg.h_theta, 1),
         r: std::array::from_fn(|c| D::seed(seg.r[c], 2 + c)),
@@ -121,7 +123,7 @@ impl Local {
         }
     }
 
-    fn add(&mut self, seg: usize, x: &D, tau: f64) {
+    fn add<const F: bool>(&mut self, seg: usize, x: &D<F>, tau: f64) {
         for (a, e) in self.eps[seg].iter_mut().zip(&x.eps) {
             *a += e;
         }
@@ -161,22 +163,138 @@ fn map_into(
     out.global[2] += k * eps[12];
 }
 
+impl<const F: bool> Steady<D<F>> {
+    /// The figures' values alone.
+    #[inline(always)]
+    fn values(&self) -> Steady<f64> {
+        let [a, b, c] = [self.qd, self.qdd, self.force];
+        Steady {
+            phi: self.phi.re,
+            l: self.l.re,
+            qd: [a[0].re, a[1].re, a[2].re],
+            qdd: [b[0].re, b[1].re, b[2].re],
+            force: [c[0].re, c[1].re, c[2].re],
+            speed_sq: self.speed_sq.re,
+        }
+    }
+}
+
+/// |v| from its square, with derivative 0 where it is 0 (a tip at rest).
+#[inline(always)]
+fn speed_of<const F: bool>(speed_sq: D<F>) -> D<F> {
+    if speed_sq.re > 0.0 {
+        Real::sqrt(speed_sq)
+    } else {
+        D::constant(0.0)
+    }
+}
+
+/// The peaked figures of a sample, `abs` the absolute value of its number type, in the order
+/// of [`PeakOf::index`] less |a| and |jerk| (not in path coordinates).
+#[inline(always)]
+fn peaked<T: Real>(f: &Steady<T>, speed: T, power: T, abs: impl Fn(T) -> T) -> [(PeakOf, T); 13] {
+    [
+        (PeakOf::Speed, speed),
+        (PeakOf::Force(0), abs(f.force[0])),
+        (PeakOf::Force(1), abs(f.force[1])),
+        (PeakOf::Force(2), abs(f.force[2])),
+        (PeakOf::Power, abs(power)),
+        (PeakOf::Rate(0), abs(f.qd[0])),
+        (PeakOf::Rate(1), abs(f.qd[1])),
+        (PeakOf::Rate(2), abs(f.qd[2])),
+        (PeakOf::JointAccel(0), abs(f.qdd[0])),
+        (PeakOf::JointAccel(1), abs(f.qdd[1])),
+        (PeakOf::JointAccel(2), abs(f.qdd[2])),
+        (PeakOf::L, f.l),
+        (PeakOf::NegL, -f.l),
+    ]
+}
+
+/// `Q . q_d`.
+#[inline(always)]
+fn power_of<T: Real>(f: &Steady<T>) -> T {
+    f.force[0] * f.qd[0] + f.force[1] * f.qd[1] + f.force[2] * f.qd[2]
+}
+
+/// The samples of a constant-rate set, and what every sample's figures share.
+struct Place<const F: bool> {
+    samples: usize,
+    span: f64,
+    duration: f64,
+    plane: D<F>,
+    omega: D<F>,
+}
+
+impl<const F: bool> Place<F> {
+    /// Sample `k` on segment `seg` (its coefficients as duals `seg_d`): its fraction tau of the
+    /// span and its figures, at the offset the evaluator computes (`time::theta_offset` at
+    /// t = k T / (S - 1)).
+    #[inline(always)]
+    fn at(
+        &self,
+        arm: &Arm,
+        k: usize,
+        seg: &Segment,
+        seg_d: &SegmentDuals<D<F>>,
+    ) -> (f64, Steady<D<F>>) {
+        let last = (self.samples - 1) as f64;
+        let (tau, t) = if k + 1 == self.samples {
+            (1.0, self.duration)
+        } else {
+            (k as f64 / last, k as f64 * self.duration / last)
+        };
+        let offset = self.span / self.duration * t;
+        let s = D::<F>::seed(offset - seg.theta_start, 0);
+        (tau, steady(arm, self.plane, seg_d, s, self.omega))
+    }
+
+    /// The derivative of peak `which` at sample `k` on segment `seg`, and the sample's tau.
+    #[inline(always)]
+    fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; LOCAL], f64) {
+        let (tau, f) = self.at(arm, k, seg, &duals(seg));
+        for (w, x) in peaked(&f, speed_of(f.speed_sq), power_of(&f), abs) {
+            if w == which {
+                return (x.eps, tau);
+            }
+        }
+        // Not reached: the caller asks only for the peaks `peaked` lists (tested).
+        ([f64::NAN; LOCAL], tau)
+    }
+}
+
 /// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
-/// and every peak but |a|'s and |jerk|'s (NaN), in `samples.rs`'s layout.
+/// and every peak but |a|'s and |jerk|'s (NaN), in `samples.rs`'s layout. Each sample's sums
+/// are differentiated; a peak only at the sample that attains it, found by value and
+/// evaluated again in duals after the loop. `F`: whether the duals fuse multiply-adds.
 #[inline(always)] // into `grad::forward`'s two paths (`grad::forward_avx2`)
-pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega: f64) -> Figures {
+pub(super) fn figures<const F: bool>(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    samples: usize,
+    omega: f64,
+) -> Figures {
     let header = &plan.headers[set];
     let segments = plan.segments_of(set);
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
     let (span, last) = (header.span, (samples - 1) as f64);
-    let omega_d = D::seed(omega, 12);
-    let plane = D::seed(header.plane, 13);
+    let omega_d = D::<F>::seed(omega, 12);
+    let plane = D::<F>::seed(header.plane, 13);
     let (reach_lo, reach_hi) = arm.reach();
     let limits = arm.limits.all();
+    let limited_any = limits.iter().any(Option::is_some);
+    // Not a closure: a closure is compiled without the caller's target features (AVX2, FMA).
+    let place = Place {
+        samples,
+        span,
+        duration: header.duration,
+        plane,
+        omega: omega_d,
+    };
     let mut sums = vec![(0.0, Local::zeros(segments.len())); SUMS];
-    // (value, segment, local derivative, tau)
-    let mut peaks = vec![(f64::NEG_INFINITY, 0usize, [0.0; LOCAL], 0.0); PEAKS];
+    // (value, sample, segment)
+    let mut peaks = [(f64::NEG_INFINITY, 0usize, 0usize); PEAKS];
     let mut seg = 0;
     let mut seg_d = duals(&segments[0]);
     for k in 0..samples {
@@ -184,37 +302,23 @@ pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega:
             seg += 1;
             seg_d = duals(&segments[seg]);
         }
-        // The offset as the evaluator computes it (`time::theta_offset` at t = k T / (S - 1)).
-        let tau = if k + 1 == samples {
-            1.0
-        } else {
-            k as f64 / last
-        };
-        let t = if k + 1 == samples {
-            header.duration
-        } else {
-            k as f64 * header.duration / last
-        };
-        let offset = span / header.duration * t;
-        let s = D::seed(offset - segments[seg].theta_start, 0);
-        let f = steady(arm, plane, &seg_d, s, omega_d);
+        let (tau, f) = place.at(arm, k, &segments[seg], &seg_d);
         let weight = if k == 0 || k + 1 == samples { 0.5 } else { 1.0 };
-        let speed = if f.speed_sq.re > 0.0 {
-            Real::sqrt(f.speed_sq)
-        } else {
-            D::constant(0.0)
-        };
-        let power = f.force[0] * f.qd[0] + f.force[1] * f.qd[1] + f.force[2] * f.qd[2];
+        let speed = speed_of(f.speed_sq);
+        let power = power_of(&f);
+        // The penalties are 0, derivative included, wherever nothing is violated: most samples.
         let reach = excess_sq(f.l - D::constant(reach_hi)) + excess_sq(D::constant(reach_lo) - f.l);
         let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - D::constant(PHI_MAX));
-        let limited = [
-            f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
-            f.force[2],
-        ];
         let mut limit_pen = D::constant(0.0);
-        for (x, lim) in limited.into_iter().zip(limits) {
-            if let Some(lim) = lim {
-                limit_pen += excess_sq(abs(x) / D::constant(lim) - D::constant(1.0));
+        if limited_any {
+            let limited = [
+                f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
+                f.force[2],
+            ];
+            for (x, lim) in limited.into_iter().zip(limits) {
+                if let Some(lim) = lim {
+                    limit_pen += excess_sq(abs(x) / D::constant(lim) - D::constant(1.0));
+                }
             }
         }
         let summed = [
@@ -228,6 +332,10 @@ pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega:
             (SumOf::Limit, limit_pen),
         ];
         for (which, x) in summed {
+            let penalty = matches!(which, SumOf::Reach | SumOf::Phi | SumOf::Limit);
+            if penalty && x.re == 0.0 {
+                continue; // a sum of max(0, .)^2 that is 0 has derivative 0
+            }
             let (value, local) = &mut sums[which.index()];
             let x = if weight == 1.0 {
                 x
@@ -237,28 +345,16 @@ pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega:
             *value += x.re;
             local.add(seg, &x, tau);
         }
-        let peaked = [
-            (PeakOf::Speed, speed),
-            (PeakOf::Force(0), abs(f.force[0])),
-            (PeakOf::Force(1), abs(f.force[1])),
-            (PeakOf::Force(2), abs(f.force[2])),
-            (PeakOf::Power, abs(power)),
-            (PeakOf::Rate(0), abs(f.qd[0])),
-            (PeakOf::Rate(1), abs(f.qd[1])),
-            (PeakOf::Rate(2), abs(f.qd[2])),
-            (PeakOf::JointAccel(0), abs(f.qdd[0])),
-            (PeakOf::JointAccel(1), abs(f.qdd[1])),
-            (PeakOf::JointAccel(2), abs(f.qdd[2])),
-            (PeakOf::L, f.l),
-            (PeakOf::NegL, -f.l),
-        ];
-        for (which, x) in peaked {
+        let v = f.values();
+        let (speed, power) = (speed.re, power.re);
+        for (which, x) in peaked(&v, speed, power, f64::abs) {
             let p = &mut peaks[which.index()];
-            if x.re > p.0 {
-                *p = (x.re, seg, x.eps, tau);
+            if x > p.0 {
+                *p = (x, k, seg);
             }
         }
     }
+    // Each peak's derivative at its sample.
     // T = span / omega and the weights dt = T / (S - 1): S_f = dt G_f.
     let duration = header.duration;
     let dt = duration / last;
@@ -282,25 +378,55 @@ pub(super) fn figures(plan: &Plan, set: usize, arm: &Arm, samples: usize, omega:
             (dt * g, a)
         })
         .collect();
-    let peaks = peaks
-        .iter()
-        .enumerate()
-        .map(|(i, &(value, seg, eps, tau))| {
-            let cartesian = i == PeakOf::Accel.index() || i == PeakOf::Jerk.index();
-            let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
+    // A loop, not a closure, so that the duals at the peaks' samples keep the target features.
+    let mut out = Vec::with_capacity(PEAKS);
+    for (which, (value, k, seg)) in PeakOf::ALL.into_iter().zip(peaks) {
+        let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
+        let cartesian = matches!(which, PeakOf::Accel | PeakOf::Jerk);
+        if !cartesian {
+            let (eps, tau) = place.peak_at(arm, which, k, &segments[seg]);
             map_into(&mut a, seg, segments, &eps, tau * eps[0], 1.0);
-            let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
-            flat.extend(&a.global);
-            Peak {
-                value: if cartesian { f64::NAN } else { value },
-                segment: seg,
-                eps: flat,
-            }
-        })
-        .collect();
+        }
+        let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
+        flat.extend(&a.global);
+        out.push(Peak {
+            value: if cartesian { f64::NAN } else { value },
+            segment: seg,
+            eps: flat,
+        });
+    }
+    let peaks = out;
     Figures {
         sums,
         peaks,
         duration: (duration, d_duration.to_vec()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `PeakOf::ALL` is in the order of `PeakOf::index`, and `peaked` lists every peak but the
+    /// two Cartesian ones, so `Place::peak_at` finds each peak it is asked for.
+    #[test]
+    fn every_path_coordinate_peak_is_listed_once() {
+        for (i, p) in PeakOf::ALL.into_iter().enumerate() {
+            assert_eq!(p.index(), i, "{p:?}");
+        }
+        let f = Steady {
+            phi: 0.1,
+            l: 0.2,
+            qd: [0.3, 0.4, 0.5],
+            qdd: [0.6, 0.7, 0.8],
+            force: [0.9, 1.0, 1.1],
+            speed_sq: 1.2,
+        };
+        let listed: Vec<PeakOf> = peaked(&f, 1.3, 1.4, f64::abs).map(|(w, _)| w).to_vec();
+        for p in PeakOf::ALL {
+            let cartesian = matches!(p, PeakOf::Accel | PeakOf::Jerk);
+            let count = listed.iter().filter(|&&w| w == p).count();
+            assert_eq!(count, usize::from(!cartesian), "{p:?}");
+        }
     }
 }
