@@ -291,6 +291,13 @@ impl Arm {
         [q1, q2, q3]
     }
 
+    /// The gravity terms of [`Arm::forces_sc`] (`Q` at rest: `(0, -G s, g (m3 + mp) c)`,
+    /// docs/model.md §7), the part of `Q` that does not scale with the rates.
+    pub(crate) fn gravity_forces_sc(&self, s: f64, c: f64, l: f64) -> [f64; 3] {
+        let m = self.mass_terms(s, c, l);
+        [0.0, -(m.g * s), self.gravity * m.m_axial * c]
+    }
+
     /// The sums of the magnitudes of the terms of each generalized force (docs/model.md §7), term by
     /// term as [`Arm::forces_sc`] adds them: `|Q_i|` can be much smaller than this where the
     /// terms cancel, and an f32 evaluation errs relative to this, not to `|Q_i|`.

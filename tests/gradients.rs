@@ -226,6 +226,7 @@ fn cases() -> Vec<Case> {
             time: TimeLaw::RestToRest { duration: 9.0 },
         },
     );
+    out.push(below_the_plane());
     out.push(Case {
         via: paper.clone(),
         rules: Rules::both(TangentRule::Periodic),
@@ -242,6 +243,71 @@ fn cases() -> Vec<Case> {
         time: TimeLaw::ViaTimes,
     });
     out
+}
+
+/// A constant-rate set whose path dips below phi = 0 between via-points (Catmull-Rom
+/// overshoots): its phi penalty is not 0, and moves with each segment's phi_i. The knots sit
+/// off the samples' fractions of the span: a sample exactly on a knot (a knot at half the span,
+/// with 311 samples) takes one side of the kink there, which no central difference sees.
+fn below_the_plane() -> Case {
+    Case {
+        via: ViaPoints::from_degrees(
+            &[20.0, 57.0, 101.0, 143.0, 180.0],
+            &[40.0, 4.0, 1.0, 30.0, 45.0],
+            &[1.0, 0.9, 1.3, 0.85, 1.0],
+        )
+        .unwrap(),
+        rules: Rules::both(TangentRule::CatmullRom),
+        law: RadialLaw::Theta,
+        time: TimeLaw::ConstantRate { omega: 0.8 },
+    }
+}
+
+/// The case above does exercise the phi penalty (the checks of `cases()` then hold it).
+#[test]
+fn the_phi_penalty_case_has_a_phi_penalty() {
+    let case = below_the_plane();
+    let g = grad::set_gradient(&case.plan(&case.via), 0, &arm(), SAMPLES, &[Field::PhiExcess]);
+    assert!(g.values[0] > 1e-5, "phi_excess {}", g.values[0]);
+    let phi_share: f64 = g.via[0].iter().map(|r| r[1].abs()).sum();
+    assert!(phi_share > 0.0, "{:?}", g.via[0]);
+}
+
+/// Under limits that the set breaks everywhere, the constant-rate pass (which takes the
+/// penalties' omega shares from the sample's values, not from a dual direction) agrees with
+/// the jet pass on the limit penalty and the fields around it, via-points and omega.
+#[test]
+fn the_limit_penalty_agrees_between_the_two_passes() {
+    let tight = Arm {
+        limits: Limits {
+            velocity: [Some(0.5), Some(0.3), Some(0.2)],
+            acceleration: [Some(0.2), Some(0.5), Some(0.5)],
+            force: [Some(0.5), Some(3.0), Some(8.0)],
+        },
+        ..Arm::default()
+    };
+    let case = below_the_plane();
+    let plan = case.plan(&case.via);
+    let fields = [Field::LimitExcess, Field::Energy, Field::RmsQ(1), Field::PhiExcess];
+    let mut with_jerk = fields.to_vec();
+    with_jerk.push(Field::PeakJerk);
+    let fast = grad::set_gradient(&plan, 0, &tight, SAMPLES, &fields);
+    let jets = grad::set_gradient(&plan, 0, &tight, SAMPLES, &with_jerk);
+    assert!(fast.values[0] > 1e-3, "limit_excess {}", fast.values[0]);
+    for (k, field) in fields.iter().enumerate() {
+        let value = jets.values[k];
+        assert!((fast.values[k] - value).abs() <= 1e-12 * value.abs(), "{}", field.name());
+        let mut got: Vec<f64> = fast.via[k].iter().flatten().copied().collect();
+        let mut want: Vec<f64> = jets.via[k].iter().flatten().copied().collect();
+        got.push(fast.time[k][0]);
+        want.push(jets.time[k][0]);
+        let largest = want.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(largest > 0.0, "{}", field.name());
+        for (i, (x, y)) in got.iter().zip(&want).enumerate() {
+            let what = field.name();
+            assert!((x - y).abs() <= 1e-9 * largest, "{what} #{i}: {x} vs {y}");
+        }
+    }
 }
 
 #[test]
@@ -583,8 +649,10 @@ fn the_path_coordinate_pass_agrees_with_the_jet_pass() {
                 .flatten()
                 .zip(jets.via[k].iter().flatten())
             {
+                // Entries that are rounding next to the field's value (a via-point gradient
+                // of peak |theta_d|, which is omega) count as 0.
                 assert!(
-                    (x - y).abs() <= 1e-9 * largest,
+                    (x - y).abs() <= 1e-9 * largest + 1e-14 * b.abs(),
                     "{} {}: {x} vs {y} (largest {largest})",
                     case.name(),
                     field.name()
@@ -623,3 +691,4 @@ fn a_plan_without_inputs_refuses_gradients() {
         Status::Ok => panic!("gradients of a plan without inputs"),
     }
 }
+

@@ -6,10 +6,17 @@
 //! peaks of |a| and |jerk| need the Cartesian jets: a request for them takes the general pass
 //! (`samples.rs`), which the tests hold this one to.
 //!
-//! Local directions: 0 s = theta - theta_i, 1 1/h, 2..5 the four of R(u), 6 phi_i, 7 1/h_phi,
-//! 8..11 the four of l(w), 12 omega, 13 the plane L (it cancels, docs/model.md §2, but the
-//! reverse pass takes R = L tan(phi) with it, so its share must be there to cancel). They are
+//! Local directions: 0 s = theta - theta_i, 1 1/h, 2..5 the four of R(u), 6 1/h_phi, 7..10
+//! the four of l(w), 11 the plane L (it cancels, docs/model.md §2, but the reverse pass takes
+//! R = L tan(phi) with it, so its share must be there to cancel), 12 omega, 13 phi_i. They are
 //! mapped at the end onto `samples.rs`'s layout.
+//!
+//! Every sample's sums carry only the first 12 (three whole AVX2 registers, not four): omega
+//! and phi_i are taken from the sample's values instead. Under constant rate q_d is omega
+//! times a path quantity and q_dd omega^2 times one, so Q = omega^2 B + G with G the gravity
+//! terms (docs/model.md §7), and `dQ/d omega = 2 (Q - G) / omega`; phi_i moves phi alone, so
+//! only the phi penalty has a share of it. The peaks, differentiated at one sample each, take
+//! all 14 directions.
 
 use super::partials::Partials;
 use super::samples::{
@@ -23,8 +30,11 @@ use crate::real::Real;
 use crate::via::PHI_MAX;
 
 const LOCAL: usize = 14;
-/// A local dual; `F`: whether its arithmetic fuses multiply-adds (`partials.rs`).
-type D<const F: bool> = Partials<LOCAL, F>;
+/// The directions every sample's sums carry: all but omega and phi_i.
+const HOT: usize = 12;
+/// A dual in the first [`HOT`] local directions; `F`: whether its arithmetic fuses
+/// multiply-adds (`partials.rs`).
+type H<const F: bool> = Partials<HOT, F>;
 
 /// A sample's joint-space figures.
 #[derive(Clone, Copy)]
@@ -35,6 +45,9 @@ struct Steady<T> {
     qdd: [T; 3],
     force: [T; 3],
     speed_sq: T,
+    /// sin(phi) and cos(phi), as the forces take them.
+    sp: T,
+    cp: T,
 }
 
 /// docs/model.md §4, §7 at offset `s` into a segment, under the rate `omega`, in u.
@@ -82,6 +95,8 @@ fn steady<T: Real>(arm: &Arm, plane: T, seg: &SegmentDuals<T>, s: T, omega: T) -
         qdd,
         force,
         speed_sq: qd[2] * qd[2] + lp * lp + ls * ls,
+        sp,
+        cp,
     }
 }
 
@@ -95,13 +110,20 @@ struct SegmentDuals<T> {
     l_in_theta: bool,
 }
 
-fn duals<const F: bool>(seg: &Segment) -> SegmentDuals<D<F>> {
+/// A segment's coefficients in the local directions; phi_i a constant where `N` stops short
+/// of its direction (13).
+#[inline(always)]
+fn duals<const N: usize, const F: bool>(seg: &Segment) -> SegmentDuals<Partials<N, F>> {
     SegmentDuals {
-        inv_h: D::seed(1.0 / seg.h_theta, 1),
-        r: std::array::from_fn(|c| D::seed(seg.r[c], 2 + c)),
-        phi_i: D::seed(seg.phi_start, 6),
-        inv_h_phi: D::seed(1.0 / seg.h_phi, 7),
-        l: std::array::from_fn(|c| D::seed(seg.l[c], 8 + c)),
+        inv_h: Partials::seed(1.0 / seg.h_theta, 1),
+        r: std::array::from_fn(|c| Partials::seed(seg.r[c], 2 + c)),
+        phi_i: if N > 13 {
+            Partials::seed(seg.phi_start, 13)
+        } else {
+            Partials::constant(seg.phi_start)
+        },
+        inv_h_phi: Partials::seed(1.0 / seg.h_phi, 6),
+        l: std::array::from_fn(|c| Partials::seed(seg.l[c], 7 + c)),
         l_in_theta: seg.l_in_theta != 0,
     }
 }
@@ -123,10 +145,15 @@ impl Local {
         }
     }
 
-    fn add<const F: bool>(&mut self, seg: usize, x: &D<F>, tau: f64) {
-        for (a, e) in self.eps[seg].iter_mut().zip(&x.eps) {
+    /// A sample's share `x` on segment `seg`, with its derivatives in omega and phi_i.
+    #[inline(always)]
+    fn add<const F: bool>(&mut self, seg: usize, x: &H<F>, tau: f64, omega: f64, phi_i: f64) {
+        let a = &mut self.eps[seg];
+        for (a, e) in a.iter_mut().zip(&x.eps) {
             *a += e;
         }
+        a[12] += omega;
+        a[13] += phi_i;
         self.tau_s[seg] += tau * x.eps[0];
     }
 }
@@ -152,18 +179,18 @@ fn map_into(
     a[1] -= k * eps[1] * inv_h * inv_h;
     for c in 0..4 {
         a[2 + c] += k * eps[2 + c];
-        a[8 + c] += k * eps[8 + c];
+        a[8 + c] += k * eps[7 + c];
     }
-    a[6] += k * eps[6];
-    a[12] += k * eps[13];
+    a[6] += k * eps[13];
+    a[12] += k * eps[11];
     let inv_h_phi = 1.0 / s.h_phi;
-    if eps[7] != 0.0 {
-        a[7] -= k * eps[7] * inv_h_phi * inv_h_phi;
+    if eps[6] != 0.0 {
+        a[7] -= k * eps[6] * inv_h_phi * inv_h_phi;
     }
     out.global[2] += k * eps[12];
 }
 
-impl<const F: bool> Steady<D<F>> {
+impl<const N: usize, const F: bool> Steady<Partials<N, F>> {
     /// The figures' values alone.
     #[inline(always)]
     fn values(&self) -> Steady<f64> {
@@ -175,17 +202,19 @@ impl<const F: bool> Steady<D<F>> {
             qdd: [b[0].re, b[1].re, b[2].re],
             force: [c[0].re, c[1].re, c[2].re],
             speed_sq: self.speed_sq.re,
+            sp: self.sp.re,
+            cp: self.cp.re,
         }
     }
 }
 
 /// |v| from its square, with derivative 0 where it is 0 (a tip at rest).
 #[inline(always)]
-fn speed_of<const F: bool>(speed_sq: D<F>) -> D<F> {
+fn speed_of<const N: usize, const F: bool>(speed_sq: Partials<N, F>) -> Partials<N, F> {
     if speed_sq.re > 0.0 {
         Real::sqrt(speed_sq)
     } else {
-        D::constant(0.0)
+        Partials::constant(0.0)
     }
 }
 
@@ -216,16 +245,17 @@ fn power_of<T: Real>(f: &Steady<T>) -> T {
     f.force[0] * f.qd[0] + f.force[1] * f.qd[1] + f.force[2] * f.qd[2]
 }
 
-/// The samples of a constant-rate set, and what every sample's figures share.
-struct Place<const F: bool> {
+/// The samples of a constant-rate set, and what every sample's figures share, in duals of
+/// `N` local directions.
+struct Place<const N: usize, const F: bool> {
     samples: usize,
     span: f64,
     duration: f64,
-    plane: D<F>,
-    omega: D<F>,
+    plane: Partials<N, F>,
+    omega: Partials<N, F>,
 }
 
-impl<const F: bool> Place<F> {
+impl<const N: usize, const F: bool> Place<N, F> {
     /// Sample `k` on segment `seg` (its coefficients as duals `seg_d`): its fraction tau of the
     /// span and its figures, at the offset the evaluator computes (`time::theta_offset` at
     /// t = k T / (S - 1)).
@@ -235,8 +265,8 @@ impl<const F: bool> Place<F> {
         arm: &Arm,
         k: usize,
         seg: &Segment,
-        seg_d: &SegmentDuals<D<F>>,
-    ) -> (f64, Steady<D<F>>) {
+        seg_d: &SegmentDuals<Partials<N, F>>,
+    ) -> (f64, Steady<Partials<N, F>>) {
         let last = (self.samples - 1) as f64;
         let (tau, t) = if k + 1 == self.samples {
             (1.0, self.duration)
@@ -244,13 +274,13 @@ impl<const F: bool> Place<F> {
             (k as f64 / last, k as f64 * self.duration / last)
         };
         let offset = self.span / self.duration * t;
-        let s = D::<F>::seed(offset - seg.theta_start, 0);
+        let s = Partials::seed(offset - seg.theta_start, 0);
         (tau, steady(arm, self.plane, seg_d, s, self.omega))
     }
 
     /// The derivative of peak `which` at sample `k` on segment `seg`, and the sample's tau.
     #[inline(always)]
-    fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; LOCAL], f64) {
+    fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; N], f64) {
         let (tau, f) = self.at(arm, k, seg, &duals(seg));
         for (w, x) in peaked(&f, speed_of(f.speed_sq), power_of(&f), abs) {
             if w == which {
@@ -258,8 +288,72 @@ impl<const F: bool> Place<F> {
             }
         }
         // Not reached: the caller asks only for the peaks `peaked` lists (tested).
-        ([f64::NAN; LOCAL], tau)
+        ([f64::NAN; N], tau)
     }
+}
+
+/// A sample's derivatives in omega of the summed figures' integrands, from its values `v`
+/// (see the module's notes): path, energy, the three squared forces, the limit penalty.
+#[inline(always)]
+fn omega_shares(arm: &Arm, v: &Steady<f64>, omega: f64) -> Rates {
+    let g = arm.gravity_forces_sc(v.sp, v.cp, v.l);
+    let inv = 1.0 / omega;
+    // Arrays written out, not mapped: a closure would lose the caller's target features.
+    let dq = [
+        2.0 * (v.force[0] - g[0]) * inv,
+        2.0 * (v.force[1] - g[1]) * inv,
+        2.0 * (v.force[2] - g[2]) * inv,
+    ];
+    let power = v.force[0] * v.qd[0] + v.force[1] * v.qd[1] + v.force[2] * v.qd[2];
+    // d(Q . q_d) = dQ . q_d + Q . q_d / omega.
+    let d_power = dq[0] * v.qd[0] + dq[1] * v.qd[1] + dq[2] * v.qd[2] + power * inv;
+    let sign = if power > 0.0 {
+        1.0
+    } else if power < 0.0 {
+        -1.0
+    } else {
+        0.0
+    };
+    let mut limit = 0.0;
+    let (values, rates) = (
+        [v.qd, v.qdd, v.force],
+        [
+            [v.qd[0] * inv, v.qd[1] * inv, v.qd[2] * inv],
+            [
+                2.0 * v.qdd[0] * inv,
+                2.0 * v.qdd[1] * inv,
+                2.0 * v.qdd[2] * inv,
+            ],
+            dq,
+        ],
+    );
+    for (i, lim) in arm.limits.all().into_iter().enumerate() {
+        if let Some(lim) = lim {
+            let (x, dx) = (values[i / 3][i % 3], rates[i / 3][i % 3]);
+            let excess = x.abs() / lim - 1.0;
+            if excess > 0.0 {
+                limit += 2.0 * excess * x.signum() * dx / lim;
+            }
+        }
+    }
+    Rates {
+        path: v.speed_sq.max(0.0).sqrt() * inv,
+        energy: sign * d_power,
+        force_sq: [
+            2.0 * v.force[0] * dq[0],
+            2.0 * v.force[1] * dq[1],
+            2.0 * v.force[2] * dq[2],
+        ],
+        limit,
+    }
+}
+
+/// [`omega_shares`]' figures.
+struct Rates {
+    path: f64,
+    energy: f64,
+    force_sq: [f64; 3],
+    limit: f64,
 }
 
 /// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
@@ -279,18 +373,23 @@ pub(super) fn figures<const F: bool>(
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
     let (span, last) = (header.span, (samples - 1) as f64);
-    let omega_d = D::<F>::seed(omega, 12);
-    let plane = D::<F>::seed(header.plane, 13);
     let (reach_lo, reach_hi) = arm.reach();
     let limits = arm.limits.all();
     let limited_any = limits.iter().any(Option::is_some);
-    // Not a closure: a closure is compiled without the caller's target features (AVX2, FMA).
-    let place = Place {
+    // Not closures: a closure is compiled without the caller's target features (AVX2, FMA).
+    let hot = Place::<HOT, F> {
         samples,
         span,
         duration: header.duration,
-        plane,
-        omega: omega_d,
+        plane: Partials::seed(header.plane, 11),
+        omega: Partials::constant(omega),
+    };
+    let full = Place::<LOCAL, F> {
+        plane: Partials::seed(header.plane, 11),
+        omega: Partials::seed(omega, 12),
+        samples,
+        span,
+        duration: header.duration,
     };
     let mut sums = vec![(0.0, Local::zeros(segments.len())); SUMS];
     // (value, sample, segment)
@@ -302,14 +401,14 @@ pub(super) fn figures<const F: bool>(
             seg += 1;
             seg_d = duals(&segments[seg]);
         }
-        let (tau, f) = place.at(arm, k, &segments[seg], &seg_d);
+        let (tau, f) = hot.at(arm, k, &segments[seg], &seg_d);
         let weight = if k == 0 || k + 1 == samples { 0.5 } else { 1.0 };
         let speed = speed_of(f.speed_sq);
         let power = power_of(&f);
         // The penalties are 0, derivative included, wherever nothing is violated: most samples.
-        let reach = excess_sq(f.l - D::constant(reach_hi)) + excess_sq(D::constant(reach_lo) - f.l);
-        let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - D::constant(PHI_MAX));
-        let mut limit_pen = D::constant(0.0);
+        let reach = excess_sq(f.l - H::constant(reach_hi)) + excess_sq(H::constant(reach_lo) - f.l);
+        let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - H::constant(PHI_MAX));
+        let mut limit_pen = H::constant(0.0);
         if limited_any {
             let limited = [
                 f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
@@ -317,35 +416,53 @@ pub(super) fn figures<const F: bool>(
             ];
             for (x, lim) in limited.into_iter().zip(limits) {
                 if let Some(lim) = lim {
-                    limit_pen += excess_sq(abs(x) / D::constant(lim) - D::constant(1.0));
+                    limit_pen += excess_sq(abs(x) / H::constant(lim) - H::constant(1.0));
                 }
             }
         }
+        let v = f.values();
+        let rates = omega_shares(arm, &v, omega);
+        // d/d phi_i of the phi penalty: phi moves with phi_i one for one.
+        let phi_i = 2.0 * ((v.phi - PHI_MAX).max(0.0) - (-v.phi).max(0.0));
         let summed = [
-            (SumOf::Path, speed),
-            (SumOf::Energy, abs(power)),
-            (SumOf::ForceSq(0), f.force[0] * f.force[0]),
-            (SumOf::ForceSq(1), f.force[1] * f.force[1]),
-            (SumOf::ForceSq(2), f.force[2] * f.force[2]),
-            (SumOf::Reach, reach),
-            (SumOf::Phi, phi_pen),
-            (SumOf::Limit, limit_pen),
+            (SumOf::Path, speed, rates.path, 0.0),
+            (SumOf::Energy, abs(power), rates.energy, 0.0),
+            (
+                SumOf::ForceSq(0),
+                f.force[0] * f.force[0],
+                rates.force_sq[0],
+                0.0,
+            ),
+            (
+                SumOf::ForceSq(1),
+                f.force[1] * f.force[1],
+                rates.force_sq[1],
+                0.0,
+            ),
+            (
+                SumOf::ForceSq(2),
+                f.force[2] * f.force[2],
+                rates.force_sq[2],
+                0.0,
+            ),
+            (SumOf::Reach, reach, 0.0, 0.0),
+            (SumOf::Phi, phi_pen, 0.0, phi_i),
+            (SumOf::Limit, limit_pen, rates.limit, 0.0),
         ];
-        for (which, x) in summed {
+        for (which, x, d_omega, d_phi_i) in summed {
             let penalty = matches!(which, SumOf::Reach | SumOf::Phi | SumOf::Limit);
             if penalty && x.re == 0.0 {
                 continue; // a sum of max(0, .)^2 that is 0 has derivative 0
             }
             let (value, local) = &mut sums[which.index()];
-            let x = if weight == 1.0 {
-                x
+            let (x, d_omega, d_phi_i) = if weight == 1.0 {
+                (x, d_omega, d_phi_i)
             } else {
-                x * D::constant(weight)
+                (x * H::constant(weight), d_omega * weight, d_phi_i * weight)
             };
             *value += x.re;
-            local.add(seg, &x, tau);
+            local.add(seg, &x, tau, d_omega, d_phi_i);
         }
-        let v = f.values();
         let (speed, power) = (speed.re, power.re);
         for (which, x) in peaked(&v, speed, power, f64::abs) {
             let p = &mut peaks[which.index()];
@@ -384,7 +501,7 @@ pub(super) fn figures<const F: bool>(
         let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
         let cartesian = matches!(which, PeakOf::Accel | PeakOf::Jerk);
         if !cartesian {
-            let (eps, tau) = place.peak_at(arm, which, k, &segments[seg]);
+            let (eps, tau) = full.peak_at(arm, which, k, &segments[seg]);
             map_into(&mut a, seg, segments, &eps, tau * eps[0], 1.0);
         }
         let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
@@ -421,6 +538,8 @@ mod tests {
             qdd: [0.6, 0.7, 0.8],
             force: [0.9, 1.0, 1.1],
             speed_sq: 1.2,
+            sp: 0.1,
+            cp: 1.0,
         };
         let listed: Vec<PeakOf> = peaked(&f, 1.3, 1.4, f64::abs).map(|(w, _)| w).to_vec();
         for p in PeakOf::ALL {
