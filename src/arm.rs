@@ -283,11 +283,31 @@ impl Arm {
         let m = self.mass_terms(s, c, l);
         let [td, pd, ld] = qd;
         let [tdd, pdd, ldd] = qdd;
-        let (two, half) = (T::splat(2.0), T::splat(0.5));
-        let q1 = m.a * tdd + (two * m.k * s * c * pd + m.jl * s * s * ld) * td;
-        let q2 = (m.j + m.iy) * pdd + m.jl * ld * pd - m.k * s * c * td * td - m.g * s;
-        let q3 = m.m_axial * ldd - half * m.jl * (s * s * td * td + pd * pd)
-            + T::splat(self.gravity) * m.m_axial * c;
+        let q1 = m.a * tdd + (m.k.scale(2.0) * s * c * pd + m.jl * s * s * ld) * td;
+        let q2 = m.j.shift(m.iy) * pdd + m.jl * ld * pd - m.k * s * c * td * td - m.g * s;
+        let q3 = ldd.scale(m.m_axial) - m.jl.scale(0.5) * (s * s * td * td + pd * pd)
+            + c.scale(self.gravity * m.m_axial);
+        [q1, q2, q3]
+    }
+
+    /// [`Arm::forces_sc`] at `theta_d = omega`, `theta_dd = 0` (constant rate), the rate a
+    /// number, not a `T`: the same operations in the same order, less those with 0.
+    #[inline(always)]
+    pub(crate) fn forces_at_rate_sc<T: Real>(
+        &self,
+        (s, c, l): (T, T, T),
+        omega: f64,
+        [pd, ld]: [T; 2],
+        [pdd, ldd]: [T; 2],
+    ) -> [T; 3] {
+        let m = self.mass_terms(s, c, l);
+        let q1 = (m.k.scale(2.0) * s * c * pd + m.jl * s * s * ld).scale(omega);
+        let q2 = m.j.shift(m.iy) * pdd + m.jl * ld * pd
+            - (m.k * s * c).scale(omega).scale(omega)
+            - m.g * s;
+        let q3 = ldd.scale(m.m_axial)
+            - m.jl.scale(0.5) * ((s * s).scale(omega).scale(omega) + pd * pd)
+            + c.scale(self.gravity * m.m_axial);
         [q1, q2, q3]
     }
 
@@ -363,22 +383,21 @@ impl Arm {
     #[inline(always)]
     fn mass_terms<T: Real>(&self, s: T, c: T, l: T) -> MassTerms<T> {
         let (g2, g3, mp) = (self.guide, self.slider, self.payload);
-        let k = T::splat;
-        let d3 = l - k(self.l3 / 2.0);
+        // Products with constants as `scale`, sums with them as `shift`: the same numbers as
+        // with `splat`ted constants, and no product rule with 0 in dual numbers.
+        let d3 = l.shift(-(self.l3 / 2.0));
         let half2 = self.l2 / 2.0;
-        let (m3, mp_) = (k(g3.mass), k(mp));
-        let j = k(g2.mass * half2 * half2) + m3 * d3 * d3 + mp_ * l * l;
-        let jl = k(2.0) * (m3 * d3 + mp_ * l);
-        let ix = k(g2.ixx + g3.ixx);
-        let iz = k(g2.izz + g3.izz);
+        let (m3, ix, iz) = (g3.mass, g2.ixx + g3.ixx, g2.izz + g3.izz);
+        let j = (d3.scale(m3) * d3).shift(g2.mass * half2 * half2) + l.scale(mp) * l;
+        let jl = (d3.scale(m3) + l.scale(mp)).scale(2.0);
         MassTerms {
-            a: k(self.column.izz) + (j + ix) * s * s + iz * c * c,
+            a: (j.shift(ix) * s * s).shift(self.column.izz) + c.scale(iz) * c,
             j,
             jl,
-            iy: k(g2.iyy + g3.iyy),
-            k: j + ix - iz,
-            g: k(self.gravity) * (k(g2.mass * half2) + m3 * d3 + mp_ * l),
-            m_axial: k(g3.mass + mp),
+            iy: g2.iyy + g3.iyy,
+            k: j.shift(ix).shift(-iz),
+            g: (d3.scale(m3).shift(g2.mass * half2) + l.scale(mp)).scale(self.gravity),
+            m_axial: g3.mass + mp,
             c,
         }
     }
@@ -389,10 +408,10 @@ struct MassTerms<T> {
     a: T,
     j: T,
     jl: T,
-    iy: T,
+    iy: f64,
     k: T,
     g: T,
-    m_axial: T,
+    m_axial: f64,
     c: T,
 }
 

@@ -22,6 +22,17 @@ pub trait Real:
     /// `atan2(self, den)` where `den` is usually positive: scalars then take the cheaper
     /// `atan(self / den)`, lanes the branch-free `atan2`.
     fn phase(self, den: Self) -> Self;
+    /// `self * k`: the same number as `self * splat(k)`, which a dual number computes with a
+    /// product rule whose second half is a product with 0.
+    #[inline(always)]
+    fn scale(self, k: f64) -> Self {
+        self * Self::splat(k)
+    }
+    /// `self + k`, as [`Real::scale`] is `self * k`.
+    #[inline(always)]
+    fn shift(self, k: f64) -> Self {
+        self + Self::splat(k)
+    }
 }
 
 impl Real for f64 {

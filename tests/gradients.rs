@@ -267,7 +267,13 @@ fn below_the_plane() -> Case {
 #[test]
 fn the_phi_penalty_case_has_a_phi_penalty() {
     let case = below_the_plane();
-    let g = grad::set_gradient(&case.plan(&case.via), 0, &arm(), SAMPLES, &[Field::PhiExcess]);
+    let g = grad::set_gradient(
+        &case.plan(&case.via),
+        0,
+        &arm(),
+        SAMPLES,
+        &[Field::PhiExcess],
+    );
     assert!(g.values[0] > 1e-5, "phi_excess {}", g.values[0]);
     let phi_share: f64 = g.via[0].iter().map(|r| r[1].abs()).sum();
     assert!(phi_share > 0.0, "{:?}", g.via[0]);
@@ -288,7 +294,12 @@ fn the_limit_penalty_agrees_between_the_two_passes() {
     };
     let case = below_the_plane();
     let plan = case.plan(&case.via);
-    let fields = [Field::LimitExcess, Field::Energy, Field::RmsQ(1), Field::PhiExcess];
+    let fields = [
+        Field::LimitExcess,
+        Field::Energy,
+        Field::RmsQ(1),
+        Field::PhiExcess,
+    ];
     let mut with_jerk = fields.to_vec();
     with_jerk.push(Field::PeakJerk);
     let fast = grad::set_gradient(&plan, 0, &tight, SAMPLES, &fields);
@@ -296,7 +307,11 @@ fn the_limit_penalty_agrees_between_the_two_passes() {
     assert!(fast.values[0] > 1e-3, "limit_excess {}", fast.values[0]);
     for (k, field) in fields.iter().enumerate() {
         let value = jets.values[k];
-        assert!((fast.values[k] - value).abs() <= 1e-12 * value.abs(), "{}", field.name());
+        assert!(
+            (fast.values[k] - value).abs() <= 1e-12 * value.abs(),
+            "{}",
+            field.name()
+        );
         let mut got: Vec<f64> = fast.via[k].iter().flatten().copied().collect();
         let mut want: Vec<f64> = jets.via[k].iter().flatten().copied().collect();
         got.push(fast.time[k][0]);
@@ -691,4 +706,3 @@ fn a_plan_without_inputs_refuses_gradients() {
         Status::Ok => panic!("gradients of a plan without inputs"),
     }
 }
-

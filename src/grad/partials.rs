@@ -155,6 +155,20 @@ impl<const N: usize, const F: bool> Real for Partials<N, F> {
         }
     }
     #[inline(always)]
+    fn scale(self, k: f64) -> Self {
+        Partials {
+            re: self.re * k,
+            eps: self.eps.map(|e| e * k),
+        }
+    }
+    #[inline(always)]
+    fn shift(self, k: f64) -> Self {
+        Partials {
+            re: self.re + k,
+            eps: self.eps,
+        }
+    }
+    #[inline(always)]
     fn phase(self, den: Self) -> Self {
         // The branch of the scalar path, so the value is the one the evaluator computes.
         if den.re > 0.0 {

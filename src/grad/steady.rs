@@ -1,6 +1,6 @@
 //! The forward pass of the gradients for constant-rate sets, in path coordinates (docs/model.md
 //! §6, "Constant rate in path coordinates"; §13): what the sums and the joint-space peaks need,
-//! from the segment coordinate u, with 13 dual directions, no jets in time and no Cartesian
+//! from the segment coordinate u, with 12 dual directions, no jets in time and no Cartesian
 //! motion. Under constant rate every time derivative is a power of `kappa = omega / h` times
 //! the derivative in u, and |v| is `sqrt(l_d^2 + (l phi_d)^2 + (l sin(phi) theta_d)^2)`. The
 //! peaks of |a| and |jerk| need the Cartesian jets: a request for them takes the general pass
@@ -11,12 +11,12 @@
 //! R = L tan(phi) with it, so its share must be there to cancel), 12 omega, 13 phi_i. They are
 //! mapped at the end onto `samples.rs`'s layout.
 //!
-//! Every sample's sums carry only the first 12 (three whole AVX2 registers, not four): omega
-//! and phi_i are taken from the sample's values instead. Under constant rate q_d is omega
-//! times a path quantity and q_dd omega^2 times one, so Q = omega^2 B + G with G the gravity
-//! terms (docs/model.md §7), and `dQ/d omega = 2 (Q - G) / omega`; phi_i moves phi alone, so
-//! only the phi penalty has a share of it. The peaks, differentiated at one sample each, take
-//! all 14 directions.
+//! The duals carry only the first 12 (three whole AVX2 registers, not four), and omega is a
+//! number in them: omega's and phi_i's shares are taken from the sample's values instead.
+//! Under constant rate q_d is omega times a path quantity and q_dd omega^2 times one, so
+//! Q = omega^2 B + G with G the gravity terms (docs/model.md §7), and
+//! `dQ/d omega = 2 (Q - G) / omega`; phi_i moves phi alone, so only the phi penalty has a
+//! share of it.
 
 use super::partials::Partials;
 use super::samples::{
@@ -30,7 +30,7 @@ use crate::real::Real;
 use crate::via::PHI_MAX;
 
 const LOCAL: usize = 14;
-/// The directions every sample's sums carry: all but omega and phi_i.
+/// The directions the duals carry: all but omega and phi_i.
 const HOT: usize = 12;
 /// A dual in the first [`HOT`] local directions; `F`: whether its arithmetic fuses
 /// multiply-adds (`partials.rs`).
@@ -52,7 +52,7 @@ struct Steady<T> {
 
 /// docs/model.md §4, §7 at offset `s` into a segment, under the rate `omega`, in u.
 #[inline(always)]
-fn steady<T: Real>(arm: &Arm, plane: T, seg: &SegmentDuals<T>, s: T, omega: T) -> Steady<T> {
+fn steady<T: Real>(arm: &Arm, plane: T, seg: &SegmentDuals<T>, s: T, omega: f64) -> Steady<T> {
     let c = T::splat;
     let u = s * seg.inv_h;
     let r = Cubic(seg.r);
@@ -82,12 +82,12 @@ fn steady<T: Real>(arm: &Arm, plane: T, seg: &SegmentDuals<T>, s: T, omega: T) -
     let (l_u, l_uu) = (l_w * w_u, l_ww * w_u * w_u + l_w * w_uu);
     let inv_root = c(1.0) / q.sqrt();
     let (sp, cp) = (x * inv_root, inv_root);
-    let kappa = omega * seg.inv_h;
+    let kappa = seg.inv_h.scale(omega);
     let k2 = kappa * kappa;
-    let qd = [omega, kappa * phi_u, kappa * l_u];
+    let qd = [c(omega), kappa * phi_u, kappa * l_u];
     let qdd = [c(0.0), k2 * phi_uu, k2 * l_uu];
-    let force = arm.forces_sc(sp, cp, l, qd, qdd);
-    let (lp, ls) = (l * qd[1], l * sp * omega);
+    let force = arm.forces_at_rate_sc((sp, cp, l), omega, [qd[1], qd[2]], [qdd[1], qdd[2]]);
+    let (lp, ls) = (l * qd[1], (l * sp).scale(omega));
     Steady {
         phi: seg.phi_i + dphi,
         l,
@@ -110,18 +110,13 @@ struct SegmentDuals<T> {
     l_in_theta: bool,
 }
 
-/// A segment's coefficients in the local directions; phi_i a constant where `N` stops short
-/// of its direction (13).
+/// A segment's coefficients in the local directions (phi_i a number: see the module's notes).
 #[inline(always)]
-fn duals<const N: usize, const F: bool>(seg: &Segment) -> SegmentDuals<Partials<N, F>> {
+fn duals<const F: bool>(seg: &Segment) -> SegmentDuals<H<F>> {
     SegmentDuals {
         inv_h: Partials::seed(1.0 / seg.h_theta, 1),
         r: std::array::from_fn(|c| Partials::seed(seg.r[c], 2 + c)),
-        phi_i: if N > 13 {
-            Partials::seed(seg.phi_start, 13)
-        } else {
-            Partials::constant(seg.phi_start)
-        },
+        phi_i: Partials::constant(seg.phi_start),
         inv_h_phi: Partials::seed(1.0 / seg.h_phi, 6),
         l: std::array::from_fn(|c| Partials::seed(seg.l[c], 7 + c)),
         l_in_theta: seg.l_in_theta != 0,
@@ -190,7 +185,7 @@ fn map_into(
     out.global[2] += k * eps[12];
 }
 
-impl<const N: usize, const F: bool> Steady<Partials<N, F>> {
+impl<const F: bool> Steady<H<F>> {
     /// The figures' values alone.
     #[inline(always)]
     fn values(&self) -> Steady<f64> {
@@ -210,7 +205,7 @@ impl<const N: usize, const F: bool> Steady<Partials<N, F>> {
 
 /// |v| from its square, with derivative 0 where it is 0 (a tip at rest).
 #[inline(always)]
-fn speed_of<const N: usize, const F: bool>(speed_sq: Partials<N, F>) -> Partials<N, F> {
+fn speed_of<const F: bool>(speed_sq: H<F>) -> H<F> {
     if speed_sq.re > 0.0 {
         Real::sqrt(speed_sq)
     } else {
@@ -239,23 +234,22 @@ fn peaked<T: Real>(f: &Steady<T>, speed: T, power: T, abs: impl Fn(T) -> T) -> [
     ]
 }
 
-/// `Q . q_d`.
+/// `Q . q_d`, `q_d[0]` being `omega`.
 #[inline(always)]
-fn power_of<T: Real>(f: &Steady<T>) -> T {
-    f.force[0] * f.qd[0] + f.force[1] * f.qd[1] + f.force[2] * f.qd[2]
+fn power_of<T: Real>(f: &Steady<T>, omega: f64) -> T {
+    f.force[0].scale(omega) + f.force[1] * f.qd[1] + f.force[2] * f.qd[2]
 }
 
-/// The samples of a constant-rate set, and what every sample's figures share, in duals of
-/// `N` local directions.
-struct Place<const N: usize, const F: bool> {
+/// The samples of a constant-rate set, and what every sample's figures share.
+struct Place<const F: bool> {
     samples: usize,
     span: f64,
     duration: f64,
-    plane: Partials<N, F>,
-    omega: Partials<N, F>,
+    plane: H<F>,
+    omega: f64,
 }
 
-impl<const N: usize, const F: bool> Place<N, F> {
+impl<const F: bool> Place<F> {
     /// Sample `k` on segment `seg` (its coefficients as duals `seg_d`): its fraction tau of the
     /// span and its figures, at the offset the evaluator computes (`time::theta_offset` at
     /// t = k T / (S - 1)).
@@ -265,8 +259,8 @@ impl<const N: usize, const F: bool> Place<N, F> {
         arm: &Arm,
         k: usize,
         seg: &Segment,
-        seg_d: &SegmentDuals<Partials<N, F>>,
-    ) -> (f64, Steady<Partials<N, F>>) {
+        seg_d: &SegmentDuals<H<F>>,
+    ) -> (f64, Steady<H<F>>) {
         let last = (self.samples - 1) as f64;
         let (tau, t) = if k + 1 == self.samples {
             (1.0, self.duration)
@@ -278,17 +272,50 @@ impl<const N: usize, const F: bool> Place<N, F> {
         (tau, steady(arm, self.plane, seg_d, s, self.omega))
     }
 
-    /// The derivative of peak `which` at sample `k` on segment `seg`, and the sample's tau.
+    /// The derivative of peak `which` at sample `k` on segment `seg` in the local directions,
+    /// and the sample's tau.
     #[inline(always)]
-    fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; N], f64) {
+    fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; LOCAL], f64) {
         let (tau, f) = self.at(arm, k, seg, &duals(seg));
-        for (w, x) in peaked(&f, speed_of(f.speed_sq), power_of(&f), abs) {
+        let mut eps = [f64::NAN; LOCAL]; // not kept: the caller asks only for listed peaks
+        let power = power_of(&f, self.omega);
+        for (w, x) in peaked(&f, speed_of(f.speed_sq), power, abs) {
             if w == which {
-                return (x.eps, tau);
+                let v = f.values();
+                eps[..HOT].copy_from_slice(&x.eps);
+                eps[12] =
+                    peak_omega_share(which, &v, &omega_shares(arm, &v, self.omega), self.omega);
+                eps[13] = 0.0; // no peak depends on phi
             }
         }
-        // Not reached: the caller asks only for the peaks `peaked` lists (tested).
-        ([f64::NAN; N], tau)
+        (eps, tau)
+    }
+}
+
+/// `sign(x)`, 0 at 0: the derivative of |x| (docs/model.md §13).
+#[inline(always)]
+fn sign(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// d/d omega of peak `which` at a sample of values `v`, its shares `r`.
+#[inline(always)]
+fn peak_omega_share(which: PeakOf, v: &Steady<f64>, r: &Rates, omega: f64) -> f64 {
+    match which {
+        PeakOf::Speed => r.path,
+        PeakOf::Force(i) => sign(v.force[i]) * r.dq[i],
+        PeakOf::Power => r.energy,
+        // |q_d,i| = omega |path rate|, |q_dd,i| = omega^2 |path acceleration|.
+        PeakOf::Rate(i) => v.qd[i].abs() / omega,
+        PeakOf::JointAccel(i) => 2.0 * v.qdd[i].abs() / omega,
+        PeakOf::L | PeakOf::NegL => 0.0,
+        PeakOf::Accel | PeakOf::Jerk => f64::NAN,
     }
 }
 
@@ -307,13 +334,6 @@ fn omega_shares(arm: &Arm, v: &Steady<f64>, omega: f64) -> Rates {
     let power = v.force[0] * v.qd[0] + v.force[1] * v.qd[1] + v.force[2] * v.qd[2];
     // d(Q . q_d) = dQ . q_d + Q . q_d / omega.
     let d_power = dq[0] * v.qd[0] + dq[1] * v.qd[1] + dq[2] * v.qd[2] + power * inv;
-    let sign = if power > 0.0 {
-        1.0
-    } else if power < 0.0 {
-        -1.0
-    } else {
-        0.0
-    };
     let mut limit = 0.0;
     let (values, rates) = (
         [v.qd, v.qdd, v.force],
@@ -338,22 +358,24 @@ fn omega_shares(arm: &Arm, v: &Steady<f64>, omega: f64) -> Rates {
     }
     Rates {
         path: v.speed_sq.max(0.0).sqrt() * inv,
-        energy: sign * d_power,
+        energy: sign(power) * d_power,
         force_sq: [
             2.0 * v.force[0] * dq[0],
             2.0 * v.force[1] * dq[1],
             2.0 * v.force[2] * dq[2],
         ],
         limit,
+        dq,
     }
 }
 
-/// [`omega_shares`]' figures.
+/// [`omega_shares`]' figures: the integrands' derivatives in omega, and the forces'.
 struct Rates {
     path: f64,
     energy: f64,
     force_sq: [f64; 3],
     limit: f64,
+    dq: [f64; 3],
 }
 
 /// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
@@ -377,19 +399,12 @@ pub(super) fn figures<const F: bool>(
     let limits = arm.limits.all();
     let limited_any = limits.iter().any(Option::is_some);
     // Not closures: a closure is compiled without the caller's target features (AVX2, FMA).
-    let hot = Place::<HOT, F> {
+    let place = Place::<F> {
         samples,
         span,
         duration: header.duration,
         plane: Partials::seed(header.plane, 11),
-        omega: Partials::constant(omega),
-    };
-    let full = Place::<LOCAL, F> {
-        plane: Partials::seed(header.plane, 11),
-        omega: Partials::seed(omega, 12),
-        samples,
-        span,
-        duration: header.duration,
+        omega,
     };
     let mut sums = vec![(0.0, Local::zeros(segments.len())); SUMS];
     // (value, sample, segment)
@@ -401,10 +416,10 @@ pub(super) fn figures<const F: bool>(
             seg += 1;
             seg_d = duals(&segments[seg]);
         }
-        let (tau, f) = hot.at(arm, k, &segments[seg], &seg_d);
+        let (tau, f) = place.at(arm, k, &segments[seg], &seg_d);
         let weight = if k == 0 || k + 1 == samples { 0.5 } else { 1.0 };
         let speed = speed_of(f.speed_sq);
-        let power = power_of(&f);
+        let power = power_of(&f, omega);
         // The penalties are 0, derivative included, wherever nothing is violated: most samples.
         let reach = excess_sq(f.l - H::constant(reach_hi)) + excess_sq(H::constant(reach_lo) - f.l);
         let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - H::constant(PHI_MAX));
@@ -501,7 +516,7 @@ pub(super) fn figures<const F: bool>(
         let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
         let cartesian = matches!(which, PeakOf::Accel | PeakOf::Jerk);
         if !cartesian {
-            let (eps, tau) = full.peak_at(arm, which, k, &segments[seg]);
+            let (eps, tau) = place.peak_at(arm, which, k, &segments[seg]);
             map_into(&mut a, seg, segments, &eps, tau * eps[0], 1.0);
         }
         let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
