@@ -378,6 +378,35 @@ struct Rates {
     dq: [f64; 3],
 }
 
+/// Where a sample's share of a sum goes: its segment, its tau, its trapezoid weight.
+#[derive(Clone, Copy)]
+struct Share {
+    seg: usize,
+    tau: f64,
+    weight: f64,
+}
+
+/// Adds a sample's share `x` of sum `which` (with its derivatives in omega and phi_i).
+#[inline(always)]
+fn add_share<const F: bool>(
+    sums: &mut [(f64, Local)],
+    which: SumOf,
+    at: Share,
+    x: H<F>,
+    d_omega: f64,
+    d_phi_i: f64,
+) {
+    let (value, local) = &mut sums[which.index()];
+    let (x, d_omega, d_phi_i) = if at.weight == 1.0 {
+        (x, d_omega, d_phi_i)
+    } else {
+        let w = at.weight;
+        (x.scale(w), d_omega * w, d_phi_i * w)
+    };
+    *value += x.re;
+    local.add(at.seg, &x, at.tau, d_omega, d_phi_i);
+}
+
 /// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
 /// and every peak but |a|'s and |jerk|'s (NaN), in `samples.rs`'s layout. Each sample's sums
 /// are differentiated; a peak only at the sample that attains it, found by value and
@@ -420,63 +449,49 @@ pub(super) fn figures<const F: bool>(
         let weight = if k == 0 || k + 1 == samples { 0.5 } else { 1.0 };
         let speed = speed_of(f.speed_sq);
         let power = power_of(&f, omega);
-        // The penalties are 0, derivative included, wherever nothing is violated: most samples.
-        let reach = excess_sq(f.l - H::constant(reach_hi)) + excess_sq(H::constant(reach_lo) - f.l);
-        let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - H::constant(PHI_MAX));
-        let mut limit_pen = H::constant(0.0);
+        let v = f.values();
+        let rates = omega_shares(arm, &v, omega);
+        let at = Share { seg, tau, weight };
+        add_share(&mut sums, SumOf::Path, at, speed, rates.path, 0.0);
+        add_share(&mut sums, SumOf::Energy, at, abs(power), rates.energy, 0.0);
+        for i in 0..3 {
+            let q_sq = f.force[i] * f.force[i];
+            add_share(
+                &mut sums,
+                SumOf::ForceSq(i),
+                at,
+                q_sq,
+                rates.force_sq[i],
+                0.0,
+            );
+        }
+        // The penalties are 0, derivative included, wherever nothing is violated (most
+        // samples): their duals only where the values say they are not.
+        if v.l - reach_hi > 0.0 || reach_lo - v.l > 0.0 {
+            let reach =
+                excess_sq(f.l - H::constant(reach_hi)) + excess_sq(H::constant(reach_lo) - f.l);
+            add_share(&mut sums, SumOf::Reach, at, reach, 0.0, 0.0);
+        }
+        if -v.phi > 0.0 || v.phi - PHI_MAX > 0.0 {
+            let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - H::constant(PHI_MAX));
+            // d/d phi_i: phi moves with phi_i one for one.
+            let phi_i = 2.0 * ((v.phi - PHI_MAX).max(0.0) - (-v.phi).max(0.0));
+            add_share(&mut sums, SumOf::Phi, at, phi_pen, 0.0, phi_i);
+        }
         if limited_any {
             let limited = [
                 f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
                 f.force[2],
             ];
+            let mut limit_pen = H::constant(0.0);
             for (x, lim) in limited.into_iter().zip(limits) {
                 if let Some(lim) = lim {
                     limit_pen += excess_sq(abs(x) / H::constant(lim) - H::constant(1.0));
                 }
             }
-        }
-        let v = f.values();
-        let rates = omega_shares(arm, &v, omega);
-        // d/d phi_i of the phi penalty: phi moves with phi_i one for one.
-        let phi_i = 2.0 * ((v.phi - PHI_MAX).max(0.0) - (-v.phi).max(0.0));
-        let summed = [
-            (SumOf::Path, speed, rates.path, 0.0),
-            (SumOf::Energy, abs(power), rates.energy, 0.0),
-            (
-                SumOf::ForceSq(0),
-                f.force[0] * f.force[0],
-                rates.force_sq[0],
-                0.0,
-            ),
-            (
-                SumOf::ForceSq(1),
-                f.force[1] * f.force[1],
-                rates.force_sq[1],
-                0.0,
-            ),
-            (
-                SumOf::ForceSq(2),
-                f.force[2] * f.force[2],
-                rates.force_sq[2],
-                0.0,
-            ),
-            (SumOf::Reach, reach, 0.0, 0.0),
-            (SumOf::Phi, phi_pen, 0.0, phi_i),
-            (SumOf::Limit, limit_pen, rates.limit, 0.0),
-        ];
-        for (which, x, d_omega, d_phi_i) in summed {
-            let penalty = matches!(which, SumOf::Reach | SumOf::Phi | SumOf::Limit);
-            if penalty && x.re == 0.0 {
-                continue; // a sum of max(0, .)^2 that is 0 has derivative 0
+            if limit_pen.re != 0.0 {
+                add_share(&mut sums, SumOf::Limit, at, limit_pen, rates.limit, 0.0);
             }
-            let (value, local) = &mut sums[which.index()];
-            let (x, d_omega, d_phi_i) = if weight == 1.0 {
-                (x, d_omega, d_phi_i)
-            } else {
-                (x * H::constant(weight), d_omega * weight, d_phi_i * weight)
-            };
-            *value += x.re;
-            local.add(seg, &x, tau, d_omega, d_phi_i);
         }
         let (speed, power) = (speed.re, power.re);
         for (which, x) in peaked(&v, speed, power, f64::abs) {
