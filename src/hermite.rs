@@ -59,11 +59,10 @@ impl<T: Real> Cubic<T> {
     #[inline(always)]
     pub(crate) fn derivatives(&self, u: T) -> [T; 3] {
         let [_, a1, a2, a3] = self.0;
-        let (two, three, six) = (T::splat(2.0), T::splat(3.0), T::splat(6.0));
         [
-            a1 + u * (two * a2 + three * a3 * u),
-            two * a2 + six * a3 * u,
-            six * a3,
+            a1 + u * (a2.scale(2.0) + a3.scale(3.0) * u),
+            a2.scale(2.0) + a3.scale(6.0) * u,
+            a3.scale(6.0),
         ]
     }
 

@@ -50,23 +50,30 @@ struct Steady<T> {
     cp: T,
 }
 
-/// docs/model.md §4, §7 at offset `s` into a segment, under the rate `omega`, in u.
+/// docs/model.md §4, §7 at offset `s` into a segment, under the rate `omega`, in u; `plane`
+/// is `(L, 1 / L, L^2)`, the same at every sample.
 #[inline(always)]
-fn steady<T: Real>(arm: &Arm, plane: T, seg: &SegmentDuals<T>, s: T, omega: f64) -> Steady<T> {
+fn steady<T: Real>(
+    arm: &Arm,
+    plane: (T, T, T),
+    seg: &SegmentDuals<T>,
+    s: T,
+    omega: f64,
+) -> Steady<T> {
     let c = T::splat;
     let u = s * seg.inv_h;
     let r = Cubic(seg.r);
     let rise = r.rise(u);
     let rv = seg.r[0] + rise;
     let [r_u, r_uu, _] = r.derivatives(u);
-    let inv_plane = c(1.0) / plane;
+    let (plane, inv_plane, plane_sq) = plane;
     let (x, x_u, x_uu) = (rv * inv_plane, r_u * inv_plane, r_uu * inv_plane);
     // The direction as the evaluator takes it: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i).
-    let dphi = (rise * plane).phase(plane * plane + rv * seg.r[0]);
-    let q = c(1.0) + x * x;
+    let dphi = (rise * plane).phase(plane_sq + rv * seg.r[0]);
+    let q = (x * x).shift(1.0);
     let inv_q = c(1.0) / q;
     let phi_u = x_u * inv_q;
-    let phi_uu = (x_uu - c(2.0) * x * x_u * phi_u) * inv_q;
+    let phi_uu = (x_uu - x.scale(2.0) * x_u * phi_u) * inv_q;
     let (w, w_u, w_uu) = if seg.l_in_theta {
         (u, c(1.0), c(0.0))
     } else {
@@ -245,7 +252,8 @@ struct Place<const F: bool> {
     samples: usize,
     span: f64,
     duration: f64,
-    plane: H<F>,
+    /// `(L, 1 / L, L^2)`.
+    plane: (H<F>, H<F>, H<F>),
     omega: f64,
 }
 
@@ -432,7 +440,10 @@ pub(super) fn figures<const F: bool>(
         samples,
         span,
         duration: header.duration,
-        plane: Partials::seed(header.plane, 11),
+        plane: {
+            let plane = H::<F>::seed(header.plane, 11);
+            (plane, H::constant(1.0) / plane, plane * plane)
+        },
         omega,
     };
     let mut sums = vec![(0.0, Local::zeros(segments.len())); SUMS];
