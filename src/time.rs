@@ -274,6 +274,7 @@ impl TimeOptimal {
 
 /// `theta(t) - theta_0` and its time derivatives, for a law given by its code, the theta span
 /// and the duration (what the packed layout stores).
+#[inline(always)] // into the gradients' AVX2 entry, whose target features it needs
 pub fn theta_offset<T: Real>(code: u32, span: T, duration: T, t: T) -> Jet<T> {
     let c = T::splat;
     if code == REST_TO_REST {

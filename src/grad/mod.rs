@@ -194,7 +194,7 @@ fn differentiate(
 
 /// The forward pass of valid set `set` under time model `model`: in path coordinates for
 /// constant-rate sets whose fields allow it, in jets of duals otherwise. `F`: whether the
-/// path-coordinate duals fuse their multiply-adds (only where the CPU has FMA).
+/// duals fuse their multiply-adds (only where the CPU has FMA).
 #[inline(always)]
 fn forward<const F: bool>(
     plan: &Plan,
@@ -206,7 +206,7 @@ fn forward<const F: bool>(
 ) -> Figures {
     match *model {
         TimeModel::ViaTimes { .. } => {
-            samples::figures::<VIA_TIME_DIRS>(plan, set, arm, samples, model)
+            samples::figures::<VIA_TIME_DIRS, F>(plan, set, arm, samples, model)
         }
         TimeModel::Formula {
             code: CONSTANT_RATE,
@@ -214,15 +214,15 @@ fn forward<const F: bool>(
             ..
         } if path_coordinates_serve(fields) => steady::figures::<F>(plan, set, arm, samples, omega),
         TimeModel::Formula { .. } => {
-            samples::figures::<FORMULA_DIRS>(plan, set, arm, samples, model)
+            samples::figures::<FORMULA_DIRS, F>(plan, set, arm, samples, model)
         }
     }
 }
 
 /// [`forward`] compiled for AVX2 and FMA (`crate::cpu::Path`): the duals' arrays of
-/// directions become 256-bit lanes, and the path-coordinate pass fuses its multiply-adds, so
-/// its gradients round differently from the baseline path's (within 1e-13 of them); the
-/// other laws' passes run the same operations as the baseline and equal it bit for bit.
+/// directions become 256-bit lanes, and their product and quotient rules fuse their
+/// multiply-adds, so the gradients round differently from the baseline path's (within 1e-13
+/// of them).
 ///
 /// # Safety
 /// The CPU must have AVX2 and FMA.
@@ -372,7 +372,7 @@ fn fill_jacobians<const N: usize>(
         .collect();
     let global_rows: Vec<Vec<f64>> = (0..global).map(|d| unit(None, d)).collect();
     let width = n * 3;
-    samples::columns::<N>(plan, set, arm, out.samples, model, |k, seg, cols| {
+    samples::columns::<N, false>(plan, set, arm, out.samples, model, |k, seg, cols| {
         out.values.push(cols.map(|c| c.re));
         for (c, col) in cols.iter().enumerate() {
             let row = &mut out.jacobian[(k * 9 + c) * width..(k * 9 + c + 1) * width];
@@ -544,11 +544,9 @@ mod tests {
         out
     }
 
-    /// The AVX2 entry runs the same operations as the baseline one (it only lets the compiler
-    /// use wider registers for the directions), so the two are equal bit for bit for each time
-    /// law, except the constant-rate pass in path coordinates, which fuses its multiply-adds
-    /// there: it agrees to 1e-13 of the pass's largest number. Without AVX2 there is nothing
-    /// to compare: the test says so.
+    /// The AVX2 entry runs the same formulas as the baseline one, its duals' multiply-adds
+    /// fused: the two agree to 1e-13 of the pass's largest number, for each time law and both
+    /// passes. Without AVX2 there is nothing to compare: the test says so.
     #[test]
     fn both_cpu_paths_give_the_same_forward_pass() {
         if !Path::Avx2Fma.available() {
@@ -589,10 +587,8 @@ mod tests {
                 // SAFETY: the CPU has AVX2 and FMA (asked above).
                 let fast = flat(&unsafe { forward_avx2(&plan, 0, &arm, 333, fields, &model) });
                 assert_eq!(base.len(), fast.len());
-                let fused =
-                    matches!(time, TimeLaw::ConstantRate { .. }) && path_coordinates_serve(fields);
                 let largest = base.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                let tol = if fused { 1e-13 * largest } else { 0.0 };
+                let tol = 1e-13 * largest;
                 let mut rounded = 0;
                 for (i, (a, b)) in base.iter().zip(&fast).enumerate() {
                     let same = a.to_bits() == b.to_bits() || (a - b).abs() <= tol;
@@ -600,7 +596,7 @@ mod tests {
                     rounded += usize::from(a.to_bits() != b.to_bits());
                 }
                 // The fused pass does round differently, so the check above is not vacuous.
-                assert_eq!(fused, rounded > 0, "{time:?} {fields:?}: {rounded} differ");
+                assert!(rounded > 0, "{time:?} {fields:?}: {rounded} differ");
                 compared += base.len();
             }
         }

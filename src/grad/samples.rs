@@ -166,26 +166,27 @@ pub(super) struct Figures {
     pub duration: (f64, Vec<f64>),
 }
 
-type Dual<const N: usize> = Partials<N>;
+type Dual<const N: usize, const F: bool> = Partials<N, F>;
 
-fn constant<const N: usize>(x: f64) -> Dual<N> {
+fn constant<const N: usize, const F: bool>(x: f64) -> Dual<N, F> {
     Partials::constant(x)
 }
 
 /// `x` with derivative 1 in direction `k`.
-fn seed<const N: usize>(x: f64, k: usize) -> Dual<N> {
+fn seed<const N: usize, const F: bool>(x: f64, k: usize) -> Dual<N, F> {
     Partials::seed(x, k)
 }
 
 /// `x` with derivative `+1` in direction `plus` and `-1` in `minus`.
-fn difference<const N: usize>(x: f64, plus: usize, minus: usize) -> Dual<N> {
-    let mut d = constant::<N>(x);
+fn difference<const N: usize, const F: bool>(x: f64, plus: usize, minus: usize) -> Dual<N, F> {
+    let mut d = constant::<N, F>(x);
     d.eps[plus] += 1.0;
     d.eps[minus] -= 1.0;
     d
 }
 
 /// `|x|` with derivative `sign(x) dx`, 0 where x is exactly 0 (docs/model.md §13).
+#[inline(always)]
 pub(super) fn abs<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<N, F> {
     if x.re > 0.0 {
         x
@@ -197,7 +198,8 @@ pub(super) fn abs<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<
 }
 
 /// `|v|`, with derivative 0 where v = 0 (its subgradient; a tip at rest).
-fn norm<const N: usize>(v: [Dual<N>; 3]) -> Dual<N> {
+#[inline(always)]
+fn norm<const N: usize, const F: bool>(v: [Dual<N, F>; 3]) -> Dual<N, F> {
     let sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
     if sq.re > 0.0 {
         Real::sqrt(sq)
@@ -207,6 +209,7 @@ fn norm<const N: usize>(v: [Dual<N>; 3]) -> Dual<N> {
 }
 
 /// `max(0, x)^2`.
+#[inline(always)]
 pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<N, F> {
     if x.re > 0.0 {
         x * x
@@ -216,15 +219,16 @@ pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Par
 }
 
 /// A segment's coefficients as duals in the segment directions.
-fn segment_constants<const N: usize>(seg: &Segment, theta0: usize) -> SegmentConstants<Dual<N>> {
-    let r: [Dual<N>; 4] = std::array::from_fn(|c| seed(seg.r[c], 2 + c));
-    let l: [Dual<N>; 4] = std::array::from_fn(|c| seed(seg.l[c], 8 + c));
+#[inline(always)]
+fn segment_constants<const N: usize, const F: bool>(seg: &Segment, theta0: usize) -> SegmentConstants<Dual<N, F>> {
+    let r: [Dual<N, F>; 4] = std::array::from_fn(|c| seed(seg.r[c], 2 + c));
+    let l: [Dual<N, F>; 4] = std::array::from_fn(|c| seed(seg.l[c], 8 + c));
     // d sin(theta_i) = cos(theta_i) d theta_i.
-    let mut sin_theta = constant::<N>(seg.sin_theta);
-    let mut cos_theta = constant::<N>(seg.cos_theta);
+    let mut sin_theta = constant::<N, F>(seg.sin_theta);
+    let mut cos_theta = constant::<N, F>(seg.cos_theta);
     sin_theta.eps[0] = seg.cos_theta;
     cos_theta.eps[0] = -seg.sin_theta;
-    let one = constant::<N>(1.0);
+    let one = constant::<N, F>(1.0);
     SegmentConstants {
         // theta_i - theta_0.
         theta_start: difference(seg.theta_start, 0, theta0),
@@ -270,7 +274,8 @@ impl TimeModel<'_> {
     }
 
     /// T as a dual.
-    fn duration<const N: usize>(&self) -> Dual<N> {
+    #[inline(always)]
+    fn duration<const N: usize, const F: bool>(&self) -> Dual<N, F> {
         match *self {
             TimeModel::Formula {
                 code,
@@ -279,7 +284,7 @@ impl TimeModel<'_> {
             } => {
                 let g = COEFFICIENT_DIRS;
                 if code == CONSTANT_RATE {
-                    difference::<N>(span, g + 1, g) / seed(parameter, g + 2)
+                    difference::<N, F>(span, g + 1, g) / seed(parameter, g + 2)
                 } else {
                     seed(parameter, g + 2)
                 }
@@ -289,7 +294,8 @@ impl TimeModel<'_> {
     }
 
     /// `theta(t) - theta_0` at time `t` on segment `seg`, as a jet of duals.
-    fn offset<const N: usize>(&self, seg: usize, t: Dual<N>, duration: Dual<N>) -> Jet<Dual<N>> {
+    #[inline(always)]
+    fn offset<const N: usize, const F: bool>(&self, seg: usize, t: Dual<N, F>, duration: Dual<N, F>) -> Jet<Dual<N, F>> {
         match *self {
             TimeModel::Formula { code, span, .. } => {
                 debug_assert!(code == CONSTANT_RATE || code == REST_TO_REST);
@@ -302,8 +308,8 @@ impl TimeModel<'_> {
                 slopes,
             } => {
                 let (j, p) = (seg, COEFFICIENT_DIRS);
-                let t0 = seed::<N>(times[j], p);
-                let h = seed::<N>(times[j + 1], p + 1) - t0;
+                let t0 = seed::<N, F>(times[j], p);
+                let h = seed::<N, F>(times[j + 1], p + 1) - t0;
                 let cubic = Cubic(hermite_coefficients(
                     h,
                     seed(offsets[j], p + 2),
@@ -312,7 +318,7 @@ impl TimeModel<'_> {
                     seed(slopes[j + 1], p + 5),
                 ));
                 let zero = constant(0.0);
-                let inv_h = constant::<N>(1.0) / h;
+                let inv_h = constant::<N, F>(1.0) / h;
                 cubic.compose(Jet::new((t - t0) * inv_h, inv_h, zero, zero))
             }
         }
@@ -320,14 +326,21 @@ impl TimeModel<'_> {
 }
 
 /// The nine limited quantities of a sample, in the order of `Limits::all`.
-fn limited<const N: usize>(k: &Kin<Dual<N>>) -> [Dual<N>; 9] {
+#[inline(always)]
+fn limited<const N: usize, const F: bool>(k: &Kin<Dual<N, F>>) -> [Dual<N, F>; 9] {
     [
         k.qd[0], k.qd[1], k.qd[2], k.qdd[0], k.qdd[1], k.qdd[2], k.force[0], k.force[1], k.force[2],
     ]
 }
 
-/// The peaked figures of a sample, in the order of [`PeakOf::index`].
-fn peak_figures<const N: usize>(kin: &Kin<Dual<N>>) -> [Dual<N>; PEAKS] {
+/// The peaked figures of a sample, in the order of [`PeakOf::index`], given its number
+/// type's `|x|` and `|v|`.
+#[inline(always)]
+fn peak_figures<T: Real>(
+    kin: &Kin<T>,
+    abs: impl Fn(T) -> T,
+    norm: impl Fn([T; 3]) -> T,
+) -> [T; PEAKS] {
     let power = power(kin);
     let l = kin.q[2];
     [
@@ -349,24 +362,68 @@ fn peak_figures<const N: usize>(kin: &Kin<Dual<N>>) -> [Dual<N>; PEAKS] {
     ]
 }
 
+/// `|v|` of plain numbers, as [`norm`] computes its value.
+#[inline(always)]
+fn norm_of(v: [f64; 3]) -> f64 {
+    let sq = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if sq > 0.0 {
+        sq.sqrt()
+    } else {
+        0.0
+    }
+}
+
+/// A sample's values alone (what the peaks are found by).
+#[inline(always)]
+fn values<const N: usize, const F: bool>(k: &Kin<Dual<N, F>>) -> Kin<f64> {
+    let re = |v: [Dual<N, F>; 3]| [v[0].re, v[1].re, v[2].re];
+    Kin {
+        q: re(k.q),
+        qd: re(k.qd),
+        qdd: re(k.qdd),
+        p: re(k.p),
+        v: re(k.v),
+        a: re(k.a),
+        j: re(k.j),
+        force: re(k.force),
+        sin_cos_phi: (k.sin_cos_phi.0.re, k.sin_cos_phi.1.re),
+    }
+}
+
+/// Adds `w f` to sum `which`, for a sample on segment `seg` of trapezoid weight `w`.
+#[inline(always)]
+fn add_weighted<const N: usize, const F: bool>(
+    sums: &mut [(f64, Adjoint)],
+    which: SumOf,
+    seg: usize,
+    w: Dual<N, F>,
+    f: Dual<N, F>,
+) {
+    // d(w f) = w df + f dw.
+    let (value, adjoint) = &mut sums[which.index()];
+    *value += w.re * f.re;
+    adjoint.add(seg, 1.0, &(w * f).eps);
+}
+
 /// `Q . q_d`.
-fn power<const N: usize>(kin: &Kin<Dual<N>>) -> Dual<N> {
+#[inline(always)]
+fn power<T: Real>(kin: &Kin<T>) -> T {
     kin.force[0] * kin.qd[0] + kin.force[1] * kin.qd[1] + kin.force[2] * kin.qd[2]
 }
 
 /// The samples of one set as duals of `N` directions.
-struct Sampler<'a, const N: usize> {
-    set_c: SetConstants<Dual<N>>,
+struct Sampler<'a, const N: usize, const F: bool> {
+    set_c: SetConstants<Dual<N, F>>,
     segments: &'a [Segment],
     starts: &'a [u32],
     time: &'a TimeModel<'a>,
-    duration: Dual<N>,
+    duration: Dual<N, F>,
     samples: usize,
     seg: usize,
-    seg_c: SegmentConstants<Dual<N>>,
+    seg_c: SegmentConstants<Dual<N, F>>,
 }
 
-impl<'a, const N: usize> Sampler<'a, N> {
+impl<'a, const N: usize, const F: bool> Sampler<'a, N, F> {
     fn new(
         plan: &'a Plan,
         set: usize,
@@ -378,36 +435,43 @@ impl<'a, const N: usize> Sampler<'a, N> {
         let segments = plan.segments_of(set);
         Sampler {
             set_c: SetConstants {
-                plane: seed::<N>(header.plane, 12),
-                theta0: seed::<N>(header.theta0, time.theta0()),
+                plane: seed::<N, F>(header.plane, 12),
+                theta0: seed::<N, F>(header.theta0, time.theta0()),
             },
             segments,
             starts,
             time,
-            duration: time.duration::<N>(),
+            duration: time.duration::<N, F>(),
             samples,
             seg: 0,
-            seg_c: segment_constants::<N>(&segments[0], time.theta0()),
+            seg_c: segment_constants::<N, F>(&segments[0], time.theta0()),
         }
     }
 
     /// Sample `k` (visited in increasing order): its segment, trapezoid weight and the time
     /// law's `theta - theta_0` there.
     #[inline(always)]
-    fn at(&mut self, k: usize) -> (usize, Dual<N>, Jet<Dual<N>>) {
+    fn at(&mut self, k: usize) -> (usize, Dual<N, F>, Jet<Dual<N, F>>) {
         while self
             .starts
             .get(self.seg + 1)
             .is_some_and(|&s| s as usize <= k)
         {
             self.seg += 1;
-            self.seg_c = segment_constants::<N>(&self.segments[self.seg], self.time.theta0());
+            self.seg_c = segment_constants::<N, F>(&self.segments[self.seg], self.time.theta0());
         }
+        let (w, offset) = self.offset_at(k, self.seg);
+        (self.seg, w, offset)
+    }
+
+    /// Sample `k`'s trapezoid weight and offset, on segment `seg`.
+    #[inline(always)]
+    fn offset_at(&self, k: usize, seg: usize) -> (Dual<N, F>, Jet<Dual<N, F>>) {
         let (duration, last) = (self.duration, (self.samples - 1) as f64);
         let t = if k + 1 == self.samples {
             duration
         } else {
-            constant::<N>(k as f64) * duration / constant(last)
+            constant::<N, F>(k as f64) * duration / constant(last)
         };
         let dt = duration / constant(last);
         let w = if k == 0 || k + 1 == self.samples {
@@ -415,22 +479,30 @@ impl<'a, const N: usize> Sampler<'a, N> {
         } else {
             dt
         };
-        (self.seg, w, self.time.offset(self.seg, t, duration))
+        (w, self.time.offset(seg, t, duration))
+    }
+
+    /// The kinematics of sample `k`, on segment `seg`, out of the order of [`Sampler::at`].
+    #[inline(always)]
+    fn revisit(&self, arm: &Arm, k: usize, seg: usize) -> Kin<Dual<N, F>> {
+        let seg_c = segment_constants::<N, F>(&self.segments[seg], self.time.theta0());
+        let (_, offset) = self.offset_at(k, seg);
+        kinematics_of(&self.set_c, &seg_c, arm, offset)
     }
 
     /// The kinematics at an offset from [`Sampler::at`] (on its segment).
     #[inline(always)]
-    fn kinematics(&self, arm: &Arm, offset: Jet<Dual<N>>) -> Kin<Dual<N>> {
+    fn kinematics(&self, arm: &Arm, offset: Jet<Dual<N, F>>) -> Kin<Dual<N, F>> {
         kinematics_of(&self.set_c, &self.seg_c, arm, offset)
     }
 }
 
 /// The forward pass over the `samples` samples of valid set `set`, in duals: the sums and the
-/// peaks with their derivatives. (Finding the peaks' samples by value first and
-/// differentiating only there was slower: the dual pass computes the Cartesian jets for the
-/// speed anyway, and the extra pass cost more than the peaks' bookkeeping.)
+/// peaks with their derivatives. Each sample's sums are differentiated; a peak only at the
+/// sample that attains it, found by value and evaluated again in duals after the loop (the
+/// dual pass then needs no Cartesian acceleration or jerk, which only the peaks take).
 #[inline(always)] // into `grad::forward`'s two paths (`grad::forward_avx2`)
-pub(super) fn figures<const N: usize>(
+pub(super) fn figures<const N: usize, const F: bool>(
     plan: &Plan,
     set: usize,
     arm: &Arm,
@@ -446,54 +518,74 @@ pub(super) fn figures<const N: usize>(
     let limits = arm.limits.all();
     let mut sums: Vec<(f64, Adjoint)> =
         vec![(0.0, Adjoint::zeros(segments.len(), per_segment, global)); SUMS];
-    let mut peaks = vec![
-        Peak {
-            value: f64::NEG_INFINITY,
-            segment: 0,
-            eps: vec![0.0; N],
-        };
-        PEAKS
-    ];
-    let mut sampler = Sampler::<N>::new(plan, set, &starts, time, samples);
+    // (value, sample, segment)
+    let mut peaks = [(f64::NEG_INFINITY, 0usize, 0usize); PEAKS];
+    let mut sampler = Sampler::<N, F>::new(plan, set, &starts, time, samples);
     for k in 0..samples {
         let (seg, w, offset) = sampler.at(k);
         let kin = sampler.kinematics(arm, offset);
         let (phi, l) = (kin.q[1], kin.q[2]);
-        let speed = norm(kin.v);
-        let reach = excess_sq(l - constant(reach_hi)) + excess_sq(constant::<N>(reach_lo) - l);
-        let phi_pen = excess_sq(-phi) + excess_sq(phi - constant(PHI_MAX));
-        let mut limit_pen = constant::<N>(0.0);
-        for (x, lim) in limited(&kin).into_iter().zip(limits) {
-            if let Some(lim) = lim {
-                limit_pen += excess_sq(abs(x) / constant(lim) - constant(1.0));
+        let v = values(&kin);
+        // A function, not a closure: a closure is compiled without the caller's target
+        // features (AVX2).
+        add_weighted(&mut sums, SumOf::Path, seg, w, norm(kin.v));
+        add_weighted(&mut sums, SumOf::Energy, seg, w, abs(power(&kin)));
+        for i in 0..3 {
+            add_weighted(
+                &mut sums,
+                SumOf::ForceSq(i),
+                seg,
+                w,
+                kin.force[i] * kin.force[i],
+            );
+        }
+        // The penalties are 0, derivative included, wherever nothing is violated (most
+        // samples): their duals only where the values say they are not.
+        let (phi_v, l_v) = (v.q[1], v.q[2]);
+        if l_v - reach_hi > 0.0 || reach_lo - l_v > 0.0 {
+            add_weighted(
+                &mut sums,
+                SumOf::Reach,
+                seg,
+                w,
+                excess_sq(l - constant(reach_hi)) + excess_sq(constant::<N, F>(reach_lo) - l),
+            );
+        }
+        if -phi_v > 0.0 || phi_v - PHI_MAX > 0.0 {
+            let phi_pen = excess_sq(-phi) + excess_sq(phi - constant(PHI_MAX));
+            add_weighted(&mut sums, SumOf::Phi, seg, w, phi_pen);
+        }
+        if limits.iter().any(Option::is_some) {
+            let mut limit_pen = constant::<N, F>(0.0);
+            for (x, lim) in limited(&kin).into_iter().zip(limits) {
+                if let Some(lim) = lim {
+                    limit_pen += excess_sq(abs(x) / constant(lim) - constant(1.0));
+                }
+            }
+            if limit_pen.re != 0.0 {
+                add_weighted(&mut sums, SumOf::Limit, seg, w, limit_pen);
             }
         }
-        let summed = [
-            (SumOf::Path, speed),
-            (SumOf::Energy, abs(power(&kin))),
-            (SumOf::ForceSq(0), kin.force[0] * kin.force[0]),
-            (SumOf::ForceSq(1), kin.force[1] * kin.force[1]),
-            (SumOf::ForceSq(2), kin.force[2] * kin.force[2]),
-            (SumOf::Reach, reach),
-            (SumOf::Phi, phi_pen),
-            (SumOf::Limit, limit_pen),
-        ];
-        for (which, f) in summed {
-            // d(w f) = w df + f dw.
-            let (value, adjoint) = &mut sums[which.index()];
-            *value += w.re * f.re;
-            adjoint.add(seg, 1.0, &(w * f).eps);
-        }
-        for (i, f) in peak_figures(&kin).into_iter().enumerate() {
-            let p = &mut peaks[i];
+        // The peaks by value; each is differentiated at its sample after the loop.
+        for (i, f) in peak_figures(&v, f64::abs, norm_of).into_iter().enumerate() {
             // The first sample that attains the peak (docs/model.md §13).
-            if f.re > p.value {
-                p.value = f.re;
-                p.segment = seg;
-                p.eps.copy_from_slice(&f.eps);
+            if f > peaks[i].0 {
+                peaks[i] = (f, k, seg);
             }
         }
     }
+    // A loop, not closures, so that the duals at the peaks' samples keep the target features.
+    let mut out = Vec::with_capacity(PEAKS);
+    for (i, &(value, k, seg)) in peaks.iter().enumerate() {
+        let kin = sampler.revisit(arm, k, seg);
+        let f = peak_figures(&kin, abs, norm)[i];
+        out.push(Peak {
+            value,
+            segment: seg,
+            eps: f.eps.to_vec(),
+        });
+    }
+    let peaks = out;
     let duration = sampler.duration;
     Figures {
         sums,
@@ -507,18 +599,18 @@ pub(super) const COLUMNS: usize = 9;
 
 /// Every sample's q, P and Q as duals (the segment and set-wide directions): `each(k, seg,
 /// columns)` in sample order.
-pub(super) fn columns<const N: usize>(
+pub(super) fn columns<const N: usize, const F: bool>(
     plan: &Plan,
     set: usize,
     arm: &Arm,
     samples: usize,
     time: &TimeModel<'_>,
-    mut each: impl FnMut(usize, usize, &[Dual<N>; COLUMNS]),
+    mut each: impl FnMut(usize, usize, &[Dual<N, F>; COLUMNS]),
 ) {
     let segments = plan.segments_of(set);
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
-    let mut sampler = Sampler::<N>::new(plan, set, &starts, time, samples);
+    let mut sampler = Sampler::<N, F>::new(plan, set, &starts, time, samples);
     for k in 0..samples {
         let (seg, _, offset) = sampler.at(k);
         let kin = sampler.kinematics(arm, offset);
