@@ -220,7 +220,10 @@ pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Par
 
 /// A segment's coefficients as duals in the segment directions.
 #[inline(always)]
-fn segment_constants<const N: usize, const F: bool>(seg: &Segment, theta0: usize) -> SegmentConstants<Dual<N, F>> {
+fn segment_constants<const N: usize, const F: bool>(
+    seg: &Segment,
+    theta0: usize,
+) -> SegmentConstants<Dual<N, F>> {
     let r: [Dual<N, F>; 4] = std::array::from_fn(|c| seed(seg.r[c], 2 + c));
     let l: [Dual<N, F>; 4] = std::array::from_fn(|c| seed(seg.l[c], 8 + c));
     // d sin(theta_i) = cos(theta_i) d theta_i.
@@ -295,7 +298,12 @@ impl TimeModel<'_> {
 
     /// `theta(t) - theta_0` at time `t` on segment `seg`, as a jet of duals.
     #[inline(always)]
-    fn offset<const N: usize, const F: bool>(&self, seg: usize, t: Dual<N, F>, duration: Dual<N, F>) -> Jet<Dual<N, F>> {
+    fn offset<const N: usize, const F: bool>(
+        &self,
+        seg: usize,
+        t: Dual<N, F>,
+        duration: Dual<N, F>,
+    ) -> Jet<Dual<N, F>> {
         match *self {
             TimeModel::Formula { code, span, .. } => {
                 debug_assert!(code == CONSTANT_RATE || code == REST_TO_REST);
