@@ -263,6 +263,46 @@ fn below_the_plane() -> Case {
     }
 }
 
+/// A constant-rate set with a degenerate segment (phi_1 = phi_2: l follows theta there,
+/// docs/model.md §4), and the same under rest-to-rest (the jet pass).
+fn degenerate(time: TimeLaw) -> Case {
+    Case {
+        via: ViaPoints::from_degrees(
+            &[10.0, 52.0, 97.0, 149.0, 203.0],
+            &[35.0, 44.0, 44.0, 30.0, 41.0],
+            &[1.0, 0.8, 1.2, 0.9, 1.1],
+        )
+        .unwrap(),
+        rules: Rules::both(TangentRule::Pchip),
+        law: RadialLaw::Phi,
+        time,
+    }
+}
+
+/// The degenerate fallback is differentiated (docs/model.md §13): every entry but the two phi's
+/// that end the degeneracy when they move is held to central differences, under both passes.
+#[test]
+fn a_degenerate_segment_is_differentiated() {
+    for time in [
+        TimeLaw::ConstantRate { omega: 0.9 },
+        TimeLaw::RestToRest { duration: 6.0 },
+    ] {
+        let case = degenerate(time);
+        let plan = case.plan(&case.via);
+        assert_eq!(plan.headers()[0].degenerate, 1, "{}", case.name());
+        let (compared, left) = check(&case);
+        // Left out: about the two phi's of each field (moving one ends the degeneracy, a jump
+        // the two steps see), and the odd knot crossing.
+        let fields = Field::ALL.len();
+        assert!(left <= 2 * fields + 5, "{}: {left} left out", case.name());
+        assert!(
+            compared > 5 * left,
+            "{}: {compared} compared, {left} left out",
+            case.name()
+        );
+    }
+}
+
 /// The case above does exercise the phi penalty (the checks of `cases()` then hold it).
 #[test]
 fn the_phi_penalty_case_has_a_phi_penalty() {
