@@ -1,7 +1,8 @@
 //! Gradients of the summary with respect to the via-points (docs/model.md §13), held to
 //! central finite differences of the summary itself (4th order, at two steps; an entry where the
 //! two steps disagree is one where a sample crosses a knot within the step, and is counted and
-//! left out), on every rule, both radial laws and every formula law; and first principles: the
+//! left out), on every rule, both radial laws and every formula law, hand-made and random sets;
+//! and first principles: the
 //! plane L contributes nothing, a closed set's seam, linear cost in n for a C2 rule.
 
 mod common;
@@ -363,6 +364,66 @@ fn the_limit_penalty_agrees_between_the_two_passes() {
             assert!((x - y).abs() <= 1e-9 * largest, "{what} #{i}: {x} vs {y}");
         }
     }
+}
+
+/// Random sets (`gnomon::generate`, seeded) of every open-set rule under every law but the
+/// time-optimal one, held to central differences like the hand-made cases. A random set can put
+/// a sample within a step of a knot, so the left-out entries are bounded over all of them, not
+/// per set.
+#[test]
+fn gradients_match_central_differences_on_random_sets() {
+    let arm = arm();
+    let n = 6;
+    let rules = [
+        (TangentRule::Pchip, RadialLaw::Phi),
+        (TangentRule::CatmullRom, RadialLaw::Phi),
+        (TangentRule::Akima, RadialLaw::Phi),
+        (TangentRule::Makima, RadialLaw::Theta),
+        (TangentRule::Given(vec![0.1; n]), RadialLaw::Phi),
+        (TangentRule::Natural, RadialLaw::Theta),
+        (TangentRule::NotAKnot, RadialLaw::Theta),
+        (
+            TangentRule::Clamped {
+                start: -0.2,
+                end: 0.3,
+            },
+            RadialLaw::Theta,
+        ),
+    ];
+    let (mut compared, mut left) = (0, 0);
+    for (r, (rule, law)) in rules.into_iter().enumerate() {
+        let generator = gnomon::generate::Generator::new(40 + r as u64, n, &arm);
+        for (k, time) in [
+            TimeLaw::ConstantRate { omega: 0.8 },
+            TimeLaw::RestToRest { duration: 7.0 },
+            TimeLaw::ViaTimes,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut via = generator.set(k as u64).unwrap();
+            if time == TimeLaw::ViaTimes {
+                let t0 = via.theta()[0];
+                // Not proportional to theta: a straight theta(t) would make every sample tie
+                // for the peak of theta_d, a point where the peak is not differentiable.
+                let times = (via.theta().iter().enumerate())
+                    .map(|(i, t)| 1.3 * (t - t0) + 0.2 * (i * i) as f64)
+                    .collect();
+                via = via.with_times(times).unwrap();
+            }
+            let case = Case {
+                via,
+                rules: Rules::both(rule.clone()),
+                law,
+                time,
+            };
+            let (c, l) = check(&case);
+            compared += c;
+            left += l;
+        }
+    }
+    eprintln!("random sets: compared {compared} entries, left out {left}");
+    assert!(compared > 20 * left, "compared {compared}, left out {left}");
 }
 
 #[test]
