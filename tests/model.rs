@@ -681,33 +681,78 @@ fn invalid_sets_keep_their_place_in_a_batch() {
 
 /// The path-coordinate kernel of a constant-rate set (derivatives in the segment coordinate,
 /// the tip in the frame that turns with theta) against the general jet path (time jets,
-/// Cartesian components): the dense rows column by column to `1e-11` of the column's largest
-/// value, the summary field by field to `1e-11` of each figure's size, flags and counts exactly.
+/// Cartesian components): the dense rows column by column to `PATHS_AGREE` of the largest value of
+/// its triple (each of q, q_d, q_dd, p, v, a, jerk and Q as a whole: a component can be 0 to
+/// rounding where the others are not, e.g. near the axis), the summary field by field to
+/// `PATHS_AGREE` of each figure's size (at least that much absolute), flags and counts exactly.
+/// How closely the two kernels agree: both are f64, by different formulas (the turning frame
+/// against Cartesian jets, atan2 of a difference against a difference of atans); on random sets
+/// with tip accelerations of thousands of m/s^2 they part at about 1.1e-11 (found with
+/// `PROPTEST_CASES=50000`), so 1e-10.
+const PATHS_AGREE: f64 = 1e-10;
+
 fn assert_summary_paths_agree(plan: &Plan, set: usize, arm: &Arm, samples: usize) {
     let mut dense = vec![Sample::default(); samples];
     eval::jet_samples_into(plan, set, arm, &mut dense).unwrap();
     let fast = eval::samples(plan, set, arm, samples).unwrap();
     let flat = |rows: &[Sample]| -> Vec<f64> { bytemuck::cast_slice(rows).to_vec() };
     let (want, got) = (flat(&dense), flat(&fast));
-    let width = gnomon::contract::dense::COUNT;
+    use gnomon::contract::dense::{COUNT as width, Q};
+    let column = |v: &[f64], c: usize| v.iter().skip(c).step_by(width).copied().collect::<Vec<_>>();
     for c in 0..width {
-        let column = |v: &[f64]| v.iter().skip(c).step_by(width).copied().collect::<Vec<_>>();
-        let (w, g) = (column(&want), column(&got));
-        let scale = max_abs(w.iter().copied()).max(1e-3);
+        let (w, g) = (column(&want, c), column(&got, c));
+        // Each triple (q, q_d, q_dd, the tip's p, v, a, jerk, Q) scaled by the whole triple.
+        let group = if c >= Q {
+            let first = Q + (c - Q) / 3 * 3;
+            (first..first + 3).collect()
+        } else {
+            vec![c]
+        };
+        let scale = group
+            .iter()
+            .map(|&i| max_abs(column(&want, i).into_iter()))
+            .fold(1e-3, f64::max);
         for (k, (a, b)) in w.iter().zip(&g).enumerate() {
             assert!(
-                (a - b).abs() <= 1e-11 * scale,
+                (a - b).abs() <= PATHS_AGREE * scale,
                 "column {c} sample {k} of {samples}: jets {a}, path coordinates {b}"
             );
         }
     }
     let from_dense = eval::Summary::from_samples(plan, set, arm, &dense);
     let direct = eval::summary(plan, set, arm, samples);
-    assert_eq!(direct.status, from_dense.status);
+    // The kind, not the message: an invalid set's message quotes figures each path rounds its
+    // own way (an out-of-range l to 17 digits).
+    assert_eq!(direct.status.label(), from_dense.status.label());
+    // The dense check above holds Q and q_d to PATHS_AGREE of their triples' largest values, so
+    // the power Q . q_d is held to what that allows: 3 terms, each off by that of |Q| |q_d| twice.
+    let largest = |f: fn(&Sample) -> [f64; 3]| max_abs(dense.iter().flat_map(f));
+    let power_terms = 6.0 * largest(|r| r.force) * largest(|r| r.qd);
+    let duration = dense.last().map_or(0.0, |r| r.t);
     for ((name, a), (_, b)) in direct.fields().iter().zip(from_dense.fields().iter()) {
         match (a, b) {
             (eval::Value::Real(x), eval::Value::Real(y)) => {
-                let tol = 1e-11 * x.abs().max(y.abs()).max(1e-3);
+                // At least PATHS_AGREE absolute (J, W, N, m): a figure that is 0 to rounding (the
+                // peak power of two samples at rest) is the rounding of terms of order 1.
+                // Each figure to PATHS_AGREE of the columns it is made of, as the dense check holds
+                // them.
+                let size = match *name {
+                    "peak_power" => power_terms,
+                    "energy" => power_terms * duration,
+                    "path_length" => largest(|r| r.v) * duration,
+                    "peak_speed" => largest(|r| r.v),
+                    "peak_accel" => largest(|r| r.a),
+                    "peak_jerk" => largest(|r| r.j),
+                    n if n.starts_with("peak_q") || n.starts_with("rms_q") => largest(|r| r.force),
+                    n if n.ends_with("_dd") => largest(|r| r.qdd),
+                    n if n.ends_with("_d") => largest(|r| r.qd),
+                    // mean(e^2) moves by 2 e de.
+                    n if n.ends_with("_excess") => {
+                        2.0 * largest(|r| r.q) * x.abs().max(y.abs()).sqrt()
+                    }
+                    _ => 0.0,
+                };
+                let tol = PATHS_AGREE * x.abs().max(y.abs()).max(size).max(1.0);
                 assert!(
                     (x - y).abs() <= tol || (x.is_nan() && y.is_nan()),
                     "{name} ({samples} samples): summary {x}, dense {y}"
