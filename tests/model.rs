@@ -710,7 +710,7 @@ fn assert_summary_paths_agree(plan: &Plan, set: usize, arm: &Arm, samples: usize
         };
         let scale = group
             .iter()
-            .map(|&i| max_abs(column(&want, i).into_iter()))
+            .map(|&i| max_abs(column(&want, i)))
             .fold(1e-3, f64::max);
         for (k, (a, b)) in w.iter().zip(&g).enumerate() {
             assert!(
