@@ -218,6 +218,54 @@ pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Par
     }
 }
 
+/// The penalties' integrands at a sample (docs/model.md §13), each `None` where it is 0,
+/// derivative included (most samples): both passes make their duals only where the values say
+/// they are not.
+///
+/// The reach penalty of a sample of length `l`, the arm reaching `lo..hi`.
+#[inline(always)]
+pub(super) fn reach_excess<const N: usize, const F: bool>(
+    l: Partials<N, F>,
+    (lo, hi): (f64, f64),
+) -> Option<Partials<N, F>> {
+    if l.re - hi > 0.0 || lo - l.re > 0.0 {
+        Some(excess_sq(l - Partials::constant(hi)) + excess_sq(Partials::constant(lo) - l))
+    } else {
+        None
+    }
+}
+
+/// The phi penalty of a sample of elevation `phi`.
+#[inline(always)]
+pub(super) fn phi_excess<const N: usize, const F: bool>(
+    phi: Partials<N, F>,
+) -> Option<Partials<N, F>> {
+    if -phi.re > 0.0 || phi.re - PHI_MAX > 0.0 {
+        Some(excess_sq(-phi) + excess_sq(phi - Partials::constant(PHI_MAX)))
+    } else {
+        None
+    }
+}
+
+/// The limit penalty of a sample's nine limited quantities (in the order of `Limits::all`).
+#[inline(always)]
+pub(super) fn limit_excess<const N: usize, const F: bool>(
+    limited: [Partials<N, F>; 9],
+    limits: &[Option<f64>; 9],
+) -> Option<Partials<N, F>> {
+    let mut sum = Partials::constant(0.0);
+    for (x, lim) in limited.into_iter().zip(limits) {
+        if let Some(lim) = *lim {
+            sum += excess_sq(abs(x) / Partials::constant(lim) - Partials::constant(1.0));
+        }
+    }
+    if sum.re != 0.0 {
+        Some(sum)
+    } else {
+        None
+    }
+}
+
 /// A segment's coefficients as duals in the segment directions.
 #[inline(always)]
 fn segment_constants<const N: usize, const F: bool>(
@@ -522,8 +570,9 @@ pub(super) fn figures<const N: usize, const F: bool>(
     let global = N - per_segment;
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
-    let (reach_lo, reach_hi) = arm.reach();
+    let reach = arm.reach();
     let limits = arm.limits.all();
+    let limited_any = limits.iter().any(Option::is_some);
     let mut sums: Vec<(f64, Adjoint)> =
         vec![(0.0, Adjoint::zeros(segments.len(), per_segment, global)); SUMS];
     // (value, sample, segment)
@@ -547,30 +596,14 @@ pub(super) fn figures<const N: usize, const F: bool>(
                 kin.force[i] * kin.force[i],
             );
         }
-        // The penalties are 0, derivative included, wherever nothing is violated (most
-        // samples): their duals only where the values say they are not.
-        let (phi_v, l_v) = (v.q[1], v.q[2]);
-        if l_v - reach_hi > 0.0 || reach_lo - l_v > 0.0 {
-            add_weighted(
-                &mut sums,
-                SumOf::Reach,
-                seg,
-                w,
-                excess_sq(l - constant(reach_hi)) + excess_sq(constant::<N, F>(reach_lo) - l),
-            );
+        if let Some(reach) = reach_excess(l, reach) {
+            add_weighted(&mut sums, SumOf::Reach, seg, w, reach);
         }
-        if -phi_v > 0.0 || phi_v - PHI_MAX > 0.0 {
-            let phi_pen = excess_sq(-phi) + excess_sq(phi - constant(PHI_MAX));
+        if let Some(phi_pen) = phi_excess(phi) {
             add_weighted(&mut sums, SumOf::Phi, seg, w, phi_pen);
         }
-        if limits.iter().any(Option::is_some) {
-            let mut limit_pen = constant::<N, F>(0.0);
-            for (x, lim) in limited(&kin).into_iter().zip(limits) {
-                if let Some(lim) = lim {
-                    limit_pen += excess_sq(abs(x) / constant(lim) - constant(1.0));
-                }
-            }
-            if limit_pen.re != 0.0 {
+        if limited_any {
+            if let Some(limit_pen) = limit_excess(limited(&kin), &limits) {
                 add_weighted(&mut sums, SumOf::Limit, seg, w, limit_pen);
             }
         }

@@ -20,7 +20,8 @@
 
 use super::partials::Partials;
 use super::samples::{
-    abs, excess_sq, Adjoint, Figures, Peak, PeakOf, SumOf, COEFFICIENT_DIRS, PEAKS, SUMS,
+    abs, limit_excess, phi_excess, reach_excess, Adjoint, Figures, Peak, PeakOf, SumOf,
+    COEFFICIENT_DIRS, PEAKS, SUMS,
 };
 use crate::arm::Arm;
 use crate::eval::segment_starts;
@@ -360,7 +361,7 @@ fn omega_shares(arm: &Arm, v: &Steady<f64>, omega: f64) -> Rates {
             let (x, dx) = (values[i / 3][i % 3], rates[i / 3][i % 3]);
             let excess = x.abs() / lim - 1.0;
             if excess > 0.0 {
-                limit += 2.0 * excess * x.signum() * dx / lim;
+                limit += 2.0 * excess * sign(x) * dx / lim;
             }
         }
     }
@@ -432,7 +433,7 @@ pub(super) fn figures<const F: bool>(
     let mut starts = Vec::with_capacity(segments.len());
     segment_starts(plan, set, samples, &mut starts);
     let (span, last) = (header.span, (samples - 1) as f64);
-    let (reach_lo, reach_hi) = arm.reach();
+    let reach = arm.reach();
     let limits = arm.limits.all();
     let limited_any = limits.iter().any(Option::is_some);
     // Not closures: a closure is compiled without the caller's target features (AVX2, FMA).
@@ -476,15 +477,10 @@ pub(super) fn figures<const F: bool>(
                 0.0,
             );
         }
-        // The penalties are 0, derivative included, wherever nothing is violated (most
-        // samples): their duals only where the values say they are not.
-        if v.l - reach_hi > 0.0 || reach_lo - v.l > 0.0 {
-            let reach =
-                excess_sq(f.l - H::constant(reach_hi)) + excess_sq(H::constant(reach_lo) - f.l);
+        if let Some(reach) = reach_excess(f.l, reach) {
             add_share(&mut sums, SumOf::Reach, at, reach, 0.0, 0.0);
         }
-        if -v.phi > 0.0 || v.phi - PHI_MAX > 0.0 {
-            let phi_pen = excess_sq(-f.phi) + excess_sq(f.phi - H::constant(PHI_MAX));
+        if let Some(phi_pen) = phi_excess(f.phi) {
             // d/d phi_i: phi moves with phi_i one for one.
             let phi_i = 2.0 * ((v.phi - PHI_MAX).max(0.0) - (-v.phi).max(0.0));
             add_share(&mut sums, SumOf::Phi, at, phi_pen, 0.0, phi_i);
@@ -494,13 +490,7 @@ pub(super) fn figures<const F: bool>(
                 f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
                 f.force[2],
             ];
-            let mut limit_pen = H::constant(0.0);
-            for (x, lim) in limited.into_iter().zip(limits) {
-                if let Some(lim) = lim {
-                    limit_pen += excess_sq(abs(x) / H::constant(lim) - H::constant(1.0));
-                }
-            }
-            if limit_pen.re != 0.0 {
+            if let Some(limit_pen) = limit_excess(limited, &limits) {
                 add_share(&mut sums, SumOf::Limit, at, limit_pen, rates.limit, 0.0);
             }
         }
