@@ -12,45 +12,97 @@
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Result};
-use crate::eval::{kinematics, locate};
+use crate::eval::{kinematics_of, locate, SegmentConstants, SetConstants};
 use crate::jet::Jet;
 use crate::layout::{Segment, SetHeader};
 use crate::real::Real;
 use crate::time::{TimeOptimal, TimePiece};
 use wide::f64x4;
 
+/// A number the solver runs on: `f64` for profiles, dual numbers for the duration's derivative
+/// (`crate::grad`, docs/model.md §13). Every decision (a comparison, a branch) is taken on the
+/// value, so the duals follow the f64 solve's branches and differentiate the pieces it took.
+pub(crate) trait Num: Real + PartialEq + Default + std::fmt::Debug {
+    /// The value.
+    fn re(self) -> f64;
+    /// `f64::min` (the other where one is NaN).
+    fn min(self, o: Self) -> Self;
+    /// `f64::max`.
+    fn max(self, o: Self) -> Self;
+    fn abs(self) -> Self;
+    /// `sqrt`, with derivative 0 at 0 (where a squared rate sits at its bound 0: a constant).
+    fn sqrt0(self) -> Self;
+}
+
+impl Num for f64 {
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        f64::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt0(self) -> Self {
+        f64::sqrt(self)
+    }
+}
+
 /// `lo <= alpha u + beta x <= hi`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Row {
-    alpha: f64,
-    beta: f64,
-    lo: f64,
-    hi: f64,
+struct Row<T> {
+    alpha: T,
+    beta: T,
+    lo: T,
+    hi: T,
 }
 
 /// The path's data at one point (docs/model.md §12): `q'`, `q''`, and the force coefficients
 /// `Q = a u + b x + c`.
+///
+/// `T` is `f64` but where the gradients run the solver on dual numbers.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PathPoint {
+pub struct PathPoint<T = f64> {
     /// dq/dtheta.
-    pub qp: [f64; 3],
+    pub qp: [T; 3],
     /// d2q/dtheta2.
-    pub qpp: [f64; 3],
+    pub qpp: [T; 3],
     /// `M q'`.
-    pub a: [f64; 3],
+    pub a: [T; 3],
     /// `Q(q, q', q'') - c`.
-    pub b: [f64; 3],
+    pub b: [T; 3],
     /// `Q(q, 0, 0)` (gravity).
-    pub c: [f64; 3],
+    pub c: [T; 3],
 }
 
 /// The path's data at theta offset `s` on a segment, in a scalar or in lanes (one body for
 /// both): `[q', q'', M q', Q(q, q', q'') - c, c]`, [`PathPoint`]'s fields in order.
 #[inline(always)]
 fn path_terms<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, s: T) -> [[T; 3]; 5] {
+    let set = SetConstants::of(header);
+    path_terms_of(&set, &SegmentConstants::of(seg), arm, s)
+}
+
+/// [`path_terms`] on a set's and a segment's constants in any scalar.
+#[inline(always)]
+fn path_terms_of<T: Real>(
+    set: &SetConstants<T>,
+    seg: &SegmentConstants<T>,
+    arm: &Arm,
+    s: T,
+) -> [[T; 3]; 5] {
     let (one, zero) = (T::splat(1.0), T::splat(0.0));
     // theta_d = 1, theta_dd = 0: the rates are q' and the accelerations q''.
-    let k = kinematics(header, seg, arm, Jet::new(s, one, zero, zero));
+    let k = kinematics_of(set, seg, arm, Jet::new(s, one, zero, zero));
     // phi's sine and cosine as the forces took them (no second trigonometric call).
     let (sp, cp) = k.sin_cos_phi;
     let l = k.q[2];
@@ -83,16 +135,32 @@ impl PathPoint {
         })
     }
 
+    /// The path at theta offset `s` (theta - theta_0) on a segment given by its constants in
+    /// any scalar (the gradients' duals).
+    pub(crate) fn of<T: Real>(
+        set: &SetConstants<T>,
+        seg: &SegmentConstants<T>,
+        arm: &Arm,
+        s: T,
+    ) -> PathPoint<T> {
+        let [qp, qpp, a, b, c] = path_terms_of(set, seg, arm, s);
+        PathPoint { qp, qpp, a, b, c }
+    }
+}
+
+// The solver's own methods, private: the public `PathPoint` is its f64 instance.
+#[allow(private_bounds)]
+impl<T: Num> PathPoint<T> {
     /// The velocity limits, times `scale`, as a bound on x (infinite without one).
-    fn x_max(&self, arm: &Arm, scale: f64) -> f64 {
+    fn x_max(&self, arm: &Arm, scale: T) -> T {
         // theta_d = theta's rate limit at most (required), which is finite; a bound on x
         // beyond X_CAP (theta_d 1e15 rad/s) is left there, so the walk never starts at an
         // infinite or overflowing x (a huge limit over a tiny q').
-        let mut x = X_CAP;
+        let mut x = T::splat(X_CAP);
         for (v, qp) in arm.limits.velocity.iter().zip(self.qp) {
             if let Some(v) = *v {
-                if qp != 0.0 {
-                    let v = v * scale;
+                if qp.re() != 0.0 {
+                    let v = scale.scale(v);
                     x = x.min((v / qp) * (v / qp));
                 }
             }
@@ -101,14 +169,14 @@ impl PathPoint {
     }
 
     /// The limits (times `scale`) at this point alone, on `(u, x)`.
-    fn alone(&self, arm: &Arm, scale: f64) -> Stage {
-        let mut st = Stage::new(0.0, self.x_max(arm, scale));
-        self.add_to(arm, &mut st, 0.0, scale);
+    fn alone(&self, arm: &Arm, scale: T) -> Stage<T> {
+        let mut st = Stage::new(T::splat(0.0), self.x_max(arm, scale));
+        self.add_to(arm, &mut st, T::splat(0.0), scale);
         st
     }
 
     /// Whether some `(u, x >= 0)` keeps the limits (times `scale`) at this point alone.
-    fn keepable(&self, arm: &Arm, scale: f64) -> bool {
+    fn keepable(&self, arm: &Arm, scale: T) -> bool {
         self.alone(arm, scale).x_range().is_some()
     }
 
@@ -116,10 +184,10 @@ impl PathPoint {
     /// `shift = 2 d` on `(u, x + 2 d u)` (the right end of an interval of length d, in the
     /// start's x).
     #[inline]
-    fn add_to(&self, arm: &Arm, st: &mut Stage, shift: f64, scale: f64) {
+    fn add_to(&self, arm: &Arm, st: &mut Stage<T>, shift: T, scale: T) {
         for i in 0..3 {
             if let Some(amax) = arm.limits.acceleration[i] {
-                let amax = amax * scale;
+                let amax = scale.scale(amax);
                 st.push(&Row {
                     alpha: self.qp[i] + shift * self.qpp[i],
                     beta: self.qpp[i],
@@ -128,7 +196,7 @@ impl PathPoint {
                 });
             }
             if let Some(qmax) = arm.limits.force[i] {
-                let qmax = qmax * scale;
+                let qmax = scale.scale(qmax);
                 st.push(&Row {
                     alpha: self.a[i] + shift * self.b[i],
                     beta: self.b[i],
@@ -164,20 +232,27 @@ pub struct Profile {
 
 /// The grid: `grid` uniform intervals over `[0, span]` with every knot added (a knot within
 /// 1e-12 of the span of a grid point replaces it), each interval with the segment it lies on.
-fn build_grid(segments: &[Segment], span: f64, grid: usize) -> (Vec<f64>, Vec<u32>) {
-    let tol = 1e-12 * span;
+///
+/// `knots` are the segments' starts but the first's (`theta_i - theta_0`, i = 1..n-1), in any
+/// scalar; the choices are taken on their values.
+pub(crate) fn build_grid<T: Num>(
+    segments: &[Segment],
+    knots: impl Iterator<Item = T>,
+    span: T,
+    grid: usize,
+) -> (Vec<T>, Vec<u32>) {
+    let tol = 1e-12 * span.re();
     let mut s = Vec::with_capacity(grid + segments.len() + 1);
     let mut seg_of = Vec::with_capacity(grid + segments.len());
-    let knots = segments.iter().skip(1).map(|g| g.theta_start);
     let mut knots = knots.peekable();
     for i in 0..=grid {
         let p = if i == grid {
             span
         } else {
-            span * i as f64 / grid as f64
+            span.scale(i as f64) / T::splat(grid as f64)
         };
         while let Some(&k) = knots.peek() {
-            if k < p - tol {
+            if k.re() < p.re() - tol {
                 s.push(k);
                 knots.next();
             } else {
@@ -185,14 +260,18 @@ fn build_grid(segments: &[Segment], span: f64, grid: usize) -> (Vec<f64>, Vec<u3
             }
         }
         match knots.peek() {
-            Some(&k) if (k - p).abs() <= tol => {
+            Some(&k) if (k.re() - p.re()).abs() <= tol => {
                 s.push(k);
                 knots.next();
             }
             _ => s.push(p),
         }
     }
-    seg_of.extend(s[..s.len() - 1].iter().map(|&x| locate(segments, x) as u32));
+    seg_of.extend(
+        s[..s.len() - 1]
+            .iter()
+            .map(|x| locate(segments, x.re()) as u32),
+    );
     (s, seg_of)
 }
 
@@ -205,19 +284,19 @@ const MAX_LINES: usize = 13;
 
 /// A row solved for u: `p x + lo <= u <= p x + hi` (both bounds share the slope).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-struct Line {
-    p: f64,
-    lo: f64,
-    hi: f64,
+struct Line<T> {
+    p: T,
+    lo: T,
+    hi: T,
 }
 
-impl Line {
+impl<T: Num> Line<T> {
     /// Row `lo <= alpha u + beta x <= hi` with `alpha != 0`.
-    fn of(r: &Row) -> Self {
-        let inv = 1.0 / r.alpha;
+    fn of(r: &Row<T>) -> Self {
+        let inv = T::splat(1.0) / r.alpha;
         let (a, b) = (r.lo * inv, r.hi * inv);
         let p = -r.beta * inv;
-        if r.alpha > 0.0 {
+        if r.alpha.re() > 0.0 {
             Line { p, lo: a, hi: b }
         } else {
             Line { p, lo: b, hi: a }
@@ -227,18 +306,18 @@ impl Line {
 
 /// One interval's limits on `(u, x_k)`: lines for u, and bounds on x alone.
 #[derive(Clone, Copy, Debug, Default)]
-struct Stage {
-    lines: [Line; MAX_LINES],
+pub(crate) struct Stage<T> {
+    lines: [Line<T>; MAX_LINES],
     count: usize,
-    x_lo: f64,
-    x_hi: f64,
+    x_lo: T,
+    x_hi: T,
     /// False if a row without u can never be met (`0 * u + 0 * x` outside its bounds).
     ok: bool,
 }
 
-impl Stage {
+impl<T: Num> Stage<T> {
     /// No lines yet, x within `[x_lo, x_hi]`.
-    fn new(x_lo: f64, x_hi: f64) -> Self {
+    fn new(x_lo: T, x_hi: T) -> Self {
         Stage {
             x_lo,
             x_hi,
@@ -249,22 +328,22 @@ impl Stage {
 
     /// Adds a row: a line for u, or (`alpha = 0`) bounds on x.
     #[inline]
-    fn push(&mut self, r: &Row) {
-        if r.alpha != 0.0 {
+    fn push(&mut self, r: &Row<T>) {
+        if r.alpha.re() != 0.0 {
             self.lines[self.count] = Line::of(r);
             self.count += 1;
-        } else if r.beta > 0.0 {
+        } else if r.beta.re() > 0.0 {
             self.x_lo = self.x_lo.max(r.lo / r.beta);
             self.x_hi = self.x_hi.min(r.hi / r.beta);
-        } else if r.beta < 0.0 {
+        } else if r.beta.re() < 0.0 {
             self.x_lo = self.x_lo.max(r.hi / r.beta);
             self.x_hi = self.x_hi.min(r.lo / r.beta);
-        } else if !(r.lo <= 0.0 && 0.0 <= r.hi) {
+        } else if !(r.lo.re() <= 0.0 && 0.0 <= r.hi.re()) {
             self.ok = false;
         }
     }
 
-    fn lines(&self) -> &[Line] {
+    fn lines(&self) -> &[Line<T>] {
         &self.lines[..self.count]
     }
 
@@ -275,27 +354,28 @@ impl Stage {
     /// highest lower bound is below the lowest upper one, a concave condition, so from each
     /// end the walk jumps to where the violating pair of lines cross, until no pair is
     /// violated (a few steps: each lands on a breakpoint of the polygon's boundary).
-    fn x_range(&self) -> Option<[f64; 2]> {
-        if !self.ok || self.x_lo > self.x_hi {
+    fn x_range(&self) -> Option<[T; 2]> {
+        if !self.ok || self.x_lo.re() > self.x_hi.re() {
             return None;
         }
         let hi = walk(self.lines(), self.x_hi, -1.0)?;
         let lo = walk(self.lines(), self.x_lo, 1.0)?;
-        (lo <= hi).then_some([lo, hi])
+        (lo.re() <= hi.re()).then_some([lo, hi])
     }
 }
 
 /// `(max lower, its line, min upper, its line)` of u at x.
 #[inline]
-fn u_bounds(lines: &[Line], x: f64) -> (f64, usize, f64, usize) {
-    let (mut lo, mut lo_i, mut hi, mut hi_i) = (f64::NEG_INFINITY, 0, f64::INFINITY, 0);
+fn u_bounds<T: Num>(lines: &[Line<T>], x: T) -> (T, usize, T, usize) {
+    let (mut lo, mut lo_i) = (T::splat(f64::NEG_INFINITY), 0);
+    let (mut hi, mut hi_i) = (T::splat(f64::INFINITY), 0);
     for (i, l) in lines.iter().enumerate() {
         let (a, b) = (l.p * x + l.lo, l.p * x + l.hi);
-        if a > lo {
+        if a.re() > lo.re() {
             lo = a;
             lo_i = i;
         }
-        if b < hi {
+        if b.re() < hi.re() {
             hi = b;
             hi_i = i;
         }
@@ -315,18 +395,20 @@ fn feasible(lo: f64, hi: f64) -> bool {
 /// up to the rounding of lines that can be steep: a row whose alpha nearly cancels (at the
 /// right end of an interval, `alpha + 2 d beta`) has a slope of 1e5 and more, and its value
 /// at a crossing point computed in f64 is off by slope * x * eps.
-fn meets(lines: &[Line], x: f64, (lo, j, hi, i): (f64, usize, f64, usize)) -> bool {
+fn meets<T: Num>(lines: &[Line<T>], x: T, (lo, j, hi, i): (T, usize, T, usize)) -> bool {
+    let (lo, hi, x) = (lo.re(), hi.re(), x.re());
     if lo <= hi {
         return true;
     }
     let (li, lj) = (&lines[i], &lines[j]);
-    let scale = 1.0 + (li.p * x).abs() + (lj.p * x).abs() + li.hi.abs() + lj.lo.abs();
+    let (pi, pj) = (li.p.re(), lj.p.re());
+    let scale = 1.0 + (pi * x).abs() + (pj * x).abs() + li.hi.re().abs() + lj.lo.re().abs();
     lo <= hi + SLACK * scale
 }
 
 /// From `x` (an end of the allowed range) towards the other end (`dir` -1: down, +1: up), the
 /// first x where the lines can be met.
-fn walk(lines: &[Line], mut x: f64, dir: f64) -> Option<f64> {
+fn walk<T: Num>(lines: &[Line<T>], mut x: T, dir: f64) -> Option<T> {
     for _ in 0..2 * lines.len() + 2 {
         let bounds = u_bounds(lines, x);
         if meets(lines, x, bounds) {
@@ -336,11 +418,11 @@ fn walk(lines: &[Line], mut x: f64, dir: f64) -> Option<f64> {
         // (p_j - p_i) x <= hi_i - lo_j, which lies towards `dir` only if the slopes allow.
         let (_, j, _, i) = bounds;
         let dp = lines[j].p - lines[i].p;
-        if dp * dir >= 0.0 {
+        if dp.re() * dir >= 0.0 {
             return None;
         }
         let next = (lines[i].hi - lines[j].lo) / dp;
-        if (next - x) * dir <= 0.0 || !next.is_finite() {
+        if (next.re() - x.re()) * dir <= 0.0 || !next.re().is_finite() {
             return None;
         }
         x = next;
@@ -406,7 +488,7 @@ struct Scratch {
     start: Vec<PathPoint>,
     end: Vec<PathPoint>,
     mid: Vec<PathPoint>,
-    stages: Vec<Stage>,
+    stages: Vec<Stage<f64>>,
 }
 
 thread_local! {
@@ -416,19 +498,19 @@ thread_local! {
 /// Interval k's limits (times `scale`) on `(u, x_k)` into `st`: those at s_k, and those at
 /// s_{k+1} on `(u, x_k + 2 d u)`, with the velocity limits at s_k as bounds on x_k; returns the
 /// velocity bound at s_{k+1} (for the controllable-set line).
-fn stage(
+fn stage<T: Num>(
     arm: &Arm,
-    (start, end): (&PathPoint, &PathPoint),
-    d: f64,
-    scale: f64,
-    st: &mut Stage,
-) -> f64 {
+    (start, end): (&PathPoint<T>, &PathPoint<T>),
+    d: T,
+    scale: T,
+    st: &mut Stage<T>,
+) -> T {
     st.count = 0;
     st.ok = true;
-    st.x_lo = 0.0;
+    st.x_lo = T::splat(0.0);
     st.x_hi = start.x_max(arm, scale);
-    start.add_to(arm, st, 0.0, scale);
-    end.add_to(arm, st, 2.0 * d, scale);
+    start.add_to(arm, st, T::splat(0.0), scale);
+    end.add_to(arm, st, d.scale(2.0), scale);
     end.x_max(arm, scale)
 }
 
@@ -452,7 +534,7 @@ const CUBIC_MARGIN: f64 = 0.05;
 
 /// A scalar or four lanes of them: the fit of [`interval_peak`] runs on both, one body, so a
 /// lane's figure is the scalar's bit for bit.
-trait Lanes:
+pub(crate) trait Lanes:
     Copy + std::ops::Add<Output = Self> + std::ops::Sub<Output = Self> + std::ops::Mul<Output = Self>
 {
     fn splat(x: f64) -> Self;
@@ -487,14 +569,13 @@ impl Lanes for f64x4 {
 /// (tau_n - 1))`), with [`CUBIC_MARGIN`] of its quadratic and cubic coefficients:
 /// `(b1, c1, d, margin)`.
 #[inline(always)]
-fn cubic_fit<T: Lanes>(f0: T, fm: T, f1: T, n: Option<(f64, T, f64)>) -> (T, T, T, T) {
+fn cubic_fit<T: Lanes>(f0: T, fm: T, f1: T, n: Option<(T, T, T)>) -> (T, T, T, T) {
     // The quadratic through tau = 0, 1/2, 1: f0 + b tau + c tau^2.
     let b = T::splat(-3.0) * f0 + T::splat(4.0) * fm - f1;
     let c = T::splat(2.0) * (f0 - T::splat(2.0) * fm + f1);
     // The cubic's term d tau (tau - 1/2) (tau - 1) through (tau_n, f_n).
     let d = n.map_or(T::splat(0.0), |(tn, fn_, k)| {
-        let tn = T::splat(tn);
-        (fn_ - (f0 + tn * (b + tn * c))) * T::splat(k)
+        (fn_ - (f0 + tn * (b + tn * c))) * k
     });
     let (b1, c1) = (b + T::splat(0.5) * d, c - T::splat(1.5) * d);
     let margin = T::splat(CUBIC_MARGIN) * (c.abs() + d.abs());
@@ -521,34 +602,34 @@ fn crude_bound<T: Lanes>(f0: T, (b1, c1, d, margin): (T, T, T, T), inv: T) -> T 
 /// `(tau_n, f_n, 1 / (tau_n (tau_n - 1/2) (tau_n - 1)))`. A quantity whose crude bound
 /// `|f0| + |b| + |c| + |d|` is within its limit (most of the nine on an interval) is answered
 /// by that, without the extremes.
-fn interval_peak(f0: f64, fm: f64, f1: f64, n: Option<(f64, f64, f64)>, inv: f64) -> f64 {
+fn interval_peak<T: Num + Lanes>(f0: T, fm: T, f1: T, n: Option<(T, T, T)>, inv: f64) -> T {
     let fit = cubic_fit(f0, fm, f1, n);
-    let crude = crude_bound(f0, fit, inv);
-    if crude <= 1.0 {
+    let crude = crude_bound(f0, fit, <T as Real>::splat(inv));
+    if crude.re() <= 1.0 {
         return crude;
     }
     let (b1, c1, d, margin) = fit;
-    let p = |t: f64| f0 + t * (b1 + t * (c1 + t * d));
-    let mut peak = f0.abs().max(f1.abs());
+    let p = |t: T| f0 + t * (b1 + t * (c1 + t * d));
+    let mut peak = Num::max(Num::abs(f0), Num::abs(f1));
     // Extremes inside: the roots of p' = b1 + 2 c1 tau + 3 d tau^2 in (0, 1).
-    let mut inside = |t: f64| {
-        if t > 0.0 && t < 1.0 {
-            peak = peak.max(p(t).abs());
+    let mut inside = |t: T| {
+        if t.re() > 0.0 && t.re() < 1.0 {
+            peak = Num::max(peak, Num::abs(p(t)));
         }
     };
-    if d == 0.0 {
-        if c1 != 0.0 {
-            inside(-b1 / (2.0 * c1));
+    if d.re() == 0.0 {
+        if c1.re() != 0.0 {
+            inside(-b1 / c1.scale(2.0));
         }
     } else {
-        let disc = c1 * c1 - 3.0 * d * b1;
-        if disc >= 0.0 {
-            let r = disc.sqrt();
-            inside((-c1 + r) / (3.0 * d));
-            inside((-c1 - r) / (3.0 * d));
+        let disc = c1 * c1 - d.scale(3.0) * b1;
+        if disc.re() >= 0.0 {
+            let r = disc.sqrt0();
+            inside((-c1 + r) / d.scale(3.0));
+            inside((-c1 - r) / d.scale(3.0));
         }
     }
-    (peak + margin) * inv
+    (peak + margin).scale(inv)
 }
 
 /// The reciprocals of the nine limits in [`crate::limits::LIMIT_NAMES`] order, 0 where a
@@ -557,6 +638,10 @@ fn interval_peak(f0: f64, fm: f64, f1: f64, n: Option<(f64, f64, f64)>, inv: f64
 fn reciprocal_limits(arm: &Arm) -> [f64; 9] {
     arm.limits.all().map(|l| l.map_or(0.0, |l| 1.0 / l))
 }
+
+/// An interval's path at its start, midpoint and end, and a neighbouring grid point on its
+/// segment with its tau (`S`, in the interval's units from its start), if there is one.
+type Interval<'a, T, S> = ([&'a PathPoint<T>; 3], Option<(&'a PathPoint<T>, S)>);
 
 /// Per limit (in [`crate::limits::LIMIT_NAMES`] order), `(peak, ends)`: a bound of
 /// `|value| / limit` over the whole of an interval ([`interval_peak`]) and its larger value at
@@ -568,23 +653,26 @@ fn reciprocal_limits(arm: &Arm) -> [f64; 9] {
 ///
 /// Only the quantities `check` marks are bounded (the others, which [`crude_bounds`] found
 /// within their limits, are `(0, 0)`).
-fn interval_ratios(
+fn interval_ratios<T: Num + Lanes>(
     inv: &[f64; 9],
-    (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
-    (x0, x1): (f64, f64),
-    u: f64,
+    (points, next): Interval<'_, T, T>,
+    (x0, x1): (T, T),
+    u: T,
     check: [bool; 9],
-) -> [(f64, f64); 9] {
+) -> [(T, T); 9] {
+    let zero = <T as Real>::splat(0.0);
     // x is linear in theta along the interval, and so extended to the neighbouring point.
-    let x = [x0, 0.5 * (x0 + x1), x1];
-    let xn = next.map_or(0.0, |(_, tn)| x0 + (x1 - x0) * tn);
-    let mut ratios = [(0.0, 0.0); 9];
-    let ends = |f0: f64, f1: f64| f0.abs().max(f1.abs());
+    let x = [x0, (x0 + x1).scale(0.5), x1];
+    let xn = next.map_or(zero, |(_, tn)| x0 + (x1 - x0) * tn);
+    let mut ratios = [(zero, zero); 9];
+    let ends = |f0: T, f1: T| Num::max(Num::abs(f0), Num::abs(f1));
     // Generic, not `dyn`: each quantity's three lines inline into the bound.
-    let k = next.map_or(0.0, |(_, tn)| 1.0 / (tn * (tn - 0.5) * (tn - 1.0)));
+    let k = next.map_or(zero, |(_, tn)| {
+        <T as Real>::splat(1.0) / (tn * tn.shift(-0.5) * tn.shift(-1.0))
+    });
     for i in 0..3 {
         if check[i] {
-            let g = |p: &PathPoint, x: f64| p.qp[i] * p.qp[i] * x;
+            let g = |p: &PathPoint<T>, x: T| p.qp[i] * p.qp[i] * x;
             let [g0, gm, g1] = std::array::from_fn(|j| g(points[j], x[j]));
             // Of the squares, against the squared limit.
             let sq = interval_peak(
@@ -594,24 +682,27 @@ fn interval_ratios(
                 next.map(|(p, tn)| (tn, g(p, xn), k)),
                 inv[i] * inv[i],
             );
-            ratios[i] = (sq.max(0.0).sqrt(), ends(g0, g1).sqrt() * inv[i]);
+            ratios[i] = (
+                Num::max(sq, zero).sqrt0(),
+                ends(g0, g1).sqrt0().scale(inv[i]),
+            );
         }
         if check[3 + i] {
-            let f = |p: &PathPoint, x: f64| p.qp[i] * u + p.qpp[i] * x;
+            let f = |p: &PathPoint<T>, x: T| p.qp[i] * u + p.qpp[i] * x;
             let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], x[j]));
             let n = next.map(|(p, tn)| (tn, f(p, xn), k));
             ratios[3 + i] = (
                 interval_peak(f0, fm, f1, n, inv[3 + i]),
-                ends(f0, f1) * inv[3 + i],
+                ends(f0, f1).scale(inv[3 + i]),
             );
         }
         if check[6 + i] {
-            let q = |p: &PathPoint, x: f64| p.a[i] * u + p.b[i] * x + p.c[i];
+            let q = |p: &PathPoint<T>, x: T| p.a[i] * u + p.b[i] * x + p.c[i];
             let [f0, fm, f1] = std::array::from_fn(|j| q(points[j], x[j]));
             let n = next.map(|(p, tn)| (tn, q(p, xn), k));
             ratios[6 + i] = (
                 interval_peak(f0, fm, f1, n, inv[6 + i]),
-                ends(f0, f1) * inv[6 + i],
+                ends(f0, f1).scale(inv[6 + i]),
             );
         }
     }
@@ -624,30 +715,31 @@ fn interval_ratios(
 /// operations in its order, so a lane's bound is the scalar's bit for bit and the profile does
 /// not depend on this screen; most quantities pass it and are not bounded one by one (it
 /// halved the certification's checks: docs/model.md §12).
-fn crude_bounds(
+fn crude_bounds<T: Num>(
     inv: &[f64; 9],
-    (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
+    (points, next): Interval<'_, T, f64>,
     (x0, x1): (f64, f64),
     u: f64,
 ) -> [bool; 9] {
     let lanes = |v: [f64; 3]| f64x4::from([v[0], v[1], v[2], 0.0]);
+    let values = |v: [T; 3]| lanes([v[0].re(), v[1].re(), v[2].re()]);
     let x = [x0, 0.5 * (x0 + x1), x1];
     let xn = next.map_or(0.0, |(_, tn)| x0 + (x1 - x0) * tn);
     let k = next.map_or(0.0, |(_, tn)| 1.0 / (tn * (tn - 0.5) * (tn - 1.0)));
     let (xs, un) = (x.map(f64x4::splat), f64x4::splat(u));
-    let velocity = |p: &PathPoint, x: f64x4| lanes(p.qp) * lanes(p.qp) * x;
-    let accel = |p: &PathPoint, x: f64x4| lanes(p.qp) * un + lanes(p.qpp) * x;
-    let force = |p: &PathPoint, x: f64x4| lanes(p.a) * un + lanes(p.b) * x + lanes(p.c);
+    let velocity = |p: &PathPoint<T>, x: f64x4| values(p.qp) * values(p.qp) * x;
+    let accel = |p: &PathPoint<T>, x: f64x4| values(p.qp) * un + values(p.qpp) * x;
+    let force = |p: &PathPoint<T>, x: f64x4| values(p.a) * un + values(p.b) * x + values(p.c);
     let inv_v = [inv[0] * inv[0], inv[1] * inv[1], inv[2] * inv[2]];
     // Generic, not `dyn`: each kind's value inlines into the fit.
-    fn bound(
-        f: impl Fn(&PathPoint, f64x4) -> f64x4,
-        (points, next): ([&PathPoint; 3], Option<(&PathPoint, f64)>),
+    fn bound<T>(
+        f: impl Fn(&PathPoint<T>, f64x4) -> f64x4,
+        (points, next): Interval<'_, T, f64>,
         (xs, xn, k): ([f64x4; 3], f64, f64),
         inv: f64x4,
     ) -> [f64; 4] {
         let [f0, fm, f1] = std::array::from_fn(|j| f(points[j], xs[j]));
-        let n = next.map(|(p, tn)| (tn, f(p, f64x4::splat(xn)), k));
+        let n = next.map(|(p, tn)| (f64x4::splat(tn), f(p, f64x4::splat(xn)), f64x4::splat(k)));
         crude_bound(f0, cubic_fit(f0, fm, f1, n), inv).to_array()
     }
     let at = (xs, xn, k);
@@ -669,13 +761,13 @@ fn crude_bounds(
 /// `1 - (r - e)`, and [`OVERSHOOT`] times the excess more (an end held by a neighbour's
 /// binding limit moves less than its own limit does). With the ends at the limit (`e = 1`)
 /// that is `1 - (1 + OVERSHOOT) (r - 1)`.
-fn needed_scale(ratios: &[(f64, f64); 9]) -> Option<f64> {
+fn needed_scale<T: Num>(ratios: &[(T, T); 9]) -> Option<T> {
     let needed = ratios
         .iter()
-        .filter(|(peak, _)| *peak > 1.0 + CERTIFY_TOL)
-        .map(|&(peak, ends)| 1.0 - (peak - ends) - OVERSHOOT * (peak - 1.0))
-        .fold(f64::INFINITY, f64::min);
-    needed.is_finite().then_some(needed)
+        .filter(|(peak, _)| peak.re() > 1.0 + CERTIFY_TOL)
+        .map(|&(peak, ends)| T::splat(1.0) - (peak - ends) - peak.shift(-1.0).scale(OVERSHOOT))
+        .fold(T::splat(f64::INFINITY), Num::min);
+    needed.re().is_finite().then_some(needed)
 }
 
 /// The fastest timing of the path of one set (its header and segments, as planned) under the
@@ -692,13 +784,22 @@ pub fn profile(
 /// One TOPP-RA solve on the grid `s` with each interval's limits times `scale[k]`: the
 /// controllable sets, x and u.
 #[derive(Default)]
-struct Solved {
-    controllable: Vec<[f64; 2]>,
-    x: Vec<f64>,
-    u: Vec<f64>,
+pub(crate) struct Solved<T> {
+    pub controllable: Vec<[T; 2]>,
+    pub x: Vec<T>,
+    pub u: Vec<T>,
     /// Solving again: whether interval k's lines (its own limits, or its controllable-set
     /// line) changed since the previous solve; the forward pass recomputes only from there.
     changed: Vec<bool>,
+}
+
+/// A set's path on the grid, in any scalar: the grid `s`, each interval's segment, and the
+/// path at each interval's start and end (`path_data`).
+pub(crate) struct GridPath<'a, T> {
+    pub s: &'a [T],
+    pub seg_of: &'a [u32],
+    pub start: &'a [PathPoint<T>],
+    pub end: &'a [PathPoint<T>],
 }
 
 fn profile_in(
@@ -708,7 +809,8 @@ fn profile_in(
     law: &TimeOptimal,
     scratch: &mut Scratch,
 ) -> Result<Profile> {
-    let (s, seg_of) = build_grid(segments, header.span, law.grid);
+    let knots = segments.iter().skip(1).map(|g| g.theta_start);
+    let (s, seg_of) = build_grid(segments, knots, header.span, law.grid);
     let Scratch {
         start,
         end,
@@ -717,66 +819,17 @@ fn profile_in(
     } = scratch;
     path_data(header, segments, arm, &s, &seg_of, (start, end));
     let n = seg_of.len();
-    let mut scale = vec![1.0; n];
-    let mut solved = Solved::default();
-    solve(
-        header,
-        arm,
-        law,
-        (&s, start, end),
-        &scale,
-        None,
-        (stages, &mut solved),
-    )?;
-    if law.certify {
+    let path = GridPath {
+        s: &s,
+        seg_of: &seg_of,
+        start,
+        end,
+    };
+    let midpoints = |mid: &mut Vec<PathPoint>| {
         let midpoint = |k: usize| 0.5 * (s[k] + s[k + 1]);
         at_points(header, segments, arm, midpoint, &seg_of, mid);
-        let inv = reciprocal_limits(arm);
-        let mut tightened = vec![false; n];
-        // The previous round's x and u: an interval that passed then and whose x and u came
-        // out of the new solve the same passes again without a check.
-        let (mut last_x, mut last_u) = (vec![], vec![]);
-        for round in 0..MAX_ROUNDS {
-            let mut over = false;
-            for k in 0..n {
-                let (x0, x1, u) = (solved.x[k], solved.x[k + 1], solved.u[k]);
-                let same = round > 0 && (last_x[k], last_x[k + 1], last_u[k]) == (x0, x1, u);
-                if same && !tightened[k] {
-                    continue;
-                }
-                tightened[k] = false;
-                // The next grid point on the interval's segment, else the one before: a fourth
-                // point for the bound (none for an interval alone on its segment).
-                let d = s[k + 1] - s[k];
-                let next = if k + 1 < n && seg_of[k + 1] == seg_of[k] {
-                    Some((&end[k + 1], 1.0 + (s[k + 2] - s[k + 1]) / d))
-                } else if k > 0 && seg_of[k - 1] == seg_of[k] {
-                    Some((&start[k - 1], -(s[k] - s[k - 1]) / d))
-                } else {
-                    None
-                };
-                let points = ([&start[k], &mid[k], &end[k]], next);
-                let check = crude_bounds(&inv, points, (x0, x1), u);
-                if !check.contains(&true) {
-                    continue;
-                }
-                let ratios = interval_ratios(&inv, points, (x0, x1), u, check);
-                if let Some(needed) = needed_scale(&ratios) {
-                    // At least a rounding's worth down each time, so that it ends.
-                    scale[k] = needed.min(scale[k] * (1.0 - CERTIFY_TOL)).max(0.0);
-                    tightened[k] = true;
-                    over = true;
-                }
-            }
-            if !over {
-                break;
-            }
-            last_x.clone_from(&solved.x);
-            last_u.clone_from(&solved.u);
-            let (path, again) = ((&s[..], &start[..], &end[..]), Some(&tightened[..]));
-            solve(header, arm, law, path, &scale, again, (stages, &mut solved))?;
-        }
-    }
+    };
+    let (solved, scale) = certified(header, arm, law, &path, (midpoints, mid), stages)?;
     let Solved {
         controllable, x, u, ..
     } = solved;
@@ -809,10 +862,92 @@ fn profile_in(
     })
 }
 
-fn infeasible_at(header: &SetHeader, s: &[f64], k: usize, at_start: bool) -> GnomonError {
+/// The certified solve (docs/model.md §12) of a set's path on its grid, in any scalar: the
+/// last solve and each interval's scale. `midpoints` fills `mid` with the path at each
+/// interval's midpoint, when the law certifies.
+pub(crate) fn certified<T: Num + Lanes>(
+    header: &SetHeader,
+    arm: &Arm,
+    law: &TimeOptimal,
+    path: &GridPath<'_, T>,
+    (midpoints, mid): (impl FnOnce(&mut Vec<PathPoint<T>>), &mut Vec<PathPoint<T>>),
+    stages: &mut Vec<Stage<T>>,
+) -> Result<(Solved<T>, Vec<T>)> {
+    let GridPath {
+        s,
+        seg_of,
+        start,
+        end,
+    } = *path;
+    let n = seg_of.len();
+    let mut scale = vec![<T as Real>::splat(1.0); n];
+    let mut solved = Solved::default();
+    solve(
+        header,
+        arm,
+        law,
+        (s, start, end),
+        &scale,
+        None,
+        (stages, &mut solved),
+    )?;
+    if law.certify {
+        midpoints(mid);
+        let inv = reciprocal_limits(arm);
+        let mut tightened = vec![false; n];
+        // The previous round's x and u: an interval that passed then and whose x and u came
+        // out of the new solve the same passes again without a check.
+        let (mut last_x, mut last_u) = (vec![], vec![]);
+        for round in 0..MAX_ROUNDS {
+            let mut over = false;
+            for k in 0..n {
+                let (x0, x1, u) = (solved.x[k], solved.x[k + 1], solved.u[k]);
+                let same = round > 0 && (last_x[k], last_x[k + 1], last_u[k]) == (x0, x1, u);
+                if same && !tightened[k] {
+                    continue;
+                }
+                tightened[k] = false;
+                // The next grid point on the interval's segment, else the one before: a fourth
+                // point for the bound (none for an interval alone on its segment).
+                let d = s[k + 1] - s[k];
+                let next = if k + 1 < n && seg_of[k + 1] == seg_of[k] {
+                    Some((&end[k + 1], ((s[k + 2] - s[k + 1]) / d).shift(1.0)))
+                } else if k > 0 && seg_of[k - 1] == seg_of[k] {
+                    Some((&start[k - 1], -(s[k] - s[k - 1]) / d))
+                } else {
+                    None
+                };
+                let points = ([&start[k], &mid[k], &end[k]], next);
+                let screen = (points.0, next.map(|(p, tn)| (p, tn.re())));
+                let check = crude_bounds(&inv, screen, (x0.re(), x1.re()), u.re());
+                if !check.contains(&true) {
+                    continue;
+                }
+                let ratios = interval_ratios(&inv, points, (x0, x1), u, check);
+                if let Some(needed) = needed_scale(&ratios) {
+                    // At least a rounding's worth down each time, so that it ends.
+                    let lower = scale[k].scale(1.0 - CERTIFY_TOL);
+                    scale[k] = Num::max(Num::min(needed, lower), <T as Real>::splat(0.0));
+                    tightened[k] = true;
+                    over = true;
+                }
+            }
+            if !over {
+                break;
+            }
+            last_x.clone_from(&solved.x);
+            last_u.clone_from(&solved.u);
+            let (path, again) = ((s, start, end), Some(&tightened[..]));
+            solve(header, arm, law, path, &scale, again, (stages, &mut solved))?;
+        }
+    }
+    Ok((solved, scale))
+}
+
+fn infeasible_at<T: Num>(header: &SetHeader, s: &[T], k: usize, at_start: bool) -> GnomonError {
     GnomonError::Input(InputError::Infeasible {
         set: 0,
-        theta: header.theta0 + s[k],
+        theta: header.theta0 + s[k].re(),
         at_start,
     })
 }
@@ -820,19 +955,19 @@ fn infeasible_at(header: &SetHeader, s: &[f64], k: usize, at_start: bool) -> Gno
 /// The backward and forward passes of TOPP-RA on the grid `s` (docs/model.md §12). With
 /// `again`, `stages` hold a previous solve's, and only the intervals it marks were tightened
 /// since: the others keep their limits' lines and take the new controllable set's alone.
-fn solve(
+fn solve<T: Num>(
     header: &SetHeader,
     arm: &Arm,
     law: &TimeOptimal,
-    (s, start, end): (&[f64], &[PathPoint], &[PathPoint]),
-    scale: &[f64],
+    (s, start, end): (&[T], &[PathPoint<T>], &[PathPoint<T>]),
+    scale: &[T],
     again: Option<&[bool]>,
-    (stages, out): (&mut Vec<Stage>, &mut Solved),
+    (stages, out): (&mut Vec<Stage<T>>, &mut Solved<T>),
 ) -> Result<()> {
     let n = s.len() - 1;
     let infeasible = |k: usize, at_start: bool| infeasible_at(header, s, k, at_start);
     // K_N: x_end, if the limits at the end allow it with some u.
-    let x_end = law.end_rate * law.end_rate;
+    let x_end = T::splat(law.end_rate * law.end_rate);
     let last = end[n - 1].alone(arm, scale[n - 1]).x_range();
     // A second solve reuses the first one's room, and its controllable sets where nothing
     // they depend on changed.
@@ -844,12 +979,14 @@ fn solve(
     } = out;
     if again.is_none() {
         controllable.clear();
-        controllable.resize(n + 1, [0.0; 2]);
+        controllable.resize(n + 1, [T::splat(0.0); 2]);
     }
     changed.clear();
     changed.resize(n, again.is_none());
     match last {
-        Some([a, b]) if feasible(a, x_end) && feasible(x_end, b) => controllable[n] = [x_end; 2],
+        Some([a, b]) if feasible(a.re(), x_end.re()) && feasible(x_end.re(), b.re()) => {
+            controllable[n] = [x_end; 2];
+        }
         _ => return Err(infeasible(n, false)),
     }
 
@@ -880,8 +1017,8 @@ fn solve(
         };
         let [klo, khi] = controllable[k + 1];
         st.push(&Row {
-            alpha: 2.0 * d,
-            beta: 1.0,
+            alpha: d.scale(2.0),
+            beta: T::splat(1.0),
             lo: klo,
             hi: khi.min(xn_max),
         });
@@ -896,16 +1033,16 @@ fn solve(
     }
 
     // Forward pass: the largest u that keeps x_{k+1} controllable.
-    let x_start = law.start_rate * law.start_rate;
+    let x_start = T::splat(law.start_rate * law.start_rate);
     let [k0lo, k0hi] = controllable[0];
-    if !(feasible(k0lo, x_start) && feasible(x_start, k0hi)) {
+    if !(feasible(k0lo.re(), x_start.re()) && feasible(x_start.re(), k0hi.re())) {
         return Err(infeasible(0, true));
     }
     if again.is_none() {
         x.clear();
-        x.resize(n + 1, 0.0);
+        x.resize(n + 1, T::splat(0.0));
         u.clear();
-        u.resize(n, 0.0);
+        u.resize(n, T::splat(0.0));
     }
     // max/min, not clamp: never a panic, whatever the path's numbers.
     let x0 = x_start.max(k0lo).min(k0hi);
@@ -925,11 +1062,11 @@ fn solve(
         if !meets(lines, x[k], bounds) {
             return Err(infeasible(k, false));
         }
-        let x1 = (x[k] + 2.0 * d * bounds.2).max(klo).min(khi.max(klo));
+        let x1 = (x[k] + d.scale(2.0) * bounds.2).max(klo).min(khi.max(klo));
         moved = x1 != x[k + 1];
         x[k + 1] = x1;
         // u consistent with the clamped x_{k+1} (a rounding-size change).
-        u[k] = (x[k + 1] - x[k]) / (2.0 * d);
+        u[k] = (x[k + 1] - x[k]) / d.scale(2.0);
     }
     Ok(())
 }

@@ -590,8 +590,8 @@ fn a_c2_rule_on_ten_thousand_via_points() {
     }
 }
 
-/// An invalid set keeps its place with its status and NaN gradients; the time-optimal law is
-/// refused with its own status.
+/// An invalid set keeps its place with its status and NaN gradients; a time-optimal set asked
+/// for a field other than its duration is refused with its own status.
 #[test]
 fn sets_without_gradients_say_why() {
     let mut plan = Plan::with_arm(&arm());
@@ -806,4 +806,124 @@ fn a_plan_without_inputs_refuses_gradients() {
         }
         Status::Ok => panic!("gradients of a plan without inputs"),
     }
+}
+
+/// The time-optimal duration's derivative (docs/model.md §13, "Time-optimal law") against
+/// central differences of the duration the evaluator reports, certified and grid-only, open
+/// and closed, local and C2 rules: entries where the two steps disagree (the active set
+/// switches within the step) are left out and counted, and must stay few.
+#[test]
+fn time_optimal_durations_match_central_differences() {
+    use gnomon::time::TimeOptimal;
+    let certified = TimeLaw::TimeOptimal(TimeOptimal {
+        grid: 199,
+        ..TimeOptimal::default()
+    });
+    let grid_only = TimeLaw::TimeOptimal(TimeOptimal {
+        grid: 199,
+        certify: false,
+        ..TimeOptimal::default()
+    });
+    let paper = ViaPoints::paper();
+    let open = ViaPoints::new(
+        paper.theta()[..6].to_vec(),
+        paper.phi()[..6].to_vec(),
+        paper.l()[..6].to_vec(),
+    )
+    .unwrap();
+    let mut closed = [
+        paper.theta()[..6].to_vec(),
+        paper.phi()[..6].to_vec(),
+        paper.l()[..6].to_vec(),
+    ];
+    for (col, x) in closed.iter_mut().zip([
+        paper.theta()[0] + std::f64::consts::TAU,
+        paper.phi()[0],
+        paper.l()[0],
+    ]) {
+        col.push(x);
+    }
+    let [t, p, l] = closed;
+    let closed = ViaPoints::new(t, p, l).unwrap();
+    assert!(closed.is_closed());
+    let cases = [
+        (paper.clone(), Rules::default(), RadialLaw::Phi, certified),
+        (closed, Rules::default(), RadialLaw::Phi, certified),
+        (paper.clone(), Rules::default(), RadialLaw::Phi, grid_only),
+        (open.clone(), Rules::default(), RadialLaw::Phi, certified),
+        (
+            open,
+            Rules::both(TangentRule::Natural),
+            RadialLaw::Theta,
+            certified,
+        ),
+    ];
+    let (mut compared, mut left) = (0, 0);
+    for (via, rules, law, time) in cases {
+        let case = Case {
+            via,
+            rules,
+            law,
+            time,
+        };
+        let duration = |v: &ViaPoints| {
+            let plan = case.plan(v);
+            let s = &Evaluator::cpu(arm()).summaries(&plan, SAMPLES).unwrap()[0];
+            s.duration
+        };
+        let g = grad::set_gradient(
+            &case.plan(&case.via),
+            0,
+            &arm(),
+            SAMPLES,
+            &[Field::Duration],
+        );
+        assert_eq!(g.status, Status::Ok, "{}", case.name());
+        assert_eq!(g.values[0], duration(&case.via), "{}", case.name());
+        let central = |i: usize, c: usize, h: f64| {
+            let f = |k: f64| duration(&case.moved(i, c, k * h));
+            (8.0 * (f(1.0) - f(-1.0)) - (f(2.0) - f(-2.0))) / (12.0 * h)
+        };
+        let n = case.via.len();
+        let rows = if case.via.is_closed() { n - 1 } else { n };
+        let largest = g.via[0]
+            .iter()
+            .flatten()
+            .fold(0.0f64, |m, x| m.max(x.abs()));
+        assert!(largest > 0.0, "{}", case.name());
+        for i in 0..rows {
+            for c in 0..3 {
+                let (a, b) = (central(i, c, 1e-5), central(i, c, 2e-6));
+                let got = g.via[0][i][c];
+                if (a - b).abs() > 1e-6 * a.abs().max(b.abs()).max(1e-3) {
+                    left += 1;
+                    eprintln!(
+                        "{} d/d{c}_{i}: left out ({a:e} {b:e}; got {got:e})",
+                        case.name()
+                    );
+                    continue;
+                }
+                compared += 1;
+                assert!(
+                    (got - b).abs() <= 1e-6 * largest + 1e-9,
+                    "{}: d/d{}_{i} = {got:e}, finite difference {b:e} (largest {largest:e})",
+                    case.name(),
+                    ["theta", "phi", "l"][c],
+                );
+            }
+        }
+        // L alone: 0 to rounding.
+        assert!(
+            g.plane[0].abs() <= 1e-9 * largest,
+            "{}: {}",
+            case.name(),
+            g.plane[0]
+        );
+    }
+    eprintln!("time-optimal: {compared} entries compared, {left} left out");
+    assert!(
+        left * 5 <= compared,
+        "{left} left out of {}",
+        compared + left
+    );
 }

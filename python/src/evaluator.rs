@@ -93,8 +93,8 @@ impl PyEvaluator {
     /// Returns a dict field -> array of shape (sets, via_points, 3), columns (theta, phi, l) in
     /// rad and m (a list of (via_points, 3) arrays when the sets differ in length). A closed
     /// set reports its shared via-point on row 0 (row n-1 is 0). An invalid set's rows are NaN
-    /// (its status is plan.status(set)); so are those of a time-optimal set, which has no
-    /// gradients. fields: summary column names, or one name (default: every float field that
+    /// (its status is plan.status(set)); a time-optimal set has the duration's alone, and is NaN
+    /// in every field when asked for any other. fields: summary column names, or one name (default: every float field that
     /// has one). values=True also returns the fields' values, a dict field -> (sets,) array:
     /// the pair a gradient-based optimiser needs from one call. time=True also returns the
     /// derivatives with respect to the time law's parameters, a dict field -> (sets, k) array:

@@ -62,10 +62,31 @@ def test_ragged_plans_give_lists_and_invalid_sets_nan():
     g = ev.gradients(plan, 200, ["energy"])["energy"]
     assert isinstance(g, list) and [a.shape for a in g] == [(5, 3), (8, 3), (3, 3)]
     assert np.isnan(g[2]).all() and plan.status(2) == "theta-not-increasing"
-    opt = gnomon.Plan(THETA[None], PHI[None], L[None], time={"law": "time-optimal"},
-                      arm={"limits": {"velocity": [1.5, 2.0, 1.0]}})
-    g = gnomon.Evaluator("cpu", arm={"limits": {"velocity": [1.5, 2.0, 1.0]}}).gradients(opt, 200, ["duration"])
-    assert np.isnan(g["duration"]).all()
+    # A time-optimal set has the duration's gradient alone: asked for more, it is NaN.
+    limits = {"limits": {"velocity": [1.5, 2.0, 1.0]}}
+    opt = gnomon.Plan(THETA[None], PHI[None], L[None], time={"law": "time-optimal"}, arm=limits)
+    g = gnomon.Evaluator("cpu", arm=limits).gradients(opt, 200, ["duration", "energy"])
+    assert np.isnan(g["duration"]).all() and np.isnan(g["energy"]).all()
+    assert opt.status(0) is None
+
+
+def test_time_optimal_durations_have_gradients_that_match_central_differences():
+    limits = {"limits": {"velocity": [1.5, 2.0, 1.0], "acceleration": [3.0, 4.0, 2.0]}}
+    law = {"law": "time-optimal", "grid": 199}  # no uniform grid point on a knot
+
+    def duration(phi):
+        return gnomon.Plan(THETA[None], phi[None], L[None], time=law, arm=limits).durations()[0]
+
+    plan = gnomon.Plan(THETA[None], PHI[None], L[None], time=law, arm=limits)
+    g = gnomon.Evaluator("cpu", arm=limits).gradients(plan, 200, ["duration"])["duration"][0]
+    assert np.isfinite(g).all() and np.abs(g).max() > 0
+    for i in (2, 4):
+        h = 1e-6
+        up, down = PHI.copy(), PHI.copy()
+        up[i] += h
+        down[i] -= h
+        fd = (duration(up) - duration(down)) / (2 * h)
+        assert abs(g[i, 1] - fd) <= 1e-6 * np.abs(g).max(), (i, g[i, 1], fd)
     with pytest.raises(gnomon.InputError, match="unknown gradient field"):
         ev.gradients(plan, 200, ["energie"])
 

@@ -104,7 +104,7 @@ pub(crate) struct SetConstants<T> {
 
 impl<T: Real> SetConstants<T> {
     #[inline(always)]
-    fn of(h: &SetHeader) -> Self {
+    pub(crate) fn of(h: &SetHeader) -> Self {
         SetConstants {
             plane: T::splat(h.plane),
             theta0: T::splat(h.theta0),
@@ -128,7 +128,7 @@ pub(crate) struct SegmentConstants<T> {
 
 impl<T: Real> SegmentConstants<T> {
     #[inline(always)]
-    fn of(seg: &Segment) -> Self {
+    pub(crate) fn of(seg: &Segment) -> Self {
         let c = T::splat;
         SegmentConstants {
             theta_start: c(seg.theta_start),

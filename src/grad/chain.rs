@@ -273,13 +273,13 @@ impl Chain {
     }
 }
 
-/// Whether a set's time law has gradients, and why not if it has none.
-pub(super) fn refusal(time: &TimeLaw) -> Option<&'static str> {
+/// Whether a set's time law has dense Jacobians, and why not if it has none.
+pub(super) fn jacobian_refusal(time: &TimeLaw) -> Option<&'static str> {
     match time {
         TimeLaw::TimeOptimal(_) => Some(
-            "the time-optimal duration's sensitivity (the envelope theorem over the active \
-             constraints of every stage's linear program) is not implemented; plan with a \
-             formula law or via-times to differentiate",
+            "dense Jacobians of a time-optimal set (its samples move with the whole profile) \
+             are not implemented; its duration has gradients, or plan with a formula law or \
+             via-times",
         ),
         _ => None,
     }

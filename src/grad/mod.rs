@@ -15,11 +15,13 @@
 //!    l_i)`. Local rules differentiate their per-knot formulas, C2 rules take one adjoint
 //!    solve of their banded system, so a set costs O(samples + n) whatever the rule.
 //!
-//! Sets are spread over all cores. The time-optimal law is refused with
+//! Sets are spread over all cores. Under the time-optimal law the duration alone has gradients
+//! (`optimal.rs`: the TOPP solve itself on duals); its other fields are refused with
 //! [`crate::error::InputError::NoGradient`].
 
 mod chain;
 mod field;
+mod optimal;
 mod partials;
 mod samples;
 mod steady;
@@ -31,7 +33,7 @@ use crate::cpu::Path;
 use crate::error::{GnomonError, InputError, Result};
 use crate::eval::Status;
 use crate::plan::{Plan, FLAG_CLOSED};
-use crate::time::{TimeLaw, CONSTANT_RATE, REST_TO_REST};
+use crate::time::{TimeLaw, TimeOptimal, CONSTANT_RATE, REST_TO_REST};
 use chain::{Chain, ParameterGradient};
 use rayon::prelude::*;
 use samples::{Adjoint, Figures, PeakOf, SumOf, TimeModel, FORMULA_DIRS, VIA_TIME_DIRS};
@@ -154,8 +156,8 @@ fn differentiate(
     check(samples, fields)?;
     let chain = Chain::new(plan, set)?;
     let time = chain.input.time;
-    if let Some(why) = chain::refusal(&time) {
-        return Err(chain::no_gradient(plan.label(set), &time, why));
+    if let TimeLaw::TimeOptimal(law) = time {
+        return time_optimal(plan, set, arm, fields, &chain, &law);
     }
     let header = &plan.headers[set];
     let model = time_model(&chain, header.span);
@@ -193,6 +195,43 @@ fn differentiate(
     debug_assert_eq!(header.flags & FLAG_CLOSED != 0, chain.input.via.is_closed());
     Ok(out)
 }
+
+/// The gradients of a time-optimal set: its duration's alone (docs/model.md §13), the other
+/// fields refused (their samples move with the whole profile).
+fn time_optimal(
+    plan: &Plan,
+    set: usize,
+    arm: &Arm,
+    fields: &[Field],
+    chain: &Chain,
+    law: &TimeOptimal,
+) -> Result<SetGradient> {
+    if fields.iter().any(|&f| f != Field::Duration) {
+        let time = &chain.input.time;
+        return Err(chain::no_gradient(
+            plan.label(set),
+            time,
+            OPTIMAL_FIELDS_ONLY,
+        ));
+    }
+    let (value, g) = optimal::duration(&plan.headers[set], plan.segments_of(set), arm, law, chain)?;
+    let n = chain.input.via.len();
+    let via: Vec<[f64; 3]> = (0..n)
+        .map(|i| [g[3 * i], g[3 * i + 1], g[3 * i + 2]])
+        .collect();
+    Ok(SetGradient {
+        status: Status::Ok,
+        values: vec![value; fields.len()],
+        via: vec![via; fields.len()],
+        time: vec![vec![]; fields.len()],
+        plane: vec![g[3 * n]; fields.len()],
+    })
+}
+
+/// Why a time-optimal set has no gradients of a field other than its duration.
+const OPTIMAL_FIELDS_ONLY: &str = "under the time-optimal law only `duration` has gradients \
+     (its samples, uniform in time along the whole profile, are not differentiated): ask for \
+     duration alone, or plan with a formula law or via-times";
 
 /// The forward pass of valid set `set` under time model `model`: in path coordinates for
 /// constant-rate sets whose fields allow it, in jets of duals otherwise. `F`: whether the
@@ -290,7 +329,7 @@ pub fn sample_jacobians(
     }
     let chain = Chain::new(plan, set)?;
     let time = chain.input.time;
-    if let Some(why) = chain::refusal(&time) {
+    if let Some(why) = chain::jacobian_refusal(&time) {
         return Err(chain::no_gradient(plan.label(set), &time, why));
     }
     let n = chain.input.via.len();

@@ -57,6 +57,12 @@ impl<const N: usize, const F: bool> Partials<N, F> {
     }
 }
 
+impl<const N: usize, const F: bool> Default for Partials<N, F> {
+    fn default() -> Self {
+        Self::constant(0.0)
+    }
+}
+
 impl<const N: usize, const F: bool> Add for Partials<N, F> {
     type Output = Self;
     #[inline(always)]

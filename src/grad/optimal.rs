@@ -1,0 +1,247 @@
+//! The time-optimal duration's derivative with respect to the via-points (docs/model.md §13,
+//! "Time-optimal law").
+//!
+//! The duration is what the certified TOPP-RA solve computes (`crate::topp`): controllable sets
+//! by a backward pass, the profile by a forward one, each step a breakpoint of a two-variable
+//! polygon, and rounds that tighten an interval's limits where they are exceeded between grid
+//! points. Every value it takes is an explicit function of the path data at the grid points
+//! (and of the grid itself, which moves with the knots) on the branch the solve took: which
+//! constraint is active at each stage, where each walk stops, which interval a round tightens.
+//! Running the same solver on dual numbers, with every decision taken on the value, therefore
+//! differentiates the duration along that piece, the active constraints' sensitivities and
+//! the tightening rounds included (the envelope theorem, executed). A finite difference agrees
+//! with it away from the switches of the active set.
+//!
+//! The directions are the set's parameters `(theta_i, phi_i, l_i)` and the plane L alone, in
+//! chunks of [`CHUNK`]: the segments' coefficients are seeded with their derivatives with
+//! respect to each chunk, from the reverse pass (`chain.rs`) run once per coefficient.
+
+use super::chain::Chain;
+use super::partials::Partials;
+use super::samples::{Adjoint, COEFFICIENT_DIRS};
+use crate::arm::Arm;
+use crate::error::Result;
+use crate::eval::{SegmentConstants, SetConstants};
+use crate::layout::{Segment, SetHeader};
+use crate::real::Real;
+use crate::time::TimeOptimal;
+use crate::topp::{self, GridPath, Lanes, Num, PathPoint};
+
+/// Directions a solve in duals carries at once.
+const CHUNK: usize = 8;
+type D = Partials<CHUNK>;
+
+impl<const N: usize, const F: bool> Num for Partials<N, F> {
+    #[inline(always)]
+    fn re(self) -> f64 {
+        self.re
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        // f64::min: the other where one is NaN; ties keep `self`.
+        if self.re.is_nan() || o.re < self.re {
+            o
+        } else {
+            self
+        }
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        if self.re.is_nan() || o.re > self.re {
+            o
+        } else {
+            self
+        }
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        super::samples::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt0(self) -> Self {
+        if self.re > 0.0 {
+            Real::sqrt(self)
+        } else {
+            Partials::constant(self.re.sqrt())
+        }
+    }
+}
+
+impl<const N: usize, const F: bool> Lanes for Partials<N, F> {
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        Partials::constant(x)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        super::samples::abs(self)
+    }
+}
+
+/// The derivatives of every segment coefficient (in `samples.rs`'s order) and of theta_0 and
+/// theta_{n-1} with respect to the parameters: `3 n` via-point coordinates, then L alone.
+struct Sensitivity {
+    /// `coefficients[j][c]`: coefficient c of segment j.
+    coefficients: Vec<Vec<Vec<f64>>>,
+    theta0: Vec<f64>,
+    theta_last: Vec<f64>,
+}
+
+impl Sensitivity {
+    /// From the reverse pass: the gradient of a coefficient is the chain's answer to a unit
+    /// adjoint on it.
+    fn of(chain: &Chain, segments: usize) -> Self {
+        let column = |adj: &Adjoint| {
+            let g = chain.gradient(adj, None);
+            let mut v: Vec<f64> = g.via.iter().flatten().copied().collect();
+            v.push(g.plane);
+            v
+        };
+        let unit = |seg: Option<(usize, usize)>, global: Option<usize>| {
+            let mut a = Adjoint::zeros(segments, COEFFICIENT_DIRS, 3);
+            if let Some((j, c)) = seg {
+                a.segments[j][c] = 1.0;
+            }
+            if let Some(g) = global {
+                a.global[g] = 1.0;
+            }
+            column(&a)
+        };
+        Sensitivity {
+            coefficients: (0..segments)
+                .map(|j| {
+                    (0..COEFFICIENT_DIRS)
+                        .map(|c| unit(Some((j, c)), None))
+                        .collect()
+                })
+                .collect(),
+            theta0: unit(None, Some(0)),
+            theta_last: unit(None, Some(1)),
+        }
+    }
+
+    fn parameters(&self) -> usize {
+        self.theta0.len()
+    }
+}
+
+/// `x` with the derivatives `grad[first..first + CHUNK]`.
+fn dual(x: f64, grad: &[f64], first: usize) -> D {
+    let mut d = D::constant(x);
+    for (k, e) in d.eps.iter_mut().enumerate() {
+        *e = grad.get(first + k).copied().unwrap_or(0.0);
+    }
+    d
+}
+
+/// A segment's constants as duals in the chunk from `first` (as `samples.rs` seeds them).
+fn segment_duals(
+    seg: &Segment,
+    coef: &[Vec<f64>],
+    theta0: &[f64],
+    first: usize,
+) -> SegmentConstants<D> {
+    let d = |x: f64, c: usize| dual(x, &coef[c], first);
+    let theta_i = d(0.0, 0);
+    let one = D::constant(1.0);
+    let mut sin_theta = D::constant(seg.sin_theta);
+    let mut cos_theta = D::constant(seg.cos_theta);
+    for k in 0..CHUNK {
+        // d sin(theta_i) = cos(theta_i) d theta_i.
+        sin_theta.eps[k] = seg.cos_theta * theta_i.eps[k];
+        cos_theta.eps[k] = -seg.sin_theta * theta_i.eps[k];
+    }
+    SegmentConstants {
+        // theta_i - theta_0.
+        theta_start: theta_i.shift(seg.theta_start) - dual(0.0, theta0, first),
+        inv_h_theta: one / d(seg.h_theta, 1),
+        sin_theta,
+        cos_theta,
+        r: std::array::from_fn(|c| d(seg.r[c], 2 + c)),
+        phi_start: d(seg.phi_start, 6),
+        inv_h_phi: one / d(seg.h_phi, 7),
+        l: std::array::from_fn(|c| d(seg.l[c], 8 + c)),
+        l_in_theta: seg.l_in_theta != 0,
+    }
+}
+
+/// The duration of a time-optimal set and its derivative with respect to `3 n` via-point
+/// coordinates (row-major `(theta_i, phi_i, l_i)`) and then L alone.
+pub(super) fn duration(
+    header: &SetHeader,
+    segments: &[Segment],
+    arm: &Arm,
+    law: &TimeOptimal,
+    chain: &Chain,
+) -> Result<(f64, Vec<f64>)> {
+    let sens = Sensitivity::of(chain, segments.len());
+    let p = sens.parameters();
+    let mut gradient = vec![0.0; p];
+    let mut value = header.duration;
+    for first in (0..p).step_by(CHUNK) {
+        let t = duration_in(header, segments, arm, law, &sens, first)?;
+        value = t.re;
+        for (k, e) in t.eps.iter().enumerate() {
+            if let Some(g) = gradient.get_mut(first + k) {
+                *g = *e;
+            }
+        }
+    }
+    Ok((value, gradient))
+}
+
+/// The certified solve on duals in the chunk of parameters from `first`, and its duration.
+fn duration_in(
+    header: &SetHeader,
+    segments: &[Segment],
+    arm: &Arm,
+    law: &TimeOptimal,
+    sens: &Sensitivity,
+    first: usize,
+) -> Result<D> {
+    let segs: Vec<SegmentConstants<D>> = segments
+        .iter()
+        .zip(&sens.coefficients)
+        .map(|(seg, coef)| segment_duals(seg, coef, &sens.theta0, first))
+        .collect();
+    let set = SetConstants {
+        plane: dual(header.plane, &sens.coefficients[0][12], first),
+        theta0: dual(header.theta0, &sens.theta0, first),
+    };
+    let span = dual(header.span, &sens.theta_last, first) - dual(0.0, &sens.theta0, first);
+    let knots = segs.iter().skip(1).map(|g| g.theta_start);
+    let (s, seg_of) = topp::build_grid(segments, knots, span, law.grid);
+    let n = seg_of.len();
+    let at = |k: usize, x: D| PathPoint::of(&set, &segs[seg_of[k] as usize], arm, x);
+    let end: Vec<PathPoint<D>> = (0..n).map(|k| at(k, s[k + 1])).collect();
+    let start: Vec<PathPoint<D>> = (0..n)
+        .map(|k| {
+            if k > 0 && seg_of[k - 1] == seg_of[k] {
+                end[k - 1]
+            } else {
+                at(k, s[k])
+            }
+        })
+        .collect();
+    let path = GridPath {
+        s: &s,
+        seg_of: &seg_of,
+        start: &start,
+        end: &end,
+    };
+    let midpoints = |mid: &mut Vec<PathPoint<D>>| {
+        mid.clear();
+        mid.extend((0..n).map(|k| at(k, (s[k] + s[k + 1]).scale(0.5))));
+    };
+    let mut mid = Vec::new();
+    let mut stages = Vec::new();
+    let (solved, _) = topp::certified(header, arm, law, &path, (midpoints, &mut mid), &mut stages)?;
+    // t_N = sum of 2 d_k / (sqrt(x_k) + sqrt(x_{k+1})), as the profile sums it.
+    let x = &solved.x;
+    let mut t = D::constant(0.0);
+    for k in 0..n {
+        let (a, b) = (x[k].sqrt0(), x[k + 1].sqrt0());
+        t += (s[k + 1] - s[k]).scale(2.0) / (a + b);
+    }
+    Ok(t)
+}
