@@ -2,7 +2,8 @@
 //! 8 via-points (pchip, radial law phi) under [`limits`] (every set feasible), on one thread and on all,
 //! against the grid size (250, 1000, 4000) and the batch size (250, 1000, 4000 sets), so the
 //! cost can be seen to be linear in both; and the grid-only profile (`certify: false`) beside
-//! the default certified one, for what keeping the limits between grid points costs.
+//! the default certified one, for what keeping the limits between grid points costs; and the
+//! duration's gradient of 100 of the sets.
 //!
 //! `cargo bench --bench time_optimal`; the side-by-side comparison with the `toppra` package
 //! is `scripts/toppra_compare.py`.
@@ -10,6 +11,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use gnomon::generate::Generator;
+use gnomon::grad::{self, Field};
 use gnomon::time::TimeOptimal;
 use gnomon::{Arm, Limits, Plan, RadialLaw, Rules, TimeLaw, ViaPoints};
 
@@ -85,6 +87,13 @@ fn time_optimal(c: &mut Criterion) {
             },
         );
     }
+    // The duration's gradient (docs/model.md §13): the certified solve again on duals, in
+    // chunks of 8 of the 25 parameters (8 via-points and L).
+    let few = plan(&arm, &via[..100], 1000);
+    g.throughput(Throughput::Elements(100));
+    g.bench_function("duration-gradient/all-threads/1000", |b| {
+        b.iter(|| grad::gradients(&few, &arm, 2, &[Field::Duration]).unwrap());
+    });
     g.finish();
 }
 

@@ -12,7 +12,7 @@
 
 use crate::arm::Arm;
 use crate::error::{GnomonError, InputError, Result};
-use crate::eval::{kinematics_of, locate, SegmentConstants, SetConstants};
+use crate::eval::{kinematics, kinematics_of, locate, Kin, SegmentConstants, SetConstants};
 use crate::jet::Jet;
 use crate::layout::{Segment, SetHeader};
 use crate::real::Real;
@@ -88,21 +88,18 @@ pub struct PathPoint<T = f64> {
 /// both): `[q', q'', M q', Q(q, q', q'') - c, c]`, [`PathPoint`]'s fields in order.
 #[inline(always)]
 fn path_terms<T: Real>(header: &SetHeader, seg: &Segment, arm: &Arm, s: T) -> [[T; 3]; 5] {
-    let set = SetConstants::of(header);
-    path_terms_of(&set, &SegmentConstants::of(seg), arm, s)
-}
-
-/// [`path_terms`] on a set's and a segment's constants in any scalar.
-#[inline(always)]
-fn path_terms_of<T: Real>(
-    set: &SetConstants<T>,
-    seg: &SegmentConstants<T>,
-    arm: &Arm,
-    s: T,
-) -> [[T; 3]; 5] {
     let (one, zero) = (T::splat(1.0), T::splat(0.0));
     // theta_d = 1, theta_dd = 0: the rates are q' and the accelerations q''.
-    let k = kinematics_of(set, seg, arm, Jet::new(s, one, zero, zero));
+    terms_of(
+        &kinematics(header, seg, arm, Jet::new(s, one, zero, zero)),
+        arm,
+    )
+}
+
+/// [`path_terms`] from the kinematics at theta_d = 1, theta_dd = 0.
+#[inline(always)]
+fn terms_of<T: Real>(k: &Kin<T>, arm: &Arm) -> [[T; 3]; 5] {
+    let zero = T::splat(0.0);
     // phi's sine and cosine as the forces took them (no second trigonometric call).
     let (sp, cp) = k.sin_cos_phi;
     let l = k.q[2];
@@ -127,12 +124,20 @@ impl PathPoint {
     /// [`PathPoint::at`] at four offsets on one segment at once, in `f64x4` lanes (the
     /// evaluator's kernel: the same formulas, its lanes' atan within a few ulp of libm's).
     fn at_four(header: &SetHeader, seg: &Segment, arm: &Arm, s: [f64; 4]) -> [Self; 4] {
-        let terms = path_terms(header, seg, arm, f64x4::from(s));
-        let lanes = terms.map(|t| t.map(f64x4::to_array));
-        std::array::from_fn(|j| {
-            let [qp, qpp, a, b, c] = lanes.map(|t| t.map(|v| v[j]));
-            PathPoint { qp, qpp, a, b, c }
-        })
+        let [qp, qpp, a, b, c] = path_terms(header, seg, arm, f64x4::from(s));
+        // Loops, not nested `map`s: those were left calls, and the lanes went through memory.
+        let mut out = [PathPoint::default(); 4];
+        for i in 0..3 {
+            let lanes = [qp[i], qpp[i], a[i], b[i], c[i]].map(f64x4::to_array);
+            for (j, p) in out.iter_mut().enumerate() {
+                p.qp[i] = lanes[0][j];
+                p.qpp[i] = lanes[1][j];
+                p.a[i] = lanes[2][j];
+                p.b[i] = lanes[3][j];
+                p.c[i] = lanes[4][j];
+            }
+        }
+        out
     }
 
     /// The path at theta offset `s` (theta - theta_0) on a segment given by its constants in
@@ -143,7 +148,14 @@ impl PathPoint {
         arm: &Arm,
         s: T,
     ) -> PathPoint<T> {
-        let [qp, qpp, a, b, c] = path_terms_of(set, seg, arm, s);
+        let one = T::splat(1.0);
+        let k = kinematics_of(
+            set,
+            seg,
+            arm,
+            Jet::new(s, one, T::splat(0.0), T::splat(0.0)),
+        );
+        let [qp, qpp, a, b, c] = terms_of(&k, arm);
         PathPoint { qp, qpp, a, b, c }
     }
 }

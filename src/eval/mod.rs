@@ -135,10 +135,11 @@ impl<T: Real> SegmentConstants<T> {
             inv_h_theta: c(1.0 / seg.h_theta),
             sin_theta: c(seg.sin_theta),
             cos_theta: c(seg.cos_theta),
-            r: seg.r.map(c),
+            // Written out, not `map`, which a caller's inlining can leave a call.
+            r: [c(seg.r[0]), c(seg.r[1]), c(seg.r[2]), c(seg.r[3])],
             phi_start: c(seg.phi_start),
             inv_h_phi: c(1.0 / seg.h_phi),
-            l: seg.l.map(c),
+            l: [c(seg.l[0]), c(seg.l[1]), c(seg.l[2]), c(seg.l[3])],
             l_in_theta: seg.l_in_theta != 0,
         }
     }

@@ -25,7 +25,7 @@ use crate::eval::{SegmentConstants, SetConstants};
 use crate::layout::{Segment, SetHeader};
 use crate::real::Real;
 use crate::time::TimeOptimal;
-use crate::topp::{self, GridPath, Lanes, Num, PathPoint};
+use crate::topp::{self, GridPath, Lanes, Num, PathPoint, Stage};
 
 /// Directions a solve in duals carries at once.
 const CHUNK: usize = 8;
@@ -213,35 +213,58 @@ fn duration_in(
     let (s, seg_of) = topp::build_grid(segments, knots, span, law.grid);
     let n = seg_of.len();
     let at = |k: usize, x: D| PathPoint::of(&set, &segs[seg_of[k] as usize], arm, x);
-    let end: Vec<PathPoint<D>> = (0..n).map(|k| at(k, s[k + 1])).collect();
-    let start: Vec<PathPoint<D>> = (0..n)
-        .map(|k| {
-            if k > 0 && seg_of[k - 1] == seg_of[k] {
-                end[k - 1]
-            } else {
-                at(k, s[k])
+    // A thread's buffers, kept between chunks and sets: a set at grid 1000 needs some 10 MB of
+    // duals, which fresh allocations would fault in page by page every time.
+    SCRATCH.with_borrow_mut(
+        |Scratch {
+             start,
+             end,
+             mid,
+             stages,
+         }| {
+            end.clear();
+            end.extend((0..n).map(|k| at(k, s[k + 1])));
+            start.clear();
+            for k in 0..n {
+                let p = if k > 0 && seg_of[k - 1] == seg_of[k] {
+                    end[k - 1]
+                } else {
+                    at(k, s[k])
+                };
+                start.push(p);
             }
-        })
-        .collect();
-    let path = GridPath {
-        s: &s,
-        seg_of: &seg_of,
-        start: &start,
-        end: &end,
-    };
-    let midpoints = |mid: &mut Vec<PathPoint<D>>| {
-        mid.clear();
-        mid.extend((0..n).map(|k| at(k, (s[k] + s[k + 1]).scale(0.5))));
-    };
-    let mut mid = Vec::new();
-    let mut stages = Vec::new();
-    let (solved, _) = topp::certified(header, arm, law, &path, (midpoints, &mut mid), &mut stages)?;
-    // t_N = sum of 2 d_k / (sqrt(x_k) + sqrt(x_{k+1})), as the profile sums it.
-    let x = &solved.x;
-    let mut t = D::constant(0.0);
-    for k in 0..n {
-        let (a, b) = (x[k].sqrt0(), x[k + 1].sqrt0());
-        t += (s[k + 1] - s[k]).scale(2.0) / (a + b);
-    }
-    Ok(t)
+            let path = GridPath {
+                s: &s,
+                seg_of: &seg_of,
+                start,
+                end,
+            };
+            let midpoints = |mid: &mut Vec<PathPoint<D>>| {
+                mid.clear();
+                mid.extend((0..n).map(|k| at(k, (s[k] + s[k + 1]).scale(0.5))));
+            };
+            let (solved, _) = topp::certified(header, arm, law, &path, (midpoints, mid), stages)?;
+            // t_N = sum of 2 d_k / (sqrt(x_k) + sqrt(x_{k+1})), as the profile sums it.
+            let x = &solved.x;
+            let mut t = D::constant(0.0);
+            for k in 0..n {
+                let (a, b) = (x[k].sqrt0(), x[k + 1].sqrt0());
+                t += (s[k + 1] - s[k]).scale(2.0) / (a + b);
+            }
+            Ok(t)
+        },
+    )
+}
+
+/// [`duration_in`]'s working memory.
+#[derive(Default)]
+struct Scratch {
+    start: Vec<PathPoint<D>>,
+    end: Vec<PathPoint<D>>,
+    mid: Vec<PathPoint<D>>,
+    stages: Vec<Stage<D>>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = std::cell::RefCell::default();
 }

@@ -513,8 +513,9 @@ pub fn optimize_set(
 fn grad_refusal(input: &SetInput) -> Option<&'static str> {
     match input.time {
         crate::time::TimeLaw::TimeOptimal(_) => Some(
-            "the time-optimal law has no gradients (docs/model.md §13): optimise under a formula \
-             law or via-times",
+            "under the time-optimal law only the duration has gradients (docs/model.md §13), and \
+             the objective's penalties need the others: optimise under a formula law or \
+             via-times",
         ),
         _ => None,
     }
