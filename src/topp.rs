@@ -805,13 +805,15 @@ pub(crate) struct Solved<T> {
     changed: Vec<bool>,
 }
 
-/// A set's path on the grid, in any scalar: the grid `s`, each interval's segment, and the
-/// path at each interval's start and end (`path_data`).
+/// A set's path on the grid, in any scalar: the grid `s`, each interval's segment, the path
+/// at each interval's start and end (`path_data`), and the squared rates `x` it starts and
+/// ends with (the law's `start_rate^2`, `end_rate^2`).
 pub(crate) struct GridPath<'a, T> {
     pub s: &'a [T],
     pub seg_of: &'a [u32],
     pub start: &'a [PathPoint<T>],
     pub end: &'a [PathPoint<T>],
+    pub ends: [T; 2],
 }
 
 fn profile_in(
@@ -836,6 +838,7 @@ fn profile_in(
         seg_of: &seg_of,
         start,
         end,
+        ends: [law.start_rate, law.end_rate].map(|r| r * r),
     };
     let midpoints = |mid: &mut Vec<PathPoint>| {
         let midpoint = |k: usize| 0.5 * (s[k] + s[k + 1]);
@@ -890,19 +893,12 @@ pub(crate) fn certified<T: Num + Lanes>(
         seg_of,
         start,
         end,
+        ..
     } = *path;
     let n = seg_of.len();
     let mut scale = vec![<T as Real>::splat(1.0); n];
     let mut solved = Solved::default();
-    solve(
-        header,
-        arm,
-        law,
-        (s, start, end),
-        &scale,
-        None,
-        (stages, &mut solved),
-    )?;
+    solve(header, arm, path, &scale, None, (stages, &mut solved))?;
     if law.certify {
         midpoints(mid);
         let inv = reciprocal_limits(arm);
@@ -949,8 +945,8 @@ pub(crate) fn certified<T: Num + Lanes>(
             }
             last_x.clone_from(&solved.x);
             last_u.clone_from(&solved.u);
-            let (path, again) = ((s, start, end), Some(&tightened[..]));
-            solve(header, arm, law, path, &scale, again, (stages, &mut solved))?;
+            let again = Some(&tightened[..]);
+            solve(header, arm, path, &scale, again, (stages, &mut solved))?;
         }
     }
     Ok((solved, scale))
@@ -970,16 +966,21 @@ fn infeasible_at<T: Num>(header: &SetHeader, s: &[T], k: usize, at_start: bool) 
 fn solve<T: Num>(
     header: &SetHeader,
     arm: &Arm,
-    law: &TimeOptimal,
-    (s, start, end): (&[T], &[PathPoint<T>], &[PathPoint<T>]),
+    path: &GridPath<'_, T>,
     scale: &[T],
     again: Option<&[bool]>,
     (stages, out): (&mut Vec<Stage<T>>, &mut Solved<T>),
 ) -> Result<()> {
+    let GridPath {
+        s,
+        start,
+        end,
+        ends: [x_start, x_end],
+        ..
+    } = *path;
     let n = s.len() - 1;
     let infeasible = |k: usize, at_start: bool| infeasible_at(header, s, k, at_start);
     // K_N: x_end, if the limits at the end allow it with some u.
-    let x_end = T::splat(law.end_rate * law.end_rate);
     let last = end[n - 1].alone(arm, scale[n - 1]).x_range();
     // A second solve reuses the first one's room, and its controllable sets where nothing
     // they depend on changed.
@@ -1045,7 +1046,6 @@ fn solve<T: Num>(
     }
 
     // Forward pass: the largest u that keeps x_{k+1} controllable.
-    let x_start = T::splat(law.start_rate * law.start_rate);
     let [k0lo, k0hi] = controllable[0];
     if !(feasible(k0lo.re(), x_start.re()) && feasible(x_start.re(), k0hi.re())) {
         return Err(infeasible(0, true));

@@ -927,3 +927,56 @@ fn time_optimal_durations_match_central_differences() {
         compared + left
     );
 }
+
+/// The time-optimal law's own parameters: d/d start_rate and d/d end_rate of the duration,
+/// against central differences away from 0 and a one-sided difference at rest (where the
+/// duration moves with the rate itself, not its square).
+#[test]
+fn time_optimal_rates_match_differences() {
+    use gnomon::time::TimeOptimal;
+    let paper = ViaPoints::paper();
+    let via = ViaPoints::new(
+        paper.theta()[..6].to_vec(),
+        paper.phi()[..6].to_vec(),
+        paper.l()[..6].to_vec(),
+    )
+    .unwrap();
+    let duration = |start_rate: f64, end_rate: f64| {
+        let law = TimeLaw::TimeOptimal(TimeOptimal {
+            grid: 199,
+            start_rate,
+            end_rate,
+            ..TimeOptimal::default()
+        });
+        let mut plan = Plan::with_arm(&arm());
+        plan.try_push(&via, &Rules::default(), RadialLaw::Phi, law)
+            .unwrap();
+        let g = grad::set_gradient(&plan, 0, &arm(), 2, &[Field::Duration]);
+        assert_eq!(g.status, Status::Ok);
+        (g.values[0], g.time[0].clone())
+    };
+    for (start, end) in [(0.3, 0.2), (0.0, 0.0)] {
+        let (t0, dt) = duration(start, end);
+        assert_eq!(dt.len(), 2);
+        let fd = if start > 0.0 {
+            let h = 1e-6;
+            [
+                (duration(start + h, end).0 - duration(start - h, end).0) / (2.0 * h),
+                (duration(start, end + h).0 - duration(start, end - h).0) / (2.0 * h),
+            ]
+        } else {
+            let h = 1e-8;
+            [
+                (duration(h, end).0 - t0) / h,
+                (duration(start, h).0 - t0) / h,
+            ]
+        };
+        for (got, want) in dt.iter().zip(fd) {
+            assert!(want.abs() > 1e-3, "the rate moves the duration: {want}");
+            assert!(
+                (got - want).abs() <= 1e-5 * want.abs(),
+                "rates ({start}, {end}): {got:e} against {want:e}"
+            );
+        }
+    }
+}

@@ -99,7 +99,8 @@ impl PyEvaluator {
     /// the pair a gradient-based optimiser needs from one call. time=True also returns the
     /// derivatives with respect to the time law's parameters, a dict field -> (sets, k) array:
     /// d/d omega (constant rate, k = 1), d/d T (rest-to-rest), d/d t_i (via-times, k =
-    /// via_points), NaN past a set's own k.
+    /// via_points), d/d start_rate and d/d end_rate (time-optimal, k = 2), NaN past a set's own
+    /// k.
     #[pyo3(signature = (plan, samples=1000, fields=None, values=false, time=false))]
     fn gradients<'py>(
         &self,

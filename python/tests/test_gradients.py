@@ -68,6 +68,8 @@ def test_ragged_plans_give_lists_and_invalid_sets_nan():
     g = gnomon.Evaluator("cpu", arm=limits).gradients(opt, 200, ["duration", "energy"])
     assert np.isnan(g["duration"]).all() and np.isnan(g["energy"]).all()
     assert opt.status(0) is None
+    with pytest.raises(gnomon.InputError, match="unknown gradient field"):
+        ev.gradients(plan, 200, ["energie"])
 
 
 def test_time_optimal_durations_have_gradients_that_match_central_differences():
@@ -75,7 +77,7 @@ def test_time_optimal_durations_have_gradients_that_match_central_differences():
     law = {"law": "time-optimal", "grid": 199}  # no uniform grid point on a knot
 
     def duration(phi):
-        return gnomon.Plan(THETA[None], phi[None], L[None], time=law, arm=limits).durations()[0]
+        return gnomon.Plan(THETA[None], phi[None], L[None], time=law, arm=limits).durations[0]
 
     plan = gnomon.Plan(THETA[None], PHI[None], L[None], time=law, arm=limits)
     g = gnomon.Evaluator("cpu", arm=limits).gradients(plan, 200, ["duration"])["duration"][0]
@@ -87,8 +89,13 @@ def test_time_optimal_durations_have_gradients_that_match_central_differences():
         down[i] -= h
         fd = (duration(up) - duration(down)) / (2 * h)
         assert abs(g[i, 1] - fd) <= 1e-6 * np.abs(g).max(), (i, g[i, 1], fd)
-    with pytest.raises(gnomon.InputError, match="unknown gradient field"):
-        ev.gradients(plan, 200, ["energie"])
+    # time=True: d/d start_rate and d/d end_rate; at rest against a one-sided difference.
+    _, t = gnomon.Evaluator("cpu", arm=limits).gradients(plan, 200, ["duration"], time=True)
+    assert t["duration"].shape == (1, 2)
+    h = 1e-8
+    moved = gnomon.Plan(THETA[None], PHI[None], L[None], time={**law, "start_rate": h}, arm=limits)
+    fd = (moved.durations[0] - plan.durations[0]) / h
+    assert fd < 0 and abs(t["duration"][0, 0] - fd) <= 1e-5 * abs(fd), (t["duration"], fd)
 
 
 def test_scipy_lbfgsb_driven_by_the_gradients_lowers_the_energy():

@@ -50,7 +50,8 @@ pub struct SetGradient {
     /// closed set reports its shared via-point on row 0, and row `n-1` is 0.
     pub via: Vec<Vec<[f64; 3]>>,
     /// Each field's derivative with respect to the time law's parameters: `[d/d omega]`
-    /// (constant rate), `[d/d T]` (rest-to-rest), `[d/d t_0, ..., d/d t_{n-1}]` (via-times).
+    /// (constant rate), `[d/d T]` (rest-to-rest), `[d/d t_0, ..., d/d t_{n-1}]` (via-times),
+    /// `[d/d start_rate, d/d end_rate]` (time-optimal).
     pub time: Vec<Vec<f64>>,
     /// Each field's derivative through the projection plane L alone, holding the via-points:
     /// 0 to rounding, since the trajectory does not depend on L (docs/model.md §2). The
@@ -223,7 +224,7 @@ fn time_optimal(
         status: Status::Ok,
         values: vec![value; fields.len()],
         via: vec![via; fields.len()],
-        time: vec![vec![]; fields.len()],
+        time: vec![g[3 * n + 1..].to_vec(); fields.len()],
         plane: vec![g[3 * n]; fields.len()],
     })
 }

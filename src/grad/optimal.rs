@@ -120,8 +120,9 @@ impl Sensitivity {
         }
     }
 
+    /// The via-point coordinates and L; then the law's start and end rates.
     fn parameters(&self) -> usize {
-        self.theta0.len()
+        self.theta0.len() + 2
     }
 }
 
@@ -166,7 +167,7 @@ fn segment_duals(
 }
 
 /// The duration of a time-optimal set and its derivative with respect to `3 n` via-point
-/// coordinates (row-major `(theta_i, phi_i, l_i)`) and then L alone.
+/// coordinates (row-major `(theta_i, phi_i, l_i)`), L alone, and the law's start and end rates.
 pub(super) fn duration(
     header: &SetHeader,
     segments: &[Segment],
@@ -209,6 +210,16 @@ fn duration_in(
         theta0: dual(header.theta0, &sens.theta0, first),
     };
     let span = dual(header.span, &sens.theta_last, first) - dual(0.0, &sens.theta0, first);
+    // The rates: the last two parameters.
+    let rate = |r: f64, index: usize| {
+        let mut d = D::constant(r);
+        if (first..first + CHUNK).contains(&index) {
+            d.eps[index - first] = 1.0;
+        }
+        d
+    };
+    let p = sens.parameters();
+    let rates = [rate(law.start_rate, p - 2), rate(law.end_rate, p - 1)];
     let knots = segs.iter().skip(1).map(|g| g.theta_start);
     let (s, seg_of) = topp::build_grid(segments, knots, span, law.grid);
     let n = seg_of.len();
@@ -238,18 +249,39 @@ fn duration_in(
                 seg_of: &seg_of,
                 start,
                 end,
+                ends: rates.map(|r| r * r),
             };
             let midpoints = |mid: &mut Vec<PathPoint<D>>| {
                 mid.clear();
                 mid.extend((0..n).map(|k| at(k, (s[k] + s[k + 1]).scale(0.5))));
             };
             let (solved, _) = topp::certified(header, arm, law, &path, (midpoints, mid), stages)?;
-            // t_N = sum of 2 d_k / (sqrt(x_k) + sqrt(x_{k+1})), as the profile sums it.
+            // t_N = sum of 2 d_k / (sqrt(x_k) + sqrt(x_{k+1})), as the profile sums it. Where
+            // x is the law's own squared rate, sqrt(x) moves with the rate one for one, also at
+            // rate 0 (where the square's derivative, 0, says nothing).
             let x = &solved.x;
+            let root = |k: usize| {
+                let r = x[k].sqrt0();
+                // By value: x_N is x_end by construction (K_N = {x_end}), and x_0 is x_start
+                // where K_0 does not clamp it; their duals can differ from the ends' by
+                // rounding, as sums that cancel.
+                if k == 0 && x[0].re == path.ends[0].re {
+                    D {
+                        eps: rates[0].eps,
+                        ..r
+                    }
+                } else if k == n {
+                    D {
+                        eps: rates[1].eps,
+                        ..r
+                    }
+                } else {
+                    r
+                }
+            };
             let mut t = D::constant(0.0);
             for k in 0..n {
-                let (a, b) = (x[k].sqrt0(), x[k + 1].sqrt0());
-                t += (s[k + 1] - s[k]).scale(2.0) / (a + b);
+                t += (s[k + 1] - s[k]).scale(2.0) / (root(k) + root(k + 1));
             }
             Ok(t)
         },
