@@ -536,6 +536,13 @@ const MAX_ROUNDS: usize = 16;
 /// ([`crate::limits::LIMIT_RTOL`]).
 const CERTIFY_TOL: f64 = 1e-10;
 
+/// The most an interval's scale falls in one round (to this share of its last). Where the
+/// excess is large (a coarse grid over a winding path) [`needed_scale`]'s linear step goes to 0
+/// or below, and an interval at scale 0 cannot be crossed at all: a set that some timing keeps
+/// within its limits came out infeasible (25 generated via-points on a grid of 50). Rounds go
+/// on from the floor instead.
+const SCALE_FLOOR: f64 = 0.25;
+
 /// How many times its excess an interval over its limits is tightened by in a round.
 const OVERSHOOT: f64 = 2.0;
 
@@ -933,9 +940,10 @@ pub(crate) fn certified<T: Num + Lanes>(
                 }
                 let ratios = interval_ratios(&inv, points, (x0, x1), u, check);
                 if let Some(needed) = needed_scale(&ratios) {
-                    // At least a rounding's worth down each time, so that it ends.
+                    // At least a rounding's worth down each time, so that it ends, and at most
+                    // SCALE_FLOOR of it, so that the interval can still be crossed.
                     let lower = scale[k].scale(1.0 - CERTIFY_TOL);
-                    scale[k] = Num::max(Num::min(needed, lower), <T as Real>::splat(0.0));
+                    scale[k] = Num::max(Num::min(needed, lower), scale[k].scale(SCALE_FLOOR));
                     tightened[k] = true;
                     over = true;
                 }

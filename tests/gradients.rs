@@ -980,3 +980,41 @@ fn time_optimal_rates_match_differences() {
         }
     }
 }
+
+/// A time-optimal set of more via-points than its gradient is computed for is refused with its
+/// status, not left to run out of memory; one at the bound is differentiated.
+#[test]
+fn a_large_time_optimal_set_is_refused_by_its_size() {
+    use gnomon::time::TimeOptimal;
+    let law = TimeLaw::TimeOptimal(TimeOptimal {
+        grid: 50,
+        ..TimeOptimal::default()
+    });
+    // Rates and accelerations only: a long generated set is then feasible everywhere.
+    let arm = Arm {
+        limits: Limits {
+            force: [None; 3],
+            ..Limits::paper_example()
+        },
+        ..Arm::default()
+    };
+    let mut plan = Plan::with_arm(&arm);
+    for n in [200, 201] {
+        let via = gnomon::generate::Generator::new(7, n, &arm).set(0).unwrap();
+        plan.try_push(&via, &Rules::default(), RadialLaw::Phi, law)
+            .unwrap();
+    }
+    let g = grad::gradients(&plan, &arm, 2, &[Field::Duration]).unwrap();
+    assert_eq!(g[0].status, Status::Ok);
+    assert!(g[0].via[0].iter().flatten().all(|x| x.is_finite()));
+    match &g[1].status {
+        Status::Invalid { kind, message } => {
+            assert_eq!(*kind, "no-gradient");
+            assert!(
+                message.contains("set 1") && message.contains("200"),
+                "{message}"
+            );
+        }
+        Status::Ok => panic!("201 via-points were differentiated"),
+    }
+}

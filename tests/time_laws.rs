@@ -616,6 +616,38 @@ fn with_forces_above_the_static_load_every_set_is_feasible() {
 }
 
 #[test]
+fn with_rate_and_acceleration_limits_alone_every_certified_set_is_feasible() {
+    // Slowly enough every rate and acceleration limit holds with slack (at x -> 0 the
+    // accelerations q' u + q'' x go to 0 with u), so every path has a timing, however many
+    // via-points and however coarse the grid. A certification round once scaled a winding
+    // interval's limits to 0 (its linear step past the excess went below 0), which no timing
+    // crosses: all 20 of these came out infeasible under both settings.
+    let arm = arm_with(Limits {
+        force: [None; 3],
+        ..Limits::paper_example()
+    });
+    for (via, grid) in [(25, 50), (100, 1000)] {
+        let g = gnomon::generate::Generator::new(7, via, &arm);
+        let law = certified(grid, 0.0, 0.0);
+        let plan = Plan::build_parallel(&arm, 20, |p, i| {
+            p.push(
+                &g.set(i as u64).unwrap(),
+                &Rules::default(),
+                RadialLaw::Phi,
+                law,
+            );
+        });
+        for i in 0..plan.len() {
+            assert!(
+                plan.status(i).is_none(),
+                "{via} via-points, grid {grid}, set {i}: {:?}",
+                plan.status(i)
+            );
+        }
+    }
+}
+
+#[test]
 fn the_duration_agrees_with_the_toppra_package_on_a_c2_path() {
     // toppra 0.6.10, seidel solver, interpolation discretization, on gnomon's grid and path
     // (scripts/toppra_compare.py's `toppra_duration`): this open set, tangents natural, radial

@@ -207,12 +207,19 @@ fn time_optimal(
     chain: &Chain,
     law: &TimeOptimal,
 ) -> Result<SetGradient> {
+    let time = &chain.input.time;
     if fields.iter().any(|&f| f != Field::Duration) {
-        let time = &chain.input.time;
         return Err(chain::no_gradient(
             plan.label(set),
             time,
             OPTIMAL_FIELDS_ONLY,
+        ));
+    }
+    if chain.input.via.len() > optimal::MAX_VIA {
+        return Err(chain::no_gradient(
+            plan.label(set),
+            time,
+            optimal::TOO_MANY_VIA,
         ));
     }
     let (value, g) = optimal::duration(&plan.headers[set], plan.segments_of(set), arm, law, chain)?;

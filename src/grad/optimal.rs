@@ -27,6 +27,16 @@ use crate::real::Real;
 use crate::time::TimeOptimal;
 use crate::topp::{self, GridPath, Lanes, Num, PathPoint, Stage};
 
+/// The most via-points whose duration is differentiated: the cost grows as n^2 (a solve on
+/// duals per 8 of the 3 n + 3 parameters), and the coefficients' derivatives take 13 n (3 n)
+/// numbers (14 MB at 200 via-points).
+pub(super) const MAX_VIA: usize = 200;
+
+/// Why a larger time-optimal set has no gradients.
+pub(super) const TOO_MANY_VIA: &str = "the time-optimal duration is differentiated for at most \
+     200 via-points (its cost grows as the square of their number): split the set, or plan it \
+     with a formula law or via-times";
+
 /// Directions a solve in duals carries at once.
 const CHUNK: usize = 8;
 type D = Partials<CHUNK>;
