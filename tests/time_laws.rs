@@ -600,19 +600,23 @@ fn with_forces_above_the_static_load_every_set_is_feasible() {
         force: [Some(3.0), Some(15.0), Some(15.0)],
         ..Limits::paper_example()
     });
-    let g = gnomon::generate::Generator::new(7, 8, &arm);
-    let law = optimal(1000, 0.0, 0.0);
-    let plan = Plan::build_parallel(&arm, 1000, |p, i| {
+    let plan = generated(&arm, 8, 1000, optimal(1000, 0.0, 0.0));
+    for i in 0..plan.len() {
+        assert!(plan.status(i).is_none(), "set {i}: {:?}", plan.status(i));
+    }
+}
+
+/// `sets` generated sets of `via` via-points (seed 7), planned under `law`.
+fn generated(arm: &Arm, via: usize, sets: usize, law: TimeLaw) -> Plan {
+    let g = gnomon::generate::Generator::new(7, via, arm);
+    Plan::build_parallel(arm, sets, |p, i| {
         p.push(
             &g.set(i as u64).unwrap(),
             &Rules::default(),
             RadialLaw::Phi,
             law,
         );
-    });
-    for i in 0..plan.len() {
-        assert!(plan.status(i).is_none(), "set {i}: {:?}", plan.status(i));
-    }
+    })
 }
 
 #[test]
@@ -627,16 +631,7 @@ fn with_rate_and_acceleration_limits_alone_every_certified_set_is_feasible() {
         ..Limits::paper_example()
     });
     for (via, grid) in [(25, 50), (100, 1000)] {
-        let g = gnomon::generate::Generator::new(7, via, &arm);
-        let law = certified(grid, 0.0, 0.0);
-        let plan = Plan::build_parallel(&arm, 20, |p, i| {
-            p.push(
-                &g.set(i as u64).unwrap(),
-                &Rules::default(),
-                RadialLaw::Phi,
-                law,
-            );
-        });
+        let plan = generated(&arm, via, 20, certified(grid, 0.0, 0.0));
         for i in 0..plan.len() {
             assert!(
                 plan.status(i).is_none(),
