@@ -12,9 +12,10 @@
 //! the tightening rounds included (the envelope theorem, executed). A finite difference agrees
 //! with it away from the switches of the active set.
 //!
-//! The directions are the set's parameters `(theta_i, phi_i, l_i)` and the plane L alone, in
-//! chunks of [`CHUNK`]: the segments' coefficients are seeded with their derivatives with
-//! respect to each chunk, from the reverse pass (`chain.rs`) run once per coefficient.
+//! The directions are the set's parameters `(theta_i, phi_i, l_i)`, the plane L alone and the
+//! law's start and end rates, in chunks of [`CHUNK`]: the segments' coefficients are seeded
+//! with their derivatives with respect to each chunk, from the reverse pass (`chain.rs`) run
+//! once per coefficient.
 
 use super::chain::Chain;
 use super::partials::Partials;
@@ -188,17 +189,17 @@ pub(super) fn duration(
     let sens = Sensitivity::of(chain, segments.len());
     let p = sens.parameters();
     let mut gradient = vec![0.0; p];
-    let mut value = header.duration;
     for first in (0..p).step_by(CHUNK) {
         let t = duration_in(header, segments, arm, law, &sens, first)?;
-        value = t.re;
         for (k, e) in t.eps.iter().enumerate() {
             if let Some(g) = gradient.get_mut(first + k) {
                 *g = *e;
             }
         }
     }
-    Ok((value, gradient))
+    // The plan's own duration (the summary's): the solve on duals takes the path point by point
+    // in scalars, where the plan took four at a time in lanes, a few ulp apart.
+    Ok((header.duration, gradient))
 }
 
 /// The certified solve on duals in the chunk of parameters from `first`, and its duration.
