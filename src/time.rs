@@ -27,7 +27,8 @@ pub enum TimeLaw {
 /// Parameters of the time-optimal law.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimeOptimal {
-    /// Uniform intervals of the theta grid (every via-point's theta is added to them).
+    /// Uniform intervals of the theta grid (every via-point's theta is added to them, and a
+    /// segment with fewer than 7 of their points inside is split into 8 instead).
     pub grid: usize,
     /// theta_d at the start (rad/s, >= 0).
     pub start_rate: f64,

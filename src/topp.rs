@@ -244,6 +244,9 @@ pub struct Profile {
 
 /// The grid: `grid` uniform intervals over `[0, span]` with every knot added (a knot within
 /// 1e-12 of the span of a grid point replaces it), each interval with the segment it lies on.
+/// A segment that holds fewer than [`MIN_INSIDE`] uniform points is split evenly into
+/// `MIN_INSIDE + 1` intervals instead, so that the certification's bound has the points it fits
+/// (docs/model.md §12).
 ///
 /// `knots` are the segments' starts but the first's (`theta_i - theta_0`, i = 1..n-1), in any
 /// scalar; the choices are taken on their values.
@@ -254,31 +257,38 @@ pub(crate) fn build_grid<T: Num>(
     grid: usize,
 ) -> (Vec<T>, Vec<u32>) {
     let tol = 1e-12 * span.re();
-    let mut s = Vec::with_capacity(grid + segments.len() + 1);
-    let mut seg_of = Vec::with_capacity(grid + segments.len());
-    let mut knots = knots.peekable();
-    for i in 0..=grid {
-        let p = if i == grid {
+    let uniform = |i: usize| {
+        if i == grid {
             span
         } else {
             span.scale(i as f64) / T::splat(grid as f64)
-        };
-        while let Some(&k) = knots.peek() {
-            if k.re() < p.re() - tol {
-                s.push(k);
-                knots.next();
-            } else {
-                break;
-            }
         }
-        match knots.peek() {
-            Some(&k) if (k.re() - p.re()).abs() <= tol => {
-                s.push(k);
-                knots.next();
-            }
-            _ => s.push(p),
+    };
+    // The segments' ends: 0, the knots, the span.
+    let mut ends = vec![uniform(0)];
+    ends.extend(knots);
+    ends.push(span);
+    let mut s = Vec::with_capacity(grid + (MIN_INSIDE + 1) * ends.len());
+    let mut i = 0;
+    for w in ends.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        s.push(a);
+        let first = s.len();
+        while i <= grid && uniform(i).re() <= a.re() + tol {
+            i += 1;
+        }
+        while i <= grid && uniform(i).re() < b.re() - tol {
+            s.push(uniform(i));
+            i += 1;
+        }
+        if s.len() - first < MIN_INSIDE {
+            s.truncate(first);
+            let parts = (MIN_INSIDE + 1) as f64;
+            s.extend((1..=MIN_INSIDE).map(|k| a + (b - a).scale(k as f64 / parts)));
         }
     }
+    s.push(span);
+    let mut seg_of = Vec::with_capacity(s.len() - 1);
     seg_of.extend(
         s[..s.len() - 1]
             .iter()
@@ -286,6 +296,13 @@ pub(crate) fn build_grid<T: Num>(
     );
     (s, seg_of)
 }
+
+/// The fewest grid points inside a segment ([`build_grid`]): every interval then has a
+/// neighbour on its segment, so the certification fits a cubic through four points, and spans
+/// at most an eighth of the segment (with 3, a quarter, 2 of 40 generated sets of 40 and 60
+/// via-points at grid 50 still broke a limit by up to 1.7% between the points the fit sees;
+/// with 7, none: `tests/time_laws.rs`).
+const MIN_INSIDE: usize = 7;
 
 /// The largest x the walk considers (see [`PathPoint::x_max`]).
 const X_CAP: f64 = 1e30;

@@ -620,6 +620,32 @@ fn generated(arm: &Arm, via: usize, sets: usize, law: TimeLaw) -> Plan {
 }
 
 #[test]
+fn on_coarse_grids_over_many_segments_the_certified_law_keeps_its_limits() {
+    // 20 generated sets of 40 and of 60 via-points at grid 50: most segments then hold no
+    // uniform grid point, and an interval that is a whole segment has no neighbour for the
+    // certification's cubic fit (a quadratic through three points missed bumps: 2 and 6 of
+    // the 20 came out certified with a sampled limit ratio up to 1.74; split into four, 1 and 1
+    // up to 1.017). Every segment is now split into at least eight intervals; at 2,000 samples
+    // every limit holds to 1e-9.
+    let arm = arm_with(Limits {
+        force: [None; 3],
+        ..Limits::paper_example()
+    });
+    for via in [40, 60] {
+        let plan = generated(&arm, via, 20, certified(50, 0.0, 0.0));
+        for i in 0..plan.len() {
+            let s = eval::summary(&plan, i, &arm, 2000);
+            assert_eq!(s.status, Status::Ok, "{via} via-points, set {i}");
+            assert!(
+                s.limit_ratio <= 1.0 + 1e-9,
+                "{via} via-points, set {i}: {}",
+                s.limit_ratio
+            );
+        }
+    }
+}
+
+#[test]
 fn with_rate_and_acceleration_limits_alone_every_certified_set_is_feasible() {
     // Slowly enough every rate and acceleration limit holds with slack (at x -> 0 the
     // accelerations q' u + q'' x go to 0 with u), so every path has a timing, however many

@@ -25,8 +25,8 @@ pub(super) struct MethodArgs {
     /// --grid, --start-rate, --end-rate). via-times takes per-set times: job files only.
     #[arg(long, value_parser = ["constant-rate", "rest-to-rest", "time-optimal"])]
     pub law: Option<String>,
-    /// time-optimal: uniform intervals of the theta grid (the via-points are added; default
-    /// 1000).
+    /// time-optimal: uniform intervals of the theta grid (the via-points are added, a segment
+    /// holds at least 8 intervals; default 1000).
     #[arg(long)]
     pub grid: Option<usize>,
     /// time-optimal: theta_d at the start, rad/s (default 0).
