@@ -19,7 +19,7 @@
 
 use super::chain::Chain;
 use super::partials::Partials;
-use super::samples::{Adjoint, COEFFICIENT_DIRS};
+use super::samples::{segment_duals, Adjoint, COEFFICIENT_DIRS};
 use crate::arm::Arm;
 use crate::error::Result;
 use crate::eval::{SegmentConstants, SetConstants};
@@ -146,37 +146,6 @@ fn dual(x: f64, grad: &[f64], first: usize) -> D {
     d
 }
 
-/// A segment's constants as duals in the chunk from `first` (as `samples.rs` seeds them).
-fn segment_duals(
-    seg: &Segment,
-    coef: &[Vec<f64>],
-    theta0: &[f64],
-    first: usize,
-) -> SegmentConstants<D> {
-    let d = |x: f64, c: usize| dual(x, &coef[c], first);
-    let theta_i = d(0.0, 0);
-    let one = D::constant(1.0);
-    let mut sin_theta = D::constant(seg.sin_theta);
-    let mut cos_theta = D::constant(seg.cos_theta);
-    for k in 0..CHUNK {
-        // d sin(theta_i) = cos(theta_i) d theta_i.
-        sin_theta.eps[k] = seg.cos_theta * theta_i.eps[k];
-        cos_theta.eps[k] = -seg.sin_theta * theta_i.eps[k];
-    }
-    SegmentConstants {
-        // theta_i - theta_0.
-        theta_start: theta_i.shift(seg.theta_start) - dual(0.0, theta0, first),
-        inv_h_theta: one / d(seg.h_theta, 1),
-        sin_theta,
-        cos_theta,
-        r: std::array::from_fn(|c| d(seg.r[c], 2 + c)),
-        phi_start: d(seg.phi_start, 6),
-        inv_h_phi: one / d(seg.h_phi, 7),
-        l: std::array::from_fn(|c| d(seg.l[c], 8 + c)),
-        l_in_theta: seg.l_in_theta != 0,
-    }
-}
-
 /// The duration of a time-optimal set and its derivative with respect to `3 n` via-point
 /// coordinates (row-major `(theta_i, phi_i, l_i)`), L alone, and the law's start and end rates.
 pub(super) fn duration(
@@ -214,7 +183,10 @@ fn duration_in(
     let segs: Vec<SegmentConstants<D>> = segments
         .iter()
         .zip(&sens.coefficients)
-        .map(|(seg, coef)| segment_duals(seg, coef, &sens.theta0, first))
+        .map(|(seg, coef)| {
+            let theta0 = dual(0.0, &sens.theta0, first);
+            segment_duals(seg, |x, c| dual(x, &coef[c], first), theta0)
+        })
         .collect();
     let set = SetConstants {
         plane: dual(header.plane, &sens.coefficients[0][12], first),

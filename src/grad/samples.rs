@@ -272,24 +272,40 @@ fn segment_constants<const N: usize, const F: bool>(
     seg: &Segment,
     theta0: usize,
 ) -> SegmentConstants<Dual<N, F>> {
-    let r: [Dual<N, F>; 4] = std::array::from_fn(|c| seed(seg.r[c], 2 + c));
-    let l: [Dual<N, F>; 4] = std::array::from_fn(|c| seed(seg.l[c], 8 + c));
-    // d sin(theta_i) = cos(theta_i) d theta_i.
-    let mut sin_theta = constant::<N, F>(seg.sin_theta);
-    let mut cos_theta = constant::<N, F>(seg.cos_theta);
-    sin_theta.eps[0] = seg.cos_theta;
-    cos_theta.eps[0] = -seg.sin_theta;
+    segment_duals(seg, seed, seed(0.0, theta0))
+}
+
+/// A segment's coefficients as duals, coefficient `c` (in [`COEFFICIENT_DIRS`]' order) with
+/// value `x` made by `dual(x, c)`, and `theta0` the dual of theta_0 at value 0: one body for
+/// the per-sample passes (`dual` seeds direction c) and the time-optimal one (`optimal.rs`:
+/// the coefficient's derivatives with respect to the via-points).
+#[inline(always)]
+pub(super) fn segment_duals<const N: usize, const F: bool>(
+    seg: &Segment,
+    dual: impl Fn(f64, usize) -> Dual<N, F>,
+    theta0: Dual<N, F>,
+) -> SegmentConstants<Dual<N, F>> {
+    let theta_i = dual(0.0, 0);
     let one = constant::<N, F>(1.0);
+    // d sin(theta_i) = cos(theta_i) d theta_i.
+    let sin_theta = Partials {
+        re: seg.sin_theta,
+        eps: theta_i.eps.map(|e| seg.cos_theta * e),
+    };
+    let cos_theta = Partials {
+        re: seg.cos_theta,
+        eps: theta_i.eps.map(|e| -seg.sin_theta * e),
+    };
     SegmentConstants {
         // theta_i - theta_0.
-        theta_start: difference(seg.theta_start, 0, theta0),
-        inv_h_theta: one / seed(seg.h_theta, 1),
+        theta_start: theta_i.shift(seg.theta_start) - theta0,
+        inv_h_theta: one / dual(seg.h_theta, 1),
         sin_theta,
         cos_theta,
-        r,
-        phi_start: seed(seg.phi_start, 6),
-        inv_h_phi: one / seed(seg.h_phi, 7),
-        l,
+        r: std::array::from_fn(|c| dual(seg.r[c], 2 + c)),
+        phi_start: dual(seg.phi_start, 6),
+        inv_h_phi: one / dual(seg.h_phi, 7),
+        l: std::array::from_fn(|c| dual(seg.l[c], 8 + c)),
         l_in_theta: seg.l_in_theta != 0,
     }
 }
