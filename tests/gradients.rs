@@ -522,9 +522,22 @@ fn time_law_derivatives_match_central_differences() {
 }
 
 /// L cancels (docs/model.md §2): the derivative through the plane alone is 0 to rounding, and a
-/// set planned on another plane has the same gradients.
+/// set planned on another plane has the same gradients. Both constant-rate passes: the jet
+/// pass (asked for every field) carries L as a direction; the pass in path coordinates
+/// (without |a| and |jerk|) takes L's share from Euler's relation.
 #[test]
 fn the_plane_contributes_nothing() {
+    let path_fields: Vec<Field> = Field::ALL
+        .iter()
+        .copied()
+        .filter(|f| !matches!(f, Field::PeakAccel | Field::PeakJerk))
+        .collect();
+    for fields in [&Field::ALL[..], &path_fields[..]] {
+        plane_contributes_nothing(fields);
+    }
+}
+
+fn plane_contributes_nothing(fields: &[Field]) {
     let via = open_example();
     let rules = Rules::default();
     let at = |plane: Option<f64>| {
@@ -534,10 +547,10 @@ fn the_plane_contributes_nothing() {
             None => plan.push(&via, &rules, RadialLaw::Phi, law),
             Some(p) => plan.push_with_plane(&via, &rules, RadialLaw::Phi, law, p),
         };
-        grad::set_gradient(&plan, 0, &arm(), SAMPLES, &Field::ALL)
+        grad::set_gradient(&plan, 0, &arm(), SAMPLES, fields)
     };
     let (own, far) = (at(None), at(Some(3.7)));
-    for (k, field) in Field::ALL.iter().enumerate() {
+    for (k, field) in fields.iter().enumerate() {
         let largest = own.via[k]
             .iter()
             .flatten()

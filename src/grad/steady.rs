@@ -1,22 +1,34 @@
 //! The forward pass of the gradients for constant-rate sets, in path coordinates (docs/model.md
 //! §6, "Constant rate in path coordinates"; §13): what the sums and the joint-space peaks need,
-//! from the segment coordinate u, with 12 dual directions, no jets in time and no Cartesian
+//! from the segment coordinate u, with 8 dual directions, no jets in time and no Cartesian
 //! motion. Under constant rate every time derivative is a power of `kappa = omega / h` times
 //! the derivative in u, and |v| is `sqrt(l_d^2 + (l phi_d)^2 + (l sin(phi) theta_d)^2)`. The
 //! peaks of |a| and |jerk| need the Cartesian jets: a request for them takes the general pass
 //! (`samples.rs`), which the tests hold this one to.
 //!
-//! Local directions: 0 s = theta - theta_i, 1 1/h, 2..5 the four of R(u), 6 1/h_phi, 7..10
-//! the four of l(w), 11 the plane L (it cancels, docs/model.md §2, but the reverse pass takes
-//! R = L tan(phi) with it, so its share must be there to cancel), 12 omega, 13 phi_i. They are
-//! mapped at the end onto `samples.rs`'s layout.
+//! The duals carry 8 directions, the coefficients of both cubics in the power basis of the
+//! offsets themselves: 0..3 those of R(s), s = theta - theta_i (`R_c / h^c`), the knot's
+//! `R_i` held where the direction formula takes it; 4..7 those of l(dphi) (`l_c / h_phi^c`),
+//! or of l(s) where l is a function of theta. The radius's are the only ones the direction
+//! phi and its path derivatives depend on, so that part of a sample runs in 4 directions
+//! (one AVX2 register) and the rest in 8 (two). Every other quantity of the segment moves a
+//! sample as a combination of these, and its share is formed per segment after the loop
+//! ([`Accumulated::local`], docs/model.md §13, "The constant-rate pass"):
+//! - s (theta_i, theta_0, theta_{n-1}): a shift of s is a Taylor shift of R(s)'s
+//!   coefficients (and l(s)'s);
+//! - the knot's R_i in the direction formula, `phi - phi_i = atan(R / L) - atan(R_i / L)`: it
+//!   shifts phi by `-L / (L^2 + R_i^2)` per unit, a Taylor shift of l(dphi) and a move of phi;
+//! - 1/h and 1/h_phi: they rescale the power-basis coefficients;
+//! - the plane L (it cancels, docs/model.md §2, but the reverse pass takes R = L tan(phi) with
+//!   it, so its share must be there to cancel): the figures are homogeneous of degree 0 in
+//!   (R's coefficients, L), so Euler's relation gives it;
+//! - omega: under constant rate q_d is omega times a path quantity and q_dd omega^2 times
+//!   one, so Q = omega^2 B + G with G the gravity terms (docs/model.md §7), and
+//!   `dQ/d omega = 2 (Q - G) / omega`, from the sample's values;
+//! - phi_i moves phi alone, so only the phi penalty has a share of it.
 //!
-//! The duals carry only the first 12 (three whole AVX2 registers, not four), and omega is a
-//! number in them: omega's and phi_i's shares are taken from the sample's values instead.
-//! Under constant rate q_d is omega times a path quantity and q_dd omega^2 times one, so
-//! Q = omega^2 B + G with G the gravity terms (docs/model.md §7), and
-//! `dQ/d omega = 2 (Q - G) / omega`; phi_i moves phi alone, so only the phi penalty has a
-//! share of it.
+//! The values are the evaluator's to the bit: the same operations on the same numbers, only
+//! the directions differ.
 
 use super::partials::Partials;
 use super::samples::{
@@ -30,12 +42,18 @@ use crate::plan::{Plan, Segment};
 use crate::real::Real;
 use crate::via::PHI_MAX;
 
+/// The directions of a segment's share before [`map_into`]: 0 s, 1 1/h, 2..5 the four of
+/// R(u), 6 1/h_phi, 7..10 the four of l(w), 11 the plane L, 12 omega, 13 phi_i.
 const LOCAL: usize = 14;
-/// The directions the duals carry: all but omega and phi_i.
-const HOT: usize = 12;
-/// A dual in the first [`HOT`] local directions; `F`: whether its arithmetic fuses
-/// multiply-adds (`partials.rs`).
+/// The directions the duals carry: the coefficients of R(s) and l.
+const HOT: usize = 8;
+/// Those of R(s) alone.
+const RADIUS: usize = 4;
+/// A dual in the [`HOT`] directions; `F`: whether its arithmetic fuses multiply-adds
+/// (`partials.rs`).
 type H<const F: bool> = Partials<HOT, F>;
+/// A dual in the [`RADIUS`] directions.
+type R<const F: bool> = Partials<RADIUS, F>;
 
 /// A sample's joint-space figures.
 #[derive(Clone, Copy)]
@@ -51,53 +69,81 @@ struct Steady<T> {
     cp: T,
 }
 
-/// docs/model.md §4, §7 at offset `s` into a segment, under the rate `omega`, in u; `plane`
-/// is `(L, 1 / L, L^2)`, the same at every sample.
+/// The plane L, as every sample takes it.
+#[derive(Clone, Copy)]
+struct Plane {
+    l: f64,
+    inv: f64,
+    sq: f64,
+}
+
+/// `c1 u + c2 u^2 + c3 u^3` of dual coefficients at a number `u`, as `Cubic::rise` orders it.
 #[inline(always)]
-fn steady<T: Real>(
+fn rise_at<const N: usize, const F: bool>(c: &[Partials<N, F>; 4], u: f64) -> Partials<N, F> {
+    (c[1] + (c[2] + c[3].scale(u)).scale(u)).scale(u)
+}
+
+/// `Cubic::derivatives`' first two at a number `u`.
+#[inline(always)]
+fn derivatives_at<const N: usize, const F: bool>(
+    c: &[Partials<N, F>; 4],
+    u: f64,
+) -> [Partials<N, F>; 2] {
+    [
+        c[1] + (c[2].scale(2.0) + c[3].scale(3.0).scale(u)).scale(u),
+        c[2].scale(2.0) + c[3].scale(6.0).scale(u),
+    ]
+}
+
+/// docs/model.md §4, §7 at segment coordinate `u`, under the rate `omega`, in u.
+#[inline(always)]
+fn steady<const F: bool>(
     arm: &Arm,
-    plane: (T, T, T),
-    seg: &SegmentDuals<T>,
-    s: T,
+    plane: Plane,
+    seg: &SegmentDuals<F>,
+    u: f64,
     omega: f64,
-) -> Steady<T> {
-    let c = T::splat;
-    let u = s * seg.inv_h;
-    let r = Cubic(seg.r);
-    let rise = r.rise(u);
-    let rv = seg.r[0] + rise;
-    let [r_u, r_uu, _] = r.derivatives(u);
-    let (plane, inv_plane, plane_sq) = plane;
-    let (x, x_u, x_uu) = (rv * inv_plane, r_u * inv_plane, r_uu * inv_plane);
+) -> Steady<H<F>> {
+    let c = H::<F>::constant;
+    // R(u) - R_i with the knot's R_i held: direction 0 moves R's constant term alone.
+    let mut rise = rise_at(&seg.r, u);
+    rise.eps[0] = 1.0;
+    let rv = rise.shift(seg.r_i);
+    let [r_u, r_uu] = derivatives_at(&seg.r, u);
+    let (x, x_u, x_uu) = (
+        rv.scale(plane.inv),
+        r_u.scale(plane.inv),
+        r_uu.scale(plane.inv),
+    );
     // The direction as the evaluator takes it: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i).
-    let dphi = (rise * plane).phase(plane_sq + rv * seg.r[0]);
+    let dphi = rise.scale(plane.l).phase(rv.scale(seg.r_i).shift(plane.sq));
     let q = (x * x).shift(1.0);
-    let inv_q = c(1.0) / q;
+    let inv_q = R::<F>::constant(1.0) / q;
     let phi_u = x_u * inv_q;
     let phi_uu = (x_uu - x.scale(2.0) * x_u * phi_u) * inv_q;
+    let inv_root = R::<F>::constant(1.0) / q.sqrt();
+    let (sp, cp) = ((x * inv_root).widen(), inv_root.widen());
     let (w, w_u, w_uu) = if seg.l_in_theta {
-        (u, c(1.0), c(0.0))
+        (c(u), c(1.0), c(0.0))
     } else {
         (
-            dphi * seg.inv_h_phi,
-            phi_u * seg.inv_h_phi,
-            phi_uu * seg.inv_h_phi,
+            dphi.scale(seg.inv_h_phi).widen(),
+            phi_u.scale(seg.inv_h_phi).widen(),
+            phi_uu.scale(seg.inv_h_phi).widen(),
         )
     };
     let lc = Cubic(seg.l);
     let l = lc.value(w);
     let [l_w, l_ww, _] = lc.derivatives(w);
     let (l_u, l_uu) = (l_w * w_u, l_ww * w_u * w_u + l_w * w_uu);
-    let inv_root = c(1.0) / q.sqrt();
-    let (sp, cp) = (x * inv_root, inv_root);
-    let kappa = seg.inv_h.scale(omega);
+    let kappa = seg.inv_h * omega;
     let k2 = kappa * kappa;
-    let qd = [c(omega), kappa * phi_u, kappa * l_u];
-    let qdd = [c(0.0), k2 * phi_uu, k2 * l_uu];
+    let qd = [c(omega), phi_u.widen().scale(kappa), l_u.scale(kappa)];
+    let qdd = [c(0.0), phi_uu.widen().scale(k2), l_uu.scale(k2)];
     let force = arm.forces_at_rate_sc((sp, cp, l), omega, [qd[1], qd[2]], [qdd[1], qdd[2]]);
     let (lp, ls) = (l * qd[1], (l * sp).scale(omega));
     Steady {
-        phi: seg.phi_i + dphi,
+        phi: dphi.widen().shift(seg.phi_i),
         l,
         qd,
         qdd,
@@ -108,56 +154,145 @@ fn steady<T: Real>(
     }
 }
 
-/// A segment's coefficients as local duals.
-struct SegmentDuals<T> {
-    inv_h: T,
-    r: [T; 4],
-    phi_i: T,
-    inv_h_phi: T,
-    l: [T; 4],
+/// A segment's coefficients as duals: R's and l's seeded by `h^c` and `h_phi^c` (or `h^c`),
+/// the power-basis coefficients in the offsets being `R_c / h^c` and `l_c / h_phi^c`.
+struct SegmentDuals<const F: bool> {
+    inv_h: f64,
+    /// R(u)'s coefficients; the constant one carries no direction (the knot's, see
+    /// [`steady`]).
+    r: [R<F>; 4],
+    r_i: f64,
+    phi_i: f64,
+    inv_h_phi: f64,
+    l: [H<F>; 4],
     l_in_theta: bool,
 }
 
-/// A segment's coefficients in the local directions (phi_i a number: see the module's notes).
+/// `h^c` for c = 0..3.
+fn powers(h: f64) -> [f64; 4] {
+    [1.0, h, h * h, h * h * h]
+}
+
+/// A segment's coefficients in the hot directions.
 #[inline(always)]
-fn duals<const F: bool>(seg: &Segment) -> SegmentDuals<H<F>> {
+fn duals<const F: bool>(seg: &Segment) -> SegmentDuals<F> {
+    let l_in_theta = seg.l_in_theta != 0;
+    let (hr, hl) = (
+        powers(seg.h_theta),
+        powers(if l_in_theta { seg.h_theta } else { seg.h_phi }),
+    );
+    let mut r: [R<F>; 4] = std::array::from_fn(|c| R::<F>::constant(seg.r[c]));
+    for c in 1..4 {
+        r[c].eps[c] = hr[c];
+    }
+    let mut l: [H<F>; 4] = std::array::from_fn(|c| H::<F>::constant(seg.l[c]));
+    for c in 0..4 {
+        l[c].eps[RADIUS + c] = hl[c];
+    }
     SegmentDuals {
-        inv_h: Partials::seed(1.0 / seg.h_theta, 1),
-        r: std::array::from_fn(|c| Partials::seed(seg.r[c], 2 + c)),
-        phi_i: Partials::constant(seg.phi_start),
-        inv_h_phi: Partials::seed(1.0 / seg.h_phi, 6),
-        l: std::array::from_fn(|c| Partials::seed(seg.l[c], 7 + c)),
-        l_in_theta: seg.l_in_theta != 0,
+        inv_h: 1.0 / seg.h_theta,
+        r,
+        r_i: seg.r[0],
+        phi_i: seg.phi_start,
+        inv_h_phi: 1.0 / seg.h_phi,
+        l,
+        l_in_theta,
     }
 }
 
-/// A figure's derivative in local directions, per segment: the sum of the local derivatives
-/// and, for the offset s, the sum of `tau * ds` (s moves with theta_0 and theta_{n-1} by the
-/// sample's fraction tau of the span).
-#[derive(Clone)]
-struct Local {
-    eps: Vec<[f64; LOCAL]>,
-    tau_s: Vec<f64>,
+/// A figure's derivative in the hot directions on one segment, summed over its samples:
+/// the plain sum, the sum weighted by each sample's fraction tau of the span (s moves with
+/// theta_0 and theta_{n-1} by tau), and the shares of omega and phi_i.
+#[derive(Clone, Copy)]
+struct Accumulated {
+    eps: [f64; HOT],
+    tau: [f64; HOT],
+    omega: f64,
+    phi_i: f64,
 }
 
-impl Local {
-    fn zeros(segments: usize) -> Self {
-        Local {
-            eps: vec![[0.0; LOCAL]; segments],
-            tau_s: vec![0.0; segments],
-        }
-    }
+impl Accumulated {
+    const ZERO: Accumulated = Accumulated {
+        eps: [0.0; HOT],
+        tau: [0.0; HOT],
+        omega: 0.0,
+        phi_i: 0.0,
+    };
 
-    /// A sample's share `x` on segment `seg`, with its derivatives in omega and phi_i.
+    /// A sample's share `x` (at fraction `tau`), with its derivatives in omega and phi_i.
     #[inline(always)]
-    fn add<const F: bool>(&mut self, seg: usize, x: &H<F>, tau: f64, omega: f64, phi_i: f64) {
-        let a = &mut self.eps[seg];
-        for (a, e) in a.iter_mut().zip(&x.eps) {
+    fn add<const F: bool>(&mut self, x: &H<F>, tau: f64, omega: f64, phi_i: f64) {
+        for ((a, t), e) in self.eps.iter_mut().zip(&mut self.tau).zip(&x.eps) {
             *a += e;
+            *t += tau * e;
         }
-        a[12] += omega;
-        a[13] += phi_i;
-        self.tau_s[seg] += tau * x.eps[0];
+        self.omega += omega;
+        self.phi_i += phi_i;
+    }
+
+    /// The derivative in the segment's own quantities ([`LOCAL`]'s order) and tau's share of
+    /// s's, from the hot directions (see the module's notes).
+    fn local(&self, seg: &Segment, plane: f64) -> ([f64; LOCAL], f64) {
+        let l_in_theta = seg.l_in_theta != 0;
+        let inv_h = 1.0 / seg.h_theta;
+        let inv_hl = if l_in_theta { inv_h } else { 1.0 / seg.h_phi };
+        let (ih, ihl) = (powers(inv_h), powers(inv_hl));
+        // The power-basis coefficients R_c / h^c and l_c / h_l^c.
+        let rt: [f64; 4] = std::array::from_fn(|c| seg.r[c] * ih[c]);
+        let lt: [f64; 4] = std::array::from_fn(|c| seg.l[c] * ihl[c]);
+        // d/d(shift of a cubic's argument) = sum_c (c + 1) a_{c+1} d/d a_c.
+        let shift = |a: &[f64; 4], d: &[f64]| {
+            (0..3)
+                .map(|c| (c + 1) as f64 * a[c + 1] * d[c])
+                .sum::<f64>()
+        };
+        let s_of = |d: &[f64; HOT]| {
+            shift(&rt, &d[..RADIUS])
+                + if l_in_theta {
+                    shift(&lt, &d[RADIUS..])
+                } else {
+                    0.0
+                }
+        };
+        let e = &self.eps;
+        // A shift of phi - phi_i: l(dphi)'s argument and phi itself.
+        let dphi = self.phi_i
+            + if l_in_theta {
+                0.0
+            } else {
+                shift(&lt, &e[RADIUS..])
+            };
+        let knot = -plane / (plane * plane + seg.r[0] * seg.r[0]) * dphi;
+        let mut out = [0.0; LOCAL];
+        out[0] = s_of(e);
+        let rescale = |a: &[f64; 4], d: &[f64], ip: &[f64; 4]| {
+            (1..4)
+                .map(|c| d[c] * c as f64 * a[c] * ip[c - 1])
+                .sum::<f64>()
+        };
+        out[1] = rescale(&seg.r, &e[..RADIUS], &ih)
+            + if l_in_theta {
+                rescale(&seg.l, &e[RADIUS..], &ih)
+            } else {
+                0.0
+            };
+        out[2] = e[0] + knot;
+        for c in 1..4 {
+            out[2 + c] = e[c] * ih[c];
+        }
+        out[6] = if l_in_theta {
+            0.0
+        } else {
+            rescale(&seg.l, &e[RADIUS..], &ihl)
+        };
+        for c in 0..4 {
+            out[7 + c] = e[RADIUS + c] * ihl[c];
+        }
+        // Euler: sum_c R_c dF/dR_c + L dF/dL = 0.
+        out[11] = -(0..4).map(|c| seg.r[c] * out[2 + c]).sum::<f64>() / plane;
+        out[12] = self.omega;
+        out[13] = self.phi_i;
+        (out, s_of(&self.tau))
     }
 }
 
@@ -242,6 +377,31 @@ fn peaked<T: Real>(f: &Steady<T>, speed: T, power: T, abs: impl Fn(T) -> T) -> [
     ]
 }
 
+/// [`peaked`]'s values in the order of [`PeakOf::index`], |a| and |jerk| at -inf (never a
+/// peak): an array the loop over the samples compares element by element, with no enum to
+/// match (the matching took an eighth of the pass, perf).
+#[inline(always)]
+fn peak_values(f: &Steady<f64>, speed: f64, power: f64) -> [f64; PEAKS] {
+    let none = f64::NEG_INFINITY;
+    [
+        speed,
+        none,
+        none,
+        f.force[0].abs(),
+        f.force[1].abs(),
+        f.force[2].abs(),
+        power.abs(),
+        f.qd[0].abs(),
+        f.qd[1].abs(),
+        f.qd[2].abs(),
+        f.qdd[0].abs(),
+        f.qdd[1].abs(),
+        f.qdd[2].abs(),
+        f.l,
+        -f.l,
+    ]
+}
+
 /// `Q . q_d`, `q_d[0]` being `omega`.
 #[inline(always)]
 fn power_of<T: Real>(f: &Steady<T>, omega: f64) -> T {
@@ -253,9 +413,9 @@ struct Place<const F: bool> {
     samples: usize,
     span: f64,
     duration: f64,
-    /// `(L, 1 / L, L^2)`.
-    plane: (H<F>, H<F>, H<F>),
+    plane: Plane,
     omega: f64,
+    _fused: std::marker::PhantomData<H<F>>,
 }
 
 impl<const F: bool> Place<F> {
@@ -268,7 +428,7 @@ impl<const F: bool> Place<F> {
         arm: &Arm,
         k: usize,
         seg: &Segment,
-        seg_d: &SegmentDuals<H<F>>,
+        seg_d: &SegmentDuals<F>,
     ) -> (f64, Steady<H<F>>) {
         let last = (self.samples - 1) as f64;
         let (tau, t) = if k + 1 == self.samples {
@@ -277,27 +437,32 @@ impl<const F: bool> Place<F> {
             (k as f64 / last, k as f64 * self.duration / last)
         };
         let offset = self.span / self.duration * t;
-        let s = Partials::seed(offset - seg.theta_start, 0);
-        (tau, steady(arm, self.plane, seg_d, s, self.omega))
+        let u = (offset - seg.theta_start) * seg_d.inv_h;
+        (tau, steady(arm, self.plane, seg_d, u, self.omega))
     }
 
     /// The derivative of peak `which` at sample `k` on segment `seg` in the local directions,
-    /// and the sample's tau.
+    /// and tau's share of s's.
     #[inline(always)]
     fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; LOCAL], f64) {
         let (tau, f) = self.at(arm, k, seg, &duals(seg));
-        let mut eps = [f64::NAN; LOCAL]; // not kept: the caller asks only for listed peaks
+        // NaN where not kept: the caller asks only for listed peaks.
+        let mut at = Accumulated {
+            eps: [f64::NAN; HOT],
+            ..Accumulated::ZERO
+        };
         let power = power_of(&f, self.omega);
         for (w, x) in peaked(&f, speed_of(f.speed_sq), power, abs) {
             if w == which {
                 let v = f.values();
-                eps[..HOT].copy_from_slice(&x.eps);
-                eps[12] =
+                let omega =
                     peak_omega_share(which, &v, &omega_shares(arm, &v, self.omega), self.omega);
-                eps[13] = 0.0; // no peak depends on phi
+                // No peak depends on phi.
+                at = Accumulated::ZERO;
+                at.add(&x, tau, omega, 0.0);
             }
         }
-        (eps, tau)
+        at.local(seg, self.plane.l)
     }
 }
 
@@ -398,7 +563,7 @@ struct Share {
 /// Adds a sample's share `x` of sum `which` (with its derivatives in omega and phi_i).
 #[inline(always)]
 fn add_share<const F: bool>(
-    sums: &mut [(f64, Local)],
+    sums: &mut [(f64, Vec<Accumulated>)],
     which: SumOf,
     at: Share,
     x: H<F>,
@@ -413,7 +578,7 @@ fn add_share<const F: bool>(
         (x.scale(w), d_omega * w, d_phi_i * w)
     };
     *value += x.re;
-    local.add(at.seg, &x, at.tau, d_omega, d_phi_i);
+    local[at.seg].add(&x, at.tau, d_omega, d_phi_i);
 }
 
 /// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
@@ -441,13 +606,15 @@ pub(super) fn figures<const F: bool>(
         samples,
         span,
         duration: header.duration,
-        plane: {
-            let plane = H::<F>::seed(header.plane, 11);
-            (plane, H::constant(1.0) / plane, plane * plane)
+        plane: Plane {
+            l: header.plane,
+            inv: 1.0 / header.plane,
+            sq: header.plane * header.plane,
         },
         omega,
+        _fused: std::marker::PhantomData,
     };
-    let mut sums = vec![(0.0, Local::zeros(segments.len())); SUMS];
+    let mut sums = vec![(0.0, vec![Accumulated::ZERO; segments.len()]); SUMS];
     // (value, sample, segment)
     let mut peaks = [(f64::NEG_INFINITY, 0usize, 0usize); PEAKS];
     let mut seg = 0;
@@ -495,8 +662,7 @@ pub(super) fn figures<const F: bool>(
             }
         }
         let (speed, power) = (speed.re, power.re);
-        for (which, x) in peaked(&v, speed, power, f64::abs) {
-            let p = &mut peaks[which.index()];
+        for (p, x) in peaks.iter_mut().zip(peak_values(&v, speed, power)) {
             if x > p.0 {
                 *p = (x, k, seg);
             }
@@ -509,10 +675,11 @@ pub(super) fn figures<const F: bool>(
     // dT / d(theta_0, theta_{n-1}, omega).
     let d_duration = [-1.0 / omega, 1.0 / omega, -duration / omega];
     let global = 3;
-    let adjoint = |local: &Local, k: f64| {
+    let adjoint = |local: &[Accumulated], k: f64| {
         let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
-        for i in 0..segments.len() {
-            map_into(&mut a, i, segments, &local.eps[i], local.tau_s[i], k);
+        for (i, (acc, seg)) in local.iter().zip(segments).enumerate() {
+            let (eps, tau_s) = acc.local(seg, header.plane);
+            map_into(&mut a, i, segments, &eps, tau_s, k);
         }
         a
     };
@@ -532,8 +699,8 @@ pub(super) fn figures<const F: bool>(
         let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
         let cartesian = matches!(which, PeakOf::Accel | PeakOf::Jerk);
         if !cartesian {
-            let (eps, tau) = place.peak_at(arm, which, k, &segments[seg]);
-            map_into(&mut a, seg, segments, &eps, tau * eps[0], 1.0);
+            let (eps, tau_s) = place.peak_at(arm, which, k, &segments[seg]);
+            map_into(&mut a, seg, segments, &eps, tau_s, 1.0);
         }
         let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
         flat.extend(&a.global);
@@ -572,7 +739,15 @@ mod tests {
             sp: 0.1,
             cp: 1.0,
         };
-        let listed: Vec<PeakOf> = peaked(&f, 1.3, 1.4, f64::abs).map(|(w, _)| w).to_vec();
+        let list = peaked(&f, 1.3, 1.4, f64::abs);
+        let values = peak_values(&f, 1.3, 1.4);
+        for (w, x) in list {
+            assert_eq!(values[w.index()], x, "{w:?}");
+        }
+        for p in [PeakOf::Accel, PeakOf::Jerk] {
+            assert_eq!(values[p.index()], f64::NEG_INFINITY, "{p:?}");
+        }
+        let listed: Vec<PeakOf> = list.map(|(w, _)| w).to_vec();
         for p in PeakOf::ALL {
             let cartesian = matches!(p, PeakOf::Accel | PeakOf::Jerk);
             let count = listed.iter().filter(|&&w| w == p).count();
