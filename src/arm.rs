@@ -313,9 +313,10 @@ impl Arm {
 
     /// The gravity terms of [`Arm::forces_sc`] (`Q` at rest: `(0, -G s, g (m3 + mp) c)`,
     /// docs/model.md §7), the part of `Q` that does not scale with the rates.
-    pub(crate) fn gravity_forces_sc(&self, s: f64, c: f64, l: f64) -> [f64; 3] {
+    #[inline(always)]
+    pub(crate) fn gravity_forces_sc<T: Real>(&self, s: T, c: T, l: T) -> [T; 3] {
         let m = self.mass_terms(s, c, l);
-        [0.0, -(m.g * s), self.gravity * m.m_axial * c]
+        [T::splat(0.0), -(m.g * s), c.scale(self.gravity * m.m_axial)]
     }
 
     /// The sums of the magnitudes of the terms of each generalized force (docs/model.md §7), term by

@@ -594,9 +594,16 @@ fn a_c2_rule_on_ten_thousand_via_points() {
         for k in 0..fields.len() {
             let fd = (8.0 * (p1[k] - m1[k]) - (p2[k] - m2[k])) / (12.0 * h);
             let got = g.via[k][i][c];
+            // Relative to the field's largest entry (the measure): the differences
+            // of values in the hundreds or thousands carry their rounding (1e-13) divided by
+            // the step, which is more than 1e-6 of the smallest entries.
+            let largest = g.via[k]
+                .iter()
+                .flatten()
+                .fold(0.0f64, |m, x| m.max(x.abs()));
             assert!(
-                (got - fd).abs() <= 1e-6 * fd.abs().max(1e-3),
-                "{} at ({i}, {c}): {got} vs {fd}",
+                (got - fd).abs() <= 1e-6 * largest,
+                "{} at ({i}, {c}): {got} vs {fd} (largest {largest})",
                 fields[k].name()
             );
         }

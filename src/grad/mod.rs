@@ -23,6 +23,7 @@ mod chain;
 mod field;
 mod optimal;
 mod partials;
+mod quad;
 mod samples;
 mod steady;
 
@@ -32,7 +33,9 @@ use crate::arm::Arm;
 use crate::cpu::Path;
 use crate::error::{GnomonError, InputError, Result};
 use crate::eval::Status;
+use crate::lanes::Lanes;
 use crate::plan::{Plan, FLAG_CLOSED};
+use crate::real::Real;
 use crate::time::{TimeLaw, TimeOptimal, CONSTANT_RATE, REST_TO_REST};
 use chain::{Chain, ParameterGradient};
 use rayon::prelude::*;
@@ -168,7 +171,7 @@ fn differentiate(
             // SAFETY: the CPU has AVX2 and FMA (just asked).
             unsafe { forward_avx2(plan, set, arm, samples, fields, &model) }
         }
-        _ => forward::<false>(plan, set, arm, samples, fields, &model),
+        _ => forward::<false, wide::f64x4>(plan, set, arm, samples, fields, &model),
     };
     let mut out = SetGradient {
         status: Status::Ok,
@@ -243,9 +246,10 @@ const OPTIMAL_FIELDS_ONLY: &str = "under the time-optimal law only `duration` ha
 
 /// The forward pass of valid set `set` under time model `model`: in path coordinates for
 /// constant-rate sets whose fields allow it, in jets of duals otherwise. `F`: whether the
-/// duals fuse their multiply-adds (only where the CPU has FMA).
+/// duals fuse their multiply-adds (only where the CPU has FMA), `V`: the lanes of the
+/// constant-rate pass (`steady.rs`) on the same path.
 #[inline(always)]
-fn forward<const F: bool>(
+fn forward<const F: bool, V: Lanes + Real>(
     plan: &Plan,
     set: usize,
     arm: &Arm,
@@ -261,7 +265,7 @@ fn forward<const F: bool>(
             code: CONSTANT_RATE,
             parameter: omega,
             ..
-        } if path_coordinates_serve(fields) => steady::figures::<F>(plan, set, arm, samples, omega),
+        } if path_coordinates_serve(fields) => steady::figures::<V>(plan, set, arm, samples, omega),
         TimeModel::Formula { .. } => {
             samples::figures::<FORMULA_DIRS, F>(plan, set, arm, samples, model)
         }
@@ -285,7 +289,7 @@ unsafe fn forward_avx2(
     fields: &[Field],
     model: &TimeModel<'_>,
 ) -> Figures {
-    forward::<true>(plan, set, arm, samples, fields, model)
+    forward::<true, crate::lanes::Avx2>(plan, set, arm, samples, fields, model)
 }
 
 /// The columns [`SampleJacobians`] differentiates, in its order.
@@ -632,7 +636,9 @@ mod tests {
             let chain = Chain::new(&plan, 0).unwrap();
             let model = time_model(&chain, plan.headers[0].span);
             for fields in [&all[..], &steady[..]] {
-                let base = flat(&forward::<false>(&plan, 0, &arm, 333, fields, &model));
+                let base = flat(&forward::<false, wide::f64x4>(
+                    &plan, 0, &arm, 333, fields, &model,
+                ));
                 // SAFETY: the CPU has AVX2 and FMA (asked above).
                 let fast = flat(&unsafe { forward_avx2(&plan, 0, &arm, 333, fields, &model) });
                 assert_eq!(base.len(), fast.len());

@@ -47,16 +47,6 @@ impl<const N: usize, const F: bool> Partials<N, F> {
         p
     }
 
-    /// The same dual in `M >= N` directions, the new ones 0: a quantity that depends on the
-    /// first `N` directions only, entering arithmetic that carries all `M`.
-    #[inline(always)]
-    pub(crate) fn widen<const M: usize>(self) -> Partials<M, F> {
-        debug_assert!(M >= N);
-        let mut eps = [0.0; M];
-        eps[..N].copy_from_slice(&self.eps);
-        Partials { re: self.re, eps }
-    }
-
     /// `f(self)` given `f(re)` and `f'(re)` (the chain rule).
     #[inline(always)]
     fn chain(self, f: f64, df: f64) -> Self {

@@ -30,14 +30,12 @@
 //! The values are the evaluator's to the bit: the same operations on the same numbers, only
 //! the directions differ.
 
-use super::partials::Partials;
-use super::samples::{
-    abs, limit_excess, phi_excess, reach_excess, Adjoint, Figures, Peak, PeakOf, SumOf,
-    COEFFICIENT_DIRS, PEAKS, SUMS,
-};
+use super::quad::{any, sign, splat, Quad};
+use super::samples::{Adjoint, Figures, Peak, PeakOf, SumOf, COEFFICIENT_DIRS, PEAKS, SUMS};
 use crate::arm::Arm;
 use crate::eval::segment_starts;
 use crate::hermite::Cubic;
+use crate::lanes::Lanes;
 use crate::plan::{Plan, Segment};
 use crate::real::Real;
 use crate::via::PHI_MAX;
@@ -49,11 +47,10 @@ const LOCAL: usize = 14;
 const HOT: usize = 8;
 /// Those of R(s) alone.
 const RADIUS: usize = 4;
-/// A dual in the [`HOT`] directions; `F`: whether its arithmetic fuses multiply-adds
-/// (`partials.rs`).
-type H<const F: bool> = Partials<HOT, F>;
-/// A dual in the [`RADIUS`] directions.
-type R<const F: bool> = Partials<RADIUS, F>;
+/// Four samples in the [`HOT`] directions.
+type H<V> = Quad<V, HOT>;
+/// Four samples in the [`RADIUS`] directions.
+type R<V> = Quad<V, RADIUS>;
 
 /// A sample's joint-space figures.
 #[derive(Clone, Copy)]
@@ -77,37 +74,36 @@ struct Plane {
     sq: f64,
 }
 
-/// `c1 u + c2 u^2 + c3 u^3` of dual coefficients at a number `u`, as `Cubic::rise` orders it.
+/// `c1 u + c2 u^2 + c3 u^3` of dual coefficients at lanes of numbers `u`, as `Cubic::rise`
+/// orders it.
 #[inline(always)]
-fn rise_at<const N: usize, const F: bool>(c: &[Partials<N, F>; 4], u: f64) -> Partials<N, F> {
-    (c[1] + (c[2] + c[3].scale(u)).scale(u)).scale(u)
+fn rise_at<V: Lanes, const N: usize>(c: &[Quad<V, N>; 4], u: V) -> Quad<V, N> {
+    (c[1] + (c[2] + c[3].times(u)).times(u)).times(u)
 }
 
-/// `Cubic::derivatives`' first two at a number `u`.
+/// `Cubic::derivatives`' first two at lanes of numbers `u`.
 #[inline(always)]
-fn derivatives_at<const N: usize, const F: bool>(
-    c: &[Partials<N, F>; 4],
-    u: f64,
-) -> [Partials<N, F>; 2] {
+fn derivatives_at<V: Lanes + Real, const N: usize>(c: &[Quad<V, N>; 4], u: V) -> [Quad<V, N>; 2] {
     [
-        c[1] + (c[2].scale(2.0) + c[3].scale(3.0).scale(u)).scale(u),
-        c[2].scale(2.0) + c[3].scale(6.0).scale(u),
+        c[1] + (c[2].scale(2.0) + c[3].scale(3.0).times(u)).times(u),
+        c[2].scale(2.0) + c[3].scale(6.0).times(u),
     ]
 }
 
-/// docs/model.md §4, §7 at segment coordinate `u`, under the rate `omega`, in u.
+/// docs/model.md §4, §7 at segment coordinates `u` (four samples of one segment), under the
+/// rate `omega`, in u.
 #[inline(always)]
-fn steady<const F: bool>(
+fn steady<V: Lanes + Real>(
     arm: &Arm,
     plane: Plane,
-    seg: &SegmentDuals<F>,
-    u: f64,
+    seg: &SegmentDuals<V>,
+    u: V,
     omega: f64,
-) -> Steady<H<F>> {
-    let c = H::<F>::constant;
+) -> Steady<H<V>> {
+    let c = H::<V>::constant;
     // R(u) - R_i with the knot's R_i held: direction 0 moves R's constant term alone.
     let mut rise = rise_at(&seg.r, u);
-    rise.eps[0] = 1.0;
+    rise.eps[0] = V::ONE;
     let rv = rise.shift(seg.r_i);
     let [r_u, r_uu] = derivatives_at(&seg.r, u);
     let (x, x_u, x_uu) = (
@@ -118,13 +114,13 @@ fn steady<const F: bool>(
     // The direction as the evaluator takes it: phi - phi_i = atan2((R - R_i) L, L^2 + R R_i).
     let dphi = rise.scale(plane.l).phase(rv.scale(seg.r_i).shift(plane.sq));
     let q = (x * x).shift(1.0);
-    let inv_q = R::<F>::constant(1.0) / q;
+    let inv_q = R::<V>::constant(1.0) / q;
     let phi_u = x_u * inv_q;
     let phi_uu = (x_uu - x.scale(2.0) * x_u * phi_u) * inv_q;
-    let inv_root = R::<F>::constant(1.0) / q.sqrt();
+    let inv_root = R::<V>::constant(1.0) / q.sqrt();
     let (sp, cp) = ((x * inv_root).widen(), inv_root.widen());
     let (w, w_u, w_uu) = if seg.l_in_theta {
-        (c(u), c(1.0), c(0.0))
+        (H::<V>::lanes(u), c(1.0), c(0.0))
     } else {
         (
             dphi.scale(seg.inv_h_phi).widen(),
@@ -156,15 +152,16 @@ fn steady<const F: bool>(
 
 /// A segment's coefficients as duals: R's and l's seeded by `h^c` and `h_phi^c` (or `h^c`),
 /// the power-basis coefficients in the offsets being `R_c / h^c` and `l_c / h_phi^c`.
-struct SegmentDuals<const F: bool> {
+struct SegmentDuals<V> {
+    theta_start: f64,
     inv_h: f64,
     /// R(u)'s coefficients; the constant one carries no direction (the knot's, see
     /// [`steady`]).
-    r: [R<F>; 4],
+    r: [R<V>; 4],
     r_i: f64,
     phi_i: f64,
     inv_h_phi: f64,
-    l: [H<F>; 4],
+    l: [H<V>; 4],
     l_in_theta: bool,
 }
 
@@ -173,33 +170,38 @@ fn powers(h: f64) -> [f64; 4] {
     [1.0, h, h * h, h * h * h]
 }
 
-/// A segment's coefficients in the hot directions.
-#[inline(always)]
-fn duals<const F: bool>(seg: &Segment) -> SegmentDuals<F> {
-    let l_in_theta = seg.l_in_theta != 0;
-    let (hr, hl) = (
-        powers(seg.h_theta),
-        powers(if l_in_theta { seg.h_theta } else { seg.h_phi }),
-    );
-    let mut r: [R<F>; 4] = std::array::from_fn(|c| R::<F>::constant(seg.r[c]));
-    for c in 1..4 {
-        r[c].eps[c] = hr[c];
-    }
-    let mut l: [H<F>; 4] = std::array::from_fn(|c| H::<F>::constant(seg.l[c]));
-    for c in 0..4 {
-        l[c].eps[RADIUS + c] = hl[c];
-    }
-    SegmentDuals {
-        inv_h: 1.0 / seg.h_theta,
-        r,
-        r_i: seg.r[0],
-        phi_i: seg.phi_start,
-        inv_h_phi: 1.0 / seg.h_phi,
-        l,
-        l_in_theta,
+impl<V: Lanes> SegmentDuals<V> {
+    /// A segment's coefficients in the hot directions, the same in every lane.
+    #[inline(always)]
+    fn of(seg: &Segment) -> Self {
+        let l_in_theta = seg.l_in_theta != 0;
+        let (hr, hl) = (
+            powers(seg.h_theta),
+            powers(if l_in_theta { seg.h_theta } else { seg.h_phi }),
+        );
+        // Loops, not `from_fn`: a closure is compiled without the caller's target features.
+        let mut r = [R::<V>::constant(0.0); 4];
+        let mut l = [H::<V>::constant(0.0); 4];
+        for c in 0..4 {
+            r[c].re = splat(seg.r[c]);
+            if c > 0 {
+                r[c].eps[c] = splat(hr[c]);
+            }
+            l[c].re = splat(seg.l[c]);
+            l[c].eps[RADIUS + c] = splat(hl[c]);
+        }
+        SegmentDuals {
+            theta_start: seg.theta_start,
+            inv_h: 1.0 / seg.h_theta,
+            r,
+            r_i: seg.r[0],
+            phi_i: seg.phi_start,
+            inv_h_phi: 1.0 / seg.h_phi,
+            l,
+            l_in_theta,
+        }
     }
 }
-
 /// A figure's derivative in the hot directions on one segment, summed over its samples:
 /// the plain sum, the sum weighted by each sample's fraction tau of the span (s moves with
 /// theta_0 and theta_{n-1} by tau), and the shares of omega and phi_i.
@@ -218,17 +220,6 @@ impl Accumulated {
         omega: 0.0,
         phi_i: 0.0,
     };
-
-    /// A sample's share `x` (at fraction `tau`), with its derivatives in omega and phi_i.
-    #[inline(always)]
-    fn add<const F: bool>(&mut self, x: &H<F>, tau: f64, omega: f64, phi_i: f64) {
-        for ((a, t), e) in self.eps.iter_mut().zip(&mut self.tau).zip(&x.eps) {
-            *a += e;
-            *t += tau * e;
-        }
-        self.omega += omega;
-        self.phi_i += phi_i;
-    }
 
     /// The derivative in the segment's own quantities ([`LOCAL`]'s order) and tau's share of
     /// s's, from the hot directions (see the module's notes).
@@ -328,10 +319,72 @@ fn map_into(
     out.global[2] += k * eps[12];
 }
 
-impl<const F: bool> Steady<H<F>> {
+/// The sum of the lanes.
+#[inline(always)]
+fn sum<V: Lanes>(v: V) -> f64 {
+    let [a, b, c, d] = v.to_array();
+    (a + b) + (c + d)
+}
+
+/// The first lane.
+#[inline(always)]
+fn first<V: Lanes>(v: V) -> f64 {
+    v.to_array()[0]
+}
+
+/// [`Accumulated`] four samples at a time, with the figure's value; summed across the lanes
+/// at the end of each segment.
+#[derive(Clone, Copy)]
+struct LaneSum<V> {
+    value: V,
+    eps: [V; HOT],
+    tau: [V; HOT],
+    omega: V,
+    phi_i: V,
+}
+
+impl<V: Lanes> LaneSum<V> {
+    const ZERO: Self = LaneSum {
+        value: V::ZERO,
+        eps: [V::ZERO; HOT],
+        tau: [V::ZERO; HOT],
+        omega: V::ZERO,
+        phi_i: V::ZERO,
+    };
+
+    /// Four samples' shares `x` (at fractions `tau`), with their derivatives in omega and
+    /// phi_i; `l_in_theta`: whether s moves l's coefficients too ([`Accumulated::local`]).
+    #[inline(always)]
+    fn add(&mut self, x: &H<V>, tau: V, omega: V, phi_i: V, l_in_theta: bool) {
+        self.value += x.re;
+        for (a, e) in self.eps.iter_mut().zip(x.eps) {
+            *a += e;
+        }
+        let moved = if l_in_theta { HOT } else { RADIUS };
+        for (t, e) in self.tau.iter_mut().zip(x.eps).take(moved) {
+            *t = tau.mul_add(e, *t);
+        }
+        self.omega += omega;
+        self.phi_i += phi_i;
+    }
+
+    /// The value and the derivatives summed across the lanes.
+    fn total(&self) -> (f64, Accumulated) {
+        let mut out = Accumulated::ZERO;
+        for j in 0..HOT {
+            out.eps[j] = sum(self.eps[j]);
+            out.tau[j] = sum(self.tau[j]);
+        }
+        out.omega = sum(self.omega);
+        out.phi_i = sum(self.phi_i);
+        (sum(self.value), out)
+    }
+}
+
+impl<V: Lanes> Steady<H<V>> {
     /// The figures' values alone.
     #[inline(always)]
-    fn values(&self) -> Steady<f64> {
+    fn values(&self) -> Steady<V> {
         let [a, b, c] = [self.qd, self.qdd, self.force];
         Steady {
             phi: self.phi.re,
@@ -348,30 +401,29 @@ impl<const F: bool> Steady<H<F>> {
 
 /// |v| from its square, with derivative 0 where it is 0 (a tip at rest).
 #[inline(always)]
-fn speed_of<const F: bool>(speed_sq: H<F>) -> H<F> {
-    if speed_sq.re > 0.0 {
-        Real::sqrt(speed_sq)
-    } else {
-        Partials::constant(0.0)
-    }
+fn speed_of<V: Lanes + Real>(speed_sq: H<V>) -> H<V> {
+    let moving = speed_sq.re.cmp_gt(V::ZERO);
+    H::select(moving, Real::sqrt(speed_sq), H::constant(0.0))
 }
 
-/// The peaked figures of a sample, `abs` the absolute value of its number type, in the order
-/// of [`PeakOf::index`] less |a| and |jerk| (not in path coordinates).
+/// The peaked figures of four samples, in the order of [`PeakOf::index`] less |a| and |jerk|
+/// (not in path coordinates). `Quad::abs` called, not passed: a function passed as `impl Fn`
+/// is called through a shim compiled without the caller's target features (a twelfth of the
+/// pass, perf).
 #[inline(always)]
-fn peaked<T: Real>(f: &Steady<T>, speed: T, power: T, abs: impl Fn(T) -> T) -> [(PeakOf, T); 13] {
+fn peaked<V: Lanes + Real>(f: &Steady<H<V>>, speed: H<V>, power: H<V>) -> [(PeakOf, H<V>); 13] {
     [
         (PeakOf::Speed, speed),
-        (PeakOf::Force(0), abs(f.force[0])),
-        (PeakOf::Force(1), abs(f.force[1])),
-        (PeakOf::Force(2), abs(f.force[2])),
-        (PeakOf::Power, abs(power)),
-        (PeakOf::Rate(0), abs(f.qd[0])),
-        (PeakOf::Rate(1), abs(f.qd[1])),
-        (PeakOf::Rate(2), abs(f.qd[2])),
-        (PeakOf::JointAccel(0), abs(f.qdd[0])),
-        (PeakOf::JointAccel(1), abs(f.qdd[1])),
-        (PeakOf::JointAccel(2), abs(f.qdd[2])),
+        (PeakOf::Force(0), f.force[0].abs()),
+        (PeakOf::Force(1), f.force[1].abs()),
+        (PeakOf::Force(2), f.force[2].abs()),
+        (PeakOf::Power, power.abs()),
+        (PeakOf::Rate(0), f.qd[0].abs()),
+        (PeakOf::Rate(1), f.qd[1].abs()),
+        (PeakOf::Rate(2), f.qd[2].abs()),
+        (PeakOf::JointAccel(0), f.qdd[0].abs()),
+        (PeakOf::JointAccel(1), f.qdd[1].abs()),
+        (PeakOf::JointAccel(2), f.qdd[2].abs()),
         (PeakOf::L, f.l),
         (PeakOf::NegL, -f.l),
     ]
@@ -381,8 +433,8 @@ fn peaked<T: Real>(f: &Steady<T>, speed: T, power: T, abs: impl Fn(T) -> T) -> [
 /// peak): an array the loop over the samples compares element by element, with no enum to
 /// match (the matching took an eighth of the pass, perf).
 #[inline(always)]
-fn peak_values(f: &Steady<f64>, speed: f64, power: f64) -> [f64; PEAKS] {
-    let none = f64::NEG_INFINITY;
+fn peak_values<V: Lanes>(f: &Steady<V>, speed: V, power: V) -> [V; PEAKS] {
+    let none = splat::<V>(f64::NEG_INFINITY);
     [
         speed,
         none,
@@ -409,134 +461,138 @@ fn power_of<T: Real>(f: &Steady<T>, omega: f64) -> T {
 }
 
 /// The samples of a constant-rate set, and what every sample's figures share.
-struct Place<const F: bool> {
+struct Place {
     samples: usize,
     span: f64,
     duration: f64,
     plane: Plane,
     omega: f64,
-    _fused: std::marker::PhantomData<H<F>>,
 }
 
-impl<const F: bool> Place<F> {
-    /// Sample `k` on segment `seg` (its coefficients as duals `seg_d`): its fraction tau of the
-    /// span and its figures, at the offset the evaluator computes (`time::theta_offset` at
-    /// t = k T / (S - 1)).
+impl Place {
+    /// Samples `ks` on segment `seg`: their fractions tau of the span and their figures, at
+    /// the offsets the evaluator computes (`time::theta_offset` at t = k T / (S - 1)).
     #[inline(always)]
-    fn at(
+    fn at<V: Lanes + Real>(
         &self,
         arm: &Arm,
-        k: usize,
-        seg: &Segment,
-        seg_d: &SegmentDuals<F>,
-    ) -> (f64, Steady<H<F>>) {
+        ks: [usize; 4],
+        seg: &SegmentDuals<V>,
+    ) -> (V, Steady<H<V>>) {
         let last = (self.samples - 1) as f64;
-        let (tau, t) = if k + 1 == self.samples {
-            (1.0, self.duration)
-        } else {
-            (k as f64 / last, k as f64 * self.duration / last)
-        };
-        let offset = self.span / self.duration * t;
-        let u = (offset - seg.theta_start) * seg_d.inv_h;
-        (tau, steady(arm, self.plane, seg_d, u, self.omega))
+        let (mut tau, mut u) = ([0.0; 4], [0.0; 4]);
+        for i in 0..4 {
+            let k = ks[i];
+            let t = if k + 1 == self.samples {
+                tau[i] = 1.0;
+                self.duration
+            } else {
+                tau[i] = k as f64 / last;
+                k as f64 * self.duration / last
+            };
+            let offset = self.span / self.duration * t;
+            u[i] = (offset - seg.theta_start) * seg.inv_h;
+        }
+        let f = steady(arm, self.plane, seg, V::from(u), self.omega);
+        (V::from(tau), f)
     }
 
     /// The derivative of peak `which` at sample `k` on segment `seg` in the local directions,
     /// and tau's share of s's.
     #[inline(always)]
-    fn peak_at(&self, arm: &Arm, which: PeakOf, k: usize, seg: &Segment) -> ([f64; LOCAL], f64) {
-        let (tau, f) = self.at(arm, k, seg, &duals(seg));
+    fn peak_at<V: Lanes + Real>(
+        &self,
+        arm: &Arm,
+        which: PeakOf,
+        k: usize,
+        seg: &Segment,
+    ) -> ([f64; LOCAL], f64) {
+        let (tau, f) = self.at(arm, [k; 4], &SegmentDuals::<V>::of(seg));
         // NaN where not kept: the caller asks only for listed peaks.
         let mut at = Accumulated {
             eps: [f64::NAN; HOT],
             ..Accumulated::ZERO
         };
         let power = power_of(&f, self.omega);
-        for (w, x) in peaked(&f, speed_of(f.speed_sq), power, abs) {
+        for (w, x) in peaked(&f, speed_of(f.speed_sq), power) {
             if w == which {
                 let v = f.values();
-                let omega =
-                    peak_omega_share(which, &v, &omega_shares(arm, &v, self.omega), self.omega);
-                // No peak depends on phi.
+                let rates = omega_shares(arm, &v, self.omega, &[None; 9]);
+                let omega = first(peak_omega_share(which, &v, &rates, self.omega));
+                let tau = first(tau);
                 at = Accumulated::ZERO;
-                at.add(&x, tau, omega, 0.0);
+                for j in 0..HOT {
+                    at.eps[j] = first(x.eps[j]);
+                    at.tau[j] = tau * at.eps[j];
+                }
+                // No peak depends on phi.
+                at.omega = omega;
             }
         }
         at.local(seg, self.plane.l)
     }
 }
 
-/// `sign(x)`, 0 at 0: the derivative of |x| (docs/model.md §13).
+/// d/d omega of peak `which` at samples of values `v`, their shares `r`.
 #[inline(always)]
-fn sign(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
-}
-
-/// d/d omega of peak `which` at a sample of values `v`, its shares `r`.
-#[inline(always)]
-fn peak_omega_share(which: PeakOf, v: &Steady<f64>, r: &Rates, omega: f64) -> f64 {
+fn peak_omega_share<V: Lanes>(which: PeakOf, v: &Steady<V>, r: &Rates<V>, omega: f64) -> V {
+    let inv = 1.0 / omega;
     match which {
         PeakOf::Speed => r.path,
         PeakOf::Force(i) => sign(v.force[i]) * r.dq[i],
         PeakOf::Power => r.energy,
         // |q_d,i| = omega |path rate|, |q_dd,i| = omega^2 |path acceleration|.
-        PeakOf::Rate(i) => v.qd[i].abs() / omega,
-        PeakOf::JointAccel(i) => 2.0 * v.qdd[i].abs() / omega,
-        PeakOf::L | PeakOf::NegL => 0.0,
-        PeakOf::Accel | PeakOf::Jerk => f64::NAN,
+        PeakOf::Rate(i) => v.qd[i].abs() * inv,
+        PeakOf::JointAccel(i) => v.qdd[i].abs() * (2.0 * inv),
+        PeakOf::L | PeakOf::NegL => V::ZERO,
+        PeakOf::Accel | PeakOf::Jerk => splat::<V>(f64::NAN),
     }
 }
 
-/// A sample's derivatives in omega of the summed figures' integrands, from its values `v`
-/// (see the module's notes): path, energy, the three squared forces, the limit penalty.
+/// Samples' derivatives in omega of the summed figures' integrands, from their values `v`
+/// (see the module's notes): path, energy, the three squared forces, the limit penalty
+/// (under `limits`, in the order of `Limits::all`).
 #[inline(always)]
-fn omega_shares(arm: &Arm, v: &Steady<f64>, omega: f64) -> Rates {
+fn omega_shares<V: Lanes + Real>(
+    arm: &Arm,
+    v: &Steady<V>,
+    omega: f64,
+    limits: &[Option<f64>; 9],
+) -> Rates<V> {
     let g = arm.gravity_forces_sc(v.sp, v.cp, v.l);
     let inv = 1.0 / omega;
+    let two_inv = 2.0 * inv;
     // Arrays written out, not mapped: a closure would lose the caller's target features.
     let dq = [
-        2.0 * (v.force[0] - g[0]) * inv,
-        2.0 * (v.force[1] - g[1]) * inv,
-        2.0 * (v.force[2] - g[2]) * inv,
+        (v.force[0] - g[0]) * two_inv,
+        (v.force[1] - g[1]) * two_inv,
+        (v.force[2] - g[2]) * two_inv,
     ];
     let power = v.force[0] * v.qd[0] + v.force[1] * v.qd[1] + v.force[2] * v.qd[2];
     // d(Q . q_d) = dQ . q_d + Q . q_d / omega.
     let d_power = dq[0] * v.qd[0] + dq[1] * v.qd[1] + dq[2] * v.qd[2] + power * inv;
-    let mut limit = 0.0;
-    let (values, rates) = (
-        [v.qd, v.qdd, v.force],
-        [
-            [v.qd[0] * inv, v.qd[1] * inv, v.qd[2] * inv],
-            [
-                2.0 * v.qdd[0] * inv,
-                2.0 * v.qdd[1] * inv,
-                2.0 * v.qdd[2] * inv,
-            ],
-            dq,
-        ],
-    );
-    for (i, lim) in arm.limits.all().into_iter().enumerate() {
-        if let Some(lim) = lim {
+    let mut limit = V::ZERO;
+    let values = [v.qd, v.qdd, v.force];
+    let rates = [
+        [v.qd[0] * inv, v.qd[1] * inv, v.qd[2] * inv],
+        [v.qdd[0] * two_inv, v.qdd[1] * two_inv, v.qdd[2] * two_inv],
+        dq,
+    ];
+    for (i, lim) in limits.iter().enumerate() {
+        if let Some(lim) = *lim {
             let (x, dx) = (values[i / 3][i % 3], rates[i / 3][i % 3]);
-            let excess = x.abs() / lim - 1.0;
-            if excess > 0.0 {
-                limit += 2.0 * excess * sign(x) * dx / lim;
-            }
+            let excess = x.abs() * (1.0 / lim) - V::ONE;
+            let share = excess * sign(x) * dx * (2.0 / lim);
+            limit += excess.cmp_gt(V::ZERO).blend(share, V::ZERO);
         }
     }
     Rates {
-        path: v.speed_sq.max(0.0).sqrt() * inv,
+        path: Lanes::sqrt(v.speed_sq.max(V::ZERO)) * inv,
         energy: sign(power) * d_power,
         force_sq: [
-            2.0 * v.force[0] * dq[0],
-            2.0 * v.force[1] * dq[1],
-            2.0 * v.force[2] * dq[2],
+            v.force[0] * dq[0] * 2.0,
+            v.force[1] * dq[1] * 2.0,
+            v.force[2] * dq[2] * 2.0,
         ],
         limit,
         dq,
@@ -544,49 +600,119 @@ fn omega_shares(arm: &Arm, v: &Steady<f64>, omega: f64) -> Rates {
 }
 
 /// [`omega_shares`]' figures: the integrands' derivatives in omega, and the forces'.
-struct Rates {
-    path: f64,
-    energy: f64,
-    force_sq: [f64; 3],
-    limit: f64,
-    dq: [f64; 3],
+struct Rates<V> {
+    path: V,
+    energy: V,
+    force_sq: [V; 3],
+    limit: V,
+    dq: [V; 3],
 }
 
-/// Where a sample's share of a sum goes: its segment, its tau, its trapezoid weight.
+/// Where four samples' shares of a sum go: their fractions tau, their trapezoid weights
+/// (`None` where all are 1), whether s moves l.
 #[derive(Clone, Copy)]
-struct Share {
-    seg: usize,
-    tau: f64,
-    weight: f64,
+struct Share<V> {
+    tau: V,
+    weight: Option<V>,
+    l_in_theta: bool,
 }
 
-/// Adds a sample's share `x` of sum `which` (with its derivatives in omega and phi_i).
+/// Adds four samples' shares `x` of a sum (with their derivatives in omega and phi_i).
 #[inline(always)]
-fn add_share<const F: bool>(
-    sums: &mut [(f64, Vec<Accumulated>)],
-    which: SumOf,
-    at: Share,
-    x: H<F>,
-    d_omega: f64,
-    d_phi_i: f64,
-) {
-    let (value, local) = &mut sums[which.index()];
-    let (x, d_omega, d_phi_i) = if at.weight == 1.0 {
-        (x, d_omega, d_phi_i)
-    } else {
-        let w = at.weight;
-        (x.scale(w), d_omega * w, d_phi_i * w)
+fn add_share<V: Lanes>(sum: &mut LaneSum<V>, at: Share<V>, x: H<V>, d_omega: V, d_phi_i: V) {
+    let (x, d_omega, d_phi_i) = match at.weight {
+        None => (x, d_omega, d_phi_i),
+        Some(w) => (x.times(w), d_omega * w, d_phi_i * w),
     };
-    *value += x.re;
-    local[at.seg].add(&x, at.tau, d_omega, d_phi_i);
+    sum.add(&x, at.tau, d_omega, d_phi_i, at.l_in_theta);
 }
 
-/// The forward pass of a constant-rate set (rate `omega`) over `samples` samples: the sums
-/// and every peak but |a|'s and |jerk|'s (NaN), in `samples.rs`'s layout. Each sample's sums
-/// are differentiated; a peak only at the sample that attains it, found by value and
-/// evaluated again in duals after the loop. `F`: whether the duals fuse multiply-adds.
+/// The penalties of four samples (docs/model.md §13), lane by lane, `None` where no lane has
+/// one (most samples): the reach penalty of lengths `l`, the arm reaching `lo..hi`.
+#[inline(always)]
+fn reach_excess<V: Lanes + Real>(l: H<V>, (lo, hi): (f64, f64)) -> Option<H<V>> {
+    let outside = l.re.cmp_gt(splat::<V>(hi)) | l.re.cmp_lt(splat::<V>(lo));
+    // `if`, not `bool::then`: a closure is compiled without the caller's target features.
+    if any(outside) {
+        Some(l.shift(-hi).excess_sq() + (-l).shift(lo).excess_sq())
+    } else {
+        None
+    }
+}
+
+/// The phi penalty of elevations `phi`, and its derivative in phi.
+#[inline(always)]
+fn phi_excess<V: Lanes + Real>(phi: H<V>) -> Option<(H<V>, V)> {
+    let outside = phi.re.cmp_lt(V::ZERO) | phi.re.cmp_gt(splat::<V>(PHI_MAX));
+    if !any(outside) {
+        return None;
+    }
+    let pen = (-phi).excess_sq() + phi.shift(-PHI_MAX).excess_sq();
+    let over = (phi.re - splat::<V>(PHI_MAX)).max(V::ZERO);
+    let under = (-phi.re).max(V::ZERO);
+    Some((pen, (over - under) * 2.0))
+}
+
+/// The limit penalty of four samples' nine limited quantities (in the order of
+/// `Limits::all`).
+#[inline(always)]
+fn limit_excess<V: Lanes + Real>(limited: [H<V>; 9], limits: &[Option<f64>; 9]) -> Option<H<V>> {
+    let mut over = V::ZERO;
+    for (x, lim) in limited.iter().zip(limits) {
+        if let Some(lim) = *lim {
+            over = over | x.re.abs().cmp_gt(splat::<V>(lim));
+        }
+    }
+    if !any(over) {
+        return None;
+    }
+    let mut sum = H::<V>::constant(0.0);
+    for (x, lim) in limited.into_iter().zip(limits) {
+        if let Some(lim) = *lim {
+            sum = sum + (x.abs().scale(1.0 / lim).shift(-1.0)).excess_sq();
+        }
+    }
+    Some(sum)
+}
+
+/// The running peaks of four lanes: each lane's largest value and the first sample that
+/// attains it.
+struct LanePeaks<V> {
+    value: [V; PEAKS],
+    sample: [V; PEAKS],
+}
+
+impl<V: Lanes> LanePeaks<V> {
+    #[inline(always)]
+    fn update(&mut self, values: [V; PEAKS], ks: V) {
+        for ((best, at), x) in self.value.iter_mut().zip(&mut self.sample).zip(values) {
+            let larger = x.cmp_gt(*best);
+            *best = larger.blend(x, *best);
+            *at = larger.blend(ks, *at);
+        }
+    }
+
+    /// Each peak's value and sample over all lanes: the largest, the first sample of equals.
+    fn peaks(&self) -> [(f64, usize); PEAKS] {
+        let mut out = [(f64::NEG_INFINITY, 0usize); PEAKS];
+        for (o, (v, k)) in out.iter_mut().zip(self.value.iter().zip(&self.sample)) {
+            for (x, k) in v.to_array().into_iter().zip(k.to_array()) {
+                let k = k as usize;
+                if x > o.0 || (x == o.0 && k < o.1) {
+                    *o = (x, k);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The forward pass of a constant-rate set (rate `omega`) over `samples` samples, four at a
+/// time (`V`: the lanes of the CPU path): the sums and every peak but |a|'s and |jerk|'s
+/// (NaN), in `samples.rs`'s layout. Each sample's sums are differentiated; a peak only at
+/// the sample that attains it, found by value and evaluated again in duals after the loop.
 #[inline(always)] // into `grad::forward`'s two paths (`grad::forward_avx2`)
-pub(super) fn figures<const F: bool>(
+pub(super) fn figures<V: Lanes + Real>(
     plan: &Plan,
     set: usize,
     arm: &Arm,
@@ -601,8 +727,7 @@ pub(super) fn figures<const F: bool>(
     let reach = arm.reach();
     let limits = arm.limits.all();
     let limited_any = limits.iter().any(Option::is_some);
-    // Not closures: a closure is compiled without the caller's target features (AVX2, FMA).
-    let place = Place::<F> {
+    let place = Place {
         samples,
         span,
         duration: header.duration,
@@ -612,63 +737,89 @@ pub(super) fn figures<const F: bool>(
             sq: header.plane * header.plane,
         },
         omega,
-        _fused: std::marker::PhantomData,
     };
     let mut sums = vec![(0.0, vec![Accumulated::ZERO; segments.len()]); SUMS];
-    // (value, sample, segment)
-    let mut peaks = [(f64::NEG_INFINITY, 0usize, 0usize); PEAKS];
-    let mut seg = 0;
-    let mut seg_d = duals(&segments[0]);
-    for k in 0..samples {
-        while starts.get(seg + 1).is_some_and(|&s| s as usize <= k) {
-            seg += 1;
-            seg_d = duals(&segments[seg]);
-        }
-        let (tau, f) = place.at(arm, k, &segments[seg], &seg_d);
-        let weight = if k == 0 || k + 1 == samples { 0.5 } else { 1.0 };
-        let speed = speed_of(f.speed_sq);
-        let power = power_of(&f, omega);
-        let v = f.values();
-        let rates = omega_shares(arm, &v, omega);
-        let at = Share { seg, tau, weight };
-        add_share(&mut sums, SumOf::Path, at, speed, rates.path, 0.0);
-        add_share(&mut sums, SumOf::Energy, at, abs(power), rates.energy, 0.0);
-        for i in 0..3 {
-            let q_sq = f.force[i] * f.force[i];
+    let mut peaks = LanePeaks {
+        value: [splat::<V>(f64::NEG_INFINITY); PEAKS],
+        sample: [V::ZERO; PEAKS],
+    };
+    for (seg, segment) in segments.iter().enumerate() {
+        let begin = starts[seg] as usize;
+        let end = starts.get(seg + 1).map_or(samples, |&s| s as usize);
+        let seg_d = SegmentDuals::<V>::of(segment);
+        let mut acc = [LaneSum::<V>::ZERO; SUMS];
+        let mut k0 = begin;
+        while k0 < end {
+            // Four samples; past the segment's end, its last again with weight 0.
+            let n = (end - k0).min(4);
+            let mut ks = [0usize; 4];
+            let mut weight = [1.0; 4];
+            for i in 0..4 {
+                ks[i] = k0 + i.min(n - 1);
+                if i >= n {
+                    weight[i] = 0.0;
+                } else if ks[i] == 0 || ks[i] + 1 == samples {
+                    weight[i] = 0.5;
+                }
+            }
+            let plain = weight == [1.0; 4];
+            let (tau, f) = place.at(arm, ks, &seg_d);
+            let at = Share {
+                tau,
+                weight: if plain { None } else { Some(V::from(weight)) },
+                l_in_theta: seg_d.l_in_theta,
+            };
+            let speed = speed_of(f.speed_sq);
+            let power = power_of(&f, omega);
+            let v = f.values();
+            let rates = omega_shares(arm, &v, omega, &limits);
+            let (zero, s) = (V::ZERO, SumOf::index);
+            add_share(&mut acc[s(SumOf::Path)], at, speed, rates.path, zero);
             add_share(
-                &mut sums,
-                SumOf::ForceSq(i),
+                &mut acc[s(SumOf::Energy)],
                 at,
-                q_sq,
-                rates.force_sq[i],
-                0.0,
+                power.abs(),
+                rates.energy,
+                zero,
             );
-        }
-        if let Some(reach) = reach_excess(f.l, reach) {
-            add_share(&mut sums, SumOf::Reach, at, reach, 0.0, 0.0);
-        }
-        if let Some(phi_pen) = phi_excess(f.phi) {
-            // d/d phi_i: phi moves with phi_i one for one.
-            let phi_i = 2.0 * ((v.phi - PHI_MAX).max(0.0) - (-v.phi).max(0.0));
-            add_share(&mut sums, SumOf::Phi, at, phi_pen, 0.0, phi_i);
-        }
-        if limited_any {
-            let limited = [
-                f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0], f.force[1],
-                f.force[2],
-            ];
-            if let Some(limit_pen) = limit_excess(limited, &limits) {
-                add_share(&mut sums, SumOf::Limit, at, limit_pen, rates.limit, 0.0);
+            for i in 0..3 {
+                let q_sq = f.force[i] * f.force[i];
+                let d_omega = rates.force_sq[i];
+                add_share(&mut acc[s(SumOf::ForceSq(i))], at, q_sq, d_omega, zero);
             }
-        }
-        let (speed, power) = (speed.re, power.re);
-        for (p, x) in peaks.iter_mut().zip(peak_values(&v, speed, power)) {
-            if x > p.0 {
-                *p = (x, k, seg);
+            if let Some(reach) = reach_excess(f.l, reach) {
+                add_share(&mut acc[s(SumOf::Reach)], at, reach, zero, zero);
             }
+            if let Some((phi_pen, phi_i)) = phi_excess(f.phi) {
+                // d/d phi_i: phi moves with phi_i one for one.
+                add_share(&mut acc[s(SumOf::Phi)], at, phi_pen, zero, phi_i);
+            }
+            if limited_any {
+                let limited = [
+                    f.qd[0], f.qd[1], f.qd[2], f.qdd[0], f.qdd[1], f.qdd[2], f.force[0],
+                    f.force[1], f.force[2],
+                ];
+                if let Some(limit_pen) = limit_excess(limited, &limits) {
+                    add_share(&mut acc[s(SumOf::Limit)], at, limit_pen, rates.limit, zero);
+                }
+            }
+            let mut values = peak_values(&v, speed.re, power.re);
+            if n < 4 {
+                let kept = V::from(weight).cmp_gt(V::ZERO);
+                let none = splat::<V>(f64::NEG_INFINITY);
+                for x in &mut values {
+                    *x = kept.blend(*x, none);
+                }
+            }
+            peaks.update(values, V::from(ks.map(|k| k as f64)));
+            k0 += 4;
+        }
+        for (sum, lanes) in sums.iter_mut().zip(&acc) {
+            let (value, at) = lanes.total();
+            sum.0 += value;
+            sum.1[seg] = at;
         }
     }
-    // Each peak's derivative at its sample.
     // T = span / omega and the weights dt = T / (S - 1): S_f = dt G_f.
     let duration = header.duration;
     let dt = duration / last;
@@ -693,13 +844,18 @@ pub(super) fn figures<const F: bool>(
             (dt * g, a)
         })
         .collect();
-    // A loop, not a closure, so that the duals at the peaks' samples keep the target features.
+    // Each peak's derivative at its sample. A loop, not a closure, so that the duals at the
+    // peaks' samples keep the target features.
     let mut out = Vec::with_capacity(PEAKS);
-    for (which, (value, k, seg)) in PeakOf::ALL.into_iter().zip(peaks) {
+    for (which, (value, k)) in PeakOf::ALL.into_iter().zip(peaks.peaks()) {
+        // The segment the pass took sample k on (the last of those starting at or before it).
+        let seg = starts
+            .partition_point(|&s| s as usize <= k)
+            .saturating_sub(1);
         let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
         let cartesian = matches!(which, PeakOf::Accel | PeakOf::Jerk);
         if !cartesian {
-            let (eps, tau_s) = place.peak_at(arm, which, k, &segments[seg]);
+            let (eps, tau_s) = place.peak_at::<V>(arm, which, k, &segments[seg]);
             map_into(&mut a, seg, segments, &eps, tau_s, 1.0);
         }
         let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
@@ -710,10 +866,9 @@ pub(super) fn figures<const F: bool>(
             eps: flat,
         });
     }
-    let peaks = out;
     Figures {
         sums,
-        peaks,
+        peaks: out,
         duration: (duration, d_duration.to_vec()),
     }
 }
@@ -721,31 +876,39 @@ pub(super) fn figures<const F: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use wide::f64x4;
 
-    /// `PeakOf::ALL` is in the order of `PeakOf::index`, and `peaked` lists every peak but the
-    /// two Cartesian ones, so `Place::peak_at` finds each peak it is asked for.
+    /// `PeakOf::ALL` is in the order of `PeakOf::index`, `peaked` lists every peak but the
+    /// two Cartesian ones, and `peak_values` puts each of its values at the peak's index, so
+    /// `Place::peak_at` finds each peak it is asked for.
     #[test]
     fn every_path_coordinate_peak_is_listed_once() {
         for (i, p) in PeakOf::ALL.into_iter().enumerate() {
             assert_eq!(p.index(), i, "{p:?}");
         }
+        let s = H::<f64x4>::constant;
+        // Distinct values, some negative: each must land at its own index, made positive.
         let f = Steady {
-            phi: 0.1,
-            l: 0.2,
-            qd: [0.3, 0.4, 0.5],
-            qdd: [0.6, 0.7, 0.8],
-            force: [0.9, 1.0, 1.1],
-            speed_sq: 1.2,
-            sp: 0.1,
-            cp: 1.0,
+            phi: s(0.1),
+            l: s(0.2),
+            qd: [s(0.3), s(-0.4), s(0.5)],
+            qdd: [s(0.6), s(0.7), s(-0.8)],
+            force: [s(-0.9), s(1.0), s(1.1)],
+            speed_sq: s(1.2),
+            sp: s(0.1),
+            cp: s(1.0),
         };
-        let list = peaked(&f, 1.3, 1.4, f64::abs);
-        let values = peak_values(&f, 1.3, 1.4);
+        let list = peaked(&f, s(1.3), s(-1.4));
+        let values = peak_values(&f.values(), s(1.3).re, s(-1.4).re);
         for (w, x) in list {
-            assert_eq!(values[w.index()], x, "{w:?}");
+            assert_eq!(values[w.index()].to_array(), x.re.to_array(), "{w:?}");
         }
         for p in [PeakOf::Accel, PeakOf::Jerk] {
-            assert_eq!(values[p.index()], f64::NEG_INFINITY, "{p:?}");
+            assert_eq!(
+                values[p.index()].to_array(),
+                [f64::NEG_INFINITY; 4],
+                "{p:?}"
+            );
         }
         let listed: Vec<PeakOf> = list.map(|(w, _)| w).to_vec();
         for p in PeakOf::ALL {
@@ -753,5 +916,25 @@ mod tests {
             let count = listed.iter().filter(|&&w| w == p).count();
             assert_eq!(count, usize::from(!cartesian), "{p:?}");
         }
+    }
+
+    /// Across lanes the largest value wins, and of equal ones the first sample.
+    #[test]
+    fn lane_peaks_keep_the_first_sample_of_the_largest() {
+        let mut p = LanePeaks {
+            value: [f64x4::splat(f64::NEG_INFINITY); PEAKS],
+            sample: [f64x4::ZERO; PEAKS],
+        };
+        // Samples 0..3, then 4..7, as the pass visits them.
+        let mut values = [f64x4::splat(1.0); PEAKS];
+        values[0] = f64x4::from([1.0, 3.0, 0.0, 2.0]);
+        p.update(values, f64x4::from([0.0, 1.0, 2.0, 3.0]));
+        values[0] = f64x4::from([3.0, 3.0, f64::NAN, 1.0]);
+        p.update(values, f64x4::from([4.0, 5.0, 6.0, 7.0]));
+        let peaks = p.peaks();
+        // 3.0 is first attained at sample 1 (lane 1), again at 4 and 5.
+        assert_eq!(peaks[0], (3.0, 1));
+        // Equal values everywhere: the first sample.
+        assert_eq!(peaks[1], (1.0, 0));
     }
 }
