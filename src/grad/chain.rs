@@ -26,6 +26,74 @@ pub(super) struct Chain {
     /// Via-times: `theta_i - theta_0`, the secants of `(t_i, theta_i - theta_0)` and their
     /// PCHIP slopes.
     pub via_times: Option<(Vec<f64>, Secants, Vec<f64>)>,
+    /// Per segment, the Jacobians of its Hermite coefficients ([`segment_jacobians`]), the
+    /// same for every field: R(u)'s in `(h, R_i, R_{i+1}, m_i, m_{i+1})`, l's in its own
+    /// inputs (5 or, degenerate, 10).
+    polar_jac: Vec<PolarJacobian>,
+    radial_jac: Vec<RadialJacobian>,
+    /// `tan(phi_k)`, for `R_k = L tan(phi_k)`.
+    tan_phi: Vec<f64>,
+}
+
+/// A segment's four R(u) coefficients' gradients in `(h, R_i, R_{i+1}, m_i, m_{i+1})`.
+type PolarJacobian = [[f64; 5]; 4];
+/// Its four l coefficients' gradients in their inputs (the first 5, or all 10 on a degenerate
+/// segment).
+type RadialJacobian = [[f64; 10]; 4];
+
+/// [`Chain`]'s per-segment Jacobians of the Hermite coefficients, computed once a set.
+fn segment_jacobians(
+    via: &crate::via::ViaPoints,
+    interp: &Interpolants,
+    law: RadialLaw,
+    l_in_theta: &[bool],
+    plane: f64,
+) -> (Vec<PolarJacobian>, Vec<RadialJacobian>) {
+    let (theta, phi, l) = (via.theta(), via.phi(), via.l());
+    let (r, mr, ml) = (
+        &interp.radii,
+        &interp.polar_tangents,
+        &interp.radial_tangents,
+    );
+    let hermite = |[h, y0, y1, m0, m1]: [Dual<5>; 5]| hermite_coefficients(h, y0, y1, m0, m1);
+    let widen =
+        |j: [[f64; 5]; 4]| j.map(|row| std::array::from_fn(|k| row.get(k).map_or(0.0, |x| *x)));
+    let mut polar = Vec::with_capacity(l_in_theta.len());
+    let mut radial = Vec::with_capacity(l_in_theta.len());
+    for (i, &degenerate) in l_in_theta.iter().enumerate() {
+        let h = theta[i + 1] - theta[i];
+        polar.push(jacobian([h, r[i], r[i + 1], mr[i], mr[i + 1]], hermite));
+        radial.push(match (law, degenerate) {
+            (RadialLaw::Theta, _) => {
+                widen(jacobian([h, l[i], l[i + 1], ml[i], ml[i + 1]], hermite))
+            }
+            (RadialLaw::Phi, true) => {
+                // Degenerate: l over theta with slopes dl/dphi * dphi/dtheta,
+                // dphi/dtheta = L m_k / (L^2 + R_k^2) (docs/model.md §4).
+                let x = [
+                    h,
+                    l[i],
+                    l[i + 1],
+                    ml[i],
+                    ml[i + 1],
+                    mr[i],
+                    mr[i + 1],
+                    r[i],
+                    r[i + 1],
+                    plane,
+                ];
+                jacobian(x, |[h, y0, y1, s0, s1, m0, m1, r0, r1, pl]| {
+                    let rate = |m: Dual<10>, r: Dual<10>| pl * m / (pl * pl + r * r);
+                    hermite_coefficients(h, y0, y1, s0 * rate(m0, r0), s1 * rate(m1, r1))
+                })
+            }
+            (RadialLaw::Phi, false) => {
+                let h_phi = phi[i + 1] - phi[i];
+                widen(jacobian([h_phi, l[i], l[i + 1], ml[i], ml[i + 1]], hermite))
+            }
+        });
+    }
+    (polar, radial)
 }
 
 /// One field's derivative with respect to the set's parameters.
@@ -75,13 +143,19 @@ impl Chain {
             }
             _ => None,
         };
+        let l_in_theta: Vec<bool> = plan
+            .segments_of(set)
+            .iter()
+            .map(|s| s.l_in_theta != 0)
+            .collect();
+        let (polar_jac, radial_jac) =
+            segment_jacobians(via, &interp, input.law, &l_in_theta, plane);
         Ok(Chain {
             plane_is_max_l: plane == via.plane_distance(),
-            l_in_theta: plan
-                .segments_of(set)
-                .iter()
-                .map(|s| s.l_in_theta != 0)
-                .collect(),
+            tan_phi: via.phi().iter().map(|p| p.tan()).collect(),
+            polar_jac,
+            radial_jac,
+            l_in_theta,
             input,
             plane,
             interp,
@@ -96,12 +170,8 @@ impl Chain {
     pub(super) fn gradient(&self, adj: &Adjoint, direct_l: Option<usize>) -> ParameterGradient {
         let via = &self.input.via;
         let n = via.len();
-        let (theta, phi, l) = (via.theta(), via.phi(), via.l());
-        let (r, mr, ml) = (
-            &self.interp.radii,
-            &self.interp.polar_tangents,
-            &self.interp.radial_tangents,
-        );
+        let l = via.l();
+        let (mr, ml) = (&self.interp.polar_tangents, &self.interp.radial_tangents);
         let big_l = self.plane;
         let zeros = || vec![0.0; n];
         let (mut tb, mut pb, mut lb) = (zeros(), zeros(), zeros());
@@ -112,15 +182,10 @@ impl Chain {
         let mut slope_bar = zeros();
         let mut times_bar = zeros();
         for (i, a) in adj.segments.iter().enumerate() {
-            let h = theta[i + 1] - theta[i];
             tb[i] += a[0];
             let mut hb = a[1];
             // R(u): Hermite in (h, R_i, R_{i+1}, m_i, m_{i+1}).
-            let jr = jacobian(
-                [h, r[i], r[i + 1], mr[i], mr[i + 1]],
-                |[h, y0, y1, m0, m1]| hermite_coefficients(h, y0, y1, m0, m1),
-            );
-            for (c, g) in jr.iter().enumerate() {
+            for (c, g) in self.polar_jac[i].iter().enumerate() {
                 let w = a[2 + c];
                 hb += w * g[0];
                 rb[i] += w * g[1];
@@ -132,13 +197,10 @@ impl Chain {
             pb[i + 1] += a[7];
             pb[i] -= a[7];
             let wl = [a[8], a[9], a[10], a[11]];
+            let jl = &self.radial_jac[i];
             match (self.input.law, self.l_in_theta[i]) {
                 (RadialLaw::Theta, _) => {
-                    let j = jacobian(
-                        [h, l[i], l[i + 1], ml[i], ml[i + 1]],
-                        |[h, y0, y1, m0, m1]| hermite_coefficients(h, y0, y1, m0, m1),
-                    );
-                    for (c, g) in j.iter().enumerate() {
+                    for (c, g) in jl.iter().enumerate() {
                         hb += wl[c] * g[0];
                         lb[i] += wl[c] * g[1];
                         lb[i + 1] += wl[c] * g[2];
@@ -147,25 +209,7 @@ impl Chain {
                     }
                 }
                 (RadialLaw::Phi, true) => {
-                    // Degenerate: l over theta with slopes dl/dphi * dphi/dtheta,
-                    // dphi/dtheta = L m_k / (L^2 + R_k^2) (docs/model.md §4).
-                    let x = [
-                        h,
-                        l[i],
-                        l[i + 1],
-                        ml[i],
-                        ml[i + 1],
-                        mr[i],
-                        mr[i + 1],
-                        r[i],
-                        r[i + 1],
-                        big_l,
-                    ];
-                    let j = jacobian(x, |[h, y0, y1, s0, s1, m0, m1, r0, r1, pl]| {
-                        let rate = |m: Dual<10>, r: Dual<10>| pl * m / (pl * pl + r * r);
-                        hermite_coefficients(h, y0, y1, s0 * rate(m0, r0), s1 * rate(m1, r1))
-                    });
-                    for (c, g) in j.iter().enumerate() {
+                    for (c, g) in jl.iter().enumerate() {
                         let w = wl[c];
                         hb += w * g[0];
                         lb[i] += w * g[1];
@@ -180,12 +224,7 @@ impl Chain {
                     }
                 }
                 (RadialLaw::Phi, false) => {
-                    let h_phi = phi[i + 1] - phi[i];
-                    let j = jacobian(
-                        [h_phi, l[i], l[i + 1], ml[i], ml[i + 1]],
-                        |[h, y0, y1, m0, m1]| hermite_coefficients(h, y0, y1, m0, m1),
-                    );
-                    for (c, g) in j.iter().enumerate() {
+                    for (c, g) in jl.iter().enumerate() {
                         let w = wl[c];
                         pb[i + 1] += w * g[0];
                         pb[i] -= w * g[0];
@@ -222,7 +261,7 @@ impl Chain {
         }
         // R_k = L tan(phi_k).
         for k in 0..n {
-            let t = phi[k].tan();
+            let t = self.tan_phi[k];
             pb[k] += rb[k] * big_l * (1.0 + t * t);
             plane_bar += rb[k] * t;
         }

@@ -7,9 +7,9 @@
 //!    (`eval::kinematics_of`) run on dual numbers whose directions are the coefficients of
 //!    the sample's segment and a few set-wide quantities of the time law (16 directions under
 //!    constant rate and rest-to-rest, 21 under via-times; constant-rate sets take path
-//!    coordinates in 12, `steady.rs`). A figure's sum keeps, per segment, its derivative with
-//!    respect to that segment's coefficients; a peak is found by value and differentiated at
-//!    its sample only.
+//!    coordinates in 8, four samples per register, `steady.rs` and `quad.rs`). A figure's sum
+//!    keeps, per segment, its derivative with respect to that segment's coefficients; a peak
+//!    is found by value and differentiated at its sample only.
 //! 2. **Reverse, per set** (`chain.rs`): that adjoint taken back through the CPU stage
 //!    (Hermite coefficients, tangent rules, secants, gnomonic radii) to `(theta_i, phi_i,
 //!    l_i)`. Local rules differentiate their per-knot formulas, C2 rules take one adjoint
