@@ -173,14 +173,25 @@ impl Chain {
         let l = via.l();
         let (mr, ml) = (&self.interp.polar_tangents, &self.interp.radial_tangents);
         let big_l = self.plane;
-        let zeros = || vec![0.0; n];
-        let (mut tb, mut pb, mut lb) = (zeros(), zeros(), zeros());
-        let (mut rb, mut mrb, mut mlb) = (zeros(), zeros(), zeros());
+        // One allocation for the eight adjoints of length n (a set's gradients are many small
+        // passes: separate vectors were a tenth of the time in malloc, perf).
+        let mut scratch = vec![0.0; 8 * n];
+        let mut rest = &mut scratch[..];
+        let mut part = || {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(n);
+            rest = tail;
+            head
+        };
+        let (tb, pb, lb) = (part(), part(), part());
+        let (rb, mrb, mlb) = (part(), part(), part());
+        let (offset_bar, slope_bar) = (part(), part());
         let mut plane_bar = 0.0;
         let mut time = Vec::new();
-        let mut offset_bar = zeros();
-        let mut slope_bar = zeros();
-        let mut times_bar = zeros();
+        let mut times_bar = if self.via_times.is_some() {
+            vec![0.0; n]
+        } else {
+            Vec::new()
+        };
         for (i, a) in adj.segments.iter().enumerate() {
             tb[i] += a[0];
             let mut hb = a[1];
@@ -250,14 +261,12 @@ impl Chain {
         }
         let closed = self.interp.closed;
         // The tangent rules and the secants they read.
-        let (h_bar, d_bar) = tangents_vjp(&self.input.rules.polar, &self.polar, closed, mr, &mrb);
-        self.polar.vjp(0.0, &h_bar, &d_bar, &mut tb, &mut rb);
-        let (h_bar, d_bar) = tangents_vjp(&self.input.rules.radial, &self.radial, closed, ml, &mlb);
+        let (h_bar, d_bar) = tangents_vjp(&self.input.rules.polar, &self.polar, closed, mr, mrb);
+        self.polar.vjp(0.0, &h_bar, &d_bar, tb, rb);
+        let (h_bar, d_bar) = tangents_vjp(&self.input.rules.radial, &self.radial, closed, ml, mlb);
         match self.input.law {
-            RadialLaw::Phi => self
-                .radial
-                .vjp(DEGENERATE_PHI, &h_bar, &d_bar, &mut pb, &mut lb),
-            RadialLaw::Theta => self.radial.vjp(0.0, &h_bar, &d_bar, &mut tb, &mut lb),
+            RadialLaw::Phi => self.radial.vjp(DEGENERATE_PHI, &h_bar, &d_bar, pb, lb),
+            RadialLaw::Theta => self.radial.vjp(0.0, &h_bar, &d_bar, tb, lb),
         }
         // R_k = L tan(phi_k).
         for k in 0..n {
@@ -277,8 +286,8 @@ impl Chain {
                 tb[0] += g[0];
                 times_bar[n - 1] += g[1];
                 let (h_bar, d_bar) =
-                    tangents_vjp(&TangentRule::Pchip, secants, false, slopes, &slope_bar);
-                secants.vjp(0.0, &h_bar, &d_bar, &mut times_bar, &mut offset_bar);
+                    tangents_vjp(&TangentRule::Pchip, secants, false, slopes, slope_bar);
+                secants.vjp(0.0, &h_bar, &d_bar, &mut times_bar, offset_bar);
                 // offset_i = theta_i - theta_0.
                 for k in 0..n {
                     tb[k] += offset_bar[k];

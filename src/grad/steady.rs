@@ -31,7 +31,9 @@
 //! the directions differ.
 
 use super::quad::{any, sign, splat, Quad};
-use super::samples::{Adjoint, Figures, Peak, PeakOf, SumOf, COEFFICIENT_DIRS, PEAKS, SUMS};
+use super::samples::{
+    Adjoint, Figures, Peak, PeakOf, SumOf, COEFFICIENT_DIRS, PEAKS, SEGMENT_DIRS, SUMS,
+};
 use crate::arm::Arm;
 use crate::eval::segment_starts;
 use crate::hermite::Cubic;
@@ -287,22 +289,20 @@ impl Accumulated {
     }
 }
 
-/// `samples.rs`'s layout of a local derivative on segment `seg`: scaled by `k`, into `out`.
+/// `samples.rs`'s layout of a local derivative on segment `seg`, scaled by `k`, added to that
+/// segment's row `a` and the set-wide directions `global`.
 fn map_into(
-    out: &mut Adjoint,
-    seg: usize,
-    segs: &[Segment],
+    a: &mut [f64; SEGMENT_DIRS],
+    global: &mut [f64],
+    s: &Segment,
     eps: &[f64; LOCAL],
     tau_s: f64,
     k: f64,
 ) {
-    let s = &segs[seg];
-    let a = &mut out.segments[seg];
     // s = (1 - tau) theta_0 + tau theta_{n-1} - theta_i.
     a[0] -= k * eps[0];
-    out.global[0] += k * (eps[0] - tau_s);
-    out.global[1] += k * tau_s;
-    let a = &mut out.segments[seg];
+    global[0] += k * (eps[0] - tau_s);
+    global[1] += k * tau_s;
     // 1/h and 1/h_phi: d(1/h) = -dh / h^2.
     let inv_h = 1.0 / s.h_theta;
     a[1] -= k * eps[1] * inv_h * inv_h;
@@ -316,7 +316,7 @@ fn map_into(
     if eps[6] != 0.0 {
         a[7] -= k * eps[6] * inv_h_phi * inv_h_phi;
     }
-    out.global[2] += k * eps[12];
+    global[2] += k * eps[12];
 }
 
 /// The sum of the lanes.
@@ -828,9 +828,9 @@ pub(super) fn figures<V: Lanes + Real>(
     let global = 3;
     let adjoint = |local: &[Accumulated], k: f64| {
         let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
-        for (i, (acc, seg)) in local.iter().zip(segments).enumerate() {
+        for (row, (acc, seg)) in a.segments.iter_mut().zip(local.iter().zip(segments)) {
             let (eps, tau_s) = acc.local(seg, header.plane);
-            map_into(&mut a, i, segments, &eps, tau_s, k);
+            map_into(row, &mut a.global, seg, &eps, tau_s, k);
         }
         a
     };
@@ -852,14 +852,15 @@ pub(super) fn figures<V: Lanes + Real>(
         let seg = starts
             .partition_point(|&s| s as usize <= k)
             .saturating_sub(1);
-        let mut a = Adjoint::zeros(segments.len(), COEFFICIENT_DIRS, global);
+        let (mut row, mut shared) = ([0.0; SEGMENT_DIRS], [0.0; 3]);
         let cartesian = matches!(which, PeakOf::Accel | PeakOf::Jerk);
         if !cartesian {
             let (eps, tau_s) = place.peak_at::<V>(arm, which, k, &segments[seg]);
-            map_into(&mut a, seg, segments, &eps, tau_s, 1.0);
+            map_into(&mut row, &mut shared, &segments[seg], &eps, tau_s, 1.0);
         }
-        let mut flat = a.segments[seg][..COEFFICIENT_DIRS].to_vec();
-        flat.extend(&a.global);
+        let mut flat = Vec::with_capacity(COEFFICIENT_DIRS + 3);
+        flat.extend(&row[..COEFFICIENT_DIRS]);
+        flat.extend(&shared);
         out.push(Peak {
             value: if cartesian { f64::NAN } else { value },
             segment: seg,
