@@ -1,4 +1,4 @@
-//! Gradients (docs/model.md §13) in samples/s: generated sets of 8 via-points (pchip, radial law
+//! Gradients (docs/model.md §13) in samples/s: 10,000 generated sets of 8 via-points (pchip, radial law
 //! phi, constant rate, the default arm), 1,000 samples each, the fields of the target
 //! (energy, path length, the three RMS and three peak torques, the three penalties) together,
 //! on all cores; and the CPU summary of the same sets beside it, for the ratio. Then the same
@@ -39,7 +39,7 @@ fn plan(arm: &Arm, sets: usize, time: TimeLaw) -> Plan {
 
 fn gradients(c: &mut Criterion) {
     let arm = Arm::default();
-    let sets = 1000;
+    let sets = 10_000;
     let steady = plan(&arm, sets, TimeLaw::default());
     let mut g = c.benchmark_group("gradients");
     g.sample_size(10);
