@@ -761,49 +761,58 @@ fn the_path_coordinate_pass_agrees_with_the_jet_pass() {
         .collect();
     let mut with_jerk = fields.clone();
     with_jerk.push(Field::PeakJerk);
-    for case in cases()
-        .into_iter()
-        .filter(|c| matches!(c.time, TimeLaw::ConstantRate { .. }))
-    {
-        let plan = case.plan(&case.via);
-        let fast = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &fields);
-        let jets = grad::set_gradient(&plan, 0, &arm(), SAMPLES, &with_jerk);
-        for (k, field) in fields.iter().enumerate() {
-            let (a, b) = (fast.values[k], jets.values[k]);
+    // SAMPLES, and counts that leave segments with fewer than four samples, or none (the pass
+    // visits a segment's samples four at a time, padding the last group). Not 2: both samples
+    // are ends, where l's rate is 0 to rounding and so are its peak's gradients.
+    for samples in [SAMPLES, 3, 6, 13] {
+        for case in cases()
+            .into_iter()
+            .filter(|c| matches!(c.time, TimeLaw::ConstantRate { .. }))
+        {
+            passes_agree(&case, samples, &fields, &with_jerk);
+        }
+    }
+}
+
+fn passes_agree(case: &Case, samples: usize, fields: &[Field], with_jerk: &[Field]) {
+    let plan = case.plan(&case.via);
+    let fast = grad::set_gradient(&plan, 0, &arm(), samples, fields);
+    let jets = grad::set_gradient(&plan, 0, &arm(), samples, with_jerk);
+    for (k, field) in fields.iter().enumerate() {
+        let (a, b) = (fast.values[k], jets.values[k]);
+        assert!(
+            (a - b).abs() <= 1e-12 * b.abs().max(1e-12) || (a.is_nan() && b.is_nan()),
+            "{} {}: {a} vs {b}",
+            case.name(),
+            field.name()
+        );
+        let largest = jets.via[k]
+            .iter()
+            .flatten()
+            .fold(1e-300f64, |m, x| m.max(x.abs()));
+        for (x, y) in fast.via[k]
+            .iter()
+            .flatten()
+            .zip(jets.via[k].iter().flatten())
+        {
+            // Entries that are rounding next to the field's value (a via-point gradient
+            // of peak |theta_d|, which is omega) count as 0.
             assert!(
-                (a - b).abs() <= 1e-12 * b.abs().max(1e-12) || (a.is_nan() && b.is_nan()),
-                "{} {}: {a} vs {b}",
-                case.name(),
-                field.name()
-            );
-            let largest = jets.via[k]
-                .iter()
-                .flatten()
-                .fold(1e-300f64, |m, x| m.max(x.abs()));
-            for (x, y) in fast.via[k]
-                .iter()
-                .flatten()
-                .zip(jets.via[k].iter().flatten())
-            {
-                // Entries that are rounding next to the field's value (a via-point gradient
-                // of peak |theta_d|, which is omega) count as 0.
-                assert!(
-                    (x - y).abs() <= 1e-9 * largest + 1e-14 * b.abs(),
-                    "{} {}: {x} vs {y} (largest {largest})",
-                    case.name(),
-                    field.name()
-                );
-            }
-            // d/d omega, relative to the field's own size (some do not depend on omega: 0 to
-            // rounding).
-            let (x, y) = (fast.time[k][0], jets.time[k][0]);
-            assert!(
-                (x - y).abs() <= 1e-9 * (y.abs() + b.abs()) || b.is_nan(),
-                "{} {} d/d omega: {x} vs {y}",
+                (x - y).abs() <= 1e-9 * largest + 1e-14 * b.abs(),
+                "{} {} at {samples} samples: {x} vs {y} (largest {largest}, value {b})",
                 case.name(),
                 field.name()
             );
         }
+        // d/d omega, relative to the field's own size (some do not depend on omega: 0 to
+        // rounding).
+        let (x, y) = (fast.time[k][0], jets.time[k][0]);
+        assert!(
+            (x - y).abs() <= 1e-9 * (y.abs() + b.abs()) || b.is_nan(),
+            "{} {} d/d omega: {x} vs {y}",
+            case.name(),
+            field.name()
+        );
     }
 }
 

@@ -10,10 +10,11 @@
 //! offsets themselves: 0..3 those of R(s), s = theta - theta_i (`R_c / h^c`), the knot's
 //! `R_i` held where the direction formula takes it; 4..7 those of l(dphi) (`l_c / h_phi^c`),
 //! or of l(s) where l is a function of theta. The radius's are the only ones the direction
-//! phi and its path derivatives depend on, so that part of a sample runs in 4 directions
-//! (one AVX2 register) and the rest in 8 (two). Every other quantity of the segment moves a
-//! sample as a combination of these, and its share is formed per segment after the loop
-//! ([`Accumulated::local`], docs/model.md §13, "The constant-rate pass"):
+//! phi and its path derivatives depend on, so that part of a sample runs in 4 directions and
+//! the rest in 8. Each number is four samples' lanes ([`Quad`]): a segment's samples are
+//! visited four at a time. Every other quantity of the segment moves a sample as a
+//! combination of the 8, and its share is formed per segment after the loop
+//! ([`Accumulated::local`]; docs/model.md §13, "How gnomon differentiates", step 3):
 //! - s (theta_i, theta_0, theta_{n-1}): a shift of s is a Taylor shift of R(s)'s
 //!   coefficients (and l(s)'s);
 //! - the knot's R_i in the direction formula, `phi - phi_i = atan(R / L) - atan(R_i / L)`: it
@@ -27,8 +28,9 @@
 //!   `dQ/d omega = 2 (Q - G) / omega`, from the sample's values;
 //! - phi_i moves phi alone, so only the phi penalty has a share of it.
 //!
-//! The values are the evaluator's to the bit: the same operations on the same numbers, only
-//! the directions differ.
+//! The values are the general evaluator's operations in its order, with the lanes' atan2 and
+//! square roots (the summary kernel's) and the sums added lane by lane: equal to the jet pass
+//! to rounding (1e-12 relative in the tests).
 
 use super::quad::{any, sign, splat, Quad};
 use super::samples::{
