@@ -206,6 +206,7 @@ impl<V: Lanes> SegmentDuals<V> {
         }
     }
 }
+
 /// A figure's derivative in the hot directions on one segment, summed over its samples:
 /// the plain sum, the sum weighted by each sample's fraction tau of the span (s moves with
 /// theta_0 and theta_{n-1} by tau), and the shares of omega and phi_i.
