@@ -50,26 +50,36 @@ def test_a_ray_sweep_equals_the_single_process_sweep_even_when_a_worker_dies(clu
             r = gnomon.sweep(example.part_path(k, n, directory), shard=(k, n), resume=True,
                              _stop_after_chunks=2, **settings)
             assert not r.complete and r.rows == 1000
-            pidfile.write_text(str(os.getpid()))
+            # Written whole, then renamed: the killer never reads a half-written pid.
+            staged = pidfile.with_suffix(".staged")
+            staged.write_text(str(os.getpid()))
+            os.replace(staged, pidfile)
             time.sleep(600)
         return example.shard(k, n, directory, settings)
 
     parts_dir = tmp_path / "parts"
-    refs_started = time.perf_counter()
+    import threading
+
+    run_over, killed = threading.Event(), threading.Event()
 
     def kill_victim():
+        # Waits on the file, not on a clock: the verdict must not depend on the machine's
+        # speed. If the run ends first, `killed` stays clear and the test fails below.
         while not pidfile.exists():
-            time.sleep(0.05)
-            assert time.perf_counter() - refs_started < 120, "shard 1 never reached its kill point"
+            if run_over.wait(0.05):
+                return
         os.kill(int(pidfile.read_text()), signal.SIGKILL)
-
-    import threading
+        killed.set()
 
     killer = threading.Thread(target=kill_victim)
     killer.start()
     out = tmp_path / "merged.parquet"
-    rows, _, _ = example.run(4, parts_dir, SETTINGS, out, task=task)
-    killer.join()
+    try:
+        rows, _, _ = example.run(4, parts_dir, SETTINGS, out, task=task)
+    finally:
+        run_over.set()
+        killer.join()
+    assert killed.is_set(), "shard 1's first attempt never reached its kill point"
     assert rows == 20_000
     assert pq.read_table(out).equals(pq.read_table(single)), "row for row the single run"
     # The retry resumed shard 1 from its partial file (it had two chunks of 500 rows).
