@@ -56,8 +56,14 @@ fn segment_jacobians(
         &interp.radial_tangents,
     );
     let hermite = |[h, y0, y1, m0, m1]: [Dual<5>; 5]| hermite_coefficients(h, y0, y1, m0, m1);
-    let widen =
-        |j: [[f64; 5]; 4]| j.map(|row| std::array::from_fn(|k| row.get(k).map_or(0.0, |x| *x)));
+    // Five inputs in the first five columns of ten.
+    let widen = |j: [[f64; 5]; 4]| {
+        let mut out = [[0.0; 10]; 4];
+        for (o, row) in out.iter_mut().zip(j) {
+            o[..5].copy_from_slice(&row);
+        }
+        out
+    };
     let mut polar = Vec::with_capacity(l_in_theta.len());
     let mut radial = Vec::with_capacity(l_in_theta.len());
     for (i, &degenerate) in l_in_theta.iter().enumerate() {

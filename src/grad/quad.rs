@@ -62,7 +62,7 @@ impl<V: Lanes, const N: usize> Quad<V, N> {
         }
     }
 
-    /// `self` where `mask` is set, `other` where it is clear.
+    /// `a` where `mask` is set, `b` where it is clear.
     #[inline(always)]
     pub(super) fn select(mask: V, a: Self, b: Self) -> Self {
         let mut eps = b.eps;

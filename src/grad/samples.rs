@@ -210,7 +210,7 @@ fn norm<const N: usize, const F: bool>(v: [Dual<N, F>; 3]) -> Dual<N, F> {
 
 /// `max(0, x)^2`.
 #[inline(always)]
-pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<N, F> {
+fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Partials<N, F> {
     if x.re > 0.0 {
         x * x
     } else {
@@ -224,7 +224,7 @@ pub(super) fn excess_sq<const N: usize, const F: bool>(x: Partials<N, F>) -> Par
 ///
 /// The reach penalty of a sample of length `l`, the arm reaching `lo..hi`.
 #[inline(always)]
-pub(super) fn reach_excess<const N: usize, const F: bool>(
+fn reach_excess<const N: usize, const F: bool>(
     l: Partials<N, F>,
     (lo, hi): (f64, f64),
 ) -> Option<Partials<N, F>> {
@@ -237,9 +237,7 @@ pub(super) fn reach_excess<const N: usize, const F: bool>(
 
 /// The phi penalty of a sample of elevation `phi`.
 #[inline(always)]
-pub(super) fn phi_excess<const N: usize, const F: bool>(
-    phi: Partials<N, F>,
-) -> Option<Partials<N, F>> {
+fn phi_excess<const N: usize, const F: bool>(phi: Partials<N, F>) -> Option<Partials<N, F>> {
     if -phi.re > 0.0 || phi.re - PHI_MAX > 0.0 {
         Some(excess_sq(-phi) + excess_sq(phi - Partials::constant(PHI_MAX)))
     } else {
@@ -249,7 +247,7 @@ pub(super) fn phi_excess<const N: usize, const F: bool>(
 
 /// The limit penalty of a sample's nine limited quantities (in the order of `Limits::all`).
 #[inline(always)]
-pub(super) fn limit_excess<const N: usize, const F: bool>(
+fn limit_excess<const N: usize, const F: bool>(
     limited: [Partials<N, F>; 9],
     limits: &[Option<f64>; 9],
 ) -> Option<Partials<N, F>> {

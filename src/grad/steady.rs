@@ -520,7 +520,7 @@ impl Place {
         for (w, x) in peaked(&f, speed_of(f.speed_sq), power) {
             if w == which {
                 let v = f.values();
-                let rates = omega_shares(arm, &v, self.omega, &[None; 9]);
+                let rates = omega_shares(arm, &v, power.re, self.omega, &[None; 9]);
                 let omega = first(peak_omega_share(which, &v, &rates, self.omega));
                 let tau = first(tau);
                 at = Accumulated::ZERO;
@@ -553,12 +553,13 @@ fn peak_omega_share<V: Lanes>(which: PeakOf, v: &Steady<V>, r: &Rates<V>, omega:
 }
 
 /// Samples' derivatives in omega of the summed figures' integrands, from their values `v`
-/// (see the module's notes): path, energy, the three squared forces, the limit penalty
-/// (under `limits`, in the order of `Limits::all`).
+/// and `power` (`Q . q_d`, [`power_of`]'s value; see the module's notes): path, energy, the
+/// three squared forces, the limit penalty (under `limits`, in the order of `Limits::all`).
 #[inline(always)]
 fn omega_shares<V: Lanes + Real>(
     arm: &Arm,
     v: &Steady<V>,
+    power: V,
     omega: f64,
     limits: &[Option<f64>; 9],
 ) -> Rates<V> {
@@ -571,7 +572,6 @@ fn omega_shares<V: Lanes + Real>(
         (v.force[1] - g[1]) * two_inv,
         (v.force[2] - g[2]) * two_inv,
     ];
-    let power = v.force[0] * v.qd[0] + v.force[1] * v.qd[1] + v.force[2] * v.qd[2];
     // d(Q . q_d) = dQ . q_d + Q . q_d / omega.
     let d_power = dq[0] * v.qd[0] + dq[1] * v.qd[1] + dq[2] * v.qd[2] + power * inv;
     let mut limit = V::ZERO;
@@ -775,7 +775,7 @@ pub(super) fn figures<V: Lanes + Real>(
             let speed = speed_of(f.speed_sq);
             let power = power_of(&f, omega);
             let v = f.values();
-            let rates = omega_shares(arm, &v, omega, &limits);
+            let rates = omega_shares(arm, &v, power.re, omega, &limits);
             let (zero, s) = (V::ZERO, SumOf::index);
             add_share(&mut acc[s(SumOf::Path)], at, speed, rates.path, zero);
             add_share(
